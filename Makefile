@@ -1,0 +1,39 @@
+# Every target creates its own virtual environment in .venv and installs what it needs.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: demo test verify generate check-generated clean bench
+
+$(STAMP): pyproject.toml
+	$(PY) -m venv $(VENV)
+	$(BIN)/pip install -q --upgrade pip
+	$(BIN)/pip install -q -e '.[dev]'
+	touch $(STAMP)
+
+## demo: the main job (for now: derive the model and check it against the paper)
+demo: verify
+
+## verify: rebuild the derivation from scratch and compare every printed equation
+verify: $(STAMP)
+	$(BIN)/python -m derivation.verify --errata generated/ERRATA.md
+
+## generate: derivation -> CasADi -> C, into generated/
+generate: $(STAMP)
+	$(BIN)/python -m derivation.generate --out generated
+
+## check-generated: regenerate into a scratch directory and fail if generated/ differs
+check-generated: $(STAMP)
+	rm -rf .cache/regen && $(BIN)/python -m derivation.generate --out .cache/regen
+	diff -r --exclude=__pycache__ generated .cache/regen
+
+## test: the whole test suite
+test: $(STAMP)
+	$(BIN)/python -m pytest -q
+
+bench: $(STAMP)
+	$(BIN)/python -m benchmarks.run
+
+clean:
+	rm -rf $(VENV) .cache

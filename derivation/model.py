@@ -1,0 +1,214 @@
+"""Euler-Lagrange model of the tethered UAV-buoy system, from its energies.
+
+Taut: q = [x_b, y_b, z_b, alpha, varphi, phi_u, theta_u, psi_u, phi_b, theta_b, psi_b]
+with r = l (Section 2.8). Slack: the same plus r as 12th coordinate, the tension T a force
+-T e_r on the UAV and +T e_r on the buoy (Section 3.2.2).
+
+Every term of (39), M q_dd + C q_d + D q_tilde + G = tau, comes from
+  K (37): UAV translation r_u = r_b + R_S2C [r, 0, 0]^T (9), UAV rotation with
+          Omega_u = R_2,u Xi_u_dot, buoy translation nu_1 = R_1,b^T r_b_dot with M'_1,b,
+          buoy rotation omega_b = R_2,b Xi_b_dot with M'_2,b (Section 2.5);
+  U (38): gravity of both bodies;
+  tau:    generalized forces by virtual work, J^T F for a force at a point and
+          R_2^T R_1^T m for a moment m in W (R_2^T m for a moment in the body frame).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import sympy as sp
+
+from . import symbols as S
+from .rotations import R1, R2, spherical_basis, skew
+from .water import current, orbital_velocity, zeta
+
+P = S.P
+IDX = {n: i for i, n in enumerate(S.Q_NAMES)}
+COUPLED = S.Q_NAMES[:5]
+UAV_ROT = ("phi_u", "theta_u", "psi_u")
+BUOY_ROT = ("phi_b", "theta_b", "psi_b")
+
+
+def col(*xs) -> sp.Matrix:
+    return sp.Matrix(xs)
+
+
+@dataclass
+class Model:
+    """Symbolic model: coordinates, energies, (39) terms and named generalized forces."""
+    coords: tuple[sp.Symbol, ...]
+    rates: tuple[sp.Symbol, ...]
+    accels: tuple[sp.Symbol, ...]
+    K: sp.Expr
+    U: sp.Expr
+    M: sp.Matrix
+    C: sp.Matrix              # Christoffel form, C q_d = Coriolis/centrifugal vector
+    G: sp.Matrix
+    forces: dict[str, sp.Matrix] = field(default_factory=dict)   # named parts of tau
+    D: sp.Matrix | None = None          # (39) damping matrix acting on q_tilde (36)
+    q_tilde: sp.Matrix | None = None    # (36)
+    aux: dict[str, sp.Expr] = field(default_factory=dict)        # kinematics for output
+
+    @property
+    def n(self) -> int:
+        return len(self.coords)
+
+    def index(self, name: str) -> int:
+        return [c.name for c in self.coords].index(name)
+
+    def tau(self, *parts: str) -> sp.Matrix:
+        """Sum of the named generalized forces (all when no part is named)."""
+        names = parts or tuple(self.forces)
+        return sum((self.forces[k] for k in names), sp.zeros(self.n, 1))
+
+    def residual(self, *parts: str) -> sp.Matrix:
+        """(35) as M q_dd + C q_d + G - tau(parts): zero along a motion."""
+        return self.M * col(*self.accels) + self.C * col(*self.rates) + self.G - self.tau(*parts)
+
+
+def tidy(e: sp.Expr) -> sp.Expr:
+    """Expand, then use cos^2 = 1 - sin^2 where that shortens the expression."""
+    e = sp.expand(e)
+    pyth = {sp.cos(a) ** 2: 1 - sp.sin(a) ** 2 for a in S.q if e.has(sp.cos(a))}
+    if not pyth:
+        return e
+    s = sp.expand(e.subs(pyth))
+    return s if sp.count_ops(s) < sp.count_ops(e) else e
+
+
+def _christoffel(M: sp.Matrix, coords, rates) -> sp.Matrix:
+    """C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) q_d_k; M_dot - 2C is skew."""
+    n = len(coords)
+    dM = [M.diff(c) for c in coords]
+    C = sp.zeros(n, n)
+    for i in range(n):
+        for j in range(n):
+            C[i, j] = sum(sp.Rational(1, 2) * (dM[k][i, j] + dM[j][i, k] - dM[i][j, k]) * rates[k]
+                          for k in range(n) if rates[k] != 0)
+    return C
+
+
+def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matrix, sp.Matrix, dict]:
+    """D'_b of (19)-(20) in B_b: radiation b_1, b_2 plus skin friction.
+
+    Skin friction (20) with the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2,
+    Re = |u_tilde| l_b / nu_w floored at Re_min; wetted area = bottom + immersed sides.
+    Rotational skin friction D_S,4-6: the moment of (20) over the hull, with the wetted area
+    spread evenly along a line of length L (h_b for roll, l_b for pitch and yaw):
+    int_{-L/2}^{L/2} |w s| w s s ds / L = w |w| L^3 / 32.
+    """
+    l_b, h_b = P["l_b"], P["h_b"]
+    A_wt = l_b * h_b + 2 * (l_b + h_b) * h_im
+    Re = sp.Max(sp.Abs(nu_rel[0]) * l_b / P["nu_w"], P["Re_min"])
+    C_S = sp.Rational(75, 1000) / (sp.log(Re, 10) - 2) ** 2
+    half = sp.Rational(1, 2) * P["rho_w"] * C_S * A_wt
+    D_S = [half * sp.Abs(nu_rel[i]) for i in range(3)]
+    s, L = sp.symbols("s L", positive=True)
+    lever = 2 * sp.integrate(s ** 3, (s, 0, L / 2)) / L          # (1/L) int |s| s^2 ds = L^3/32
+    D_S += [half * sp.Abs(omega_b[i]) * lever.subs(L, Li) for i, Li in enumerate((h_b, l_b, l_b))]
+    D1 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (1, 2, 3)])
+    D2 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (4, 5, 6)])
+    return D1, D2, {"C_S": C_S, "A_wt": A_wt, "Re": Re}
+
+
+@lru_cache(maxsize=None)
+def build(slack: bool = False) -> Model:
+    """The taut (11 coordinates) or slack (12) model."""
+    q, qd, qdd = list(S.q), list(S.qd), list(S.qdd)
+    if slack:
+        q, qd, qdd = q + [S.r], qd + [S.r_d], qdd + [S.r_dd]
+    rho = S.r if slack else P["l"]
+    x_b, y_b, z_b, alpha, varphi, phi_u, theta_u, psi_u, phi_b, theta_b, psi_b = S.q
+    m_u, m_b, g = P["m_u"], P["m_b"], P["g"]
+
+    R_s2c = spherical_basis(alpha, varphi)                       # (5)
+    e_r = R_s2c[:, 0]
+    r_b = col(x_b, y_b, z_b)
+    r_u = r_b + R_s2c * col(rho, 0, 0)                           # (9)
+    J_u = r_u.jacobian(q)
+    J_b = r_b.jacobian(q)
+    v_u = J_u * col(*qd)                                         # (10a)
+    R1u, R2u = R1(phi_u, theta_u, psi_u), R2(phi_u, theta_u)
+    R1b, R2b = R1(phi_b, theta_b, psi_b), R2(phi_b, theta_b)
+    Om_u = R2u * col(*S.qd[5:8])
+    om_b = R2b * col(*S.qd[8:11])
+    rb_d = col(*S.qd[:3])
+    nu_1 = R1b.T * rb_d
+    J_ud = sp.diag(P["J_u_xx"], P["J_u_yy"], P["J_u_zz"])
+    M1p = sp.diag(m_b + P["a11"], m_b + P["a22"], m_b + P["a33"])          # M'_1,b
+    M2p = sp.diag(P["J_b_xx"] + P["a44"], P["J_b_yy"] + P["a55"], P["J_b_zz"] + P["a66"])
+
+    half = sp.Rational(1, 2)
+    K_parts = {
+        "uav_translation": half * m_u * v_u.dot(v_u),
+        "uav_rotation": half * (Om_u.T * J_ud * Om_u)[0],
+        "buoy_translation": half * (nu_1.T * M1p * nu_1)[0],
+        "buoy_rotation": half * (om_b.T * M2p * om_b)[0],
+    }
+    K = sum(K_parts.values())                                    # (37)
+    U = m_b * g * z_b + m_u * g * r_u[2]                         # (38)
+    M = sp.hessian(K, qd)
+    M = M.applyfunc(tidy)
+    C = _christoffel(M, q, qd)
+    G = sp.Matrix([U.diff(c) for c in q])
+
+    def world_moment_on(R1x, R2x, names, m_w) -> sp.Matrix:
+        out = sp.zeros(len(q), 1)
+        gen = R2x.T * R1x.T * m_w
+        for k, nme in enumerate(names):
+            out[q.index(S.q[IDX[nme]])] = gen[k]
+        return out
+
+    def body_moment_on(R2x, names, m_body) -> sp.Matrix:
+        out = sp.zeros(len(q), 1)
+        gen = R2x.T * m_body
+        for k, nme in enumerate(names):
+            out[q.index(S.q[IDX[nme]])] = gen[k]
+        return out
+
+    # UAV: thrust (24)-(25), body torques, aerodynamic drag (29) with the wind U_wd
+    f_c = R1u * col(0, 0, S.u1)
+    v_rel_u = R1u.T * (v_u - col(S.u_wd, S.v_wd, 0))
+    D_u1 = sp.diag(*[P[f"C_u{i}"] * P[f"A_u{i}"] * half * P["rho_a"] * sp.Abs(v_rel_u[i - 1])
+                     for i in (1, 2, 3)])
+    D_u2 = sp.diag(P["D_u4"], P["D_u5"], P["D_u6"])
+
+    # buoy: water (11)-(16), immersed volume, buoyancy, radiation and skin-friction damping
+    U_water = orbital_velocity(x_b, y_b, z_b) + current(z_b)
+    Dh = zeta(x_b, y_b) - z_b
+    h_im = sp.Min(sp.Max(P["h_b"] / 2 + Dh, 0), P["h_b"])
+    Ups_im = P["l_b"] * P["h_b"] * h_im
+    F_B = col(0, 0, P["rho_w"] * g * Ups_im)
+    r_GB = col(P["x_GB"], P["y_GB"], P["z_GB"])
+    nu_rel = R1b.T * (rb_d - U_water)
+    D1b, D2b, hyd = hydro(nu_rel, om_b, h_im)
+
+    # tether: -T e_r on the UAV, +T e_r on the buoy, at the hinges r_GH (22), (28)
+    r_GHb = col(P["x_GH_b"], P["y_GH_b"], P["z_GH_b"])
+    r_GHu = col(P["x_GH_u"], P["y_GH_u"], P["z_GH_u"])
+
+    forces = {
+        "thrust": J_u.T * f_c,
+        "torques": body_moment_on(R2u, UAV_ROT, col(S.u2, S.u3, S.u4)),
+        "uav_drag": J_u.T * (R1u * (-D_u1 * v_rel_u)) + body_moment_on(R2u, UAV_ROT, -D_u2 * Om_u),
+        "buoyancy": J_b.T * F_B + world_moment_on(R1b, R2b, BUOY_ROT, skew(r_GB) * F_B),
+        "hydro": J_b.T * (R1b * (-D1b * nu_rel)) + body_moment_on(R2b, BUOY_ROT, -D2b * om_b),
+        "tether": (J_b.T - J_u.T) * (S.T * e_r)
+        + world_moment_on(R1b, R2b, BUOY_ROT, skew(R1b * r_GHb) * (S.T * e_r))
+        + body_moment_on(R2u, UAV_ROT, skew(r_GHu) * (R1u.T * (-S.T * e_r))),
+    }
+
+    # (39) damping matrix on q_tilde (36): buoy translation and rotation blocks
+    n = len(q)
+    D = sp.zeros(n, n)
+    D[0:3, 0:3] = R1b * D1b * R1b.T
+    D[8:11, 8:11] = R2b.T * D2b * R2b
+    q_tilde = col(*qd) - col(*U_water, *([0] * (n - 3)))
+
+    aux = {"r_u": r_u, "v_u": v_u, "R_S2C": R_s2c, "U_water": U_water, "Upsilon_im": Ups_im,
+           "h_im": h_im, "nu_rel": nu_rel, "f_c": f_c, "D1b": D1b, "D2b": D2b, "D_u1": D_u1,
+           "M1p": M1p, "M2p": M2p, "R1b": R1b, "R2b": R2b, "R1u": R1u, "R2u": R2u,
+           "Omega_u": Om_u, "omega_b": om_b, "zeta": zeta(x_b, y_b), **hyd,
+           **{f"K_{k}": v for k, v in K_parts.items()}}
+    return Model(tuple(q), tuple(qd), tuple(qdd), K, U, M, C, G, forces, D, q_tilde, aux)

@@ -1,0 +1,538 @@
+"""The paper's printed equations, transcribed as SymPy expressions.
+
+Source: "Three-Dimensional Modeling and Control of a Tethered UAV-Buoy System"
+(text copy with LaTeX in shared/paper/). Every entry reproduces the equation
+*as printed*, apparent mistakes included: a separate, independent derivation
+is compared with these entries to produce the errata list. Nothing here is
+corrected. Where the text copy is garbled, the most plausible reading is used
+and the entry's ``note`` says so.
+
+Conventions
+-----------
+* Symbols come from :mod:`derivation.symbols`; symbols the model does not
+  define (matrix-entry placeholders, relative velocities, controller signals,
+  ...) are defined once below.
+* A scalar equation ``LHS = RHS`` is stored as the residual ``LHS - RHS``.
+  A definition ``X = expr`` is stored as ``expr``. Vectors are column
+  ``sp.Matrix`` objects.
+* ``u_x, u_y, u_z`` are replaced by the printed (25) and ``u_r, u_alpha,
+  u_varphi`` by the printed (C8), so equations are written in ``u1`` and the
+  UAV angles.
+* Coupled-model equations keep the entries of M_b, D_b, M_u symbolic through
+  the placeholders ``Mb``, ``Db``, ``Mu`` (symmetric: ``Mb[(j, i)] is
+  Mb[(i, j)]``). ``MB_EXPLICIT`` etc. map them to the printed Appendix A/B
+  entries.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import sympy as sp
+
+from derivation.symbols import (
+    A_w, P, T, U_1, alpha, alpha_d, alpha_dd, omega_w, phi_b, phi_b_d, phi_u,
+    phi_u_d, psi_1, psi_b, psi_b_d, psi_u, psi_u_d, psi_w, r, r_d, r_dd,
+    sigma_w, t, theta_b, theta_b_d, theta_u, theta_u_d, u1, u2, u3, u4,
+    varphi, varphi_d, varphi_dd, x_b, x_b_d, x_b_dd, y_b, y_b_d, y_b_dd, z_b,
+    z_b_d, z_b_dd,
+)
+
+sin, cos, tan = sp.sin, sp.cos, sp.tan
+
+
+@dataclass(frozen=True)
+class Printed:
+    label: str            # equation number as printed, e.g. "(45e)"
+    expr: sp.Expr | sp.Matrix
+    note: str = ""        # how it was read / put into this form
+
+
+# --------------------------------------------------------------------------
+# Symbols not defined in derivation.symbols
+# --------------------------------------------------------------------------
+def _real(name: str) -> sp.Symbol:
+    return sp.Symbol(name, real=True)
+
+
+def _sym_placeholders(prefix: str) -> dict[tuple[int, int], sp.Symbol]:
+    """Entries of a symmetric 6x6 matrix; (i, j) and (j, i) share one symbol."""
+    upper = {(i, j): _real(f"{prefix}_{i}{j}") for i in range(1, 7) for j in range(i, 7)}
+    return {(i, j): upper[(min(i, j), max(i, j))] for i in range(1, 7) for j in range(1, 7)}
+
+
+Mb = _sym_placeholders("M_b")   # entries of M_b, (23)/(A1)
+Db = _sym_placeholders("D_b")   # entries of D_b, (23)/(A2)
+Mu = _sym_placeholders("M_u")   # entries of M_u, (B3)
+
+# relative buoy velocities x~_b, y~_b, z~_b of (21)/(45)
+xt_b_d, yt_b_d, zt_b_d = _real("xt_b_d"), _real("yt_b_d"), _real("zt_b_d")
+Upsilon_im = _real("Upsilon_im")          # immersed volume of the buoy
+u_b = _real("u_b")                        # buoy surge velocity
+du_b, dv_b = _real("du_b"), _real("dv_b")  # buoy body-frame surge/sway accelerations
+dw_u = _real("dw_u")                      # UAV body-frame heave acceleration
+Dp_b_11 = _real("Dp_b_11")                # D'_{b,11} of (66)
+xw, yw, zw = _real("xw"), _real("yw"), _real("zw")  # point of the water model
+V, psi_V = _real("V"), _real("psi_V")     # buoy surface speed and its direction (33)
+zbar_u, rbar = _real("zbar_u"), _real("rbar")        # setpoints of (46)
+u_xc, u_yc, u_zc, psi_c = (_real(n) for n in ("u_xc", "u_yc", "u_zc", "psi_c"))
+
+EXTRA_SYMBOLS = (
+    tuple(dict.fromkeys(list(Mb.values()) + list(Db.values()) + list(Mu.values())))
+    + (xt_b_d, yt_b_d, zt_b_d, Upsilon_im, u_b, du_b, dv_b, dw_u, Dp_b_11,
+       xw, yw, zw, V, psi_V, zbar_u, rbar, u_xc, u_yc, u_zc, psi_c)
+)
+
+m_u, m_b, l, g, rho_w = P["m_u"], P["m_b"], P["l"], P["g"], P["rho_w"]
+
+
+# --------------------------------------------------------------------------
+# Rotations (1)-(3), (C4), (C5), (5)
+# --------------------------------------------------------------------------
+def R1(phi, theta, psi) -> sp.Matrix:
+    """(1): translational velocity transform, body frame -> W."""
+    cf, sf, ct, st, cp, s_p = cos(phi), sin(phi), cos(theta), sin(theta), cos(psi), sin(psi)
+    return sp.Matrix([
+        [ct * cp - sf * st * s_p, -cf * s_p, st * cp + sf * ct * s_p],
+        [ct * s_p + sf * st * cp, cf * cp, st * s_p - sf * ct * cp],
+        [-cf * st, sf, cf * ct],
+    ])
+
+
+def R2(phi, theta) -> sp.Matrix:
+    """(2): Euler-angle rates -> body angular velocity."""
+    return sp.Matrix([
+        [cos(theta), 0, -cos(phi) * sin(theta)],
+        [0, 1, sin(phi)],
+        [sin(theta), 0, cos(phi) * cos(theta)],
+    ])
+
+
+def Rz(psi) -> sp.Matrix:
+    """(3): yaw-only rotation."""
+    return sp.Matrix([[cos(psi), -sin(psi), 0], [sin(psi), cos(psi), 0], [0, 0, 1]])
+
+
+def R_alpha(a) -> sp.Matrix:
+    """(C4), as printed (its determinant is -1)."""
+    return sp.Matrix([[cos(a), -sin(a), 0], [0, 0, 1], [sin(a), cos(a), 0]])
+
+
+def R_varphi(f) -> sp.Matrix:
+    """(C5)."""
+    return sp.Matrix([[cos(f), -sin(f), 0], [sin(f), cos(f), 0], [0, 0, 1]])
+
+
+def R_S2C(a, f) -> sp.Matrix:
+    """(5), the printed expanded matrix (not the product)."""
+    ca, sa, cf, sf = cos(a), sin(a), cos(f), sin(f)
+    return sp.Matrix([
+        [ca * cf, -sa * cf, -sf],
+        [ca * sf, -sa * sf, cf],
+        [sa, ca, 0],
+    ])
+
+
+# shorthand used throughout
+ca, sa, cf, sf = cos(alpha), sin(alpha), cos(varphi), sin(varphi)
+RS = R_S2C(alpha, varphi)
+R1u = R1(phi_u, theta_u, psi_u)
+R2u = R2(phi_u, theta_u)
+
+# (25): thrust in W
+_X = sin(theta_u) * cos(psi_u) + sin(phi_u) * cos(theta_u) * sin(psi_u)
+_Y = sin(theta_u) * sin(psi_u) - sin(phi_u) * cos(theta_u) * cos(psi_u)
+_Z = cos(phi_u) * cos(theta_u)
+u_x, u_y, u_z = u1 * _X, u1 * _Y, u1 * _Z
+
+# (C8): thrust in W'
+u_r = u1 * (ca * cf * _X + ca * sf * _Y + sa * _Z)
+u_al = u1 * (-sa * cf * _X - sa * sf * _Y + ca * _Z)
+u_vp = u1 * (-sf * _X + cf * _Y)
+
+
+# --------------------------------------------------------------------------
+# Appendix A/B: M_b, D_b, M_u
+# --------------------------------------------------------------------------
+def _sym6(entries: dict[tuple[int, int], sp.Expr]) -> sp.Matrix:
+    """6x6 symmetric matrix from the printed (upper) entries; others zero."""
+    M = sp.zeros(6, 6)
+    for (i, j), e in entries.items():
+        M[i - 1, j - 1] = e
+        M[j - 1, i - 1] = e
+    return M
+
+
+def _buoy_entries(k1, k2, k3, base, I4, I5, I6):
+    """Printed pattern of (A1) (k = a_ii, base = m_b, I4 = J_xx + a44, ...).
+
+    (A2) repeats it with k = b_ii, base = 0, I = b44, b55, b66; the printed
+    (A2) terms are listed in another order but are the same products.
+    """
+    cF, sF, cT, sT, cP, sP = (cos(phi_b), sin(phi_b), cos(theta_b), sin(theta_b),
+                              cos(psi_b), sin(psi_b))
+    tF = tan(phi_b)
+    e = {
+        (1, 1): base + k1 * (cT * cP - sF * sT * sP) ** 2 + k2 * (cF * sP) ** 2
+        + k3 * (sT * cP + sF * cT * sP) ** 2,
+        (2, 2): base + k1 * (cT * sP + sF * sT * cP) ** 2 + k2 * (cF * cP) ** 2
+        + k3 * (sT * sP - sF * cT * cP) ** 2,
+        (3, 3): base + k1 * (cF * sT) ** 2 + k2 * sF ** 2 + k3 * (cF * cT) ** 2,
+        (1, 2): -k2 * (cF ** 2 * sP * cP)
+        + k1 * (cT * sP + sF * sT * cP) * (cT * cP - sF * sT * sP)
+        + k3 * (sT * cP + sF * cT * sP) * (sT * sP - sF * cT * cP),
+        (1, 3): -k1 * (cF * sT) * (cT * cP - sF * sT * sP)
+        - k2 * (cF * sP * sF)
+        + k3 * (cF * cT) * (sT * cP + sF * cT * sP),
+        # printed with +k1 (the (1,3) entry has -k1 for the same factor)
+        (2, 3): k1 * (cF * sT) * (cT * sP + sF * sT * cP)
+        + k2 * (cF * cP * sF)
+        + k3 * (cF * cT) * (sT * sP - sF * cT * cP),
+        (4, 4): I4 + (I6 - I4) * sT ** 2,
+        (5, 5): I5 + (I4 * sT ** 2 + I6 * cT ** 2) * tF ** 2,
+        (6, 6): I6 + (I4 - I6) * sT ** 2 / cF ** 2,
+        (4, 5): (I4 - I6) * sT * cT * tF,
+        (4, 6): (I6 - I4) * sT * cT / cF,
+        (5, 6): -(I4 * sT ** 2 + I6 * cT ** 2) * tF / cF,
+    }
+    return e
+
+
+_A1 = _sym6(_buoy_entries(P["a11"], P["a22"], P["a33"], m_b, P["J_b_xx"] + P["a44"],
+                          P["J_b_yy"] + P["a55"], P["J_b_zz"] + P["a66"]))
+_A2 = _sym6(_buoy_entries(P["b11"], P["b22"], P["b33"], 0, P["b44"], P["b55"], P["b66"]))
+
+
+def _uav_entries():
+    Jx, Jy, Jz = P["J_u_xx"], P["J_u_yy"], P["J_u_zz"]
+    sT, cT, cF, tF = sin(theta_u), cos(theta_u), cos(phi_u), tan(phi_u)
+    return {
+        (1, 1): m_u, (2, 2): m_u, (3, 3): m_u,
+        (1, 2): 0, (1, 3): 0, (2, 3): 0,
+        (4, 4): Jx + (Jz - Jx) * sT ** 2,
+        (5, 5): Jy + (Jx * sT ** 2 + Jz * cT ** 2) * tF ** 2,
+        (6, 6): Jz + (Jx - Jz) * sT ** 2 / cF ** 2,
+        (4, 5): (Jx - Jz) * sT * cT * tF,
+        (4, 6): (Jz - Jx) * sT * cT / cF,
+        (5, 6): -(Jx * sT ** 2 + Jz * cT ** 2) * tF / cF,
+    }
+
+
+_B3 = _sym6(_uav_entries())
+
+# placeholder -> printed explicit entry
+MB_EXPLICIT = {Mb[(i, j)]: _A1[i - 1, j - 1] for i in range(1, 7) for j in range(i, 7)}
+DB_EXPLICIT = {Db[(i, j)]: _A2[i - 1, j - 1] for i in range(1, 7) for j in range(i, 7)}
+MU_EXPLICIT = {Mu[(i, j)]: _B3[i - 1, j - 1] for i in range(1, 7) for j in range(i, 7)}
+
+
+# --------------------------------------------------------------------------
+# Kinetic energy (D13), coupled matrices (40)-(44), equations (45)
+# --------------------------------------------------------------------------
+def _quad(M, idx, rates):
+    """sum_i rate_i * (sum_j M[(idx_i, idx_j)] rate_j), the printed row layout."""
+    return sum(ri * sum(M[(i, j)] * rj for j, rj in zip(idx, rates))
+               for i, ri in zip(idx, rates))
+
+
+_K_D13 = sp.Rational(1, 2) * (
+    x_b_d * ((Mb[(1, 1)] + m_u) * x_b_d + Mb[(1, 2)] * y_b_d + Mb[(1, 3)] * z_b_d)
+    + y_b_d * (Mb[(2, 1)] * x_b_d + (Mb[(2, 2)] + m_u) * y_b_d + Mb[(2, 3)] * z_b_d)
+    + z_b_d * (Mb[(3, 1)] * x_b_d + Mb[(3, 2)] * y_b_d + (Mb[(3, 3)] + m_u) * z_b_d)
+    + m_u * ((l * alpha_d) ** 2 + (l * ca * varphi_d) ** 2
+             - 2 * (l * sa * cf * alpha_d * x_b_d) - 2 * (l * ca * sf * varphi_d * x_b_d)
+             - 2 * (l * sa * sf * alpha_d * y_b_d) + 2 * (l * ca * cf * varphi_d * y_b_d)
+             + 2 * (l * ca * alpha_d * z_b_d))
+    + _quad(Mb, (4, 5, 6), (phi_b_d, theta_b_d, psi_b_d))
+    + _quad(Mu, (4, 5, 6), (phi_u_d, theta_u_d, psi_u_d))
+)
+
+_M15 = sp.Matrix([
+    [Mb[(1, 1)] + m_u, Mb[(1, 2)], Mb[(1, 3)], -m_u * l * sa * cf, -m_u * l * ca * sf],
+    [Mb[(2, 1)], Mb[(2, 2)] + m_u, Mb[(2, 3)], -m_u * l * sa * sf, m_u * l * ca * cf],
+    [Mb[(3, 1)], Mb[(3, 2)], Mb[(3, 3)] + m_u, m_u * l * ca, 0],
+    [-m_u * l * sa * cf, -m_u * l * sa * sf, m_u * l * ca, m_u * l ** 2, 0],
+    [-m_u * l * ca * sf, m_u * l * ca * cf, 0, 0, m_u * l ** 2 * ca ** 2],
+])
+
+_C15 = m_u * l * sp.Matrix([
+    [0, 0, 0, -ca * cf * alpha_d + 2 * sa * sf * varphi_d, -ca * cf * varphi_d],
+    [0, 0, 0, -ca * sf * alpha_d - 2 * sa * cf * varphi_d, -ca * sf * varphi_d],
+    [0, 0, 0, -sa * alpha_d, 0],
+    [0, 0, 0, 0, l * sa * ca * varphi_d],
+    [0, 0, 0, -2 * l * sa * ca * varphi_d, 0],
+])
+
+_Dmat15 = sp.Matrix(5, 5, lambda i, j: Db[(i + 1, j + 1)] if i < 3 and j < 3 else 0)
+
+_xt = (xt_b_d, yt_b_d, zt_b_d)
+_qdd3 = (x_b_dd, y_b_dd, z_b_dd)
+
+
+def _row3(M, i, v):
+    return sum(M[(i, j)] * vj for j, vj in zip((1, 2, 3), v))
+
+
+_45a = ((Mb[(1, 1)] + m_u) * x_b_dd + Mb[(1, 2)] * y_b_dd + Mb[(1, 3)] * z_b_dd
+        + _row3(Db, 1, _xt)
+        - m_u * l * (ca * cf * alpha_d ** 2 - 2 * sa * sf * alpha_d * varphi_d
+                     + ca * cf * varphi_d ** 2 + sa * cf * alpha_dd + ca * sf * varphi_dd)
+        - u_x)
+_45b = (Mb[(2, 1)] * x_b_dd + (Mb[(2, 2)] + m_u) * y_b_dd + Mb[(2, 3)] * z_b_dd
+        + _row3(Db, 2, _xt)
+        - m_u * l * (ca * sf * alpha_d ** 2 + 2 * sa * cf * alpha_d * varphi_d
+                     + ca * sf * varphi_d ** 2 + sa * sf * alpha_dd - ca * cf * varphi_dd)
+        - u_y)
+_45c = (Mb[(3, 1)] * x_b_dd + Mb[(3, 2)] * y_b_dd + (Mb[(3, 3)] + m_u) * z_b_dd
+        + _row3(Db, 3, _xt)
+        - m_u * l * (sa * alpha_d ** 2 - ca * alpha_dd)
+        + (m_u + m_b - rho_w * Upsilon_im) * g
+        - u_z)
+_45d = (m_u * l * (-sa * cf * x_b_dd - sa * sf * y_b_dd + ca * z_b_dd
+                   + l * sa * ca * varphi_d ** 2)
+        + m_u * l ** 2 * alpha_dd + m_u * g * (l * ca)
+        - l * u_al)
+_45e = (m_u * l * (-ca * sf * x_b_dd + ca * cf * y_b_dd - l * sa * ca * alpha_d * varphi_d)
+        + m_u * l ** 2 * ca ** 2 * varphi_dd + m_u * g * (l * ca)
+        - l * u_vp)
+
+# --------------------------------------------------------------------------
+# Appendix D: (D14)-(D18)
+# --------------------------------------------------------------------------
+_D14 = sp.Matrix([
+    (Mb[(1, 1)] + m_u) * x_b_dd + Mb[(1, 2)] * y_b_dd + Mb[(1, 3)] * z_b_dd
+    + m_u * l * (-sa * cf * alpha_dd - ca * cf * alpha_d ** 2 - ca * sf * varphi_dd
+                 - ca * cf * varphi_d ** 2 + 2 * sa * sf * alpha_d * varphi_d),
+    Mb[(2, 1)] * x_b_dd + (Mb[(2, 2)] + m_u) * y_b_dd + Mb[(2, 3)] * z_b_dd
+    + m_u * l * (-sa * sf * alpha_dd - ca * sf * alpha_d ** 2 + ca * cf * varphi_dd
+                 - ca * sf * varphi_d ** 2 - 2 * sa * cf * alpha_d * varphi_d),
+    Mb[(3, 1)] * x_b_dd + Mb[(3, 2)] * y_b_dd + (Mb[(3, 3)] + m_u) * z_b_dd
+    + m_u * l * (ca * alpha_dd - sa * alpha_d ** 2),
+    m_u * (l ** 2 * alpha_dd - l * sa * (cf * x_b_dd + sf * y_b_dd) + l * ca * z_b_dd
+           + l * (-ca * cf * alpha_d * x_b_d + sa * sf * alpha_d * x_b_d
+                  - ca * sf * alpha_d * y_b_d - sa * cf * alpha_d * y_b_d
+                  - sa * alpha_d * z_b_d)),
+    m_u * (l ** 2 * (ca ** 2 * varphi_dd - 2 * sa * ca * alpha_d * varphi_d)
+           + l * ca * (-sf * x_b_dd + cf * y_b_dd)
+           + l * (sa * sf * alpha_d * x_b_d - ca * cf * alpha_d * x_b_d
+                  - sa * cf * alpha_d * y_b_d - ca * sf * alpha_d * y_b_d)),
+])
+
+_D15 = sp.Matrix([
+    m_u * l * (-l * sa * ca * varphi_d ** 2 - ca * cf * alpha_d * x_b_d
+               + sa * sf * alpha_d * x_b_d - ca * sf * alpha_d * y_b_d
+               - sa * cf * alpha_d * y_b_d - sa * alpha_d * z_b_d),
+    m_u * l * (sa * sf * alpha_d * x_b_d - ca * cf * alpha_d * x_b_d
+               - sa * cf * alpha_d * y_b_d - ca * sf * alpha_d * y_b_d),
+])
+
+_D16 = sp.Matrix([
+    u1 * _X,
+    u1 * _Y,
+    u1 * cos(phi_u) * cos(theta_u) + rho_w * g * Upsilon_im,
+    u1 * l * (-sa * cf * _X - sa * sf * _Y + ca * _Z),
+    u1 * l * (-sf * _X + cf * _Y),
+])
+
+_D18 = sp.Matrix([0, 0, (m_b + m_u) * g, m_u * g * l * ca, 0, 0, 0, 0, 0, 0, 0])
+
+# --------------------------------------------------------------------------
+# Section 3: (50), (51), (55), (56)
+# --------------------------------------------------------------------------
+_50 = sp.Matrix([
+    m_u * (r_dd - r * alpha_d ** 2 - r * ca ** 2 * varphi_d ** 2)
+    - (u_r - T - m_u * g * sa - m_u * (ca * cf * x_b_dd + ca * sf * y_b_dd + sa * z_b_dd)),
+    m_u * (r ** 2 * alpha_dd + 2 * r * r_d * alpha_d + r ** 2 * sa * ca * varphi_d ** 2)
+    - (u_al - m_u * g * r * ca - m_u * r * (-sa * cf * x_b_dd - sa * sf * y_b_dd + ca * z_b_dd)),
+    m_u * (r ** 2 * ca * varphi_dd + 2 * r * ca * r_d * varphi_d
+           - 2 * r ** 2 * sa * alpha_d * varphi_d)
+    - (u_vp - m_u * r * (-sf * x_b_dd + cf * y_b_dd)),
+])
+
+_55 = sp.Matrix([
+    m_u * (-r * alpha_d ** 2 - r * ca ** 2 * varphi_d ** 2)
+    - (-m_u * g * sa + u_r - T - m_u * (ca * cf * x_b_dd + ca * sf * y_b_dd + sa * z_b_dd)),
+    m_u * (r ** 2 * alpha_dd + r ** 2 * sa * ca * varphi_d ** 2)
+    - (-m_u * g * r * ca + r * u_al
+       - m_u * r * (-sa * cf * x_b_dd - sa * sf * y_b_dd + ca * z_b_dd)),
+    m_u * (r ** 2 * ca * varphi_dd - 2 * r ** 2 * sa * alpha_d * varphi_d)
+    - (r * u_vp - m_u * r * (-sf * x_b_dd + cf * y_b_dd)),
+])
+
+_cpb, _spb = cos(psi_b), sin(psi_b)
+_M_cp = m_u * sp.Matrix([
+    [ca * (cf * _cpb + sf * _spb), 0, 0],
+    [-r * sa * (cf * _cpb + sf * _spb), r ** 2, 0],
+    [-r * (sf * _cpb - cf * _spb), 0, r ** 2 * ca],
+])
+_H_cp = sp.Matrix([
+    m_u * (r * alpha_d ** 2 + r * ca ** 2 * varphi_d ** 2 - sa * z_b_dd - g * sa
+           + ca * (cf * _spb - sf * _cpb) * dv_b),
+    m_u * r * (-r * sa * ca * varphi_d ** 2 - ca * z_b_dd - g * ca
+               - sa * (cf * _spb - sf * _cpb) * dv_b),
+    m_u * r * (2 * r * alpha_d * varphi_d * sa - (sf * _spb + cf * _cpb) * dv_b),
+])
+
+# --------------------------------------------------------------------------
+# UAV rotational model (27), (28)
+# --------------------------------------------------------------------------
+_Ju = sp.diag(P["J_u_xx"], P["J_u_yy"], P["J_u_zz"])
+_Xi_u_d = sp.Matrix([phi_u_d, theta_u_d, psi_u_d])
+_Om_u = R2u * _Xi_u_d
+_C2u = (_Om_u.cross(_Ju * _Om_u)
+        + _Ju * (R2u.diff(phi_u) * phi_u_d + R2u.diff(theta_u) * theta_u_d) * _Xi_u_d)
+_r_GH_u = sp.Matrix([P["x_GH_u"], P["y_GH_u"], P["z_GH_u"]])
+_tau_2u = sp.Matrix([u2, u3, u4]) + _r_GH_u.cross(R1u.T * RS * sp.Matrix([-T, 0, 0]))
+
+# --------------------------------------------------------------------------
+# Water model (11)-(16) for one component, n = 1
+# --------------------------------------------------------------------------
+_A, _w, _psw, _sig = A_w[0], omega_w[0], psi_w[0], sigma_w[0]
+_k = _w ** 2 / g
+_arg = -_k * xw * cos(_psw) - _k * yw * sin(_psw) + _w * t + _sig
+_arg13 = _w * t - _k * xw * cos(_psw) - _k * yw * sin(_psw) + _sig
+
+# --------------------------------------------------------------------------
+# (62)
+# --------------------------------------------------------------------------
+_u1c = sp.sqrt(u_xc ** 2 + u_yc ** 2 + u_zc ** 2)
+
+# --------------------------------------------------------------------------
+# The table
+# --------------------------------------------------------------------------
+_ENTRIES = [
+    ("(1)", R1(phi_u, theta_u, psi_u), "R_{1,u}; function R1 gives any angles."),
+    ("(2)", R2u, "R_{2,u}; function R2 gives any angles."),
+    ("(3)", Rz(psi_u), "R_{z,u}; function Rz gives any angle."),
+    ("(C4)", R_alpha(alpha), "Printed R_alpha (det -1: W' is left-handed, Fig. 2)."),
+    ("(C5)", R_varphi(varphi), ""),
+    ("(5)", RS, "The printed expanded matrix, not computed from (C4),(C5). The text "
+     "after (5) says R_varphi, R_alpha are 'defined in C4 and C5' (order swapped)."),
+    ("(7)", sp.Matrix([r * ca * cf, r * ca * sf, r * sa]), ""),
+    ("(C6)", sp.Matrix([
+        [0, alpha_d, ca * varphi_d],
+        [-alpha_d, 0, -sa * varphi_d],
+        [-ca * varphi_d, sa * alpha_d, 0],
+    ]), "Row i: coefficients of d/dt e_i (i = r, alpha, varphi) on (e_r, e_alpha, "
+        "e_varphi). Row 3 is printed with s_alpha*alpha_dot on e_alpha."),
+    ("(C7b)", sp.Matrix([r_d, r * alpha_d, r * ca * varphi_d]), "On (e_r, e_alpha, e_varphi)."),
+    ("(C7c)", sp.Matrix([
+        r_dd - r * alpha_d ** 2 - r * ca ** 2 * varphi_d ** 2,
+        r * alpha_dd + 2 * r_d * alpha_d + r * sa * ca * varphi_d ** 2,
+        r * varphi_d * ca + 2 * r_d * varphi_d * ca - 2 * r * alpha_d * varphi_d * sa,
+    ]), "On (e_r, e_alpha, e_varphi). Our copy prints the first e_varphi term as "
+        "r*\\dot{varphi}*c_alpha (single dot), transcribed so; varphi_dd therefore does "
+        "not appear. A double dot may have been lost in the text copy."),
+    ("(C8)", sp.Matrix([u_r, u_al, u_vp]), "[u_r, u_alpha, u_varphi] in u1 and UAV angles."),
+    ("(C10)", sp.Matrix([x_b + l * ca * cf, y_b + l * ca * sf, z_b + l * sa]), ""),
+    ("(C12)", sp.Matrix([
+        x_b_d + (-l * sa * cf) * alpha_d + (-l * ca * sf) * varphi_d,
+        y_b_d + (-l * sa * sf) * alpha_d + (l * ca * cf) * varphi_d,
+        z_b_d + (l * ca) * alpha_d,
+    ]), ""),
+    ("(25)", sp.Matrix([u_x, u_y, u_z]), "[u_x, u_y, u_z]."),
+    ("(A1)", _A1, "M_b from the printed entries with buoy angles; symmetric fill; "
+     "entries the paper does not list (rows 1-3 x cols 4-6) are zero. M_b,23 is "
+     "printed with +a11(c_phi s_theta)(...). M_b,46 is garbled in our copy "
+     "('[(J_zz+a66) - (J_xx+a44) s_theta c_phi / c_phi', bracket unclosed); read by "
+     "analogy with (B3) M_u,46 and (A2) D_b,46 as [(J_zz+a66)-(J_xx+a44)] "
+     "s_theta c_theta / c_phi."),
+    ("(A2)", _A2, "D_b from the printed entries; symmetric fill, unlisted entries zero. "
+     "D_b,23 is printed with +b11(c_phi s_theta)(...)."),
+    ("(B3)", _B3, "M_u; symmetric fill; unlisted entries (rows 1-3 x cols 4-6) zero."),
+    ("(D13)", _K_D13, "Second (expanded) form of K in (D13) (= (37)); Mb/Mu placeholders "
+     "with M_b,ji = M_b,ij."),
+    ("(38)", m_b * g * z_b + m_u * g * (z_b + l * sa), "U."),
+    ("(40)", _M15, "M_{1-5}; Mb placeholders."),
+    ("(41)", _C15, "C_{1-5}."),
+    ("(42)", _Dmat15, "D_{1-5}; Db placeholders."),
+    ("(43)", sp.Matrix([0, 0, (m_b + m_u) * g, m_u * g * l * ca, 0]), "G_{1-5}."),
+    ("(44)", sp.Matrix([u_x, u_y, u_z, l * u_al, l * u_vp]),
+     "tau_{1-5} with (25) and (C8) substituted; no buoyancy term (unlike (D16))."),
+    ("(45a)", _45a, "Residual LHS-RHS. The printed \\dot{\\tilde x}_b is taken as the "
+     "relative velocity x~_b of (21) (symbol xt_b_d), likewise y, z."),
+    ("(45b)", _45b, "Residual; relative velocities as in (45a)."),
+    ("(45c)", _45c, "Residual; our copy prints the immersed volume as \\gamma_{im}, "
+     "read as Upsilon_im."),
+    ("(45d)", _45d, "Residual."),
+    ("(45e)", _45e, "Residual, as printed: Coriolis term -l s_alpha c_alpha "
+     "alpha_dot varphi_dot (factor 1) and gravity term m_u g (l c_alpha)."),
+    ("(50)", _50, "Residuals of the three equations; the RHS continues on the next "
+     "printed line. u_alpha, u_varphi appear without a factor r, as printed."),
+    ("(55)", _55, "Residuals; the paper keeps r although r = l here."),
+    ("(51) M_dc", m_u * sp.diag(1, r ** 2, r ** 2 * ca), "M_dc."),
+    ("(51) b_dc", sp.diag(1, r, r), "b_dc."),
+    ("(51) Phi_dc", sp.Matrix([-1, 0, 0]), "Phi_dc (regressor of Theta_dc = T)."),
+    ("(51) H_dc1", m_u * (r * alpha_d ** 2 + r * ca ** 2 * varphi_d ** 2 - ca * cf * x_b_dd
+                          - ca * sf * y_b_dd - sa * z_b_dd - g * sa),
+     "H_dc,1 only. H_dc,2 is cut off mid-expression in our copy and H_dc,3 is missing "
+     "(the text jumps into the proof of Theorem 1), so both are omitted."),
+    ("(56) M_cp", _M_cp, "Multiplies [du_b, alpha_dd, varphi_dd] (the paper writes "
+     "Xddot'_1 with X'_1 = [u_b, alpha, varphi])."),
+    ("(56) H_cp", _H_cp, "Uses the sway acceleration dv_b and z_b_dd."),
+    ("(56) b_cp", sp.diag(1, r, r), "b_cp."),
+    ("(D14)", _D14, "d/dt(dK/dq_dot_i), i = x_b, y_b, z_b, alpha, varphi, as printed "
+     "(rows 4-5 carry alpha_dot in products where s_varphi/c_varphi were differentiated)."),
+    ("(D15)", _D15, "[dK/dalpha, dK/dvarphi] as printed (same alpha_dot pattern as (D14))."),
+    ("(D16)", _D16, "tau_1..tau_5; tau_3 includes rho_w g Upsilon_im."),
+    ("(D18)", _D18, "dU/dq, 11 entries."),
+    ("(22)", sp.Matrix([T * ca * cf, T * ca * sf, T * sa + rho_w * g * Upsilon_im]),
+     "tau_{1,b}. Printed with c_\\phi, s_\\phi (no subscript); read as the tether "
+     "azimuth varphi, since the line equals R_S2C T'_b + F_B."),
+    ("(27) M_2u", _Ju * R2u, "M_{2,u} = J_u R_{2,u}."),
+    ("(27) C_2u", _C2u, "C_{2,u} eta_dot_{2,u} = Omega_u x (J_u Omega_u) + J_u(dR2/dphi "
+     "phi_dot + dR2/dtheta theta_dot) Xi_dot_u, Omega_u = R_{2,u} Xi_dot_u (the paper "
+     "writes eta_dot_u on the left)."),
+    ("(28)", _tau_2u, "tau_{2,u} = [u2,u3,u4] + r_GH,u x (R_{1,u}^T R_S2C [-T,0,0]), "
+     "with the printed (1) and (5)."),
+    ("(46)", sp.asin((zbar_u - z_b) / rbar), "alpha_bar."),
+    ("(62)", sp.Matrix([
+        _u1c,
+        sp.atan(u_xc * sin(psi_c) - u_yc * cos(psi_c)) / u_zc,
+        sp.asin(u_xc * cos(psi_c) + u_yc * sin(psi_c)) / _u1c,
+    ]), "[u_1c, phi_c, theta_c] as printed: the division by u_zc (resp. u_1c) is "
+        "outside atan (resp. arcsin). u_1c in theta_c is replaced by the first row. "
+        "psi_c stands for psi_{u,c}. See '(62) intended'."),
+    ("(62) intended", sp.Matrix([
+        _u1c,
+        sp.atan((u_xc * sin(psi_c) - u_yc * cos(psi_c)) / u_zc),
+        sp.asin((u_xc * cos(psi_c) + u_yc * sin(psi_c)) / _u1c),
+    ]), "Evident intended reading of (62): the quotients are the arguments of "
+        "atan/arcsin. Not printed so."),
+    ("(66)", sp.Matrix([
+        ((m_b + P["a11"]) * du_b + Dp_b_11 * u_b)
+        / (cos(psi_b) * ca * cf + sin(psi_b) * ca * sf),
+        (m_u * dw_u + m_u * g * (cos(phi_u) * cos(theta_u)) - u1)
+        / (cos(psi_u) * ca * cf + sin(psi_u) * ca * sf),
+    ]), "[case |alpha - pi/2| > eps_alpha, case |alpha - pi/2| <= eps_alpha]."),
+    ("(11)", _A * sin(_arg), "zeta for one component (n = 1) at (xw, yw), k = omega^2/g."),
+    ("(12)", sp.Matrix([
+        _w * _A * sp.exp(_k * zw) * sin(_arg) * cos(_psw),
+        _w * _A * sp.exp(_k * zw) * sin(_arg) * sin(_psw),
+        _w * _A * sp.exp(_k * zw) * cos(_arg),
+    ]), "[u_w, v_w, w_w], one component."),
+    ("(13)", sp.Matrix([
+        sp.atan(-_A * _k * sin(_psw) * cos(_arg13)),
+        sp.atan(-_A * _k * cos(_psw) * cos(_arg13)),
+    ]), "[phi_w, theta_w], one component (the sum sits inside atan in the paper)."),
+    ("(15)", sp.Matrix([
+        cos(_psw) * _A ** 2 * _w * _k * sp.exp(2 * _k * zw),
+        sin(_psw) * _A ** 2 * _w * _k * sp.exp(2 * _k * zw),
+    ]), "[u_s, v_s], one component."),
+    ("(16)", sp.Matrix([U_1 * cos(psi_1), U_1 * sin(psi_1)]), "[u_1, v_1]."),
+    ("(31)", m_b * g / sa, "Upper bound on T."),
+    ("(34)", _w - _w ** 2 * V / g * cos(_psw - psi_V), "omega_e for one component (n = 1)."),
+]
+
+PRINTED: dict[str, Printed] = {}
+for _key, _expr, _note in _ENTRIES:
+    PRINTED[_key] = Printed(_key.split(" ")[0], _expr, _note)
+del _key, _expr, _note
+
+
+def get(key: str) -> Printed:
+    """The printed entry for ``key``, e.g. ``get("(45e)")``."""
+    try:
+        return PRINTED[key]
+    except KeyError:
+        raise KeyError(f"no printed equation {key!r}; known keys: "
+                       f"{', '.join(PRINTED)}") from None

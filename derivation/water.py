@@ -1,0 +1,100 @@
+"""Water and air around the buoy (Section 2.4), from linear deep-water wave theory.
+
+Each component n has the phase theta_n = -k_n (x cos psi_n + y sin psi_n) + omega_n t + sigma_n
+of (11) and the velocity potential Phi_n = (A_n omega_n / k_n) e^{k_n z} cos(theta_n), which
+satisfies Laplace's equation and the linear free-surface conditions with k_n = omega_n^2 / g.
+The orbital velocity (12) is grad(Phi); the Stokes drift (15) is the phase average of
+(xi . grad) u over the particle excursion xi; the slopes (13) follow from grad(zeta).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import sympy as sp
+
+from .symbols import A_w, omega_w, psi_w, sigma_w, U_1, psi_1, P, t
+
+g = P["g"]
+
+
+def wave_number(n: int) -> sp.Expr:
+    """Deep-water dispersion k_n = omega_n^2 / g (Section 2.4.1)."""
+    return omega_w[n] ** 2 / g
+
+
+def phase(n: int, x: sp.Expr, y: sp.Expr) -> sp.Expr:
+    k = wave_number(n)
+    return -k * (x * sp.cos(psi_w[n]) + y * sp.sin(psi_w[n])) + omega_w[n] * t + sigma_w[n]
+
+
+def zeta(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> sp.Expr:
+    """(11): water elevation."""
+    return sum(A_w[n] * sp.sin(phase(n, x, y)) for n in range(n_waves))
+
+
+_a, _om, _ps, _sg = sp.symbols("a om ps sg", positive=True)
+_X, _Y, _Z, _TH = sp.symbols("X Y Z TH", real=True)
+
+
+def _component(n: int) -> dict:
+    return {_a: A_w[n], _om: omega_w[n], _ps: psi_w[n], _sg: sigma_w[n]}
+
+
+@lru_cache(maxsize=None)
+def _generic_velocity() -> sp.Matrix:
+    """grad(Phi) of one generic component, Phi = (a om / k) e^{k z} cos(theta)."""
+    k = _om ** 2 / g
+    theta = -k * (_X * sp.cos(_ps) + _Y * sp.sin(_ps)) + _om * t + _sg
+    phi = _a * _om / k * sp.exp(k * _Z) * sp.cos(theta)
+    return sp.simplify(sp.Matrix([phi.diff(_X), phi.diff(_Y), phi.diff(_Z)]))
+
+
+@lru_cache(maxsize=None)
+def _generic_drift() -> sp.Matrix:
+    """Phase average of (xi . grad) u for one component, xi the particle excursion."""
+    k = _om ** 2 / g
+    theta = -k * (_X * sp.cos(_ps) + _Y * sp.sin(_ps)) + _om * t + _sg
+    u = _generic_velocity()
+    xi = u.applyfunc(lambda c: sp.integrate(c, t))
+    drift = u.jacobian([_X, _Y, _Z]) * xi
+    drift = drift.subs(theta, _TH).subs({_X: 0, _Y: 0}).subs(_om * t + _sg, _TH)
+    return drift.applyfunc(lambda c: sp.simplify(sp.integrate(sp.expand(c), (_TH, 0, 2 * sp.pi)) / (2 * sp.pi)))
+
+
+def orbital_velocity(x: sp.Expr, y: sp.Expr, z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """(12): U_w = grad(Phi), summed over the components."""
+    v = _generic_velocity()
+    return sum((v.subs({_X: x, _Y: y, _Z: z}).subs(_component(n)) for n in range(n_waves)), sp.zeros(3, 1))
+
+
+def stokes_drift(z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """(15): second-order mean drift of the water particles, summed over the components."""
+    d = _generic_drift()
+    return sum((d.subs(_Z, z).subs(_component(n)) for n in range(n_waves)), sp.zeros(3, 1))
+
+
+def current(z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """(14), (16): U_c = U_s + U_1 (horizontal)."""
+    U1 = sp.Matrix([U_1 * sp.cos(psi_1), U_1 * sp.sin(psi_1), 0])
+    return stokes_drift(z, n_waves) + U1
+
+
+def surface_normal(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """Upward normal (not unit) of the surface z = zeta(x, y, t)."""
+    X, Y = sp.symbols("X Y", real=True)
+    zt = zeta(X, Y, n_waves)
+    return sp.Matrix([-zt.diff(X), -zt.diff(Y), 1]).subs({X: x, Y: y})
+
+
+def tangent_angles(x: sp.Expr, y: sp.Expr, psi: sp.Expr, n_waves: int = len(A_w)) -> tuple[sp.Expr, sp.Expr]:
+    """Roll and pitch that put the body z-axis of R_1(phi, theta, psi) on the surface normal.
+
+    Assumption 2 / (67). The third column of R_1 is R_z(psi) [s_th c_ph... ] =
+    R_z(psi) [sin(th), -sin(ph) cos(th), cos(ph) cos(th)], so with n' = R_z(psi)^T n:
+    tan(theta) = n'_x / n'_z and sin(phi) = -n'_y / |n|.
+    """
+    n = surface_normal(x, y, n_waves)
+    nb = sp.Matrix([[sp.cos(psi), sp.sin(psi), 0], [-sp.sin(psi), sp.cos(psi), 0], [0, 0, 1]]) * n
+    phi = sp.asin(-nb[1] / sp.sqrt(n.dot(n)))
+    theta = sp.atan(nb[0] / nb[2])
+    return phi, theta

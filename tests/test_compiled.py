@@ -1,0 +1,182 @@
+"""Tests of tethered_uav.compiled on a toy function group built in a temporary directory."""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import re
+import shutil
+import sys
+import warnings
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # also inherited by the spawned processes below
+    sys.path.insert(0, str(ROOT))
+
+from tethered_uav.compiled import CompilerMissingWarning, FastFunction, load_group  # noqa: E402
+
+GROUP = "toy"
+
+
+def toy_functions() -> list[ca.Function]:
+    """f(x, p), its (sparse) Jacobian, a matrix/scalar-valued g and h with a sparse input."""
+    x, p = ca.SX.sym("x", 6), ca.SX.sym("p", 3)
+    f = ca.vertcat(ca.sin(x[0]) * p[0] + ca.cos(x[1] * x[2]),
+                   ca.sqrt(x[3] ** 2 + p[1] ** 2 + 1) * x[4],
+                   ca.cos(x[5] + p[2]) * ca.sin(x[0] * x[3]),
+                   x[1] * x[5] / ca.sqrt(1 + p[0] ** 2))
+    g = ca.reshape(ca.vertcat(f, ca.sin(p[1:])), 2, 3)
+    d = ca.SX.sym("d", ca.Sparsity.diag(3))
+    return [ca.Function("f_toy", [x, p], [f], ["x", "p"], ["f"]),
+            ca.Function("jac_f_toy", [x, p], [ca.jacobian(f, x)], ["x", "p"], ["jac"]),
+            ca.Function("g_toy", [x, p], [g, ca.sumsqr(f)], ["x", "p"], ["g", "s"]),
+            ca.Function("h_toy", [d, x], [ca.mtimes(d, x[:3]) + ca.cos(x[3:])], ["d", "x"], ["h"])]
+
+
+def make_group(gen_dir: Path) -> dict[str, ca.Function]:
+    """Write the generator's layout (NAME.c/.h, FUNCNAME.casadi, manifest.json) to gen_dir."""
+    gen_dir.mkdir(parents=True, exist_ok=True)
+    funcs = toy_functions()
+    cg = ca.CodeGenerator(f"{GROUP}.c", {"with_header": True})
+    for fn in funcs:
+        cg.add(fn)
+        fn.save(str(gen_dir / f"{fn.name()}.casadi"))
+    cg.generate(f"{gen_dir}/")
+    (gen_dir / "manifest.json").write_text(json.dumps({"groups": {GROUP: [fn.name() for fn in funcs]}}))
+    return {fn.name(): fn for fn in funcs}
+
+
+def random_args(fn: ca.Function, rng: np.random.Generator) -> list[np.ndarray]:
+    return [ca.DM(fn.sparsity_in(i), rng.uniform(-2, 2, fn.nnz_in(i))).full() for i in range(fn.n_in())]
+
+
+def dense_outputs(fn: ca.Function, args: list) -> list[np.ndarray]:
+    return [np.array(ca.densify(out)) for out in fn.call(args)]
+
+
+def assert_same(fn_a: ca.Function, fn_b: ca.Function, args: list) -> None:
+    for a, b in zip(dense_outputs(fn_a, args), dense_outputs(fn_b, args)):
+        np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-300)
+
+
+@pytest.fixture(autouse=True)
+def cache_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    monkeypatch.setenv("TETHERED_UAV_CACHE", str(tmp_path / "cache"))
+    return tmp_path / "cache"
+
+
+@pytest.fixture
+def gen_dir(tmp_path: Path) -> Path:
+    make_group(tmp_path / "generated")
+    return tmp_path / "generated"
+
+
+def libraries(cache: Path) -> list[Path]:
+    return sorted(cache.glob("*.so"))
+
+
+def test_compiled_matches_vm(gen_dir: Path, cache_dir: Path) -> None:
+    reference = toy_functions()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CompilerMissingWarning)
+        funcs = load_group(gen_dir, GROUP)
+    assert sorted(funcs) == sorted(fn.name() for fn in reference)
+    assert all(fn.class_name() == "External" for fn in funcs.values())
+    assert len(libraries(cache_dir)) == 1
+    rng = np.random.default_rng(0)
+    for ref in reference:
+        for _ in range(100):
+            assert_same(funcs[ref.name()], ref, random_args(ref, rng))
+    assert load_group(gen_dir, GROUP) is funcs
+
+
+def test_fast_function_matches_plain_call(gen_dir: Path) -> None:
+    rng = np.random.default_rng(1)
+    for fn in load_group(gen_dir, GROUP).values():
+        fast = FastFunction(fn)
+        for _ in range(5):
+            args = random_args(fn, rng)
+            expected = dense_outputs(fn, args)
+            results = fast(*args)  # casadi-shaped (n, 1) arguments
+            shaped = fast(*[a.reshape(buf.shape, order="F") for a, buf in zip(args, fast.inputs)])
+            for res, again, exp, out in zip(results, shaped, expected, fast.outputs):
+                np.testing.assert_array_equal(res, again)
+                assert res is not out  # __call__ returns copies
+                np.testing.assert_allclose(res, exp.reshape(res.shape, order="F"), rtol=1e-14, atol=0)
+            # zero-copy path: outputs must follow changed inputs, not stay stale
+            previous = [out.copy() for out in fast.outputs]
+            args = random_args(fn, rng)
+            for buf, arg in zip(fast.inputs, args):
+                buf[...] = arg.reshape(buf.shape, order="F")
+            fast.eval()
+            for out, exp, old in zip(fast.outputs, dense_outputs(fn, args), previous):
+                np.testing.assert_allclose(out, exp.reshape(out.shape, order="F"), rtol=1e-14, atol=0)
+                assert not np.array_equal(out, old)
+
+
+def _concurrent_worker(gen_dir: str, cache: str, barrier, queue) -> None:
+    barrier.wait()
+    fn = load_group(Path(gen_dir), GROUP, Path(cache))["jac_f_toy"]
+    queue.put((fn.class_name(), np.array(ca.densify(fn(np.arange(6.0), np.ones(3))))))
+
+
+def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:
+    cache = tmp_path / "fresh_cache"
+    ctx = multiprocessing.get_context("spawn")
+    barrier, queue = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_concurrent_worker, args=(str(gen_dir), str(cache), barrier, queue))
+             for _ in range(2)]
+    for proc in procs:
+        proc.start()
+    results = [queue.get(timeout=60) for _ in procs]
+    for proc in procs:
+        proc.join(timeout=60)
+        assert proc.exitcode == 0
+    expected = np.array(ca.densify(toy_functions()[1](np.arange(6.0), np.ones(3))))
+    for class_name, value in results:
+        assert class_name == "External"
+        np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-300)
+    assert len(libraries(cache)) == 1
+    assert [p.name for p in cache.iterdir()] == [libraries(cache)[0].name]  # no temp leftovers
+
+
+@pytest.mark.parametrize("compiler", ["/nonexistent/bin/cc", "false"])
+def test_no_working_compiler_falls_back_to_vm(gen_dir: Path, cache_dir: Path, compiler: str,
+                                              monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setenv("CC", compiler)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        funcs = load_group(gen_dir, GROUP)
+    assert [w.category for w in caught] == [CompilerMissingWarning]
+    assert "virtual machine" in str(caught[0].message)
+    assert libraries(cache_dir) == []
+    rng = np.random.default_rng(2)
+    for ref in toy_functions():
+        assert funcs[ref.name()].class_name() != "External"
+        for _ in range(10):
+            assert_same(funcs[ref.name()], ref, random_args(ref, rng))
+
+
+@pytest.mark.parametrize("missing", [f"{GROUP}.c", "jac_f_toy.casadi", "manifest.json"])
+def test_missing_generated_file(gen_dir: Path, missing: str) -> None:
+    (gen_dir / missing).unlink()
+    with pytest.raises(FileNotFoundError, match=re.escape(missing) + ".*make generate"):
+        load_group(gen_dir, GROUP)
+
+
+def test_cache_key_follows_source(gen_dir: Path, tmp_path: Path, cache_dir: Path) -> None:
+    load_group(gen_dir, GROUP)
+    first = libraries(cache_dir)
+    same = shutil.copytree(gen_dir, tmp_path / "same")
+    load_group(same, GROUP)
+    assert libraries(cache_dir) == first  # identical source reuses the library
+    changed = shutil.copytree(gen_dir, tmp_path / "changed")
+    with open(changed / f"{GROUP}.c", "a") as src:
+        src.write("\n/* modified */\n")
+    funcs = load_group(changed, GROUP)
+    assert len(libraries(cache_dir)) == 2 and first[0] in libraries(cache_dir)
+    assert_same(funcs["f_toy"], toy_functions()[0], [np.ones(6), np.ones(3)])

@@ -1,0 +1,160 @@
+"""Load the generated CasADi function groups as compiled C, and call them cheaply.
+
+``load_group`` compiles ``generated/NAME.c`` once into a content-keyed shared library in
+a cache directory (``$TETHERED_UAV_CACHE`` or ``~/.cache/tethered_uav``) and falls back to
+the serialized ``FUNCNAME.casadi`` files (CasADi virtual machine) when no C compiler works.
+``FastFunction`` evaluates one function through preallocated numpy buffers.
+"""
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shlex
+import shutil
+import subprocess
+import tempfile
+import threading
+import warnings
+from collections.abc import Callable
+from pathlib import Path
+
+import casadi
+import numpy as np
+
+CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99")
+LDLIBS = ("-lm",)
+
+_LOADED: dict[tuple[Path, str], dict[str, casadi.Function]] = {}
+_LOCK = threading.Lock()
+
+
+class CompilerMissingWarning(UserWarning):
+    """No working C compiler: the slower CasADi virtual machine is used instead."""
+
+
+def _require(path: Path) -> Path:
+    if not path.is_file():
+        raise FileNotFoundError(f"generated file {path} is missing; run `make generate`")
+    return path
+
+
+def default_cache_dir() -> Path:
+    """``$TETHERED_UAV_CACHE`` if set, else ``~/.cache/tethered_uav``."""
+    env = os.environ.get("TETHERED_UAV_CACHE")
+    return Path(env) if env else Path.home() / ".cache" / "tethered_uav"
+
+
+def _compile(source: Path, name: str, cache_dir: Path) -> Path:
+    """Return the cached shared library for ``source``, compiling it if needed.
+
+    Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
+    """
+    compiler = shlex.split(os.environ.get("CC") or "cc")
+    if shutil.which(compiler[0]) is None:
+        raise OSError(f"C compiler {compiler[0]!r} not found (set $CC)")
+    key = hashlib.sha256(source.read_bytes())
+    for part in (*compiler, *CFLAGS, *LDLIBS, casadi.__version__):
+        key.update(b"\0" + part.encode())
+    lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
+    if lib.is_file():
+        return lib
+    cache_dir.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".so.tmp", dir=cache_dir)
+    os.close(fd)
+    try:
+        cmd = [*compiler, *CFLAGS, str(source), "-o", tmp, *LDLIBS]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0:
+            raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
+        os.replace(tmp, lib)  # atomic: concurrent loaders only ever see a complete file
+    finally:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+    return lib
+
+
+def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[str, casadi.Function]:
+    """Load the functions of group ``name`` listed in ``gen_dir/manifest.json``.
+
+    Compiled C (``casadi.external``) when possible, else one ``CompilerMissingWarning``
+    and the serialized functions. Cached per process: same (dir, name) -> same dict.
+    """
+    gen_dir = Path(gen_dir).resolve()
+    with _LOCK:
+        if (gen_dir, name) in _LOADED:
+            return _LOADED[gen_dir, name]
+        manifest = _require(gen_dir / "manifest.json")
+        groups = json.loads(manifest.read_text())["groups"]
+        if name not in groups:
+            raise KeyError(f"group {name!r} is not in {manifest}; run `make generate`")
+        source = _require(gen_dir / f"{name}.c")
+        saved = {f: _require(gen_dir / f"{f}.casadi") for f in groups[name]}
+        try:
+            importer = casadi.Importer(str(_compile(source, name, Path(cache_dir or default_cache_dir()))), "dll")
+            funcs = {f: casadi.external(f, importer) for f in saved}
+        except (OSError, RuntimeError) as err:
+            warnings.warn(f"could not compile {source}: {err}. Falling back to the CasADi "
+                          "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
+            funcs = {f: casadi.Function.load(str(path)) for f, path in saved.items()}
+        _LOADED[gen_dir, name] = funcs
+        return funcs
+
+
+class FastFunction:
+    """Evaluate a ``casadi.Function`` on preallocated float64 buffers (``Function.buffer()``).
+
+    ``inputs[i]`` / ``outputs[j]`` are dense arrays, shape ``(n,)`` for column vectors and
+    ``(rows, cols)`` (Fortran order) otherwise; sparse inputs/outputs are gathered from /
+    scattered into them around the call (structural zeros read as 0).
+
+    Zero-copy use: write into ``fast.inputs[i][...]``, call ``fast.eval()``, read
+    ``fast.outputs[j]`` (overwritten by the next evaluation). Never rebind these arrays.
+    ``fast(*args)`` does the same but copies arguments in and outputs out. An instance is
+    not thread-safe; use one per thread.
+    """
+
+    def __init__(self, function: casadi.Function) -> None:
+        self.function = function
+        # casadi 3.8: (FunctionBuffer, trigger). The trigger calls FunctionBuffer::_eval
+        # from a raw pointer, so self._buffer must stay alive as long as the trigger.
+        self._buffer, self._trigger = function.buffer()
+        self._gather: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._scatter: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.inputs = tuple(self._bind(function.sparsity_in(i), i, self._buffer.set_arg, self._gather)
+                            for i in range(function.n_in()))
+        self.outputs = tuple(self._bind(function.sparsity_out(i), i, self._buffer.set_res, self._scatter)
+                             for i in range(function.n_out()))
+
+    @staticmethod
+    def _bind(sp: casadi.Sparsity, i: int, setter: Callable[[int, memoryview], None],
+              sparse: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> np.ndarray:
+        flat = np.zeros(sp.numel())
+        if sp.is_dense():
+            setter(i, memoryview(flat))
+        else:
+            nz = np.zeros(sp.nnz())
+            setter(i, memoryview(nz))
+            sparse.append((flat, nz, np.array(sp.find(), dtype=np.intp)))
+        shape = (sp.size1(),) if sp.size2() == 1 else (sp.size1(), sp.size2())
+        return flat.reshape(shape, order="F")
+
+    def eval(self) -> None:
+        """Evaluate on the current ``inputs`` into ``outputs`` (return code not checked)."""
+        for flat, nz, idx in self._gather:
+            np.take(flat, idx, out=nz)
+        self._trigger()
+        for flat, nz, idx in self._scatter:
+            flat[idx] = nz
+
+    def __call__(self, *args) -> tuple[np.ndarray, ...]:
+        """Copy ``args`` into ``inputs``, evaluate, return copies of the outputs."""
+        if len(args) != len(self.inputs):
+            raise TypeError(f"{self.function.name()} takes {len(self.inputs)} inputs, got {len(args)}")
+        for buf, arg in zip(self.inputs, args):
+            # exact shape: plain copy (fast); else column-major reshape (DM, (n, 1), scalar)
+            buf[...] = arg if getattr(arg, "shape", None) == buf.shape else np.reshape(arg, buf.shape, order="F")
+        self.eval()
+        if self._buffer.ret():
+            raise RuntimeError(f"{self.function.name()} failed with code {self._buffer.ret()}")
+        return tuple([out.copy() for out in self.outputs])
