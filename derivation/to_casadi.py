@@ -44,6 +44,7 @@ _BINARY: dict[type, Callable] = {
     sp.GreaterThan: ca.ge, sp.Equality: ca.eq, sp.Unequality: ca.ne}
 _NARY: dict[type, Callable] = {sp.Min: ca.fmin, sp.Max: ca.fmax, sp.And: ca.logic_and,
                                sp.Or: ca.logic_or}
+_CONSTANTS = {sp.pi: math.pi, sp.E: math.e, sp.true: 1.0, sp.false: 0.0}  # lookup only
 _SUPPORTED = (sp.Symbol, sp.Rational, sp.Float, type(sp.pi), type(sp.E), BooleanTrue,
               BooleanFalse, sp.Add, sp.Mul, sp.Pow, sp.Piecewise, ExprCondPair, sp.Heaviside,
               *_UNARY, *_BINARY, *_NARY)
@@ -100,11 +101,9 @@ def to_casadi(exprs: sp.Expr | Sequence[sp.Expr] | sp.MatrixBase,
     the result has the same CasADi type. Raises :class:`UnsupportedExpression` for a missing
     symbol or an untranslatable node (Derivative, f(x), I, oo, nan, ...).
     """
-    kinds = {ca.MX if isinstance(v, ca.MX) else ca.SX if isinstance(v, ca.SX) else None
-             for v in inputs.values()}
-    if None in kinds or len(kinds) > 1 or not all(v.is_scalar() for v in inputs.values()):
+    cls = ca.MX if any(isinstance(v, ca.MX) for v in inputs.values()) else ca.SX
+    if not all(isinstance(v, cls) and v.is_scalar() for v in inputs.values()):
         raise TypeError("inputs values must all be scalar casadi.SX, or all scalar casadi.MX")
-    cls = kinds.pop() if kinds else ca.SX
     if isinstance(exprs, sp.MatrixBase):
         shape, flat = exprs.shape, list(exprs)  # row-major
     else:
@@ -129,8 +128,8 @@ def to_casadi(exprs: sp.Expr | Sequence[sp.Expr] | sp.MatrixBase,
             return cls(e.p / e.q)  # correctly rounded p/q
         if isinstance(e, sp.Float):
             return cls(float(e))
-        if e is sp.pi or e is sp.E or e is sp.true or e is sp.false:
-            return cls({sp.pi: math.pi, sp.E: math.e, sp.true: 1.0}.get(e, 0.0))
+        if e in _CONSTANTS:
+            return cls(_CONSTANTS[e])
         if type(e) in _UNARY:
             return _UNARY[type(e)](T(e.args[0]))
         if type(e) in _BINARY:
@@ -156,7 +155,7 @@ def to_casadi(exprs: sp.Expr | Sequence[sp.Expr] | sp.MatrixBase,
             return _pow(T(e.base), e.exp, T)
         if isinstance(e, sp.Heaviside):
             x, h0 = T(e.args[0]), T(e.args[1] if len(e.args) > 1 else sp.S.Half)
-            return (x > 0) + h0 * ca.eq(x, 0)
+            return ca.gt(x, 0) + h0 * ca.eq(x, 0)
         if isinstance(e, sp.Piecewise):
             val = cls(math.nan)  # SymPy's value where no condition holds
             for pair in reversed(e.args):

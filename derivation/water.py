@@ -89,12 +89,12 @@ def surface_normal(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix
 def tangent_angles(x: sp.Expr, y: sp.Expr, psi: sp.Expr, n_waves: int = len(A_w)) -> tuple[sp.Expr, sp.Expr]:
     """Roll and pitch that put the body z-axis of R_1(phi, theta, psi) on the surface normal.
 
-    Assumption 2 / (67). The third column of R_1 is R_z(psi) [s_th c_ph... ] =
+    Assumption 2 / (67). The third column of R_1 is
     R_z(psi) [sin(th), -sin(ph) cos(th), cos(ph) cos(th)], so with n' = R_z(psi)^T n:
-    tan(theta) = n'_x / n'_z and sin(phi) = -n'_y / |n|.
+    sin(phi) = -n'_y / |n| and tan(theta) = cos(phi) n'_x / n'_z.
     """
     n = surface_normal(x, y, n_waves)
     nb = sp.Matrix([[sp.cos(psi), sp.sin(psi), 0], [-sp.sin(psi), sp.cos(psi), 0], [0, 0, 1]]) * n
     phi = sp.asin(-nb[1] / sp.sqrt(n.dot(n)))
-    theta = sp.atan(nb[0] / nb[2])
+    theta = sp.atan(sp.cos(phi) * nb[0] / nb[2])
     return phi, theta

@@ -305,6 +305,13 @@ def test_D14_rows_1_to_3_are_time_derivatives_of_D13():
         assert sp.expand(ddt(sp.diff(K, qd[i])) - E("(D14)")[i]) == 0, i
 
 
+def test_D14_minus_D15_is_M15_qdd_plus_C15_qd():
+    dK = E("(D14)") - sp.Matrix([0, 0, 0, E("(D15)")[0], E("(D15)")[1]])
+    assert sp.expand(dK - E("(40)") * q5dd - E("(41)") * q5d) == sp.zeros(5, 1)
+    for e in dK:   # the printed velocity products cancel between (D14) and (D15)
+        assert not sp.expand(e).has(S.x_b_d, S.y_b_d, S.z_b_d)
+
+
 def test_45d_from_D14_D15_D18_D16():
     lhs = E("(D14)")[3] - E("(D15)")[0] + E("(D18)")[3] - E("(D16)")[3]
     assert sp.expand(lhs - E("(45d)")) == 0

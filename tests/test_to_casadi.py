@@ -58,7 +58,8 @@ CASES = [
                                       (-x, True)) + 3, TIES),
     ("piecewise_logic", sp.Piecewise((1, sp.And(x > 0, y <= 0)),
                                      (2, sp.Or(sp.Eq(x, y), sp.Ne(z, 0) & (z > 1))),
-                                     (3, sp.Not(y >= 1)), (4, True)), TIES),
+                                     (3, y >= 1),  # sympy rewrites Not(relational) itself:
+                                     (4, sp.Not(sp.And(x < 0.5, z > 0))), (5, True)), TIES),
     ("piecewise_no_default", sp.Piecewise((x + 10, x > -10)), TIES),
     ("shared", sp.sin(x + y) ** 2 * sp.cos(x + y) + sp.exp(sp.sin(x + y)) + 2, TIES),
 ]
@@ -133,10 +134,13 @@ def test_heaviside_convention():
 
 def test_boolean_constants_and_constant_outputs():
     X = ca.SX.sym("x")
-    out = to_casadi([sp.true, sp.false, sp.Integer(3), sp.Rational(1, 3), sp.pi], {x: X})
-    assert isinstance(out, ca.SX) and out.shape == (5, 1)
-    np.testing.assert_array_equal(np.array(ca.evalf(out)).ravel(),
-                                  [1.0, 0.0, 3.0, 1 / 3, np.pi])
+    consts = [sp.true, sp.false, sp.Integer(3), sp.Rational(2, 7), sp.pi, sp.E, sp.Float(0.1),
+              sp.Float("1e-300"), sp.Float(2.0**0.5), sp.Integer(-7) / 10**20]
+    out = to_casadi(consts, {x: X})
+    assert isinstance(out, ca.SX) and out.shape == (len(consts), 1)
+    np.testing.assert_array_equal(  # exact: float(Float), p/q correctly rounded
+        np.array(ca.evalf(out)).ravel(),
+        [1.0, 0.0, 3.0, 2 / 7, np.pi, np.e, 0.1, 1e-300, 2.0**0.5, -7 / 10**20])
     assert isinstance(to_casadi(sp.Integer(2), {x: ca.MX.sym("x")}), ca.MX)
 
 
@@ -211,6 +215,8 @@ UNSUPPORTED = [
     (sp.Derivative(f(x), x) + y, "Derivative(f(x), x)", "Derivative"),
     (f(x) * 2, "f(x)", "undefined function"),
     (sp.Integral(sp.sin(x), x), "Integral(sin(x), x)", "Integral"),
+    # cse would rewrite this one to Integral(x0, x): the message must quote the caller's text
+    (sp.Integral(sp.sin(x + y), x) + sp.cos(sp.sin(x + y)), "Integral(sin(x + y), x)", "Integral"),
     (x + sp.I * y, "I", "ImaginaryUnit"),
     (sp.zoo * x, "zoo", "ComplexInfinity"),
     (sp.nan, "nan", "NaN"),
@@ -222,7 +228,7 @@ UNSUPPORTED = [
 ]
 
 
-@pytest.mark.parametrize("expr,text,kind", UNSUPPORTED, ids=[u[2] for u in UNSUPPORTED])
+@pytest.mark.parametrize("expr,text,kind", UNSUPPORTED, ids=[u[1] for u in UNSUPPORTED])
 def test_unsupported_raises(expr, text, kind):
     inputs = {x: ca.SX.sym("x"), y: ca.SX.sym("y")}
     with pytest.raises(UnsupportedExpression) as info:

@@ -1,0 +1,133 @@
+"""Named pieces of the derived model, in the forms the paper prints them.
+
+Everything here is computed from :mod:`derivation.model` (the Lagrangian) or from the
+kinematics; nothing is copied from the paper. Used by the verification and by the
+code generator (controller model terms of Section 3).
+"""
+from __future__ import annotations
+
+from functools import lru_cache
+
+import sympy as sp
+
+from . import symbols as S
+from .model import build, tidy
+from .rotations import R1, spherical_basis
+
+P = S.P
+BUOY_RATES = (S.x_b_d, S.y_b_d, S.z_b_d, S.phi_b_d, S.theta_b_d, S.psi_b_d)
+UAV_ANGLE_RATES = (S.phi_u_d, S.theta_u_d, S.psi_u_d)
+# spherical components of the UAV's thrust vector, f_u,S = [u_r, u_alpha, u_varphi] (26)
+u_r, u_alpha, u_varphi = sp.symbols("u_r u_alpha u_varphi", real=True)
+
+
+@lru_cache(maxsize=None)
+def buoy_inertia() -> sp.Matrix:
+    """M_b in W (Appendix A), the Hessian of the buoy's kinetic energy."""
+    m = build(False)
+    K_b = m.aux["K_buoy_translation"] + m.aux["K_buoy_rotation"]
+    return sp.hessian(K_b, BUOY_RATES).applyfunc(tidy)
+
+
+@lru_cache(maxsize=None)
+def uav_inertia() -> sp.Matrix:
+    """M_u in W (Appendix B): m_u I for r_u_dot, and the Euler-rate block of the rotation."""
+    m = build(False)
+    v = sp.symbols("vx vy vz", real=True)
+    K_u = sp.Rational(1, 2) * P["m_u"] * sum(c * c for c in v) + m.aux["K_uav_rotation"]
+    return sp.hessian(K_u, v + UAV_ANGLE_RATES).applyfunc(tidy)
+
+
+@lru_cache(maxsize=None)
+def buoy_damping() -> sp.Matrix:
+    """D_b in W (A2), (23): the damping matrix of the buoy on [r_b, Xi_b] rates."""
+    D = build(False).D
+    idx = (0, 1, 2, 8, 9, 10)
+    return sp.Matrix(6, 6, lambda i, j: D[idx[i], idx[j]])
+
+
+def spherical_rates() -> dict[str, sp.Matrix]:
+    """(C6), (C7b), (C7c): time derivatives of the spherical frame, on that frame."""
+    a, f = S.alpha, S.varphi
+    B = spherical_basis(a, f)
+    chain = {S.r: S.r_d, S.r_d: S.r_dd, a: S.alpha_d, S.alpha_d: S.alpha_dd, f: S.varphi_d, S.varphi_d: S.varphi_dd}
+
+    def ddt(X: sp.Matrix) -> sp.Matrix:
+        return sum((X.diff(s) * sd for s, sd in chain.items()), sp.zeros(*X.shape))
+
+    rel = S.r * B[:, 0]
+    vel = ddt(rel)
+    return {"C6": (B.T * ddt(B)).T.applyfunc(sp.simplify),
+            "C7b": (B.T * vel).applyfunc(sp.simplify),
+            "C7c": (B.T * ddt(vel)).applyfunc(sp.simplify)}
+
+
+@lru_cache(maxsize=None)
+def uav_relative_rows(spherical_input: bool = False) -> sp.Matrix:
+    """Rows r, alpha, varphi of the slack model in the scaling of (50): the varphi row is
+    divided by cos(alpha). The buoy's accelerations stay symbolic (x_b_dd, ...).
+
+    With ``spherical_input`` the thrust is the vector R_S2C [u_r, u_alpha, u_varphi].
+    """
+    m = build(True)
+    res = m.residual("tether")
+    if spherical_input:
+        J_u = m.aux["r_u"].jacobian(m.coords)
+        res -= J_u.T * (spherical_basis(S.alpha, S.varphi) * sp.Matrix([u_r, u_alpha, u_varphi]))
+    else:
+        res -= m.forces["thrust"]
+    rows = sp.Matrix([res[m.index("r")], res[m.index("alpha")], res[m.index("varphi")] / sp.cos(S.alpha)])
+    return rows.applyfunc(lambda e: sp.simplify(sp.expand(e)))
+
+
+def kinetic_form(rows: sp.Matrix, accels: list[sp.Symbol], inputs: list[sp.Symbol]) -> dict[str, sp.Matrix]:
+    """Split rows R = M X_dd - Phi T - H - b U (= 0) into M, Phi, H, b, as in (51)/(56)."""
+    Mx = rows.jacobian(accels)
+    Phi = -rows.jacobian([S.T])
+    b = -rows.jacobian(inputs)
+    H = (Mx * sp.Matrix(accels) - Phi * S.T - b * sp.Matrix(inputs) - rows).applyfunc(
+        lambda e: sp.simplify(sp.expand(e)))
+    return {"M": Mx.applyfunc(sp.simplify), "Phi": Phi, "H": H, "b": b.applyfunc(sp.simplify)}
+
+
+du_b, dv_b = sp.symbols("du_b dv_b", real=True)   # buoy body-frame surge/sway accelerations
+
+
+@lru_cache(maxsize=None)
+def decoupled_terms() -> dict[str, sp.Matrix]:
+    """(51): M_dc, Phi_dc, H_dc, b_dc of the UAV's motion relative to the buoy."""
+    return kinetic_form(uav_relative_rows(True), [S.r_dd, S.alpha_dd, S.varphi_dd], [u_r, u_alpha, u_varphi])
+
+
+@lru_cache(maxsize=None)
+def coupled_terms() -> dict[str, sp.Matrix]:
+    """(55)-(56): taut rows (r_d = r_dd = 0) with the buoy's horizontal acceleration
+    written as R_z(psi_b) [du_b, dv_b] (the yaw-only transform of Section 3.2.3)."""
+    rows = uav_relative_rows(True).subs({S.r_d: 0, S.r_dd: 0})
+    c, s = sp.cos(S.psi_b), sp.sin(S.psi_b)
+    rows = rows.subs({S.x_b_dd: c * du_b - s * dv_b, S.y_b_dd: s * du_b + c * dv_b})
+    return kinetic_form(rows, [du_b, S.alpha_dd, S.varphi_dd], [u_r, u_alpha, u_varphi])
+
+
+def thrust_inverse() -> tuple[sp.Matrix, sp.Matrix]:
+    """(62): thrust magnitude and tilt from U_C = R_1(phi, theta, psi)[0, 0, u_1].
+
+    Returns (combinations of U_C that isolate u1, sin(phi)cos(theta), sin(theta),
+    cos(phi)cos(theta)) as a check matrix, and the recovered [u1, phi, theta] given U_C.
+    """
+    ux, uy, uz, psi = sp.symbols("u_xc u_yc u_zc psi_c", real=True)
+    u1 = sp.sqrt(ux ** 2 + uy ** 2 + uz ** 2)
+    s_phi_c_th = ux * sp.sin(psi) - uy * sp.cos(psi)     # = u1 sin(phi) cos(theta)
+    s_th = ux * sp.cos(psi) + uy * sp.sin(psi)            # = u1 sin(theta)
+    return sp.Matrix([ux, uy, uz, psi]), sp.Matrix([u1, sp.atan(s_phi_c_th / uz), sp.asin(s_th / u1)])
+
+
+def thrust_world(u1: sp.Expr, phi: sp.Expr, theta: sp.Expr, psi: sp.Expr) -> sp.Matrix:
+    """(24): f_u,C = R_1 [0, 0, u_1]."""
+    return R1(phi, theta, psi) * sp.Matrix([0, 0, u1])
+
+
+def yaw_frame_velocity() -> sp.Matrix:
+    """[u_b, v_b]: the buoy's horizontal velocity in its yaw-only frame, R_z(psi_b)^T r_b_dot (3)."""
+    c, s = sp.cos(S.psi_b), sp.sin(S.psi_b)
+    return sp.Matrix([c * S.x_b_d + s * S.y_b_d, -s * S.x_b_d + c * S.y_b_d])
