@@ -25,8 +25,7 @@ generate: $(STAMP)
 
 ## check-generated: regenerate into a scratch directory and fail if generated/ differs
 check-generated: $(STAMP)
-	rm -rf .cache/regen && $(BIN)/python -m derivation.generate --out .cache/regen
-	diff -r --exclude=__pycache__ generated .cache/regen
+	$(BIN)/python -m derivation.generate --check generated
 
 ## test: the whole test suite
 test: $(STAMP)

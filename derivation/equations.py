@@ -37,7 +37,7 @@ def tex(e) -> str:
 
 def write_equations(path: Path) -> None:
     m, ms = build(False), build(True)
-    out = [INTRO.format(max=MAX), "## Symbols\n", "| symbol | meaning |", "|---|---|"]
+    out = [INTRO.replace("{max}", str(MAX)), "## Symbols\n", "| symbol | meaning |", "|---|---|"]
     meaning = {"x_b, y_b, z_b": "buoy centre of gravity in W (z = 0 at mean sea level)",
                "alpha, varphi": "tether elevation and azimuth (left-handed spherical frame, Fig. 2)",
                "r": "UAV-buoy distance (slack model only; r = l when taut)",

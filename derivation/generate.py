@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shutil
 import tempfile
 from pathlib import Path
@@ -184,6 +185,19 @@ def all_functions() -> dict[str, list[ca.Function]]:
             "controller_terms": controller_functions()}
 
 
+_BODY = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
+                   r"casadi_int\* iw, casadi_real\* w, int mem\) \{)$", re.M)
+
+
+_RELEASE = re.compile(r"^(CASADI_SYMBOL_EXPORT void \w+_release\(int mem\) \{)$", re.M)
+
+
+def _mark_parameters_used(code: str) -> str:
+    """CasADi's kernels ignore some of their arguments; say so, for -Wall -Wextra -Werror."""
+    code = _BODY.sub(r"\1\n  (void)arg; (void)res; (void)iw; (void)w; (void)mem;", code)
+    return _RELEASE.sub(r"\1\n  (void)mem;", code)
+
+
 def write(out: Path) -> None:
     """Write C, headers, serialized functions, the manifest and equations.md into ``out``."""
     out.mkdir(parents=True, exist_ok=True)
@@ -196,7 +210,8 @@ def write(out: Path) -> None:
                 f.save(str(out / f"{f.name()}.casadi"))
             cg.generate(tmp + "/")
             ops = "\n".join(f" * {f.name()}: {f.n_instructions()} instructions" for f in funcs)
-            (out / f"{name}.c").write_text(HEADER.format(ops=ops) + Path(tmp, f"{name}.c").read_text())
+            code = _mark_parameters_used(Path(tmp, f"{name}.c").read_text())
+            (out / f"{name}.c").write_text(HEADER.format(ops=ops) + code)
             shutil.copy(Path(tmp, f"{name}.h"), out / f"{name}.h")
     manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()},
                 "state_taut": [*RED, *(n + "_d" for n in RED)],
@@ -206,10 +221,27 @@ def write(out: Path) -> None:
     write_equations(out / "equations.md")
 
 
+def drift(committed: Path) -> list[str]:
+    """Files of ``committed`` that a fresh regeneration does not reproduce byte for byte."""
+    with tempfile.TemporaryDirectory() as tmp:
+        write(Path(tmp))
+        fresh = {p.name: p.read_bytes() for p in Path(tmp).iterdir()}
+    have = {p.name: p.read_bytes() for p in committed.iterdir() if p.name != "ERRATA.md"}
+    return sorted(n for n in fresh.keys() | have.keys() if fresh.get(n) != have.get(n))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description="Generate CasADi functions and C code from the derivation.")
-    ap.add_argument("--out", type=Path, default=Path("generated"))
-    write(ap.parse_args().out)
+    ap.add_argument("--out", type=Path, default=Path("generated"), help="folder to write")
+    ap.add_argument("--check", type=Path, help="regenerate in a scratch folder and compare with this one")
+    args = ap.parse_args()
+    if args.check is None:
+        write(args.out)
+        return
+    bad = drift(args.check)
+    if bad:
+        raise SystemExit(f"generate: {args.check} differs from a fresh regeneration in {bad}; run `make generate`")
+    print(f"generate: {args.check} matches a fresh regeneration")
 
 
 if __name__ == "__main__":

@@ -1,0 +1,157 @@
+"""Generated CasADi/C model: agreement with SymPy and the VM, Jacobians, determinism, C build."""
+from __future__ import annotations
+
+import shutil
+import subprocess
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+import pytest
+import sympy as sp
+
+from derivation import symbols as S
+from derivation.generate import RED, drift
+from derivation.model import build
+from derivation.water import tangent_angles
+from tethered_uav.dynamics import Waves, generated_dir, load
+
+GEN = generated_dir()
+N_STATES = 100
+
+
+@pytest.fixture(scope="module")
+def model():
+    return load()
+
+
+def _random_case(model, rng, slack=False):
+    n = 10 if slack else 9
+    q = rng.uniform(-0.5, 0.5, n)
+    q[2] = rng.uniform(-0.05, 0.1)                    # z_b: buoy partly immersed
+    q[3] = rng.uniform(0.2, 1.2)                      # alpha
+    q[4] = q[8] = rng.uniform(-np.pi, np.pi)          # varphi, psi_b
+    if slack:
+        q[9] = rng.uniform(3, 7)                      # r
+    x = np.concatenate([q, rng.uniform(-1, 1, n)])
+    u = np.array([rng.uniform(30, 100), *rng.uniform(-1, 1, 3)])
+    p = model.param_vector()
+    env = model.env_vector(Waves(A=(rng.uniform(0, 0.7), 0.2), T=(rng.uniform(4, 8), 3.0),
+                                 psi_w=(rng.uniform(-3, 3), 1.0), sigma=(0.5, 0.0)),
+                           U_1=1.0, psi_1=rng.uniform(-3, 3), wind=(-5.0, 1.0))
+    return x, u, p, float(rng.uniform(0, 50)), env
+
+
+@pytest.mark.parametrize("name", ["f_taut", "f_slack", "jac_f_taut", "terms_39", "terms_cp", "terms_ur"])
+def test_compiled_and_vm_agree(model, name):
+    vm = ca.Function.load(str(GEN / f"{name}.casadi"))
+    f = model[name]
+    assert "CompiledFunction" not in type(vm).__name__
+    rng = np.random.default_rng(11)
+    for _ in range(N_STATES):
+        x, u, p, t, env = _random_case(model, rng, name == "f_slack")
+        named = {"x": x, "u": u, "p": p, "t": t, "env": env, "X1": [rng.uniform(3, 7), 0.7, 0.3]}
+        args = [named.get(f.name_in(i), rng.uniform(-1, 1, f.size_in(i))) for i in range(f.n_in())]
+        for a, b in zip(f.call(args), vm.call(args)):
+            a, b = np.asarray(a), np.asarray(b)
+            assert np.isfinite(b).all()
+            assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
+
+
+def _sympy_residual(slack: bool):
+    """The reduced residual of the derivation, lambdified (numpy), unknowns explicit."""
+    m = build(slack)
+    names = RED + (("r",) if slack else ())
+    qs = [next(s for s in m.coords if s.name == n) for n in names]
+    qds = [next(s for s in m.rates if s.name == n + "_d") for n in names]
+    qdds = [next(s for s in m.accels if s.name == n + "_dd") for n in names]
+    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
+    red = {S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0}
+    rows = [i for i, c in enumerate(m.coords) if c.name in names]
+    R = m.residual().extract(rows, [0])
+    if not slack:
+        ms = build(True)
+        R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].subs({S.r: S.P["l"], S.r_d: 0, S.r_dd: 0})]))
+    else:
+        R = R.subs(S.T, 0)
+    R = R.subs(red).subs({S.phi_b: phi_w, S.theta_b: theta_w})
+    args = qs + qds + qdds + [S.T, S.u1, S.u2, S.u3, S.u4, S.t] + list(S.p) + list(S.ENV)
+    return sp.lambdify(args, R, "numpy")
+
+
+@pytest.mark.parametrize("slack", [False, True])
+def test_compiled_solution_satisfies_the_sympy_equations(model, slack):
+    """xdot (and T) from the C code make the SymPy residual vanish, to 1e-12 relative."""
+    R = _sympy_residual(slack)
+    f = model["f_slack" if slack else "f_taut"]
+    rng = np.random.default_rng(12)
+    n = 10 if slack else 9
+    for _ in range(N_STATES):
+        x, u, p, t, env = _random_case(model, rng, slack)
+        out = f.call([x, u, p, t, env])
+        qdd = np.asarray(out[0]).ravel()[n:]
+        T = 0.0 if slack else float(out[1])
+        res = np.asarray(R(*x, *qdd, T, *u, t, *p, *env), float).ravel()
+        zero = np.asarray(R(*x, *np.zeros(n), 0.0, *u, t, *p, *env), float).ravel()
+        assert np.abs(res).max() <= 1e-12 * max(1.0, np.abs(zero).max())
+
+
+@pytest.mark.parametrize("name", ["f_taut", "f_slack"])
+def test_jacobians_match_central_differences(model, name):
+    f, jac = model[name], model["jac_" + name]
+    rng = np.random.default_rng(13)
+    for _ in range(10):
+        x, u, p, t, env = _random_case(model, rng, name == "f_slack")
+        Jx, Ju = (np.asarray(J) for J in jac(x, u, p, t, env))
+        for J, arg, k in ((Jx, x, 0), (Ju, u, 1)):
+            fd = np.zeros_like(J)
+            for i in range(arg.size):
+                h = 1e-6 * max(1.0, abs(arg[i]))
+                hi, lo = arg.copy(), arg.copy()
+                hi[i] += h
+                lo[i] -= h
+                call = lambda a: np.asarray(f.call([*(a if j == k else v for j, v in enumerate((x, u))), p, t, env])[0]).ravel()
+                fd[:, i] = (call(hi) - call(lo)) / (2 * h)
+            assert np.abs(J - fd).max() <= 1e-6 * max(1.0, np.abs(J).max())
+
+
+def test_terms_39_match_sympy(model):
+    m = build(False)
+    args = list(m.coords) + list(m.rates) + [S.u1, S.u2, S.u3, S.u4, S.T] + list(S.p) + [S.t] + list(S.ENV)
+    ref = sp.lambdify(args, [m.M, m.C, m.D, m.G, m.tau(), m.q_tilde], "numpy")
+    rng = np.random.default_rng(14)
+    for _ in range(N_STATES):
+        q = rng.uniform(-0.5, 0.5, 11)
+        qd = rng.uniform(-1, 1, 11)
+        u, T = rng.uniform(-1, 1, 4) + [50, 0, 0, 0], rng.uniform(0, 50)
+        _, _, p, t, env = _random_case(model, rng)
+        got = model["terms_39"](q, qd, u, T, p, t, env)
+        want = ref(*q, *qd, *u, T, *p, t, *env)
+        for a, b in zip(got, want):
+            b = np.asarray(b, float).reshape(np.asarray(a).shape)
+            assert np.allclose(np.asarray(a), b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
+
+
+def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(tmp_path):
+    copy = tmp_path / "generated"
+    shutil.copytree(GEN, copy)
+    with open(copy / "f_taut.casadi", "ab") as fh:
+        fh.write(b"\n")
+    (copy / "equations.md").write_text("edited by hand\n")
+    assert drift(GEN) == []
+    assert drift(copy) == ["equations.md", "f_taut.casadi"]
+
+
+@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+@pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms"])
+def test_generated_c_builds_with_strict_warnings(tmp_path, group):
+    cmd = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O3", "-c", str(GEN / f"{group}.c"),
+           "-o", str(tmp_path / f"{group}.o")]
+    done = subprocess.run(cmd, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+
+
+def test_generated_files_say_do_not_edit():
+    for c in GEN.glob("*.c"):
+        head = c.read_text()[:400]
+        assert "Do not edit" in head and "instructions" in head

@@ -1,0 +1,90 @@
+"""The generated model, compiled: right-hand sides, Jacobians, tension, energies, model terms.
+
+Everything here comes from ``generated/`` (written by ``make generate`` from the SymPy
+derivation); no physics is typed in this package. Inputs of every function are named:
+``x`` state, ``u`` = [u1, u2, u3, u4], ``p`` parameters, ``t`` time, ``env`` waves, current
+and wind (see ``Model.env_vector``).
+"""
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass
+from functools import cached_property, lru_cache
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from .compiled import FastFunction, load_group
+from .parameters import TABLE1
+
+
+def generated_dir() -> Path:
+    """``$TETHERED_UAV_GENERATED`` or the project's ``generated/`` folder."""
+    env = os.environ.get("TETHERED_UAV_GENERATED")
+    return Path(env) if env else Path(__file__).resolve().parents[1] / "generated"
+
+
+@dataclass(frozen=True)
+class Waves:
+    """Wave components of (11): amplitudes A (m), periods T (s), directions psi_w, phases sigma."""
+    A: tuple[float, ...] = ()
+    T: tuple[float, ...] = ()
+    psi_w: tuple[float, ...] = ()
+    sigma: tuple[float, ...] = ()
+
+
+class Model:
+    """All generated function groups of one ``generated/`` folder."""
+
+    def __init__(self, gen_dir: Path | None = None):
+        self.dir = Path(gen_dir) if gen_dir else generated_dir()
+        manifest = self.dir / "manifest.json"
+        if not manifest.is_file():
+            raise FileNotFoundError(f"{manifest} is missing; run `make generate`")
+        self.manifest = json.loads(manifest.read_text())
+        self.functions: dict[str, ca.Function] = {}
+        for group in self.manifest["groups"]:
+            self.functions.update(load_group(self.dir, group))
+
+    def __getitem__(self, name: str) -> ca.Function:
+        return self.functions[name]
+
+    @cached_property
+    def fast(self) -> dict[str, FastFunction]:
+        """Low-overhead call path (``Function.buffer``) for every function."""
+        return {k: FastFunction(f) for k, f in self.functions.items()}
+
+    @property
+    def n_waves(self) -> int:
+        return int(self.manifest["n_waves"])
+
+    def param_vector(self, overrides: dict[str, float] | None = None) -> np.ndarray:
+        """Table 1 with ``overrides``, ordered as the generated functions expect."""
+        values = {**TABLE1, **(overrides or {})}
+        unknown = set(values) - set(self.manifest["params"])
+        if unknown:
+            raise KeyError(f"unknown parameter(s) {sorted(unknown)}")
+        return np.array([values[k] for k in self.manifest["params"]], float)
+
+    def env_vector(self, waves: Waves = Waves(), U_1: float = 0.0, psi_1: float = 0.0,
+                   wind: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+        """[A_n, omega_n = 2 pi / T_n, psi_w,n, sigma_n] for n <= n_waves, current, wind."""
+        n = len(waves.A)
+        if not (len(waves.T) == len(waves.psi_w) == len(waves.sigma) == n):
+            raise ValueError("waves: A, T, psi_w and sigma must have the same length")
+        if n > self.n_waves:
+            raise ValueError(f"waves: {n} components given, the generated model holds {self.n_waves}")
+        if any(T <= 0 for T in waves.T):
+            raise ValueError("waves: every period T must be > 0")
+        pad = [0.0] * (self.n_waves - n)
+        omega = [2 * np.pi / T for T in waves.T]
+        return np.array([*waves.A, *pad, *omega, *pad, *waves.psi_w, *pad, *waves.sigma, *pad,
+                         U_1, psi_1, *wind], float)
+
+
+@lru_cache(maxsize=None)
+def load(gen_dir: str | None = None) -> Model:
+    """The model of ``gen_dir`` (default: the project's generated/), loaded once per process."""
+    return Model(Path(gen_dir) if gen_dir else None)
