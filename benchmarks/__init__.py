@@ -1,0 +1,1 @@
+"""Benchmarks of the generated model (``python -m benchmarks.run``)."""

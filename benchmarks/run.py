@@ -1,0 +1,313 @@
+"""Per-call cost of the generated dynamics, against a SymPy lambdify baseline of the same model.
+
+``python -m benchmarks.run`` prints the table; ``--write BENCHMARKS.md`` also writes it.
+
+Call paths timed for ``f_taut`` and ``jac_f_taut`` (all in the same process and run):
+zero-copy ``FastFunction`` (write inputs, ``eval()``, read outputs), ``FastFunction.__call__``,
+the plain compiled ``casadi.Function`` call, the CasADi virtual machine (``Function.load`` of
+the serialized ``.casadi`` file), and a SymPy baseline built from the derivation itself:
+``sympy.lambdify(modules="numpy", cse=True)`` of the reduced residual's coefficient matrix A
+and right-hand side b, solved with ``np.linalg.solve`` per call; its Jacobian is central
+finite differences of that function in x and u (2 * (18 + 4) = 44 calls).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import os
+import platform
+import sys
+import time
+import timeit
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from tethered_uav.dynamics import Waves, generated_dir, load
+
+REPEATS = 5
+MIN_TIME = 0.2          # seconds per repeat
+FLOOR_NS = 1000.0       # f_taut through the low-overhead path
+FLOOR_SPEEDUP = 100.0   # f_taut vs lambdify
+XT_ROW = "… zero-copy, writing only x and t (u, p, env unchanged)"
+EVAL_ROW = "… `eval()` only (inputs unchanged; ≈ the C evaluation)"
+
+
+# ----------------------------------------------------------------------------- test state
+def test_point(m):
+    names = m.manifest["state_taut"]
+    x = np.zeros(len(names))
+    x[names.index("z_b")] = 0.0625
+    x[names.index("alpha")] = 0.78
+    u = np.array([60.0, 0.0, 0.0, 0.0])
+    p = m.param_vector()
+    env = m.env_vector(Waves(A=(0.75,), T=(5.7,), psi_w=(0.0,), sigma=(0.0,)))
+    t = 0.3
+    return x, u, p, t, env
+
+
+# ----------------------------------------------------------------------------- sympy baseline
+def sympy_baseline():
+    """lambdified f(x, u, p, t, env) -> (xdot, T) of the same reduced taut model as f_taut."""
+    import sympy as sp
+
+    from derivation import symbols as S
+    from derivation.generate import RED
+    from derivation.model import build
+    from derivation.water import tangent_angles
+
+    t0 = time.perf_counter()
+    m, ms = build(False), build(True)
+    t_build = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    by = {s.name: s for s in (*S.q, *S.qd, *S.qdd)}
+    xs = [by[n] for n in RED] + [by[n + "_d"] for n in RED]
+    qdd = [by[n + "_dd"] for n in RED]
+    unknowns = [*qdd, S.T]
+    # (67): buoy roll/pitch on the water surface, their rates and accelerations zero
+    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
+    rep = {S.phi_b: phi_w, S.theta_b: theta_w,
+           S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0}
+    R = m.residual()
+    rows = [R[m.index(n), 0] for n in RED]
+    # tension: the slack model's radial row at r = l (r_d = r_dd = 0)
+    rows.append(ms.residual()[ms.index("r"), 0].xreplace({S.r: S.P["l"], S.r_d: 0, S.r_dd: 0}))
+    # the residual is linear in [qdd, T]: A = dR/d(unknowns), b = -R(unknowns = 0).
+    # (Differentiating before substituting (67) is exact: the substitution holds no unknown.)
+    zero = {s: 0 for s in unknowns}
+    A = sp.Matrix([[r.diff(v).xreplace(rep) for v in unknowns] for r in rows])
+    b = sp.Matrix([-r.xreplace(zero).xreplace(rep) for r in rows])
+    args = [xs, [S.u1, S.u2, S.u3, S.u4], list(S.p), S.t, list(S.ENV)]
+    lam = sp.lambdify(args, [A, b], modules="numpy", cse=True)
+    t_lambdify = time.perf_counter() - t0
+    n = len(RED)
+
+    def f(x, u, p, t, env):
+        A_, b_ = lam(x, u, p, t, env)
+        z = np.linalg.solve(A_, b_[:, 0])
+        return np.concatenate((x[n:], z[:n])), z[n]
+
+    def jac(x, u, p, t, env, h=1e-6):
+        dx = np.empty((2 * n, 2 * n))
+        du = np.empty((2 * n, 4))
+        for j in range(2 * n):
+            e = np.zeros(2 * n)
+            e[j] = h
+            dx[:, j] = (f(x + e, u, p, t, env)[0] - f(x - e, u, p, t, env)[0]) / (2 * h)
+        for j in range(4):
+            e = np.zeros(4)
+            e[j] = h * max(1.0, abs(u[j]))
+            du[:, j] = (f(x, u + e, p, t, env)[0] - f(x, u - e, p, t, env)[0]) / (2 * e[j])
+        return dx, du
+
+    return f, jac, {"build": t_build, "lambdify": t_lambdify, "sympy": sp.__version__}
+
+
+# ----------------------------------------------------------------------------- timing
+def per_call(stmt) -> float:
+    """Best of REPEATS, each >= MIN_TIME seconds; seconds per call."""
+    timer = timeit.Timer(stmt)
+    number = 1
+    while True:
+        if timer.timeit(number) >= MIN_TIME:
+            break
+        number *= 2
+    return min(timer.repeat(REPEATS, number)) / number
+
+
+def fmt(sec: float) -> str:
+    ns = sec * 1e9
+    if ns < 1e3:
+        return f"{ns:.0f} ns"
+    if ns < 1e6:
+        return f"{ns / 1e3:.2f} µs"
+    return f"{ns / 1e6:.3f} ms"
+
+
+def machine() -> list[tuple[str, str]]:
+    model = "unknown"
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.lower().startswith(("model name", "cpu model", "hardware")):
+                model = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    try:
+        usable = len(os.sched_getaffinity(0))
+    except AttributeError:
+        usable = os.cpu_count()
+    import sympy
+    return [
+        ("platform.processor()", platform.processor() or "(empty)"),
+        ("/proc/cpuinfo model name", model),
+        ("cores (os.cpu_count / usable)", f"{os.cpu_count()} / {usable}"),
+        ("platform", platform.platform()),
+        ("Python", platform.python_version()),
+        ("numpy", np.__version__),
+        ("casadi", ca.__version__),
+        ("sympy", sympy.__version__),
+        ("OPENBLAS_CORETYPE", os.environ.get("OPENBLAS_CORETYPE", "not set")),
+    ]
+
+
+def run() -> str:
+    m = load()
+    x, u, p, t, env = test_point(m)
+    gen = generated_dir()
+    vm = {k: ca.Function.load(str(gen / f"{k}.casadi")) for k in ("f_taut", "jac_f_taut")}
+    plain = {k: m[k] for k in ("f_taut", "jac_f_taut")}
+    compiled = all(f.class_name() == "External" for f in plain.values())
+
+    print("building the SymPy baseline (derivation + lambdify) ...", flush=True)
+    f_sym, jac_sym, info = sympy_baseline()
+
+    # --- the baseline must be the same model
+    ref_xdot, ref_T = (np.asarray(v).ravel() for v in plain["f_taut"](x, u, p, t, env))
+    s_xdot, s_T = f_sym(x, u, p, t, env)
+    err_f = np.linalg.norm(s_xdot - ref_xdot) / np.linalg.norm(ref_xdot)
+    err_T = abs(s_T - ref_T[0]) / abs(ref_T[0])
+    if not (err_f <= 1e-9 and err_T <= 1e-9):
+        raise SystemExit(f"lambdify baseline disagrees with f_taut: rel err xdot {err_f:.2e}, T {err_T:.2e}")
+    J = [np.asarray(v) for v in plain["jac_f_taut"](x, u, p, t, env)]
+    Jfd = jac_sym(x, u, p, t, env)
+    err_J = max(np.linalg.norm(a - b) / np.linalg.norm(a) for a, b in zip(J, Jfd))
+    for a, v in zip(vm["f_taut"](x, u, p, t, env), (ref_xdot, ref_T)):
+        assert np.allclose(np.asarray(a).ravel(), v, rtol=1e-12, atol=1e-12)
+    print(f"check: |xdot_sympy - xdot|/|xdot| = {err_f:.1e}, T {err_T:.1e}; "
+          f"FD Jacobian vs jac_f_taut {err_J:.1e}", flush=True)
+
+    results: dict[str, dict[str, float]] = {}
+    for name in ("f_taut", "jac_f_taut"):
+        fast = m.fast[name]
+        xi, ui, pi, ti, ei = fast.inputs
+        outs = fast.outputs
+        nout = len(outs)
+
+        def zero_copy(fast=fast, xi=xi, ui=ui, pi=pi, ti=ti, ei=ei, outs=outs, nout=nout):
+            xi[...] = x
+            ui[...] = u
+            pi[...] = p
+            ti[...] = t
+            ei[...] = env
+            fast.eval()
+            return outs[0][0], outs[nout - 1]
+
+        def x_t_only(fast=fast, xi=xi, ti=ti, outs=outs, nout=nout):
+            xi[...] = x
+            ti[...] = t
+            fast.eval()
+            return outs[0][0], outs[nout - 1]
+
+        fn, vf = plain[name], vm[name]
+        base = f_sym if name == "f_taut" else jac_sym
+        rows = {
+            "FastFunction zero-copy (inputs[...] =, eval(), outputs)": lambda: zero_copy(),
+            XT_ROW: lambda: x_t_only(),
+            EVAL_ROW: fast.eval,
+            "FastFunction.__call__": lambda: fast(x, u, p, t, env),
+            "casadi.Function call (compiled C)": lambda: fn(x, u, p, t, env),
+            "casadi VM (Function.load of .casadi)": lambda: vf(x, u, p, t, env),
+            ("sympy lambdify + np.linalg.solve" if name == "f_taut"
+             else "sympy lambdify, central FD (44 f calls)"): lambda: base(x, u, p, t, env),
+        }
+        results[name] = {}
+        for label, stmt in rows.items():
+            results[name][label] = per_call(stmt)
+            print(f"  {name:11s} {label:58s} {fmt(results[name][label])}", flush=True)
+
+    # --- report
+    L = []
+    L.append("| function | call path | per call | speed-up vs lambdify | × zero-copy time |")
+    L.append("|---|---|---:|---:|---:|")
+    for name, res in results.items():
+        zc = next(iter(res.values()))
+        lam = list(res.values())[-1]
+        for label, sec in res.items():
+            L.append(f"| `{name}` | {label} | {fmt(sec)} | {lam / sec:,.1f}× | {sec / zc:,.2f} |")
+    table = "\n".join(L)
+
+    f_res = results["f_taut"]
+    zc_f = next(iter(f_res.values()))
+    lam_f = list(f_res.values())[-1]
+    floors = [
+        f"- f_taut ≤ 1 µs per call through the low-overhead path: zero-copy {fmt(zc_f)}, "
+        f"`__call__` {fmt(f_res['FastFunction.__call__'])} — "
+        f"**{'met' if zc_f <= FLOOR_NS * 1e-9 else 'NOT met'}** (all five inputs written). "
+        f"Writing only x and t: {fmt(f_res[XT_ROW])} "
+        f"({'≤' if f_res[XT_ROW] <= FLOOR_NS * 1e-9 else '>'} 1 µs); `eval()` alone: {fmt(f_res[EVAL_ROW])} "
+        f"({'≤' if f_res[EVAL_ROW] <= FLOOR_NS * 1e-9 else '>'} 1 µs).",
+        f"- f_taut ≥ 100× faster than lambdify: zero-copy {lam_f / zc_f:,.0f}×, "
+        f"`__call__` {lam_f / f_res['FastFunction.__call__']:,.0f}×, "
+        f"plain call {lam_f / f_res['casadi.Function call (compiled C)']:,.0f}× — "
+        f"**{'met' if lam_f / zc_f >= FLOOR_SPEEDUP else 'NOT met'}** "
+        f"(x and t only: {lam_f / f_res[XT_ROW]:,.0f}×; `eval()` alone: {lam_f / f_res[EVAL_ROW]:,.0f}×).",
+    ]
+    mach = "\n".join(f"| {k} | {v} |" for k, v in machine())
+    names = m.manifest["state_taut"]
+    state = ", ".join(f"{n}={x[i]:g}" for i, n in enumerate(names) if x[i] != 0) + " (all else 0)"
+    md = f"""# Benchmarks
+
+Generated by `python -m benchmarks.run --write BENCHMARKS.md` on {_dt.datetime.now().isoformat(timespec='seconds')}.
+Do not edit by hand; rerun the command.
+
+## Machine
+
+| | |
+|---|---|
+{mach}
+
+## Setup
+
+- Test point: {state}; u = {u.tolist()}; Table 1 parameters (`param_vector()`); t = {t};
+  env: one wave component A = 0.75 m, T = 5.7 s (psi_w = sigma = 0), no current or wind.
+- Timing: `timeit`, best of {REPEATS} repeats, each repeat ≥ {MIN_TIME} s of calls; per-call time.
+- Compiled path: generated C built with `cc {' '.join(('-O3', '-fPIC', '-shared', '-std=c99'))}`
+  and loaded through `casadi.external` ({'yes' if compiled else 'NO — VM fallback was used'}).
+- Zero-copy row: writes all five inputs into `FastFunction.inputs[i][...]`, calls `eval()`,
+  reads the outputs in place; the two "…" rows are the same path writing only x and t (an
+  integrator step, parameters fixed) and `eval()` alone. `__call__` copies inputs in and outputs out.
+  Plain and VM rows pass numpy arrays and get `casadi.DM` back.
+- SymPy baseline (same model, from `derivation.model.build`): the reduced taut residual —
+  rows of `residual()` for {', '.join(names[:9])} with the buoy roll/pitch from
+  `derivation.water.tangent_angles` (rates and accelerations zero), plus the slack model's
+  radial row at r = l — is linear in [q_ddot, T]; its coefficient matrix A (derivative of the
+  residual in the unknowns) and b = -residual(unknowns = 0) are lambdified with
+  `sympy.lambdify(..., modules="numpy", cse=True)` and solved with `np.linalg.solve` per call.
+  Jacobian baseline: central finite differences of that function in x (2·18 calls) and
+  u (2·4 calls), 44 calls per Jacobian (the generated `jac_f_taut` returns both df_dx and df_du).
+  Building the derivation took {info['build']:.1f} s, differentiating/substituting/lambdifying {info['lambdify']:.1f} s.
+- Agreement before timing: lambdified xdot vs `f_taut` rel. error {err_f:.1e}, T {err_T:.1e}
+  (required ≤ 1e-9); FD Jacobian vs `jac_f_taut` rel. error {err_J:.1e}.
+
+## Results
+
+{table}
+
+## Floors (reported, not asserted)
+
+{chr(10).join(floors)}
+"""
+    print()
+    print("\n".join(f"{k}: {v}" for k, v in machine()))
+    print()
+    print(table)
+    print()
+    print("\n".join(floors))
+    return md
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", type=Path, metavar="FILE", help="also write the Markdown report to FILE")
+    args = ap.parse_args(argv)
+    md = run()
+    if args.write:
+        args.write.write_text(md)
+        print(f"\nwrote {args.write}")
+
+
+if __name__ == "__main__":
+    main()
