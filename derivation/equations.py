@@ -20,7 +20,8 @@ Entries longer than {max} characters of LaTeX are summarised by their operation 
 MAX = 1500
 
 
-def _names(e) -> dict:
+def dotted_names(e: sp.Expr) -> dict:
+    """LaTeX names that show the ``_d``/``_dd`` suffixes as dots."""
     out = {}
     for s in e.free_symbols:
         for suffix, accent in (("_dd", "ddot"), ("_d", "dot")):
@@ -31,7 +32,7 @@ def _names(e) -> dict:
 
 
 def tex(e) -> str:
-    t = sp.latex(e, symbol_names=_names(sp.sympify(e)))
+    t = sp.latex(e, symbol_names=dotted_names(sp.sympify(e)))
     return f"$${t}$$" if len(t) <= MAX else f"_({sp.count_ops(e)} operations)_"
 
 

@@ -21,6 +21,7 @@ import sympy as sp
 from . import paper
 from . import symbols as S
 from . import terms, water
+from .equations import dotted_names
 from .model import build
 from .rotations import R1, R2, Rz, spherical_basis
 
@@ -257,13 +258,7 @@ MAX_TEX = 1200
 
 def _tex(e: sp.Expr) -> str:
     """LaTeX with dotted rates; long expressions are summarised by their size."""
-    names = {}
-    for s in e.free_symbols:
-        for suffix, accent in (("_dd", "ddot"), ("_d", "dot")):
-            if s.name.endswith(suffix):
-                names[s] = rf"\{accent}{{{sp.latex(sp.Symbol(s.name[:-len(suffix)]))}}}"
-                break
-    tex = sp.latex(e, symbol_names=names)
+    tex = sp.latex(e, symbol_names=dotted_names(e))
     return f"${tex}$" if len(tex) <= MAX_TEX else f"_({sp.count_ops(e)} operations, not shown)_"
 
 
