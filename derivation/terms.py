@@ -112,8 +112,8 @@ def coupled_terms() -> dict[str, sp.Matrix]:
 def thrust_inverse() -> tuple[sp.Matrix, sp.Matrix]:
     """(62): thrust magnitude and tilt from U_C = R_1(phi, theta, psi)[0, 0, u_1].
 
-    Returns (combinations of U_C that isolate u1, sin(phi)cos(theta), sin(theta),
-    cos(phi)cos(theta)) as a check matrix, and the recovered [u1, phi, theta] given U_C.
+    Returns the input symbols [u_xc, u_yc, u_zc, psi_c] and the recovered [u1, phi, theta]:
+    u_x s_psi - u_y c_psi = u1 s_phi c_theta, u_x c_psi + u_y s_psi = u1 s_theta, u_z = u1 c_phi c_theta.
     """
     ux, uy, uz, psi = sp.symbols("u_xc u_yc u_zc psi_c", real=True)
     u1 = sp.sqrt(ux ** 2 + uy ** 2 + uz ** 2)
