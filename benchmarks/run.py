@@ -53,36 +53,23 @@ def sympy_baseline():
     import sympy as sp
 
     from derivation import symbols as S
-    from derivation.generate import RED
-    from derivation.model import build
-    from derivation.water import tangent_angles
+    from derivation.terms import reduced_residual
 
     t0 = time.perf_counter()
-    m, ms = build(False), build(True)
+    R, names, unknowns = reduced_residual(False)
     t_build = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    by = {s.name: s for s in (*S.q, *S.qd, *S.qdd)}
-    xs = [by[n] for n in RED] + [by[n + "_d"] for n in RED]
-    qdd = [by[n + "_dd"] for n in RED]
-    unknowns = [*qdd, S.T]
-    # (67): buoy roll/pitch on the water surface, their rates and accelerations zero
-    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
-    rep = {S.phi_b: phi_w, S.theta_b: theta_w,
-           S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0}
-    R = m.residual()
-    rows = [R[m.index(n), 0] for n in RED]
-    # tension: the slack model's radial row at r = l (r_d = r_dd = 0)
-    rows.append(ms.residual()[ms.index("r"), 0].xreplace({S.r: S.P["l"], S.r_d: 0, S.r_dd: 0}))
-    # the residual is linear in [qdd, T]: A = dR/d(unknowns), b = -R(unknowns = 0).
-    # (Differentiating before substituting (67) is exact: the substitution holds no unknown.)
+    by = {s.name: s for s in (*S.q, *S.qd)}
+    xs = [by[n] for n in names] + [by[n + "_d"] for n in names]
+    # the residual is linear in [qdd, T]: A = dR/d(unknowns), b = -R(unknowns = 0)
     zero = {s: 0 for s in unknowns}
-    A = sp.Matrix([[r.diff(v).xreplace(rep) for v in unknowns] for r in rows])
-    b = sp.Matrix([-r.xreplace(zero).xreplace(rep) for r in rows])
+    A = R.jacobian(unknowns)
+    b = -R.xreplace(zero)
     args = [xs, [S.u1, S.u2, S.u3, S.u4], list(S.p), S.t, list(S.ENV)]
     lam = sp.lambdify(args, [A, b], modules="numpy", cse=True)
     t_lambdify = time.perf_counter() - t0
-    n = len(RED)
+    n = len(names)
 
     def f(x, u, p, t, env):
         A_, b_ = lam(x, u, p, t, env)
@@ -270,15 +257,14 @@ Do not edit by hand; rerun the command.
   reads the outputs in place; the two "…" rows are the same path writing only x and t (an
   integrator step, parameters fixed) and `eval()` alone. `__call__` copies inputs in and outputs out.
   Plain and VM rows pass numpy arrays and get `casadi.DM` back.
-- SymPy baseline (same model, from `derivation.model.build`): the reduced taut residual —
-  rows of `residual()` for {', '.join(names[:9])} with the buoy roll/pitch from
-  `derivation.water.tangent_angles` (rates and accelerations zero), plus the slack model's
-  radial row at r = l — is linear in [q_ddot, T]; its coefficient matrix A (derivative of the
+- SymPy baseline (same model): `derivation.terms.reduced_residual(False)` — the taut rows for
+  {', '.join(names[:9])} with (67) imposed, plus the slack model's radial row at r = l — is
+  linear in [q_ddot, T]; its coefficient matrix A (derivative of the
   residual in the unknowns) and b = -residual(unknowns = 0) are lambdified with
   `sympy.lambdify(..., modules="numpy", cse=True)` and solved with `np.linalg.solve` per call.
   Jacobian baseline: central finite differences of that function in x (2·18 calls) and
   u (2·4 calls), 44 calls per Jacobian (the generated `jac_f_taut` returns both df_dx and df_du).
-  Building the derivation took {info['build']:.1f} s, differentiating/substituting/lambdifying {info['lambdify']:.1f} s.
+  Building the reduced residual took {info['build']:.1f} s, differentiating/lambdifying {info['lambdify']:.1f} s.
 - Agreement before timing: lambdified xdot vs `f_taut` rel. error {err_f:.1e}, T {err_T:.1e}
   (required ≤ 1e-9); FD Jacobian vs `jac_f_taut` rel. error {err_J:.1e}.
 

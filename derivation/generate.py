@@ -21,13 +21,13 @@ import sympy as sp
 
 from . import symbols as S
 from . import terms
+from .terms import RED
 from .equations import write_equations
 from .model import build
-from .rotations import R2, spherical_basis
+from .rotations import R2
 from .to_casadi import to_casadi
 from .water import tangent_angles, zeta
 
-RED = ("x_b", "y_b", "z_b", "alpha", "varphi", "phi_u", "theta_u", "psi_u", "psi_b")
 GROUPS = {
     "dynamics": ["f_taut", "f_slack", "jac_f_taut", "jac_f_slack", "aux"],
     "model_terms": ["terms_39", "energies_taut", "energies_slack"],
@@ -58,21 +58,10 @@ class Inputs:
             self.map[allq[nme]] = self.x[i]
             self.map[alld[nme + "_d"]] = self.x[self.n + i]
             self.map[alldd[nme + "_dd"]] = self.qdd[i]
-        if not slack:
-            self.map[S.P["l"]] = self.p[S.PARAM_NAMES.index("l")]
-        # (67): roll and pitch tangent to the water surface, rates neglected
-        phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
-        self.map[S.phi_b], self.map[S.theta_b] = to_casadi([phi_w, theta_w], self.map).nz
-        for s in (S.phi_b_d, S.theta_b_d, S.phi_b_dd, S.theta_b_dd):
-            self.map[s] = ca.SX(0)
         self.names = names
 
     def cas(self, expr) -> ca.SX:
         return to_casadi(expr, self.map)
-
-
-def _rows(model, names) -> list[int]:
-    return [model.index(n) for n in names]
 
 
 def block_solve(A: ca.SX, b: ca.SX) -> ca.SX:
@@ -80,7 +69,7 @@ def block_solve(A: ca.SX, b: ca.SX) -> ca.SX:
 
     The taut system decouples into [coupled 5 + T], UAV rotation and buoy yaw; solving the
     diagonal blocks in turn (each with ``ca.solve``) instead of the whole system cuts f_taut
-    from 2405 to 1924 instructions and its Jacobian from 22568 to 13360 (measured).
+    from 2346 to 1864 instructions and its Jacobian from 22529 to 13303 (measured).
     """
     nb, rowperm, colperm, rowblock, colblock, _, _ = A.sparsity().btf()
     Ap, bp = A[rowperm, colperm], b[rowperm]
@@ -106,15 +95,8 @@ def block_solve(A: ca.SX, b: ca.SX) -> ca.SX:
 def runtime_model(slack: bool) -> tuple[ca.Function, ca.Function]:
     """f(x, u, p, t, env) -> xdot (and T when taut), and its Jacobians in x and u."""
     I = Inputs(slack)
-    m = build(slack)
-    R = I.cas(m.residual())[_rows(m, I.names)]
+    R = I.cas(terms.reduced_residual(slack)[0])
     unknowns = ca.vertcat(I.qdd, I.T) if not slack else I.qdd
-    if not slack:
-        ms = build(True)
-        at_l = {S.r: S.P["l"], S.r_d: 0, S.r_dd: 0}
-        R = ca.vertcat(R, I.cas(ms.residual()[ms.index("r"), 0].subs(at_l)))
-    else:
-        R = ca.substitute(R, I.T, ca.SX(0))
     A = ca.jacobian(R, unknowns)
     b = -ca.substitute(R, unknowns, ca.SX.zeros(unknowns.shape))
     z = block_solve(A, b)
@@ -134,10 +116,11 @@ def aux_function() -> ca.Function:
     I = Inputs(False)
     m = build(False)
     v_b = I.cas(terms.yaw_frame_velocity())
+    phi_b, theta_b = I.cas(tangent_angles(S.x_b, S.y_b, S.psi_b)).nz          # (67)
     out = {
         "r_u": I.cas(m.aux["r_u"]), "v_u": I.cas(m.aux["v_u"]), "zeta": I.cas(zeta(S.x_b, S.y_b)),
         "U_water": I.cas(m.aux["U_water"]), "Upsilon_im": I.cas(m.aux["Upsilon_im"]),
-        "phi_b": I.map[S.phi_b], "theta_b": I.map[S.theta_b], "uv_b": v_b,
+        "phi_b": phi_b, "theta_b": theta_b, "uv_b": v_b,
     }
     return ca.Function("aux", [I.x, I.p, I.t, I.env], list(out.values()), ["x", "p", "t", "env"], list(out))
 

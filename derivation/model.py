@@ -153,19 +153,17 @@ def build(slack: bool = False) -> Model:
     C = _christoffel(M, q, qd)
     G = sp.Matrix([U.diff(c) for c in q])
 
-    def world_moment_on(R1x, R2x, names, m_w) -> sp.Matrix:
-        out = sp.zeros(len(q), 1)
-        gen = R2x.T * R1x.T * m_w
-        for k, nme in enumerate(names):
-            out[q.index(S.q[IDX[nme]])] = gen[k]
-        return out
-
     def body_moment_on(R2x, names, m_body) -> sp.Matrix:
+        """A body-frame moment as generalized force on the body's Euler angles: R_2^T m."""
         out = sp.zeros(len(q), 1)
         gen = R2x.T * m_body
         for k, nme in enumerate(names):
             out[q.index(S.q[IDX[nme]])] = gen[k]
         return out
+
+    def world_moment_on(R1x, R2x, names, m_w) -> sp.Matrix:
+        """A moment in W: R_2^T R_1^T m."""
+        return body_moment_on(R2x, names, R1x.T * m_w)
 
     # UAV: thrust (24)-(25), body torques, aerodynamic drag (29) with the wind U_wd
     f_c = R1u * col(0, 0, S.u1)

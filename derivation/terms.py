@@ -13,12 +13,42 @@ import sympy as sp
 from . import symbols as S
 from .model import build, tidy
 from .rotations import R1, spherical_basis
+from .water import tangent_angles
 
 P = S.P
 BUOY_RATES = (S.x_b_d, S.y_b_d, S.z_b_d, S.phi_b_d, S.theta_b_d, S.psi_b_d)
 UAV_ANGLE_RATES = (S.phi_u_d, S.theta_u_d, S.psi_u_d)
 # spherical components of the UAV's thrust vector, f_u,S = [u_r, u_alpha, u_varphi] (26)
 u_r, u_alpha, u_varphi = sp.symbols("u_r u_alpha u_varphi", real=True)
+
+
+# coordinates the runtime models integrate (Assumption 2 fixes the buoy's roll and pitch)
+RED = ("x_b", "y_b", "z_b", "alpha", "varphi", "phi_u", "theta_u", "psi_u", "psi_b")
+
+
+@lru_cache(maxsize=None)
+def reduced_residual(slack: bool) -> tuple[sp.Matrix, tuple[str, ...], list[sp.Symbol]]:
+    """Residual of the runtime model, its coordinate names and its unknowns.
+
+    Rows of RED (+ r when slack) of (35), with (67) imposed: the buoy's roll and pitch
+    tangent to the water surface, their rates and accelerations zero (Section 2.8). The
+    taut model adds the slack model's radial row at r = l, r_dot = r_ddot = 0, whose
+    unknown is the tension T; the slack model has T = 0. Linear in the unknowns.
+    """
+    m = build(slack)
+    names = RED + (("r",) if slack else ())
+    R = m.residual().extract([m.index(n) for n in names], [0])
+    by = {s.name: s for s in m.accels}
+    unknowns = [by[n + "_dd"] for n in names]
+    if slack:
+        R = R.xreplace({S.T: 0})
+    else:
+        ms = build(True)
+        R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].xreplace({S.r: P["l"], S.r_d: 0, S.r_dd: 0})]))
+        unknowns.append(S.T)
+    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
+    R = R.xreplace({S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0})
+    return R.xreplace({S.phi_b: phi_w, S.theta_b: theta_w}), names, unknowns
 
 
 @lru_cache(maxsize=None)

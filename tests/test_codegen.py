@@ -11,9 +11,9 @@ import pytest
 import sympy as sp
 
 from derivation import symbols as S
-from derivation.generate import RED, drift
+from derivation.generate import drift
 from derivation.model import build
-from derivation.water import tangent_angles
+from derivation.terms import reduced_residual
 from tethered_uav.dynamics import Waves, generated_dir, load
 
 GEN = generated_dir()
@@ -59,23 +59,11 @@ def test_compiled_and_vm_agree(model, name):
 
 
 def _sympy_residual(slack: bool):
-    """The reduced residual of the derivation, lambdified (numpy), unknowns explicit."""
-    m = build(slack)
-    names = RED + (("r",) if slack else ())
-    qs = [next(s for s in m.coords if s.name == n) for n in names]
-    qds = [next(s for s in m.rates if s.name == n + "_d") for n in names]
-    qdds = [next(s for s in m.accels if s.name == n + "_dd") for n in names]
-    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
-    red = {S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0}
-    rows = [i for i, c in enumerate(m.coords) if c.name in names]
-    R = m.residual().extract(rows, [0])
-    if not slack:
-        ms = build(True)
-        R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].subs({S.r: S.P["l"], S.r_d: 0, S.r_dd: 0})]))
-    else:
-        R = R.subs(S.T, 0)
-    R = R.subs(red).subs({S.phi_b: phi_w, S.theta_b: theta_w})
-    args = qs + qds + qdds + [S.T, S.u1, S.u2, S.u3, S.u4, S.t] + list(S.p) + list(S.ENV)
+    """The runtime model's residual from the derivation, lambdified (numpy)."""
+    R, names, unknowns = reduced_residual(slack)
+    by = {s.name: s for s in (*S.q, S.r, *S.qd, S.r_d)}
+    state = [by[n] for n in names] + [by[n + "_d"] for n in names]
+    args = state + [u for u in unknowns if u != S.T] + [S.T, S.u1, S.u2, S.u3, S.u4, S.t] + list(S.p) + list(S.ENV)
     return sp.lambdify(args, R, "numpy")
 
 
