@@ -89,24 +89,6 @@ int jac_f_slack_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *s
 #define jac_f_slack_SZ_RES 2
 #define jac_f_slack_SZ_IW 0
 #define jac_f_slack_SZ_W 0
-int aux(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int aux_checkout(void);
-void aux_release(int mem);
-void aux_incref(void);
-void aux_decref(void);
-casadi_int aux_n_in(void);
-casadi_int aux_n_out(void);
-casadi_real aux_default_in(casadi_int i);
-const char* aux_name_in(casadi_int i);
-const char* aux_name_out(casadi_int i);
-const casadi_int* aux_sparsity_in(casadi_int i);
-const casadi_int* aux_sparsity_out(casadi_int i);
-int aux_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int aux_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define aux_SZ_ARG 4
-#define aux_SZ_RES 8
-#define aux_SZ_IW 0
-#define aux_SZ_W 0
 void dynamics_casadi_version(int* major, int* minor, int* patch);
 int dynamics_casadi_int_size(void);
 int dynamics_casadi_real_size(void);
