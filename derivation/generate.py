@@ -126,7 +126,8 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function) -> list[ca.Functi
       of every motion the tether leaves free, so the kinetic energy cannot increase.
     - ``energy``: K and U of the reduced model (still water makes it exact).
     - ``aux``: UAV position and velocity, water elevation under buoy and UAV, water velocity,
-      immersed volume (32), buoy roll/pitch (67), u_b and v_b, encounter frequencies (34).
+      immersed volume (32), buoy roll/pitch (67), u_b and v_b, encounter frequencies (34), and
+      the no-hanging bound of (31), from the buoy's vertical balance at zero immersion.
     """
     I = Inputs(True)
     ms = build(True)
@@ -178,6 +179,7 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function) -> list[ca.Functi
         "U_water": ms.aux["U_water"], "Upsilon_im": ms.aux["Upsilon_im"],
         "tilt_b": sp.Matrix(tangent_angles(S.x_b, S.y_b, S.psi_b)), "uv_b": terms.yaw_frame_velocity(),
         "omega_e": sp.Matrix(omega_e),
+        "T_hang": sp.solve(S.T * sp.sin(S.alpha) - S.P["m_b"] * S.P["g"], S.T)[0],   # (31): T < T_hang
     }
     aux = ca.Function("aux", xs, [I.cas(e_) for e_ in out.values()], xn, list(out))
     return [*steps, impact, energy, aux]

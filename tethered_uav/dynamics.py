@@ -17,7 +17,7 @@ import casadi as ca
 import numpy as np
 
 from .compiled import FastFunction, load_group
-from .parameters import TABLE1
+from .parameters import parameters
 
 
 def generated_dir() -> Path:
@@ -60,12 +60,10 @@ class Model:
     def n_waves(self) -> int:
         return int(self.manifest["n_waves"])
 
-    def param_vector(self, overrides: dict[str, float] | None = None) -> np.ndarray:
-        """Table 1 with ``overrides``, ordered as the generated functions expect."""
-        values = {**TABLE1, **(overrides or {})}
-        unknown = set(values) - set(self.manifest["params"])
-        if unknown:
-            raise KeyError(f"unknown parameter(s) {sorted(unknown)}")
+    def param_vector(self, overrides: dict[str, float] | None = None, system: str = "table1") -> np.ndarray:
+        """The validated parameters of ``system`` with ``overrides``, ordered as the generated
+        functions expect; raises ParameterError naming a bad parameter and its rule."""
+        values = parameters(system, overrides)
         return np.array([values[k] for k in self.manifest["params"]], float)
 
     def env_vector(self, waves: Waves = Waves(), U_1: float = 0.0, psi_1: float = 0.0,

@@ -15,7 +15,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .dynamics import Model, Waves, load
-from .parameters import validate
 
 
 @dataclass(frozen=True)
@@ -53,6 +52,11 @@ class Result:
         """The time series of one state by its name, e.g. ``"z_b"`` or ``"alpha_d"``."""
         return np.array([x[self.names.index(name)] for x in self.x])
 
+    @property
+    def no_hanging(self) -> np.ndarray:
+        """(31) at every sample: T below the tension that would lift the buoy."""
+        return np.array(self.T) < self.series("T_hang").ravel()
+
     def series(self, key: str) -> np.ndarray:
         """The time series of one reported quantity (``Upsilon_im``, ``r_u``, ``omega_e``, ...)."""
         return np.array([a[key] for a in self.aux])
@@ -65,12 +69,11 @@ class Plant:
     """The plant with one parameter set and environment; ``run`` integrates it."""
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
-                 actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None):
+                 actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
+                 system: str = "table1"):
         self.model = model or load()
-        p = dict(zip(self.model.manifest["params"], self.model.param_vector(params)))
-        validate(p)
-        self.params = p
-        self.p = self.model.param_vector(params)
+        self.p = self.model.param_vector(params, system)
+        self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
         self.env = env
         self.act = np.array([actuators.tau_m, actuators.u1_max])
         self.dt = dt
