@@ -182,6 +182,15 @@ def build(slack: bool = False) -> Model:
     nu_rel = R1b.T * (rb_d - U_water)
     D1b, D2b, hyd = hydro(nu_rel, om_b, h_im)
 
+    # added mass in a current: the fluid's kinetic energy follows the velocity relative to the
+    # (steady) current U_c, 1/2 nu_c^T A nu_c with nu_c = R_1,b^T (r_b_dot - U_c); its difference
+    # from 1/2 nu_1^T A nu_1 (inside K) enters as the generalized force -(d/dt dK/dq_dot - dK/dq).
+    A_add = sp.diag(P["a11"], P["a22"], P["a33"])
+    nu_c = R1b.T * (rb_d - current(z_b))
+    dK = half * ((nu_c.T * A_add * nu_c)[0] - (nu_1.T * A_add * nu_1)[0])
+    p_dK = sp.Matrix([dK.diff(v) for v in qd])                  # no rate left: no q_dd term
+    Q_current = -(p_dK.jacobian(q) * col(*qd) - sp.Matrix([dK.diff(c) for c in q]))
+
     # tether: -T e_r on the UAV, +T e_r on the buoy, at the hinges r_GH (22), (28)
     r_GHb = col(P["x_GH_b"], P["y_GH_b"], P["z_GH_b"])
     r_GHu = col(P["x_GH_u"], P["y_GH_u"], P["z_GH_u"])
@@ -192,6 +201,7 @@ def build(slack: bool = False) -> Model:
         "uav_drag": J_u.T * (R1u * (-D_u1 * v_rel_u)) + body_moment_on(R2u, UAV_ROT, -D_u2 * Om_u),
         "buoyancy": J_b.T * F_B + world_moment_on(R1b, R2b, BUOY_ROT, skew(r_GB) * F_B),
         "hydro": J_b.T * (R1b * (-D1b * nu_rel)) + body_moment_on(R2b, BUOY_ROT, -D2b * om_b),
+        "added_mass_current": Q_current,
         "tether": (J_b.T - J_u.T) * (S.T * e_r)
         + world_moment_on(R1b, R2b, BUOY_ROT, skew(R1b * r_GHb) * (S.T * e_r))
         + body_moment_on(R2u, UAV_ROT, skew(r_GHu) * (R1u.T * (-S.T * e_r))),
