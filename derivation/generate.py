@@ -63,8 +63,8 @@ def block_solve(A: ca.SX, b: ca.SX) -> ca.SX:
     """Solve A z = b block by block along the block-triangular form of A's sparsity.
 
     The taut system decouples into [coupled 5 + T], UAV rotation and buoy yaw; solving the
-    diagonal blocks in turn (each with ``ca.solve``) instead of the whole system cuts f_taut
-    from 2346 to 1864 instructions and its Jacobian from 22529 to 13303 (measured).
+    diagonal blocks in turn (each with ``ca.solve``) instead of the whole system cut f_taut
+    by a fifth and its Jacobian by two fifths when measured (2346 -> 1864, 22529 -> 13303).
     """
     nb, rowperm, colperm, rowblock, colblock, _, _ = A.sparsity().btf()
     Ap, bp = A[rowperm, colperm], b[rowperm]
