@@ -24,7 +24,7 @@ from . import terms, water
 from .terms import RED
 from .equations import write_equations
 from .model import build
-from .rotations import R2
+from .rotations import R2, spherical_basis
 from .to_casadi import to_casadi
 from .water import tangent_angles, zeta
 
@@ -245,7 +245,26 @@ def controller_functions() -> list[ca.Function]:
     Phi_ur = to_casadi(W * Phi_rot, mur)
     f_ur = ca.Function("terms_ur", [Xi, Xi_d, X1, p], [M_ur, H_ur, Phi_ur, ca.inv(M_ur)],
                        ["Xi_u", "Xi_u_d", "X1", "p"], ["M_ur", "H_ur", "Phi_ur", "b_pp"])
-    return [f_dc, f_cp, f_ur]
+    # (66) both cases, the surge damping D'_b,11 it needs, (5) and (62) for the thrust mapping
+    Xi_u, psi_b2, u_b, du_b, dw_u, u1 = (ca.SX.sym(n, k) for n, k in (("Xi_u", 3), ("psi_b", 1), ("u_b", 1),
+                                                                     ("du_b", 1), ("dw_u", 1), ("u1", 1)))
+    h_im = ca.SX.sym("h_im")
+    D11 = to_casadi(terms.surge_damping(), {**dict(zip(S.p, ca.vertsplit(p))), terms.u_b: u_b, terms.h_im: h_im})
+    mte = {**dict(zip(S.p, ca.vertsplit(p))), S.alpha: X1[1], S.varphi: X1[2], S.psi_b: psi_b2,
+           S.phi_u: Xi_u[0], S.theta_u: Xi_u[1], S.psi_u: Xi_u[2], terms.u_b: u_b, terms.du_b: du_b,
+           terms.dw_u: dw_u, terms.Dp_b_11: D11, S.u1: u1}
+    f_te = ca.Function("tension_estimate", [X1, psi_b2, Xi_u, u_b, du_b, dw_u, u1, h_im, p],
+                       [to_casadi(terms.tension_estimates(), mte), D11],
+                       ["X1", "psi_b", "Xi_u", "u_b", "du_b", "dw_u", "u1", "h_im", "p"], ["T", "Dp_b_11"])
+    U_in, inv = terms.thrust_inverse()
+    U_C, psi_c = ca.SX.sym("U_C", 3), ca.SX.sym("psi_c")
+    f_inv = ca.Function("thrust_inverse", [U_C, psi_c],
+                        [to_casadi(inv, dict(zip(U_in, [U_C[0], U_C[1], U_C[2], psi_c])))],
+                        ["U_C", "psi_c"], ["u1_phi_theta"])
+    f_sph = ca.Function("spherical_frame", [X1], [to_casadi(spherical_basis(S.alpha, S.varphi),
+                                                            {S.alpha: X1[1], S.varphi: X1[2]})],
+                        ["X1"], ["R_S2C"])
+    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph]
 
 
 def all_functions() -> dict[str, list[ca.Function]]:

@@ -11,7 +11,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
-from .model import build, tidy
+from .model import build, hydro, tidy
 from .rotations import R1, spherical_basis
 from .water import tangent_angles
 
@@ -161,3 +161,31 @@ def yaw_frame_velocity() -> sp.Matrix:
     """[u_b, v_b]: the buoy's horizontal velocity in its yaw-only frame, R_z(psi_b)^T r_b_dot (3)."""
     c, s = sp.cos(S.psi_b), sp.sin(S.psi_b)
     return sp.Matrix([c * S.x_b_d + s * S.y_b_d, -s * S.x_b_d + c * S.y_b_d])
+
+
+u_b, dw_u, Dp_b_11, h_im = sp.symbols("u_b dw_u Dp_b_11 h_im", real=True)
+
+
+def tension_estimates() -> sp.Matrix:
+    """(66), derived: [from the buoy's surge balance, from the UAV's body-z balance].
+
+    Surge (flat buoy, yaw-only frame, Section 3.2.3): (m_b + a11) du_b + D'_b,11 u_b = T e_x . e_r.
+    UAV body z: m_u dw_u = u1 - m_u g (e_z . z) - T (e_z,u . e_r), with dw_u = e_z,u . r_u_ddot;
+    regular at alpha = pi/2, where the surge form is singular.
+    """
+    m = build(False)
+    B = spherical_basis(S.alpha, S.varphi)
+    flat = {S.phi_b: 0, S.theta_b: 0}
+    R1b = m.aux["R1b"].xreplace(flat)
+    e_x = R1b[:, 0]
+    M_bt = buoy_inertia()[:3, :3].xreplace(flat)
+    T_surge = ((e_x.T * M_bt * R1b * sp.Matrix([du_b, 0, 0]))[0] + Dp_b_11 * u_b) / e_x.dot(B[:, 0])
+    e_z = R1(S.phi_u, S.theta_u, S.psi_u)[:, 2]
+    T_uav = (S.u1 - P["m_u"] * P["g"] * e_z[2] - P["m_u"] * dw_u) / e_z.dot(B[:, 0])
+    return sp.Matrix([sp.simplify(T_surge), T_uav])
+
+
+def surge_damping() -> sp.Expr:
+    """D'_b,11 of (19)-(20) at surge speed u_b and immersed depth h_im (no sway, heave, rotation)."""
+    D1, _, _ = hydro(sp.Matrix([u_b, 0, 0]), sp.zeros(3, 1), h_im)
+    return D1[0, 0]

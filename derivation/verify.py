@@ -124,16 +124,6 @@ def checks() -> list[Check]:
     eta_d = sp.Matrix(terms.BUOY_RATES)
     Mb_dot = sum((Mb6.diff(e) * ed for e, ed in zip(eta, eta_d)), sp.zeros(6, 6))
     cor_b = Mb_dot * eta_d - sp.Rational(1, 2) * sp.Matrix([(eta_d.T * Mb6.diff(e) * eta_d)[0] for e in eta])
-    # (66): buoy surge balance (flat, still water, no yaw rate) and UAV body-z balance
-    Dp = sp.diag(paper.Dp_b_11, *sp.symbols("Dp_b_22 Dp_b_33", real=True))
-    e_x = m.aux["R1b"][:, 0]
-    v_b, w_b = sp.symbols("v_b w_b", real=True)
-    nu = sp.Matrix([paper.u_b, v_b, w_b])
-    Mbt = Mb6[:3, :3]
-    T_surge = ((e_x.T * Mbt * m.aux["R1b"] * sp.Matrix([paper.du_b, 0, 0]))[0]
-               + (e_x.T * m.aux["R1b"] * Dp * nu)[0]) / e_x.dot(B[:, 0])
-    e_z = Ru[:, 2]
-    T_uav = (S.u1 - P["m_u"] * P["g"] * e_z[2] - P["m_u"] * paper.dw_u) / e_z.dot(B[:, 0])
     U_in, inv = terms.thrust_inverse()
     f_c = terms.thrust_world(S.u1, S.phi_u, S.theta_u, S.psi_u)
     round_trip = {U_in[0]: f_c[0], U_in[1]: f_c[1], U_in[2]: f_c[2], U_in[3]: S.psi_u}
@@ -200,7 +190,7 @@ def checks() -> list[Check]:
         C("(62)", _pr("(62)").xreplace(rt_printed), inv.xreplace(round_trip), "round trip through (61)"),
         C("(62) intended", _pr("(62) intended").xreplace(rt_printed), inv.xreplace(round_trip),
           "round trip through (61)"),
-        C("(66)", _pr("(66)").subs(tilt0), sp.Matrix([T_surge, T_uav]).subs(tilt0),
+        C("(66)", _pr("(66)").subs(tilt0), terms.tension_estimates(),
           "flat buoy (phi_b = theta_b = 0), still water"),
         C("(11)", _pr("(11)"), _m(water.zeta(xw, yw, 1))),
         C("(12)", _pr("(12)"), water.orbital_velocity(xw, yw, zw, 1), "grad of the velocity potential"),

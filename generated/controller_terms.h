@@ -71,6 +71,60 @@ int terms_ur_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_i
 #define terms_ur_SZ_RES 4
 #define terms_ur_SZ_IW 0
 #define terms_ur_SZ_W 0
+int tension_estimate(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int tension_estimate_checkout(void);
+void tension_estimate_release(int mem);
+void tension_estimate_incref(void);
+void tension_estimate_decref(void);
+casadi_int tension_estimate_n_in(void);
+casadi_int tension_estimate_n_out(void);
+casadi_real tension_estimate_default_in(casadi_int i);
+const char* tension_estimate_name_in(casadi_int i);
+const char* tension_estimate_name_out(casadi_int i);
+const casadi_int* tension_estimate_sparsity_in(casadi_int i);
+const casadi_int* tension_estimate_sparsity_out(casadi_int i);
+int tension_estimate_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int tension_estimate_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define tension_estimate_SZ_ARG 9
+#define tension_estimate_SZ_RES 2
+#define tension_estimate_SZ_IW 0
+#define tension_estimate_SZ_W 0
+int thrust_inverse(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int thrust_inverse_checkout(void);
+void thrust_inverse_release(int mem);
+void thrust_inverse_incref(void);
+void thrust_inverse_decref(void);
+casadi_int thrust_inverse_n_in(void);
+casadi_int thrust_inverse_n_out(void);
+casadi_real thrust_inverse_default_in(casadi_int i);
+const char* thrust_inverse_name_in(casadi_int i);
+const char* thrust_inverse_name_out(casadi_int i);
+const casadi_int* thrust_inverse_sparsity_in(casadi_int i);
+const casadi_int* thrust_inverse_sparsity_out(casadi_int i);
+int thrust_inverse_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int thrust_inverse_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define thrust_inverse_SZ_ARG 2
+#define thrust_inverse_SZ_RES 1
+#define thrust_inverse_SZ_IW 0
+#define thrust_inverse_SZ_W 0
+int spherical_frame(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int spherical_frame_checkout(void);
+void spherical_frame_release(int mem);
+void spherical_frame_incref(void);
+void spherical_frame_decref(void);
+casadi_int spherical_frame_n_in(void);
+casadi_int spherical_frame_n_out(void);
+casadi_real spherical_frame_default_in(casadi_int i);
+const char* spherical_frame_name_in(casadi_int i);
+const char* spherical_frame_name_out(casadi_int i);
+const casadi_int* spherical_frame_sparsity_in(casadi_int i);
+const casadi_int* spherical_frame_sparsity_out(casadi_int i);
+int spherical_frame_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int spherical_frame_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define spherical_frame_SZ_ARG 1
+#define spherical_frame_SZ_RES 1
+#define spherical_frame_SZ_IW 0
+#define spherical_frame_SZ_W 0
 void controller_terms_casadi_version(int* major, int* minor, int* patch);
 int controller_terms_casadi_int_size(void);
 int controller_terms_casadi_real_size(void);

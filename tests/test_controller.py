@@ -1,0 +1,71 @@
+"""The DSVCS laws in isolation: the outer law inverts the model, the attitude loop settles a step."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.integrate import solve_ivp
+
+from tethered_uav.controller import Gains, laws
+from tethered_uav.plant import Plant
+
+NO_TANH = Gains(phi_max=100.0, theta_max=100.0, u1_max=1e6)   # the tanh bounds out of the way
+
+
+def _outer(L, pl, X1, X2, R, w, psi_u, psi_b=0.0, u_b=0.0, dv_b=0.0, a_b=np.zeros(3), T_hat=0.0):
+    out = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, R, [u_b, R[0, 2]], np.zeros(3), np.zeros(3), T_hat, w,
+                     psi_u, pl.p)
+    return np.asarray(out[0]).ravel()
+
+
+def _case(rng):
+    X1 = np.array([rng.uniform(3, 6.9), rng.uniform(0.3, 1.1), rng.uniform(-3, 3)])
+    return X1, rng.uniform(-0.5, 0.5, 3), rng.uniform(-1, 1, 3), rng.uniform(-3, 3)
+
+
+def test_position_law_produces_the_commanded_accelerations():
+    """(53) with zero tracking errors: the plant's r, alpha, varphi accelerate exactly as commanded
+    (slack tether, no drag, still water)."""
+    pl = Plant({"C_u1": 0.0, "C_u2": 0.0, "C_u3": 0.0})
+    L, f, n = laws(NO_TANH), pl.model["f_slack"], pl.n
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        X1, X2, nu, psi_u = _case(rng)
+        u1, phi, theta = _outer(L, pl, X1, X2, np.column_stack([X1, X2, nu]), 0.0, psi_u)
+        x = pl.state(z_b=0.0625, r=X1[0], alpha=X1[1], varphi=X1[2], r_d=X2[0], alpha_d=X2[1], varphi_d=X2[2],
+                     phi_u=phi, theta_u=theta, psi_u=psi_u)
+        xd = np.asarray(f(x, [u1, 0, 0, 0], pl.p, 0.0, pl.model.env_vector())).ravel()
+        got = np.array([xd[n + pl.names.index(k)] for k in ("r", "alpha", "varphi")])
+        assert np.allclose(got, nu, atol=1e-4)
+
+
+def test_attitude_loop_follows_its_linear_design():
+    """(65) cancels the UAV's rotational dynamics, so a step in the attitude reference must follow
+    e'' = -k_P e - k_I int(e) - k_D e' (per axis) up to the motor lag and the 50 Hz hold."""
+    g = Gains()
+    pl = Plant()
+    L = laws(g)
+    step = np.array([0.1, -0.1, 0.5])
+    I_att = np.zeros(3)
+    hover = 5.0 * 9.81
+
+    def control(t, x, taut):
+        nonlocal I_att
+        Xi = np.array([x[pl.names.index(k)] for k in ("phi_u", "theta_u", "psi_u")])
+        Xi_d = np.array([x[pl.names.index(k + "_d")] for k in ("phi_u", "theta_u", "psi_u")])
+        X1 = np.array([x[pl.names.index(k)] for k in ("r", "alpha", "varphi")])
+        Xi_ref = np.column_stack([step, np.zeros(3), np.zeros(3)])
+        tq, e = (np.asarray(o).ravel() for o in L["attitude"](Xi, Xi_d, Xi_ref, I_att, X1, 0.0, pl.p))
+        I_att = I_att + 0.02 * e
+        return np.array([hover / np.cos(Xi[0]) / np.cos(Xi[1]), *tq])
+
+    x0 = pl.state(z_b=0.0625, alpha=0.8, r=4.0)
+    res = pl.run(x0, control, 4.0, u_a0=np.array([hover, 0, 0, 0]))
+    assert res.status == "completed"
+    t = np.array(res.t)
+    for k, name in enumerate(("phi_u", "theta_u", "psi_u")):
+        kP, kI, kD = g.kP_att[k], g.kI_att[k], g.kD_att[k]
+        lin = solve_ivp(lambda _t, s: [s[1], -kP * s[0] - kI * s[2] - kD * s[1], s[0]],
+                        (0, 4), [-step[k], 0, 0], t_eval=t, rtol=1e-10, atol=1e-12)
+        e = res.state(name) - step[k]
+        assert np.sqrt(np.mean((e - lin.y[0]) ** 2)) < 0.05 * abs(step[k])
+        assert abs(e[-1]) < 0.03 * abs(step[k])

@@ -1,0 +1,89 @@
+"""The DSVCS control laws of Section 3, as CasADi functions of the generated model terms.
+
+Outer loop: the relative-position law (53) on X = [r, alpha, varphi] (reconstructed, see
+MODEL.md) and the surge-velocity law (58) on X' = [u_b, alpha, varphi], blended by a weight w
+(0: position, 1: velocity). Each is U = b^-1 (M nu - Phi T_hat - H) with the PID-like
+nu = X_ref_dd - k_P e - k_I int(e) - k_D e_dot, M, Phi, H, b generated from the derivation ((51),
+(56)). The spherical force U_S = [u_r, u_alpha, u_varphi] becomes thrust and tilt through (60), (62)
+(derived) with psi_u,c = varphi_bar (47), bounded by phi_m tanh(phi/phi_m) (Section 3.2.4); the
+attitude law (65) uses M_ur, H_ur, Phi_ur of (63). Built from the serialized SX functions so that
+the laws can be evaluated, differentiated or compiled with the rest of a closed loop.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from .dynamics import generated_dir
+
+
+@dataclass(frozen=True)
+class Gains:
+    """Section 4.1 (the k_D of u_b in (58) is zero: its equation is first order)."""
+    kP: tuple = (45.0, 9.6, 9.6)
+    kI: tuple = (9.0, 5.6, 5.6)
+    kD: tuple = (19.5, 1.6, 1.6)
+    kP_v: tuple = (25.0, 9.6, 9.6)
+    kI_v: tuple = (12.0, 5.6, 5.6)
+    kD_v: tuple = (0.0, 1.6, 1.6)
+    kP_att: tuple = (10.0, 10.0, 30.0)
+    kI_att: tuple = (0.2, 0.2, 0.6)
+    kD_att: tuple = (5.0, 5.0, 15.0)
+    phi_max: float = np.pi / 4
+    theta_max: float = np.pi / 4
+    u1_max: float = 108.0
+
+
+@lru_cache(maxsize=None)
+def _vm(name: str) -> ca.Function:
+    return ca.Function.load(str(generated_dir() / f"{name}.casadi"))
+
+
+def _pid(e, e_i, e_d, ref_dd, kP, kI, kD):
+    return ref_dd - ca.diag(ca.DM(kP)) @ e - ca.diag(ca.DM(kI)) @ e_i - ca.diag(ca.DM(kD)) @ e_d
+
+
+@lru_cache(maxsize=None)
+def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
+    """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs)."""
+    p = ca.SX.sym("p", _vm("terms_dc").size_in(3))
+    X1, X2 = ca.SX.sym("X1", 3), ca.SX.sym("X2", 3)           # [r, alpha, varphi] and rates
+    u_b, psi_b, dv_b, a_b = ca.SX.sym("u_b"), ca.SX.sym("psi_b"), ca.SX.sym("dv_b"), ca.SX.sym("a_b", 3)
+    ref = ca.SX.sym("ref", 3, 3)        # rows r_bar, alpha_bar, varphi_bar; columns value, rate, accel
+    ref_u = ca.SX.sym("ref_u", 2)       # u_b_bar and its rate
+    I_dc, I_cp, T_hat, w = ca.SX.sym("I_dc", 3), ca.SX.sym("I_cp", 3), ca.SX.sym("T_hat"), ca.SX.sym("w")
+
+    M, Phi, H, b = _vm("terms_dc")(X1, X2, a_b, p)                                # (51)
+    e = X1 - ref[:, 0]
+    nu = _pid(e, I_dc, X2 - ref[:, 1], ref[:, 2], gains.kP, gains.kI, gains.kD)
+    U_dc = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (53)
+    M, Phi, H, b = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b, p)[:4]              # (56)
+    e_v = ca.vertcat(u_b - ref_u[0], e[1:])
+    nu = _pid(e_v, I_cp, ca.vertcat(0, X2[1:] - ref[1:, 1]), ca.vertcat(ref_u[1], ref[1:, 2]),
+              gains.kP_v, gains.kI_v, gains.kD_v)
+    U_cp = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (58)
+    U_S = (1 - w) * U_dc + w * U_cp
+    U_C = _vm("spherical_frame")(X1) @ U_S                                         # (60)
+    psi_u = ca.SX.sym("psi_u")
+    u1_phi_theta = _vm("thrust_inverse")(U_C, psi_u)                               # (62)
+    u1 = ca.fmin(u1_phi_theta[0], gains.u1_max)
+    phi_c = gains.phi_max * ca.tanh(u1_phi_theta[1] / gains.phi_max)
+    theta_c = gains.theta_max * ca.tanh(u1_phi_theta[2] / gains.theta_max)
+    outer = ca.Function(
+        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p],
+        [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S],
+        ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p"],
+        ["u1_phi_theta", "e_dc", "e_cp", "U_S"])
+
+    Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)
+    M_ur, H_ur, Phi_ur, _ = _vm("terms_ur")(Xi, Xi_d, X1, p)                       # (63)
+    e_a = Xi - Xi_ref[:, 0]
+    e_a[2] = ca.atan2(ca.sin(e_a[2]), ca.cos(e_a[2]))                              # yaw error wrapped
+    nu = _pid(e_a, I_att, Xi_d - Xi_ref[:, 1], Xi_ref[:, 2], gains.kP_att, gains.kI_att, gains.kD_att)
+    torques = M_ur @ nu - Phi_ur * T_hat - H_ur                                    # (65)
+    attitude = ca.Function("attitude", [Xi, Xi_d, Xi_ref, I_att, X1, T_hat, p], [torques, e_a],
+                           ["Xi_u", "Xi_u_d", "Xi_ref", "I_att", "X1", "T_hat", "p"], ["torques", "e_att"])
+    return {"outer": outer, "attitude": attitude}

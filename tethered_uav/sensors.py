@@ -1,0 +1,225 @@
+"""Virtual sensor model and buoy-state reconstruction (paper Section 4.1, (5), (9)-(10)).
+
+Section 4.1 of the paper feeds the controller "conditioned virtual measurements"
+whose estimation errors have a prescribed mean absolute value ``mav``:
+
+==========================  ===========
+signal                      mav
+==========================  ===========
+phi_u, theta_u, psi_u       0.5 deg
+x_u, y_u, z_u               0.02 m
+psi_b                       5 deg
+alpha, varphi               0.16 deg
+r                           0.02 m
+==========================  ===========
+
+The paper does not say how the error is split between bias and noise.  The
+model used here: for each signal, the error is
+
+    e_k = b + n_k,   b = sign * bias_fraction * mav   (sign = +/-1, drawn once per run),
+                     n_k ~ N(0, s^2) i.i.d. per sample,
+
+with ``s`` chosen so that E|b + n| = mav exactly:
+
+    E|b + n| = s*sqrt(2/pi)*exp(-b^2/(2 s^2)) + b*(1 - 2*Phi(-b/s)),
+
+solved numerically (bisection; the left side is strictly increasing in s from
+|b| at s = 0).  For ``bias_fraction = 0`` this reduces to s = mav*sqrt(pi/2).
+``bias_fraction`` must lie in [0, 1).
+
+Errors are pre-drawn (:func:`draw`) because the closed loop is compiled into a
+single CasADi function that takes the error sequence as an input.
+
+The buoy's translational states are then recovered from the measured UAV
+position/velocity and tether coordinates via (9)-(10) (:func:`buoy_from_uav`).
+All angles are in radians, lengths in metres.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import casadi as ca
+import numpy as np
+
+SIGNALS: tuple[str, ...] = (
+    "phi_u", "theta_u", "psi_u", "x_u", "y_u", "z_u", "psi_b", "alpha", "varphi", "r",
+)
+
+_DEG = math.pi / 180.0
+
+#: Paper Section 4.1 mean absolute errors, SI units (rad, m), ordered as SIGNALS.
+PAPER_MAV: tuple[float, ...] = (
+    0.5 * _DEG, 0.5 * _DEG, 0.5 * _DEG,   # phi_u, theta_u, psi_u
+    0.02, 0.02, 0.02,                     # x_u, y_u, z_u
+    5.0 * _DEG,                           # psi_b
+    0.16 * _DEG, 0.16 * _DEG,             # alpha, varphi
+    0.02,                                 # r
+)
+
+
+def _phi_cdf(x: float) -> float:
+    """Standard normal CDF."""
+    return 0.5 * math.erfc(-x / math.sqrt(2.0))
+
+
+def mean_abs_biased_normal(b: float, s: float) -> float:
+    """E|b + n| for n ~ N(0, s^2) (folded-normal mean)."""
+    b = abs(b)
+    if s <= 0.0:
+        return b
+    return (s * math.sqrt(2.0 / math.pi) * math.exp(-b * b / (2.0 * s * s))
+            + b * (1.0 - 2.0 * _phi_cdf(-b / s)))
+
+
+def noise_std_for_mav(mav: float, bias: float) -> float:
+    """Noise std ``s`` such that E|bias + N(0, s^2)| = mav (requires |bias| < mav)."""
+    b = abs(bias)
+    if mav <= 0.0:
+        return 0.0
+    if b >= mav:
+        raise ValueError("|bias| must be smaller than mav")
+    if b == 0.0:
+        return mav * math.sqrt(math.pi / 2.0)
+    lo, hi = 0.0, mav * math.sqrt(math.pi / 2.0)  # g(hi) >= sqrt(2/pi)*hi = mav
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        if mean_abs_biased_normal(b, mid) < mav:
+            lo = mid
+        else:
+            hi = mid
+        if hi - lo <= 1e-15 * mav:
+            break
+    return 0.5 * (lo + hi)
+
+
+@dataclass(frozen=True)
+class SensorSpec:
+    """Virtual-sensor characteristics (paper Section 4.1).
+
+    mav:            mean absolute error per signal (SI units), ordered as ``SIGNALS``.
+    bias_fraction:  per-run constant bias magnitude as a fraction of mav, in [0, 1);
+                    sign drawn at random per signal and seed.
+    sample_rate_hz: measurement rate (default 50 Hz = controller rate).
+    enabled:        if False, :func:`draw` returns zeros (ideal sensors).
+    """
+
+    mav: tuple[float, ...] = PAPER_MAV
+    bias_fraction: float = 0.5
+    sample_rate_hz: float = 50.0
+    enabled: bool = True
+    _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        mav = tuple(float(m) for m in self.mav)
+        if len(mav) != len(SIGNALS):
+            raise ValueError(f"mav needs {len(SIGNALS)} entries, got {len(mav)}")
+        if any(m < 0.0 for m in mav):
+            raise ValueError("mav must be non-negative")
+        if not 0.0 <= self.bias_fraction < 1.0:
+            raise ValueError("bias_fraction must lie in [0, 1)")
+        if self.sample_rate_hz <= 0.0:
+            raise ValueError("sample_rate_hz must be positive")
+        object.__setattr__(self, "mav", mav)
+        object.__setattr__(self, "_std", tuple(
+            noise_std_for_mav(m, self.bias_fraction * m) for m in mav))
+
+    @property
+    def dt(self) -> float:
+        """Sample period [s]."""
+        return 1.0 / self.sample_rate_hz
+
+    @property
+    def bias_magnitude(self) -> np.ndarray:
+        """|bias| per signal, shape (len(SIGNALS),)."""
+        return self.bias_fraction * np.asarray(self.mav)
+
+    @property
+    def noise_std(self) -> np.ndarray:
+        """White-noise std per signal, shape (len(SIGNALS),)."""
+        return np.asarray(self._std)
+
+    def mav_of(self, name: str) -> float:
+        """mav of one named signal."""
+        return self.mav[SIGNALS.index(name)]
+
+
+def draw_components(spec: SensorSpec, n_samples: int, seed: int) -> tuple[np.ndarray, np.ndarray]:
+    """Seeded (bias, noise): bias shape (len(SIGNALS),), noise shape (n_samples, len(SIGNALS)).
+
+    The bias signs are drawn first, so the bias does not depend on ``n_samples`` and
+    the first m rows of the noise are the same for any n_samples >= m.
+    """
+    k = len(SIGNALS)
+    if n_samples < 0:
+        raise ValueError("n_samples must be non-negative")
+    if not spec.enabled:
+        return np.zeros(k), np.zeros((n_samples, k))
+    rng = np.random.default_rng(seed)
+    signs = np.where(rng.random(k) < 0.5, -1.0, 1.0)
+    bias = signs * spec.bias_magnitude
+    noise = rng.standard_normal((n_samples, k)) * spec.noise_std
+    return bias, noise
+
+
+def draw(spec: SensorSpec, n_samples: int, seed: int) -> np.ndarray:
+    """Pre-drawn measurement errors, shape (n_samples, len(SIGNALS)); zeros if disabled.
+
+    measured = true + error, column order ``SIGNALS``; angles in rad, lengths in m.
+    """
+    bias, noise = draw_components(spec, n_samples, seed)
+    return noise + bias
+
+
+def _is_casadi(*args: Any) -> bool:
+    return any(isinstance(a, (ca.SX, ca.MX, ca.DM)) for a in args)
+
+
+def _col3(x: Any) -> Any:
+    """A 3-vector as a casadi 3x1 column."""
+    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
+        return ca.vec(x)
+    if isinstance(x, (list, tuple)):
+        return ca.vertcat(*x)
+    return ca.DM(np.asarray(x, dtype=float).reshape(3, 1))
+
+
+def buoy_from_uav(r_u: Any, v_u: Any, r: Any, alpha: Any, varphi: Any,
+                  r_d: Any, alpha_d: Any, varphi_d: Any) -> tuple[Any, Any]:
+    """Buoy position and velocity from UAV and tether measurements, (9)-(10).
+
+    r_b = r_u - r e_r(alpha, varphi),  e_r = [c_a c_p, c_a s_p, s_a] (first column of R_S2C, (5));
+    v_b = v_u - d/dt(r e_r)
+        = v_u - (r_d e_r + r alpha_d e_alpha + r c_a varphi_d e_varphi)          (10a)
+    with e_alpha = [-s_a c_p, -s_a s_p, c_a], e_varphi = [-s_p, c_p, 0] the 2nd/3rd
+    columns of R_S2C.  The rates (r_d, alpha_d, varphi_d) are supplied by the caller.
+
+    Works with casadi SX/MX/DM (3x1 column results) or numpy (r_u, v_u of shape
+    (..., 3) with scalar/broadcastable tether arguments; results of shape (..., 3)).
+    """
+    if _is_casadi(r_u, v_u, r, alpha, varphi, r_d, alpha_d, varphi_d):
+        ca_, sa = ca.cos(alpha), ca.sin(alpha)
+        cp, sp = ca.cos(varphi), ca.sin(varphi)
+        e_r = ca.vertcat(ca_ * cp, ca_ * sp, sa)
+        e_a = ca.vertcat(-sa * cp, -sa * sp, ca_)
+        e_p = ca.vertcat(-sp, cp, 0)
+        r_u, v_u = _col3(r_u), _col3(v_u)
+        r_b = r_u - r * e_r
+        v_b = v_u - (r_d * e_r + r * alpha_d * e_a + r * ca_ * varphi_d * e_p)
+        return r_b, v_b
+
+    r_u = np.asarray(r_u, dtype=float)
+    v_u = np.asarray(v_u, dtype=float)
+    r, alpha, varphi, r_d, alpha_d, varphi_d = (
+        np.asarray(a, dtype=float)[..., None]
+        for a in (r, alpha, varphi, r_d, alpha_d, varphi_d))
+    ca_, sa = np.cos(alpha), np.sin(alpha)
+    cp, sp = np.cos(varphi), np.sin(varphi)
+    zero = np.zeros_like(cp)
+    e_r = np.concatenate([ca_ * cp, ca_ * sp, sa], axis=-1)
+    e_a = np.concatenate([-sa * cp, -sa * sp, ca_], axis=-1)
+    e_p = np.concatenate([-sp, cp, zero], axis=-1)
+    r_b = r_u - r * e_r
+    v_b = v_u - (r_d * e_r + r * alpha_d * e_a + r * ca_ * varphi_d * e_p)
+    return r_b, v_b
