@@ -1,0 +1,256 @@
+"""Reference-signal preprocessing (paper Sec. 3.2.1, eqs. (46)-(47)) and the C1 setpoint schedule.
+
+The smoothing filters are unit-DC-gain low-passes
+
+    y^(n) + a_1 y^(n-1) + ... + a_n y = a_n u
+
+realised in controllable canonical form with the state x = [y, y', ..., y^(n-1)], so the
+first and second derivatives of the smoothed reference are read directly off the filter
+states.  They are discretised exactly for a zero-order-hold input (matrix exponential), so a
+step of the raw setpoint that falls on the grid is reproduced without discretisation error.
+
+The C1 schedule (setpoint times, values, filter orders and bandwidths) was read off the
+authors' reference run /work/shared/reference/C1.csv -- see docs_schedule.md.  Note: the
+fitted filters differ from the paper's text ("fourth-order for r, second-order for u_b"):
+r and z_u use (s/2+1)^-4, u_b uses (3s+1)^-3, and the azimuth uses (8s+1)^-3 on a step
+0 -> 360 deg (not a ramp).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from math import comb, pi
+
+import numpy as np
+from scipy.linalg import expm
+
+__all__ = ["LowPass", "ScheduleC1Params", "Schedule", "C1Schedule", "alpha_ref"]
+
+
+def _denominator(order: int, omega_n: float, zeta: float | None) -> np.ndarray:
+    """Monic denominator coefficients [1, a_1, ..., a_n] (highest power first)."""
+    if order < 1:
+        raise ValueError("order must be >= 1")
+    if omega_n <= 0:
+        raise ValueError("omega_n must be > 0")
+    if zeta is None:  # critically damped: (s + w)^n
+        return np.array([comb(order, k) * omega_n**k for k in range(order + 1)], float)
+    if zeta <= 0:
+        raise ValueError("zeta must be > 0")
+    # (s^2 + 2 zeta w s + w^2)^(n//2) * (s + w)^(n % 2)
+    den = np.array([1.0])
+    for _ in range(order // 2):
+        den = np.polymul(den, [1.0, 2.0 * zeta * omega_n, omega_n**2])
+    if order % 2:
+        den = np.polymul(den, [1.0, omega_n])
+    return np.asarray(den, float)
+
+
+class LowPass:
+    """Unit-DC-gain low-pass of order ``order`` with fixed step ``dt`` (ZOH-exact).
+
+    ``zeta=None`` -> critically damped ``omega_n^n/(s+omega_n)^n``; a float ``zeta`` ->
+    cascade of second-order sections ``omega_n^2/(s^2+2 zeta omega_n s+omega_n^2)`` (one extra
+    first-order pole ``omega_n/(s+omega_n)`` for odd orders).  ``LowPass.butterworth`` gives
+    the Butterworth form.  ``step(u)`` holds ``u`` for one step ``dt`` and returns
+    ``(y, y_dot, y_ddot)`` at the end of the step.
+    """
+
+    def __init__(self, order: int, omega_n: float, zeta: float | None = None, dt: float = 0.002,
+                 den: np.ndarray | None = None):
+        if dt <= 0:
+            raise ValueError("dt must be > 0")
+        self.order = int(order)
+        self.omega_n = float(omega_n)
+        self.zeta = zeta
+        self.dt = float(dt)
+        self.den = np.asarray(den, float) if den is not None else _denominator(self.order, self.omega_n, zeta)
+        if len(self.den) != self.order + 1:
+            raise ValueError("denominator length must be order+1")
+        self.den = self.den / self.den[0]
+        n = self.order
+        a = self.den[1:]                       # a_1..a_n
+        A = np.zeros((n, n))
+        A[:-1, 1:] = np.eye(n - 1)
+        A[-1, :] = -a[::-1]                    # x_n' = -a_n x_1 - ... - a_1 x_n + a_n u
+        B = np.zeros(n)
+        B[-1] = a[-1]
+        self.A, self.B = A, B
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n] = A
+        M[:n, n] = B
+        E = expm(M * self.dt)
+        self.Ad, self.Bd = E[:n, :n], E[:n, n]
+        self.x = np.zeros(n)
+        self._u = 0.0
+
+    @classmethod
+    def butterworth(cls, order: int, omega_c: float, dt: float) -> "LowPass":
+        from scipy.signal import butter
+        _, a = butter(order, omega_c, analog=True)
+        return cls(order, omega_c, None, dt, den=a)
+
+    def reset(self, y0: float = 0.0) -> None:
+        """Rest at ``y0`` (all derivatives zero; input assumed equal to ``y0``)."""
+        self.x = np.zeros(self.order)
+        self.x[0] = float(y0)
+        self._u = float(y0)
+
+    def derivatives(self, u: float | None = None) -> tuple[float, float, float]:
+        """(y, y_dot, y_ddot) of the current state, with input ``u`` held (defaults to last)."""
+        u = self._u if u is None else float(u)
+        x = self.x
+        xdot = self.A @ x + self.B * u        # = [y', y'', ..., y^(n)]
+        y = x[0]
+        yd = xdot[0]
+        if self.order >= 3:
+            ydd = x[2]
+        elif self.order == 2:
+            ydd = xdot[1]                     # uses the held input
+        else:
+            ydd = -self.den[1] * yd           # order 1, input assumed constant
+        return float(y), float(yd), float(ydd)
+
+    def step(self, u: float) -> tuple[float, float, float]:
+        self._u = float(u)
+        self.x = self.Ad @ self.x + self.Bd * self._u
+        return self.derivatives(self._u)
+
+    def step_response(self, t: np.ndarray) -> np.ndarray:
+        """Continuous unit-step response from rest at 0 (exact, for checking)."""
+        n = self.order
+        M = np.zeros((n + 1, n + 1))
+        M[:n, :n] = self.A
+        M[:n, n] = self.B
+        z0 = np.zeros(n + 1)
+        z0[n] = 1.0
+        return np.array([(expm(M * ti) @ z0)[0] for ti in np.atleast_1d(t)])
+
+
+def alpha_ref(z_u_ref, z_b, r_ref):
+    """Eq. (46): reference elevation from the altitude reference (paper frame, z up)."""
+    return np.arcsin(np.clip((np.asarray(z_u_ref) - np.asarray(z_b)) / np.asarray(r_ref), -1.0, 1.0))
+
+
+@dataclass(frozen=True)
+class ScheduleC1Params:
+    """Setpoint times/values (paper frame, z = 0 at mean water level) and filter parameters.
+
+    Values read off /work/shared/reference/C1.csv (see docs_schedule.md)."""
+    # hover -> reposition
+    r_hover: float = 3.5            # m, r_0 on [0, t_reposition)
+    z_u_hover: float = 2.5224       # m, z_u0 on [0, t_reposition)  (12.5224 in the file's frame)
+    t_reposition: float = 1.0       # s
+    r_approach: float = 6.7         # m, r_0 on [t_reposition, t_velocity)  (= l - 0.3)
+    z_u_pull: float = 5.01225       # m, z_u0 from t_reposition  (= z_b,eq 0.0625 + l sin 45 deg)
+    # velocity mode
+    t_velocity: float = 10.0        # s, velocity_mode 0 -> 1 and u_b0 0 -> 5
+    r_pull: float = 7.0             # m, r_0 from t_velocity (= tether length l)
+    u_b_setpoint: float = 5.0       # m/s
+    t_couple: float = 12.49         # s, u_b filter starts (first taut tether; latched)
+    # azimuth
+    t_azimuth: float = 35.002       # s, varphi_0 steps 0 -> varphi_final (35 s + one 500 Hz step)
+    varphi_final: float = 2.0 * pi  # rad
+    # filters: (order, omega_n [rad/s], zeta or None = critically damped)
+    r_filter: tuple = (4, 2.0, None)
+    z_filter: tuple = (4, 2.0, None)
+    u_filter: tuple = (3, 1.0 / 3.0, None)
+    varphi_filter: tuple = (3, 0.125, None)
+
+
+_EPS = 1e-9
+
+
+class Schedule:
+    """Raw setpoints and their smoothed references for a piecewise-constant schedule."""
+
+    def __init__(self, params: ScheduleC1Params | None = None):
+        self.p = params if params is not None else ScheduleC1Params()
+
+    @classmethod
+    def C1(cls) -> "Schedule":
+        return cls(ScheduleC1Params())
+
+    def raw(self, t: float) -> dict:
+        """Raw setpoints at time t: u_b0 (as commanded), u_b0_filter_input (gated by coupling),
+        r_0, z_u0 (paper frame), varphi_0 (rad), velocity_mode (0/1)."""
+        p = self.p
+        vel = t >= p.t_velocity - _EPS
+        u_b0 = p.u_b_setpoint if vel else 0.0
+        u_in = u_b0 if t >= p.t_couple - _EPS else 0.0
+        if t < p.t_reposition - _EPS:
+            r0, z0 = p.r_hover, p.z_u_hover
+        else:
+            r0 = p.r_pull if vel else p.r_approach
+            z0 = p.z_u_pull
+        phi0 = p.varphi_final if t >= p.t_azimuth - _EPS else 0.0
+        return {"u_b0": u_b0, "u_b0_filter_input": u_in, "r_0": r0, "z_u0": z0,
+                "varphi_0": phi0, "velocity_mode": int(vel)}
+
+    def filters(self, dt: float) -> dict:
+        p = self.p
+        f = {"u_b": LowPass(*p.u_filter, dt=dt), "r": LowPass(*p.r_filter, dt=dt),
+             "z_u": LowPass(*p.z_filter, dt=dt), "varphi": LowPass(*p.varphi_filter, dt=dt)}
+        f["u_b"].reset(0.0)
+        f["r"].reset(p.r_hover)
+        f["z_u"].reset(p.z_u_hover)
+        f["varphi"].reset(0.0)
+        return f
+
+    def run(self, ts, substeps: int = 10, z_b=None) -> dict:
+        """Smoothed references and derivatives on a uniform grid ``ts`` (starting at rest).
+
+        The filters run at dt = (ts[1]-ts[0])/substeps (default: 500 Hz for a 50 Hz grid, the
+        authors' step); the raw input over [tau, tau+dt) is raw(tau).  Returns arrays
+        ``<name>_ref, <name>_dot, <name>_ddot`` for name in u_b, r, z_u, varphi (rad), plus
+        varphi_ref_deg, psi_u_ref (= varphi_ref, eq. (47)), velocity_mode, the raw setpoints and,
+        if ``z_b`` (scalar or array on ts, paper frame) is given, alpha_ref (eq. (46)).
+        """
+        ts = np.asarray(ts, float)
+        N = len(ts)
+        if N > 1:
+            h = np.diff(ts)
+            if not np.allclose(h, h[0], rtol=1e-6, atol=1e-9):
+                raise ValueError("ts must be uniformly spaced")
+            dt = h[0] / substeps
+        else:
+            dt = 0.002
+        fl = self.filters(dt)
+        keys = {"u_b": "u_b0_filter_input", "r": "r_0", "z_u": "z_u0", "varphi": "varphi_0"}
+        out = {f"{k}_{s}": np.zeros(N) for k in keys for s in ("ref", "dot", "ddot")}
+        raw_names = ("u_b0", "u_b0_filter_input", "r_0", "z_u0", "varphi_0", "velocity_mode")
+        for k in raw_names:
+            out[k] = np.zeros(N)
+        # advance the (rest) filters from 0 to ts[0]
+        tau = 0.0
+        n0 = int(round(ts[0] / dt)) if ts[0] > 0 else 0
+        for j in range(n0):
+            rw = self.raw(j * dt)
+            for k, name in keys.items():
+                fl[k].step(rw[name])
+        for i in range(N):
+            rw = self.raw(ts[i])
+            for k in raw_names:
+                out[k][i] = rw[k]
+            for k, name in keys.items():
+                y, yd, ydd = fl[k].derivatives(rw[name])
+                out[f"{k}_ref"][i], out[f"{k}_dot"][i], out[f"{k}_ddot"][i] = y, yd, ydd
+            if i < N - 1:
+                for j in range(substeps):
+                    tau = ts[i] + j * dt
+                    rw = self.raw(tau)
+                    for k, name in keys.items():
+                        fl[k].step(rw[name])
+        out["velocity_mode"] = out["velocity_mode"].astype(int)
+        out["varphi_ref_deg"] = np.degrees(out["varphi_ref"])
+        out["psi_u_ref"] = out["varphi_ref"].copy()
+        if z_b is not None:
+            out["alpha_ref"] = alpha_ref(out["z_u_ref"], z_b, out["r_ref"])
+        out["t"] = ts
+        return out
+
+
+class C1Schedule(Schedule):
+    """The scenario-C1 schedule (Sec. 4.2) as read off the authors' reference run."""
+
+    def __init__(self):
+        super().__init__(ScheduleC1Params())
