@@ -38,6 +38,43 @@ def test_position_law_produces_the_commanded_accelerations():
         assert np.allclose(got, nu, atol=1e-4)
 
 
+def test_velocity_law_produces_the_commanded_accelerations():
+    """(58) with zero tracking errors, taut tether: once its tension estimate and buoy
+    accelerations are the plant's own (found by secant steps on T_hat = T), the buoy's surge
+    acceleration and the tether's alpha, varphi accelerations are the commanded ones.
+    Moderate commands keep the thrust pointing up (a quadrotor cannot push down)."""
+    pl = Plant({"C_u1": 0.0, "C_u2": 0.0, "C_u3": 0.0})
+    L, f = laws(NO_TANH), pl.model["f_taut"]
+    taut = [i for i, k in enumerate(pl.names) if k not in ("r", "r_d")]
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        X1 = np.array([7.0, rng.uniform(0.5, 1.0), rng.uniform(-3, 3)])
+        X2 = np.array([0.0, *rng.uniform(-0.2, 0.2, 2)])
+        nu = rng.uniform(-0.3, 0.3, 3)
+        psi_u, psi_b = rng.uniform(-3, 3), X1[2] + rng.uniform(-0.5, 0.5)
+        R = np.column_stack([X1, X2, nu])
+
+        def plant(T_hat, a):
+            dv = -np.sin(psi_b) * a[0] + np.cos(psi_b) * a[1]
+            u1, phi, theta = _outer(L, pl, X1, X2, R, 1.0, psi_u, psi_b=psi_b, dv_b=dv, a_b=a, T_hat=T_hat)
+            assert abs(phi) < 1.2 and abs(theta) < 1.2          # thrust up, not through the inversion's wrap
+            x = pl.state(z_b=0.0625, alpha=X1[1], varphi=X1[2], alpha_d=X2[1], varphi_d=X2[2], phi_u=phi,
+                         theta_u=theta, psi_u=psi_u, psi_b=psi_b)
+            xd, T = (np.asarray(o).ravel() for o in f(x[taut], [u1, 0, 0, 0], pl.p, 0.0, pl.model.env_vector()))
+            return xd, float(T[0])
+
+        T, a = 0.0, np.zeros(3)
+        for _ in range(40):
+            xd, T1 = plant(T, a)
+            _, T2 = plant(T + 1.0, a)
+            T, a = T + (T1 - T) / (1.0 - (T2 - T1)), xd[9:12]
+        xd, T1 = plant(T, xd[9:12])
+        assert abs(T1 - T) < 1e-8
+        a = xd[9:12]
+        du = np.cos(psi_b) * a[0] + np.sin(psi_b) * a[1]
+        assert np.allclose([du, xd[9 + 3], xd[9 + 4]], nu, atol=1e-6)
+
+
 def test_attitude_loop_follows_its_linear_design():
     """(65) cancels the UAV's rotational dynamics, so a step in the attitude reference must follow
     e'' = -k_P e - k_I int(e) - k_D e' (per axis) up to the motor lag and the 50 Hz hold."""
