@@ -24,7 +24,7 @@ from . import terms, water
 from .terms import RED
 from .equations import write_equations
 from .model import build
-from .rotations import R2, spherical_basis
+from .rotations import R1, R2, spherical_basis
 from .to_casadi import to_casadi
 from .water import tangent_angles, zeta
 
@@ -264,7 +264,10 @@ def controller_functions() -> list[ca.Function]:
     f_sph = ca.Function("spherical_frame", [X1], [to_casadi(spherical_basis(S.alpha, S.varphi),
                                                             {S.alpha: X1[1], S.varphi: X1[2]})],
                         ["X1"], ["R_S2C"])
-    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph]
+    e_z = R1(S.phi_u, S.theta_u, S.psi_u)[:, 2]                                    # (1), thrust axis
+    f_ez = ca.Function("body_z_axis", [Xi_u], [to_casadi(e_z, {S.phi_u: Xi_u[0], S.theta_u: Xi_u[1],
+                                                                S.psi_u: Xi_u[2]})], ["Xi_u"], ["e_z"])
+    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez]
 
 
 def all_functions() -> dict[str, list[ca.Function]]:

@@ -125,6 +125,24 @@ int spherical_frame_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_in
 #define spherical_frame_SZ_RES 1
 #define spherical_frame_SZ_IW 0
 #define spherical_frame_SZ_W 0
+int body_z_axis(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_z_axis_checkout(void);
+void body_z_axis_release(int mem);
+void body_z_axis_incref(void);
+void body_z_axis_decref(void);
+casadi_int body_z_axis_n_in(void);
+casadi_int body_z_axis_n_out(void);
+casadi_real body_z_axis_default_in(casadi_int i);
+const char* body_z_axis_name_in(casadi_int i);
+const char* body_z_axis_name_out(casadi_int i);
+const casadi_int* body_z_axis_sparsity_in(casadi_int i);
+const casadi_int* body_z_axis_sparsity_out(casadi_int i);
+int body_z_axis_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_z_axis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_z_axis_SZ_ARG 1
+#define body_z_axis_SZ_RES 1
+#define body_z_axis_SZ_IW 0
+#define body_z_axis_SZ_W 0
 void controller_terms_casadi_version(int* major, int* minor, int* patch);
 int controller_terms_casadi_int_size(void);
 int controller_terms_casadi_real_size(void);

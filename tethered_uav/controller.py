@@ -35,6 +35,7 @@ class Gains:
     phi_max: float = np.pi / 4
     theta_max: float = np.pi / 4
     u1_max: float = 108.0
+    du_max: float = 2.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
 
 
 @lru_cache(maxsize=None)
@@ -64,6 +65,7 @@ def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
     e_v = ca.vertcat(u_b - ref_u[0], e[1:])
     nu = _pid(e_v, I_cp, ca.vertcat(0, X2[1:] - ref[1:, 1]), ca.vertcat(ref_u[1], ref[1:, 2]),
               gains.kP_v, gains.kI_v, gains.kD_v)
+    nu[0] = ca.fmin(ca.fmax(nu[0], -gains.du_max), gains.du_max)                  # feasible surge accel.
     U_cp = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (58)
     U_S = (1 - w) * U_dc + w * U_cp
     U_C = _vm("spherical_frame")(X1) @ U_S                                         # (60)
