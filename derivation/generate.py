@@ -87,10 +87,12 @@ def block_solve(A: ca.SX, b: ca.SX) -> ca.SX:
     return out
 
 
-def runtime_model(slack: bool) -> tuple[ca.Function, ca.Function]:
-    """f(x, u, p, t, env) -> xdot (and T when taut), and its Jacobians in x and u."""
+def runtime_model(slack: bool, coupling: str = "full") -> tuple[ca.Function, ca.Function]:
+    """f(x, u, p, t, env) -> xdot (and T when taut), and its Jacobians in x and u.
+
+    Names end in ``_paper`` for the paper's reduced coupling (``model.build``)."""
     I = Inputs(slack)
-    R = I.cas(terms.reduced_residual(slack)[0])
+    R = I.cas(terms.reduced_residual(slack, coupling)[0])
     unknowns = ca.vertcat(I.qdd, I.T) if not slack else I.qdd
     A = ca.jacobian(R, unknowns)
     b = -ca.substitute(R, unknowns, ca.SX.zeros(unknowns.shape))
@@ -98,7 +100,7 @@ def runtime_model(slack: bool) -> tuple[ca.Function, ca.Function]:
     xdot = ca.vertcat(I.x[I.n:], z[:I.n])
     names = ["x", "u", "p", "t", "env"]
     args = [I.x, I.u, I.p, I.t, I.env]
-    tag = "slack" if slack else "taut"
+    tag = ("slack" if slack else "taut") + ("_paper" if coupling == "paper" else "")
     outs, onames = ([xdot], ["xdot"]) if slack else ([xdot, z[I.n]], ["xdot", "T"])
     f = ca.Function(f"f_{tag}", args, outs, names, onames)
     jac = ca.Function(f"jac_f_{tag}", args, [ca.jacobian(xdot, I.x), ca.jacobian(xdot, I.u)],
@@ -113,7 +115,7 @@ def _reduced_sympy(e):
     return e.xreplace({S.phi_b: phi_w, S.theta_b: theta_w})
 
 
-def plant_functions(f_taut: ca.Function, f_slack: ca.Function) -> list[ca.Function]:
+def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "") -> list[ca.Function]:
     """What the simulator integrates and reports, all on the slack state layout
     x = [q_red, r, q_red_dot, r_dot] (a taut state has r = l, r_dot = 0).
 
@@ -156,7 +158,9 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function) -> list[ca.Functi
         z_next = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
         args, names = [z, uc, I.p, I.t, I.env, h, act], ["z", "u_c", "p", "t", "env", "h", "act"]
         outs, onames = ([z_next, T1], ["z_next", "T"]) if taut else ([z_next], ["z_next"])
-        steps.append(ca.Function("step_taut" if taut else "step_slack", args, outs, names, onames))
+        steps.append(ca.Function(("step_taut" if taut else "step_slack") + suffix, args, outs, names, onames))
+    if suffix:
+        return steps
 
     R = I.cas(terms.reduced_residual(True)[0])
     M = ca.jacobian(R, I.qdd)
@@ -273,8 +277,12 @@ def controller_functions() -> list[ca.Function]:
 def all_functions() -> dict[str, list[ca.Function]]:
     f_t, j_t = runtime_model(False)
     f_s, j_s = runtime_model(True)
+    f_tp, _ = runtime_model(False, "paper")
+    f_sp, _ = runtime_model(True, "paper")
     return {"dynamics": [f_t, f_s, j_t, j_s],
             "plant": plant_functions(f_t, f_s),
+            "dynamics_paper": [f_tp, f_sp],
+            "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
             "model_terms": full_terms(),
             "controller_terms": controller_functions()}
 

@@ -77,10 +77,18 @@ def tidy(e: sp.Expr) -> sp.Expr:
     return s if sp.count_ops(s) < sp.count_ops(e) else e
 
 
-def _christoffel(M: sp.Matrix, coords, rates) -> sp.Matrix:
-    """C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) q_d_k; M_dot - 2C is skew."""
+def _christoffel(M: sp.Matrix, coords, rates, frozen=()) -> sp.Matrix:
+    """C_ij = sum_k 1/2 (dM_ij/dq_k + dM_ik/dq_j - dM_jk/dq_i) q_d_k; M_dot - 2C is skew.
+
+    ``frozen`` lists (coordinate index, block rows) pairs whose derivative of that block of M
+    is dropped (the paper's reduced coupling, see ``build``).
+    """
     n = len(coords)
     dM = [M.diff(c) for c in coords]
+    for k, rows in frozen:
+        for i in rows:
+            for j in rows:
+                dM[k][i, j] = 0
     C = sp.zeros(n, n)
     for i in range(n):
         for j in range(n):
@@ -94,9 +102,11 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
 
     Skin friction (20) with the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2,
     Re = |u_tilde| l_b / nu_w floored at Re_min; wetted area = bottom + immersed sides.
-    Rotational skin friction D_S,4-6: the moment of (20) over the hull, with the wetted area
-    spread evenly along a line of length L (h_b for roll, l_b for pitch and yaw):
-    int_{-L/2}^{L/2} |w s| w s s ds / L = w |w| L^3 / 32.
+    Rotational skin friction D_S,4-6, "the moments effect of D_S,1-3 over the buoy's surface":
+    a rotation rate w moves the hull at station s with w s across the axis whose coefficient
+    D_S,j acts there, spread evenly over the length L; the moment is
+    int_{-L/2}^{L/2} (D_S,j / L) (w s) s ds = D_S,j L^2 / 12 w. Roll: heave coefficient over the
+    beam h_b; pitch: heave over l_b; yaw: sway over l_b.
     """
     l_b, h_b = P["l_b"], P["h_b"]
     A_wt = l_b * h_b + 2 * (l_b + h_b) * h_im
@@ -105,16 +115,32 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     half = sp.Rational(1, 2) * P["rho_w"] * C_S * A_wt
     D_S = [half * sp.Abs(nu_rel[i]) for i in range(3)]
     s, L = sp.symbols("s L", positive=True)
-    lever = 2 * sp.integrate(s ** 3, (s, 0, L / 2)) / L          # (1/L) int |s| s^2 ds = L^3/32
-    D_S += [half * sp.Abs(omega_b[i]) * lever.subs(L, Li) for i, Li in enumerate((h_b, l_b, l_b))]
+    lever = sp.integrate(s ** 2, (s, -L / 2, L / 2)) / L           # = L^2 / 12
+    D_S += [D_S[j] * lever.subs(L, Li) for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
     D1 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (1, 2, 3)])
     D2 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (4, 5, 6)])
     return D1, D2, {"C_S": C_S, "A_wt": A_wt, "Re": Re}
 
 
+COUPLINGS = ("full", "paper")
+
+
+def build(slack: bool = False, coupling: str = "full") -> Model:
+    """The taut (11 coordinates) or slack (12) model.
+
+    ``coupling="paper"`` is the reduced coupling the paper simulates (Section 2.8, (41), (21),
+    (23)): the buoy's translational inertia M_b(phi_b, theta_b, psi_b) is treated as constant in
+    the Euler-Lagrange derivatives, which drops the psi_b_dot terms of M_b_dot from the
+    translational rows and the added-mass (Munk) moment from the buoy's rotational rows, and the
+    added mass follows the ground velocity as in (17). ``"full"`` keeps everything.
+    """
+    if coupling not in COUPLINGS:
+        raise ValueError(f"coupling must be one of {COUPLINGS}, not {coupling!r}")
+    return _build(slack, coupling)
+
+
 @lru_cache(maxsize=None)
-def build(slack: bool = False) -> Model:
-    """The taut (11 coordinates) or slack (12) model."""
+def _build(slack: bool, coupling: str) -> Model:
     q, qd, qdd = list(S.q), list(S.qd), list(S.qdd)
     if slack:
         q, qd, qdd = q + [S.r], qd + [S.r_d], qdd + [S.r_dd]
@@ -150,7 +176,8 @@ def build(slack: bool = False) -> Model:
     U = m_b * g * z_b + m_u * g * r_u[2]                         # (38)
     M = sp.hessian(K, qd)
     M = M.applyfunc(tidy)
-    C = _christoffel(M, q, qd)
+    frozen = [(q.index(S.q[IDX[a]]), range(3)) for a in BUOY_ROT] if coupling == "paper" else []
+    C = _christoffel(M, q, qd, frozen)
     G = sp.Matrix([U.diff(c) for c in q])
 
     def body_moment_on(R2x, names, m_body) -> sp.Matrix:
@@ -201,7 +228,7 @@ def build(slack: bool = False) -> Model:
         "uav_drag": J_u.T * (R1u * (-D_u1 * v_rel_u)) + body_moment_on(R2u, UAV_ROT, -D_u2 * Om_u),
         "buoyancy": J_b.T * F_B + world_moment_on(R1b, R2b, BUOY_ROT, skew(r_GB) * F_B),
         "hydro": J_b.T * (R1b * (-D1b * nu_rel)) + body_moment_on(R2b, BUOY_ROT, -D2b * om_b),
-        "added_mass_current": Q_current,
+        "added_mass_current": Q_current if coupling == "full" else sp.zeros(len(q), 1),
         "tether": (J_b.T - J_u.T) * (S.T * e_r)
         + world_moment_on(R1b, R2b, BUOY_ROT, skew(R1b * r_GHb) * (S.T * e_r))
         + body_moment_on(R2u, UAV_ROT, skew(r_GHu) * (R1u.T * (-S.T * e_r))),

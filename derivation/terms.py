@@ -27,15 +27,16 @@ RED = ("x_b", "y_b", "z_b", "alpha", "varphi", "phi_u", "theta_u", "psi_u", "psi
 
 
 @lru_cache(maxsize=None)
-def reduced_residual(slack: bool) -> tuple[sp.Matrix, tuple[str, ...], list[sp.Symbol]]:
+def reduced_residual(slack: bool, coupling: str = "full") -> tuple[sp.Matrix, tuple[str, ...], list[sp.Symbol]]:
     """Residual of the runtime model, its coordinate names and its unknowns.
 
     Rows of RED (+ r when slack) of (35), with (67) imposed: the buoy's roll and pitch
     tangent to the water surface, their rates and accelerations zero (Section 2.8). The
     taut model adds the slack model's radial row at r = l, r_dot = r_ddot = 0, whose
     unknown is the tension T; the slack model has T = 0. Linear in the unknowns.
+    ``coupling`` selects the full or the paper's reduced coupling (``model.build``).
     """
-    m = build(slack)
+    m = build(slack, coupling)
     names = RED + (("r",) if slack else ())
     R = m.residual().extract([m.index(n) for n in names], [0])
     by = {s.name: s for s in m.accels}
@@ -43,7 +44,7 @@ def reduced_residual(slack: bool) -> tuple[sp.Matrix, tuple[str, ...], list[sp.S
     if slack:
         R = R.xreplace({S.T: 0})
     else:
-        ms = build(True)
+        ms = build(True, coupling)
         R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].xreplace({S.r: P["l"], S.r_d: 0, S.r_dd: 0})]))
         unknowns.append(S.T)
     phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)

@@ -38,6 +38,12 @@ class Gains:
     du_max: float = 2.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
 
 
+# Section 4.1's gains, except the derivative gain on alpha and varphi of both outer laws: with
+# 1.6 the closed loop (through the attitude loop and the motor lag) oscillates and diverges within
+# about 10 s of hovering; three times that is calm (MODEL.md).
+TUNED = Gains(kD=(19.5, 4.8, 4.8), kD_v=(0.0, 4.8, 4.8))
+
+
 @lru_cache(maxsize=None)
 def _vm(name: str) -> ca.Function:
     return ca.Function.load(str(generated_dir() / f"{name}.casadi"))

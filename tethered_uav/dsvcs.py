@@ -28,6 +28,8 @@ class DSVCS:
     gains: Gains = Gains()
     blend_time: float = 0.5          # s, smooth transition between the two outer-loop laws
     couple_margin: float = 0.05      # m, r within this of l counts as taut (2.5 times mav(r))
+    decouple_margin: float = 0.15    # m, r shorter than l by this counts as slack
+    windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
     tau_T: float = 0.1               # s, low-pass of the tension estimate
     log: list = field(default_factory=list)
 
@@ -39,7 +41,7 @@ class DSVCS:
         self.errors = draw(self.sensors, n, self.seed)
         self.I_dc, self.I_cp, self.I_att = np.zeros(3), np.zeros(3), np.zeros(3)
         self.k = 0
-        self.t_switch = None
+        self.coupled, self.ramp = False, 0.0
         self.tilt_prev = None
         self.v_prev = None
         self.u1_est = 0.0
@@ -50,15 +52,21 @@ class DSVCS:
     def _true(self, x, *names):
         return np.array([x[self.names.index(n)] for n in names])
 
-    def _weight(self, t: float, mode: int, r: float) -> float:
-        """The coupling state machine: on a velocity request, the position law first pulls the
-        tether to length (r_bar = l); the velocity law takes over, smoothly, once r reaches l."""
-        if mode and self.t_switch is None and r >= self.plant.params["l"] - self.couple_margin:
-            self.t_switch = t
-        if self.t_switch is None:
-            return 0.0
-        s = min(max((t - self.t_switch) / self.blend_time, 0.0), 1.0)
-        return s * s * (3 - 2 * s)
+    def _weight(self, mode: int, r: float) -> float:
+        """The coupling state machine. On a velocity request the position law first pulls the
+        tether to length (r_bar = l); once r reaches l (within couple_margin) the system counts as
+        coupled and the velocity law takes over; if r falls below l - decouple_margin it counts
+        as decoupled and the position law takes back. The weight ramps over blend_time and is
+        smoothed (smoothstep), the fast and smooth transition of Section 3.2."""
+        l = self.plant.params["l"]
+        if r >= l - self.couple_margin:
+            self.coupled = True
+        elif r < l - self.decouple_margin:
+            self.coupled = False
+        target = 1.0 if (mode and self.coupled) else 0.0
+        step = self.dt / self.blend_time
+        self.ramp = min(max(self.ramp + np.clip(target - self.ramp, -step, step), 0.0), 1.0)
+        return self.ramp * self.ramp * (3 - 2 * self.ramp)
 
     def _estimate_tension(self, X1, psi_b, Xi, v_u, w):
         """(66), second case (the UAV's body-z balance, regular at alpha = pi/2), from the INS
@@ -88,13 +96,16 @@ class DSVCS:
         alpha_bar = np.arcsin(np.clip((ref["z_u_ref"] - r_b[2]) / ref["r_ref"], -1, 1))   # (46)
         R = np.array([[ref["r_ref"], ref["r_dot"], ref["r_ddot"]], [alpha_bar, 0.0, 0.0],
                       [ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]]])
-        w = self._weight(t, int(ref["velocity_mode"]), X1[0])
+        w = self._weight(int(ref["velocity_mode"]), X1[0])
         Xi = np.array([meas("phi_u"), meas("theta_u"), meas("psi_u")])
         self._estimate_tension(X1, psi_b, Xi, a["v_u"], w)
         out = self.L["outer"](X1, X2, u_b, psi_b, 0.0, np.zeros(3), R, [ref["u_b_ref"], ref["u_b_dot"]],
                               self.I_dc, self.I_cp, self.T_hat, w, meas("psi_u"), self.plant.p)
         cmd, e_dc, e_cp = (np.asarray(o).ravel() for o in out[:3])
         self.I_dc += self.dt * e_dc * (1 - w)
+        e_cp = e_cp.copy()
+        if abs(e_cp[0]) > self.windup_band:          # anti-windup while the surge command is bounded
+            e_cp[0] = 0.0
         self.I_cp += self.dt * e_cp * w
         Xi_d = self._true(x, "phi_u_d", "theta_u_d", "psi_u_d")
         tilt_c = cmd[1:3]

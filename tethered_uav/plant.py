@@ -66,12 +66,18 @@ Controller = Callable[[float, np.ndarray, bool], np.ndarray]
 
 
 class Plant:
-    """The plant with one parameter set and environment; ``run`` integrates it."""
+    """The plant with one parameter set and environment; ``run`` integrates it.
+
+    ``coupling="paper"`` integrates the paper's reduced buoy coupling instead of the full
+    Lagrangian model (``derivation.model.build``; MODEL.md)."""
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
-                 system: str = "table1"):
+                 system: str = "table1", coupling: str = "full"):
         self.model = model or load()
+        if coupling not in ("full", "paper"):
+            raise ValueError(f"coupling must be 'full' or 'paper', not {coupling!r}")
+        self.suffix = "" if coupling == "full" else "_paper"
         self.p = self.model.param_vector(params, system)
         self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
         self.env = env
@@ -81,7 +87,7 @@ class Plant:
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
         f = self.model.fast
-        self._taut, self._slack = f["step_taut"], f["step_slack"]
+        self._taut, self._slack = f["step_taut" + self.suffix], f["step_slack" + self.suffix]
         self._impact, self._aux, self._energy = f["impact"], f["aux"], f["energy"]
 
     def state(self, **values: float) -> np.ndarray:
@@ -114,7 +120,7 @@ class Plant:
         """n_steps fixed RK4 steps in one mode with constant command u, inside compiled code
         (``mapaccum``); the actuators start at u. Returns the states after each step."""
         import casadi as ca
-        step = self.model["step_taut" if taut else "step_slack"]
+        step = self.model[("step_taut" if taut else "step_slack") + self.suffix]
         zt = ca.MX.sym("zt", 2 * self.n + 5)
         z_next = step(zt[:-1], u, self.p, zt[-1], self._env0, self.dt, self.act)
         z_next = z_next[0] if isinstance(z_next, (list, tuple)) else z_next
@@ -130,7 +136,7 @@ class Plant:
         after t = 0. The environment's gust is not applied.
         """
         import casadi as ca
-        name = "f_taut" if taut else "f_slack"
+        name = ("f_taut" if taut else "f_slack") + self.suffix
         f = ca.Function.load(str(self.model.dir / f"{name}.casadi"))   # CVODES needs its sparsity
         keep = [i for i, nme in enumerate(self.names) if not taut or nme not in ("r", "r_d")]
         x = ca.MX.sym("x", len(keep))
