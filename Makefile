@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test verify generate check-generated clean bench
+.PHONY: demo test verify generate check-generated clean bench fidelity
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -12,8 +12,8 @@ $(STAMP): pyproject.toml
 	$(BIN)/pip install -q -e '.[dev]'
 	touch $(STAMP)
 
-## demo: the main job (for now: derive the model and check it against the paper)
-demo: verify
+## demo: the main job: derive and check the model, then run C1 and compare it with the authors
+demo: verify fidelity
 
 ## verify: rebuild the derivation from scratch and compare every printed equation
 verify: $(STAMP)
@@ -30,6 +30,11 @@ check-generated: $(STAMP)
 ## test: the whole test suite
 test: $(STAMP)
 	$(BIN)/python -m pytest -q
+
+## fidelity: run C1 (sensor noise on, seed 0) and write FIDELITY.md beside the reference
+fidelity: $(STAMP)
+	$(BIN)/tethered-uav run C1 --out out/C1
+	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run out/C1 --write FIDELITY.md
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run

@@ -100,6 +100,17 @@ class Plant:
             x[self.names.index(k)] = v
         return x
 
+    def floating_z_b(self, x: np.ndarray, t: float = 0.0) -> float:
+        """The buoy height at which it displaces its own mass of water (Archimedes), found by
+        bisection on the generated immersed volume at the buoy's position in x."""
+        target, iz = self.params["m_b"] / self.params["rho_w"], self.names.index("z_b")
+        lo, hi = -self.params["h_b"], self.params["h_b"]
+        y = np.array(x, float)
+        for _ in range(60):
+            y[iz] = 0.5 * (lo + hi)
+            lo, hi = (y[iz], hi) if self.aux(y, t)["Upsilon_im"][0] > target else (lo, y[iz])
+        return float(y[iz])
+
     def env_at(self, t: float) -> np.ndarray:
         env = self._env0
         if self.env.gust is not None:

@@ -1,0 +1,65 @@
+"""The command-line tool: a short run writes the reference's columns and the metadata; bad input
+gives one clear line and exit code 2."""
+from __future__ import annotations
+
+import csv
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tethered_uav import cli, compare
+from tethered_uav.scenarios import COLUMNS
+
+REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
+
+
+def test_run_writes_reference_columns_and_metadata(tmp_path, capsys):
+    assert cli.main(["run", "C1", "--out", str(tmp_path), "--duration", "2", "--seed", "7", "--quiet"]) == 0
+    with (tmp_path / "C1.csv").open() as fh:
+        header = next(csv.reader(fh))
+    with REFERENCE.open() as fh:
+        assert header == next(csv.reader(fh)) == COLUMNS
+    data = compare.load_csv(tmp_path / "C1.csv")
+    assert np.allclose(np.diff(data["t"]), 0.02)                       # 50 Hz
+    assert abs(data["z_b"][0] - 0.0625) < 1e-6                         # paper frame, floating draft
+    assert abs(data["xdot_b"][0] + 1.0) < 1e-9                         # drifting with the current
+    meta = json.loads((tmp_path / "C1.json").read_text())
+    assert meta["scenario"] == "C1" and meta["seed"] == 7 and meta["status"] == "completed"
+    assert meta["package_version"] and meta["parameters"]["l"] == 7.0
+    assert capsys.readouterr().out == ""
+
+
+def test_same_seed_same_results_other_seed_differs(tmp_path):
+    for name, seed in (("a", 1), ("b", 1), ("c", 2)):
+        assert cli.main(["run", "C1", "--out", str(tmp_path / name), "--duration", "1", "--seed", str(seed),
+                         "--quiet"]) == 0
+    a, b, c = ((tmp_path / n / "C1.csv").read_text() for n in "abc")
+    assert a == b and a != c
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["run", "C9"], "unknown scenario 'C9'"),
+    (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
+])
+def test_bad_input_gives_one_clear_line_and_exit_2(argv, message, capsys):
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("tethered-uav: ") and message in err[0]
+
+
+def test_compare_prints_both_columns_and_writes_a_figure(tmp_path, capsys):
+    assert cli.main(["run", "C1", "--out", str(tmp_path), "--duration", "2", "--quiet"]) == 0
+    assert cli.main(["compare", "C1", "--reference", str(REFERENCE), "--run", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "| metric | ours | reference |" in out and "buoy path (m)" in out
+    assert (tmp_path / "C1_compare.png").stat().st_size > 10_000
+
+
+def test_reference_metrics_match_its_readme():
+    m = compare.metrics(compare.load_csv(REFERENCE, compare.Z_OFFSET_REFERENCE))
+    assert abs(m["RMS u_b - u_b_ref (m/s)"] - 0.024) < 0.001
+    assert abs(m["tension mean (N)"] - 34.7) < 0.05
+    assert abs(m["buoy path (m)"] - 529) < 1
+    assert abs(m["final x_b (m)"] - 149.2) < 0.1 and abs(m["final y_b (m)"] + 125.2) < 0.1
