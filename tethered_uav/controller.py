@@ -38,10 +38,11 @@ class Gains:
     du_max: float = 2.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
 
 
-# Section 4.1's gains, except the derivative gain on alpha and varphi of both outer laws: with
-# 1.6 the closed loop (through the attitude loop and the motor lag) oscillates and diverges within
-# about 10 s of hovering; three times that is calm (MODEL.md).
-TUNED = Gains(kD=(19.5, 4.8, 4.8), kD_v=(0.0, 4.8, 4.8))
+# Section 4.1's gains, except (MODEL.md): the derivative gain on alpha and varphi of both outer
+# laws (1.6 -> 4.8: with 1.6 the loop oscillates and diverges within about 10 s of hovering), and a
+# faster roll/pitch loop (k_P 10 -> 20, k_D 5 -> 8: with the paper's, the tilt lags the outer loop at
+# the 50 Hz control rate and a 0.8 Hz oscillation remains while towing).
+TUNED = Gains(kD=(19.5, 4.8, 4.8), kD_v=(0.0, 4.8, 4.8), kP_att=(20.0, 20.0, 30.0), kD_att=(8.0, 8.0, 15.0))
 
 
 @lru_cache(maxsize=None)

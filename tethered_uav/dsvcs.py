@@ -31,6 +31,7 @@ class DSVCS:
     decouple_margin: float = 0.15    # m, r shorter than l by this counts as slack
     windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
     tau_T: float = 0.1               # s, low-pass of the tension estimate
+    tau_a: float = 0.2               # s, low-pass of the buoy's acceleration estimate
     log: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -44,6 +45,7 @@ class DSVCS:
         self.coupled, self.ramp = False, 0.0
         self.tilt_prev = None
         self.v_prev = None
+        self.vb_prev, self.a_b = None, np.zeros(3)
         self.u1_est = 0.0
         self.T_hat = 0.0
         m = self.plant.model
@@ -93,13 +95,18 @@ class DSVCS:
         r_u = a["r_u"] + np.array([err["x_u"], err["y_u"], err["z_u"]])
         r_b, v_b = buoy_from_uav(r_u, a["v_u"], *X1, *X2)                      # (9), (10)
         u_b = np.cos(psi_b) * v_b[0] + np.sin(psi_b) * v_b[1]
+        if self.vb_prev is None:
+            self.vb_prev = v_b
+        self.a_b += self.dt / (self.tau_a + self.dt) * ((v_b - self.vb_prev) / self.dt - self.a_b)
+        self.vb_prev = v_b
+        dv_b = -np.sin(psi_b) * self.a_b[0] + np.cos(psi_b) * self.a_b[1]
         alpha_bar = np.arcsin(np.clip((ref["z_u_ref"] - r_b[2]) / ref["r_ref"], -1, 1))   # (46)
         R = np.array([[ref["r_ref"], ref["r_dot"], ref["r_ddot"]], [alpha_bar, 0.0, 0.0],
                       [ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]]])
         w = self._weight(int(ref["velocity_mode"]), X1[0])
         Xi = np.array([meas("phi_u"), meas("theta_u"), meas("psi_u")])
         self._estimate_tension(X1, psi_b, Xi, a["v_u"], w)
-        out = self.L["outer"](X1, X2, u_b, psi_b, 0.0, np.zeros(3), R, [ref["u_b_ref"], ref["u_b_dot"]],
+        out = self.L["outer"](X1, X2, u_b, psi_b, dv_b, self.a_b, R, [ref["u_b_ref"], ref["u_b_dot"]],
                               self.I_dc, self.I_cp, self.T_hat, w, meas("psi_u"), self.plant.p)
         cmd, e_dc, e_cp = (np.asarray(o).ravel() for o in out[:3])
         self.I_dc += self.dt * e_dc * (1 - w)
