@@ -16,7 +16,7 @@ def _run(args) -> int:
                                          duration=args.duration)
     path = scenarios.write(args.scenario, Path(args.out), plant, ctl, res, args.seed, not args.no_noise)
     if not args.quiet:
-        print(f"{args.scenario}: {res.status} at t = {res.t[-1]:.2f} s in {time.perf_counter() - t0:.1f} s; "
+        print(f"{args.scenario}: {res.status}; {res.t[-1]:.2f} s simulated in {time.perf_counter() - t0:.1f} s; "
               f"wrote {path} and {path.with_suffix('.json')}")
     if res.status != "completed":
         print(f"tethered-uav: run stopped: {res.status}", file=sys.stderr)
