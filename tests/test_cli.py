@@ -63,3 +63,13 @@ def test_reference_metrics_match_its_readme():
     assert abs(m["tension mean (N)"] - 34.7) < 0.05
     assert abs(m["buoy path (m)"] - 529) < 1
     assert abs(m["final x_b (m)"] - 149.2) < 0.1 and abs(m["final y_b (m)"] + 125.2) < 0.1
+
+
+def test_a_run_that_leaves_the_models_validity_exits_3_and_keeps_its_data(tmp_path, capsys):
+    """C2's head seas lift the buoy clear of the water after about a minute (fly-over, (32))."""
+    assert cli.main(["run", "C2", "--out", str(tmp_path), "--duration", "70", "--quiet"]) == 3
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "buoy lifted clear of the water" in err[0]
+    data = compare.load_csv(tmp_path / "C2.csv")
+    assert 30.0 < data["t"][-1] < 70.0
+    assert json.loads((tmp_path / "C2.json").read_text())["status"].startswith("buoy lifted clear")
