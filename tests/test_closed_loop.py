@@ -25,3 +25,19 @@ def test_c1_repositioning_tracks_its_references_with_noise():
     assert np.abs(res.series("r_u")[:-1, 2] - ref["z_u_ref"])[w].max() < 0.35
     assert np.degrees(np.abs(res.state("varphi")[:-1])[w].max()) < 2.0     # azimuth held at 0
     assert np.abs(res.series("uv_b")[:-1, 0][w] + 1.0).max() < 0.05      # buoy drifting with the current
+
+
+def test_tension_estimate_tracks_the_true_tension_in_steady_towing():
+    """(66) as the DSVCS computes it (the UAV's body-z balance) against the plant's constraint
+    force, during C1's straight tow at 5 m/s (t in [25, 38] s), with sensor noise on."""
+    from tethered_uav import scenarios
+    _, ctl, res = scenarios.simulate("C1", seed=0, noise=True, duration=38.0)
+    assert res.status == "completed"
+    n = len(ctl.log)
+    t, T = np.array(res.t[:n]), np.array(res.T[:n])
+    T_hat = np.array([entry["T_hat"] for entry in ctl.log])
+    w = (t >= 25.0) & (t <= 38.0)
+    assert T[w].min() > 10.0                                     # taut and pulling
+    box = np.ones(50) / 50                                        # 1 s moving averages
+    avg_T, avg_hat = np.convolve(T[w], box, "valid"), np.convolve(T_hat[w], box, "valid")
+    assert np.max(np.abs(avg_hat / avg_T - 1)) < 0.05
