@@ -274,6 +274,19 @@ def controller_functions() -> list[ca.Function]:
     return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez]
 
 
+def environment_functions() -> list[ca.Function]:
+    """(11) the sea surface and (12)+(14) the water velocity at any point, for figures and users."""
+    xyz, t, p, env = ca.SX.sym("xyz", 3), ca.SX.sym("t"), ca.SX.sym("p", len(S.p)), ca.SX.sym("env", len(S.ENV))
+    X, Y, Z = sp.symbols("X Y Z", real=True)
+    m = {**dict(zip(S.p, ca.vertsplit(p))), **dict(zip(S.ENV, ca.vertsplit(env))), S.t: t,
+         X: xyz[0], Y: xyz[1], Z: xyz[2]}
+    U = water.orbital_velocity(X, Y, Z) + water.current(Z)
+    return [ca.Function("sea_surface", [xyz, t, p, env], [to_casadi(zeta(X, Y), m)],
+                        ["xyz", "t", "p", "env"], ["zeta"]),
+            ca.Function("water_velocity", [xyz, t, p, env], [to_casadi(U, m)],
+                        ["xyz", "t", "p", "env"], ["U_water"])]
+
+
 def all_functions() -> dict[str, list[ca.Function]]:
     f_t, j_t = runtime_model(False)
     f_s, j_s = runtime_model(True)
@@ -284,7 +297,8 @@ def all_functions() -> dict[str, list[ca.Function]]:
             "dynamics_paper": [f_tp, f_sp],
             "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
             "model_terms": full_terms(),
-            "controller_terms": controller_functions()}
+            "controller_terms": controller_functions(),
+            "environment": environment_functions()}
 
 
 _BODY = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "

@@ -285,3 +285,20 @@ def test_buoy_lifted_clear_stops_and_keeps_data():
     assert "buoy lifted clear" in res.status
     assert len(res.t) > 1 and res.taut[-1]
     assert res.series("Upsilon_im")[-1, 0] <= 0
+
+
+def test_environment_functions_agree_with_the_plant_at_the_buoy():
+    """sea_surface (11) and water_velocity (12)+(14) are the plant's own water at the buoy."""
+    env = Environment(Waves(A=(0.75, 0.3), T=(5.7, 4.0), psi_w=(0.0, 0.5), sigma=(np.pi, 0.2)), U_1=1.0, psi_1=2.0)
+    plant = Plant({}, env=env)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        x = plant.state(alpha=0.7, r=7.0)
+        x[:3] = rng.uniform(-20, 20, 3) * [1, 1, 0.02]
+        t = float(rng.uniform(0, 50))
+        a = plant.aux(x, t)
+        xyz = x[:3]
+        zeta = float(plant.model["sea_surface"](xyz, t, plant.p, plant._env0))
+        U = np.asarray(plant.model["water_velocity"](xyz, t, plant.p, plant._env0)).ravel()
+        assert abs(zeta - a["zeta_b"][0]) < 1e-12
+        np.testing.assert_allclose(U, a["U_water"], atol=1e-12)
