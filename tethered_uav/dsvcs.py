@@ -32,6 +32,7 @@ class DSVCS:
     windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
     tau_T: float = 0.1               # s, low-pass of the tension estimate
     tau_a: float = 0.2               # s, low-pass of the buoy's acceleration estimate
+    tau_psi: float = 5.0             # s, low-pass of the buoy's heading relative to the tether
     log: list = field(default_factory=list)
 
     def __post_init__(self):
@@ -48,6 +49,7 @@ class DSVCS:
         self.vb_prev, self.a_b = None, np.zeros(3)
         self.u1_est = 0.0
         self.T_hat = 0.0
+        self.dpsi = None
         m = self.plant.model
         self._ez, self._te = m["body_z_axis"], m["tension_estimate"]
 
@@ -82,6 +84,18 @@ class DSVCS:
         target = max(T_uav, 0.0) if w > 0 else 0.0
         self.T_hat += self.dt / (self.tau_T + self.dt) * (target - self.T_hat)
 
+    def _heading(self, psi_b: float, varphi: float) -> float:
+        """Complementary heading filter: the buoy's heading relative to the tether's azimuth,
+        d = psi_b - varphi, varies slowly (the buoy aligns with its pull), so it is low-passed
+        (first order, tau_psi) and added back to the precise varphi. The 5 deg heading noise then
+        no longer enters the surge u_b at the loop's bandwidth (MODEL.md)."""
+        d = (psi_b - varphi + np.pi) % (2 * np.pi) - np.pi
+        if self.dpsi is None:
+            self.dpsi = d
+        e = (d - self.dpsi + np.pi) % (2 * np.pi) - np.pi
+        self.dpsi += self.dt / (self.tau_psi + self.dt) * e
+        return varphi + self.dpsi
+
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         k = min(self.k, len(self.errors) - 1)
         self.k += 1
@@ -90,7 +104,7 @@ class DSVCS:
         ref = {key: v[k] for key, v in self.refs.items()}
         X1 = np.array([meas("r"), meas("alpha"), meas("varphi")])
         X2 = self._true(x, "r_d", "alpha_d", "varphi_d")
-        psi_b = meas("psi_b")
+        psi_b = self._heading(meas("psi_b"), X1[2])
         a = self.plant.aux(x, t)
         r_u = a["r_u"] + np.array([err["x_u"], err["y_u"], err["z_u"]])
         r_b, v_b = buoy_from_uav(r_u, a["v_u"], *X1, *X2)                      # (9), (10)

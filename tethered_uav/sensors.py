@@ -99,14 +99,15 @@ class SensorSpec:
     """Virtual-sensor characteristics (paper Section 4.1).
 
     mav:            mean absolute error per signal (SI units), ordered as ``SIGNALS``.
-    bias_fraction:  per-run constant bias magnitude as a fraction of mav, in [0, 1);
-                    sign drawn at random per signal and seed.
+    bias_fraction:  per-run constant bias magnitude as a fraction of mav, in [0, 1), one
+                    number for all signals or one per signal; sign drawn per signal and seed.
+                    The default has no psi_b bias (MODEL.md: the reference run rules it out).
     sample_rate_hz: measurement rate (default 50 Hz = controller rate).
     enabled:        if False, :func:`draw` returns zeros (ideal sensors).
     """
 
     mav: tuple[float, ...] = PAPER_MAV
-    bias_fraction: float = 0.5
+    bias_fraction: float | tuple[float, ...] = tuple(0.0 if n == "psi_b" else 0.5 for n in SIGNALS)
     sample_rate_hz: float = 50.0
     enabled: bool = True
     _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
@@ -117,13 +118,14 @@ class SensorSpec:
             raise ValueError(f"mav needs {len(SIGNALS)} entries, got {len(mav)}")
         if any(m < 0.0 for m in mav):
             raise ValueError("mav must be non-negative")
-        if not 0.0 <= self.bias_fraction < 1.0:
+        bf = np.broadcast_to(np.asarray(self.bias_fraction, float), (len(SIGNALS),))
+        if not np.all((bf >= 0.0) & (bf < 1.0)):
             raise ValueError("bias_fraction must lie in [0, 1)")
         if self.sample_rate_hz <= 0.0:
             raise ValueError("sample_rate_hz must be positive")
         object.__setattr__(self, "mav", mav)
         object.__setattr__(self, "_std", tuple(
-            noise_std_for_mav(m, self.bias_fraction * m) for m in mav))
+            noise_std_for_mav(m, f * m) for m, f in zip(mav, bf)))
 
     @property
     def dt(self) -> float:
@@ -133,7 +135,7 @@ class SensorSpec:
     @property
     def bias_magnitude(self) -> np.ndarray:
         """|bias| per signal, shape (len(SIGNALS),)."""
-        return self.bias_fraction * np.asarray(self.mav)
+        return np.asarray(self.bias_fraction, float) * np.asarray(self.mav)
 
     @property
     def noise_std(self) -> np.ndarray:
