@@ -106,3 +106,18 @@ def test_attitude_loop_follows_its_linear_design():
         e = res.state(name) - step[k]
         assert np.sqrt(np.mean((e - lin.y[0]) ** 2)) < 0.05 * abs(step[k])
         assert abs(e[-1]) < 0.03 * abs(step[k])
+
+
+def test_alpha_bar_feedforward_is_the_time_derivative_of_46():
+    """alpha_bar's rate and acceleration equal central differences of (46) along a trajectory."""
+    from tethered_uav.controller import alpha_bar
+    f = alpha_bar()
+    s = lambda t: np.array([5.0 + 0.3 * np.sin(t), 0.7 * np.sin(1.1 * t), 7.0 + 0.2 * np.cos(0.5 * t)])  # noqa: E731
+    h, t = 1e-4, 0.8
+    sd = (s(t + h) - s(t - h)) / (2 * h)
+    sdd = (s(t + h) - 2 * s(t) + s(t - h)) / h ** 2
+    a = lambda tt: float(np.arcsin((s(tt)[0] - s(tt)[1]) / s(tt)[2]))  # noqa: E731
+    out = np.asarray(f(s(t), sd, sdd)).ravel()
+    assert abs(out[0] - a(t)) < 1e-14
+    assert abs(out[1] - (a(t + h) - a(t - h)) / (2 * h)) < 1e-7
+    assert abs(out[2] - (a(t + h) - 2 * a(t) + a(t - h)) / h ** 2) < 1e-5

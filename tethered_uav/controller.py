@@ -50,6 +50,18 @@ def _vm(name: str) -> ca.Function:
     return ca.Function.load(str(generated_dir() / f"{name}.casadi"))
 
 
+@lru_cache(maxsize=None)
+def alpha_bar() -> ca.Function:
+    """(46) alpha_bar = asin((z_u_bar - z_b) / r_bar) and its first two time derivatives (by AD)
+    from s = [z_u_bar, z_b, r_bar] and the rates of s: the reference's feedforward."""
+    s, s_d, s_dd = ca.SX.sym("s", 3), ca.SX.sym("s_d", 3), ca.SX.sym("s_dd", 3)
+    a = ca.asin(ca.fmin(ca.fmax((s[0] - s[1]) / s[2], -1), 1))
+    J = ca.jacobian(a, s)
+    a_d = J @ s_d
+    a_dd = ca.jacobian(a_d, s) @ s_d + J @ s_dd
+    return ca.Function("alpha_bar", [s, s_d, s_dd], [ca.vertcat(a, a_d, a_dd)], ["s", "s_d", "s_dd"], ["alpha_bar"])
+
+
 def _pid(e, e_i, e_d, ref_dd, kP, kI, kD):
     return ref_dd - ca.diag(ca.DM(kP)) @ e - ca.diag(ca.DM(kI)) @ e_i - ca.diag(ca.DM(kD)) @ e_d
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .controller import Gains, laws
+from .controller import Gains, alpha_bar, laws
 from .references import Schedule
 from .sensors import SIGNALS, SensorSpec, buoy_from_uav, draw
 
@@ -32,6 +32,7 @@ class DSVCS:
     windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
     tau_T: float = 0.1               # s, low-pass of the tension estimate
     tau_a: float = 0.2               # s, low-pass of the buoy's acceleration estimate
+    tau_heave: float = 0.1           # s, low-pass of the buoy's heave rate in the (46) feedforward
     tau_psi: float = 5.0             # s, low-pass of the buoy's heading relative to the tether
     log: list = field(default_factory=list)
 
@@ -50,8 +51,10 @@ class DSVCS:
         self.u1_est = 0.0
         self.T_hat = 0.0
         self.dpsi = None
+        self.vz_b = 0.0
         m = self.plant.model
         self._ez, self._te = m["body_z_axis"], m["tension_estimate"]
+        self._alpha_bar = alpha_bar()
 
     def _true(self, x, *names):
         return np.array([x[self.names.index(n)] for n in names])
@@ -113,9 +116,12 @@ class DSVCS:
             self.vb_prev = v_b
         self.a_b += self.dt / (self.tau_a + self.dt) * ((v_b - self.vb_prev) / self.dt - self.a_b)
         self.vb_prev = v_b
+        self.vz_b += self.dt / (self.tau_heave + self.dt) * (v_b[2] - self.vz_b)
         dv_b = -np.sin(psi_b) * self.a_b[0] + np.cos(psi_b) * self.a_b[1]
-        alpha_bar = np.arcsin(np.clip((ref["z_u_ref"] - r_b[2]) / ref["r_ref"], -1, 1))   # (46)
-        R = np.array([[ref["r_ref"], ref["r_dot"], ref["r_ddot"]], [alpha_bar, 0.0, 0.0],
+        a_bar = np.asarray(self._alpha_bar([ref["z_u_ref"], r_b[2], ref["r_ref"]], [ref["z_u_dot"], self.vz_b, ref["r_dot"]],
+                                           [ref["z_u_ddot"], self.a_b[2], ref["r_ddot"]])).ravel()      # (46)
+        alpha_bar = a_bar[0]
+        R = np.array([[ref["r_ref"], ref["r_dot"], ref["r_ddot"]], a_bar,
                       [ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]]])
         w = self._weight(int(ref["velocity_mode"]), X1[0])
         Xi = np.array([meas("phi_u"), meas("theta_u"), meas("psi_u")])

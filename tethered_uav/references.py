@@ -150,6 +150,7 @@ class ScheduleC1Params:
     # azimuth
     t_azimuth: float = 35.002       # s, varphi_0 steps 0 -> varphi_final (35 s + one 500 Hz step)
     varphi_final: float = 2.0 * pi  # rad
+    varphi_rate: float = 0.0        # rad/s; 0: a step at t_azimuth (C1), > 0: a ramp (Section 4.4)
     # filters: (order, omega_n [rad/s], zeta or None = critically damped)
     r_filter: tuple = (4, 2.0, None)
     z_filter: tuple = (4, 2.0, None)
@@ -182,7 +183,10 @@ class Schedule:
         else:
             r0 = p.r_pull if vel else p.r_approach
             z0 = p.z_u_pull
-        phi0 = p.varphi_final if t >= p.t_azimuth - _EPS else 0.0
+        if p.varphi_rate > 0:
+            phi0 = min(max(t - p.t_azimuth, 0.0) * p.varphi_rate, p.varphi_final)
+        else:
+            phi0 = p.varphi_final if t >= p.t_azimuth - _EPS else 0.0
         return {"u_b0": u_b0, "u_b0_filter_input": u_in, "r_0": r0, "z_u0": z0,
                 "varphi_0": phi0, "velocity_mode": int(vel)}
 
