@@ -1,0 +1,69 @@
+"""The compiled closed loop (one CasADi function per control period, rolled out with mapaccum)
+against the Python-stepped ``scenarios.simulate``: C1 with noise, sample by sample."""
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+from tethered_uav import closed_loop as cl
+from tethered_uav import scenarios
+from tethered_uav.compiled import CompilerMissingWarning
+
+
+def _rel(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1.0)))
+
+
+@pytest.fixture(scope="module")
+def c1():
+    run = cl.simulate_compiled("C1", seed=0, noise=True, duration=20.0)
+    plant, ctl, res = scenarios.simulate("C1", seed=0, noise=True, duration=20.0)
+    return run, plant, ctl, res
+
+
+def test_c1_states_agree_sample_by_sample(c1):
+    run, _, ctl, res = c1
+    assert run.status == res.status == "completed"
+    X = np.array(res.x[:len(ctl.log)])
+    assert run.x.shape == X.shape == (1000, 20)
+    assert _rel(run.x, X) < 1e-10          # measured 1.5e-14: the same operations in the same order
+
+
+def test_c1_table_agrees_column_by_column(c1):
+    run, plant, ctl, res = c1
+    tab = scenarios.table(plant, ctl, res)
+    assert list(run.table) == scenarios.COLUMNS
+    for c in scenarios.COLUMNS:
+        assert _rel(run.table[c], tab[c]) < 1e-10, c
+
+
+def test_c1_mode_switches_at_the_same_times(c1):
+    run, plant, _, res = c1
+    assert [k for _, k in run.switches] == [k for _, k in res.switches]
+    assert len(run.switches) >= 3 and run.switches[0][1] == "slack->taut"
+    dt = np.abs(np.array([t for t, _ in run.switches]) - np.array([t for t, _ in res.switches]))
+    assert dt.max() < 1e-9 < plant.dt                # located identically, well within one substep
+
+
+def test_a_validity_stop_is_detected_and_truncates_the_run():
+    """A UAV heavier than its thrust limit falls into the sea."""
+    run = cl.simulate_compiled("C1", seed=0, duration=5.0, params={"m_u": 15.0})
+    _, ctl, res = scenarios.simulate("C1", seed=0, duration=5.0, params={"m_u": 15.0})
+    assert run.status == res.status and run.status.startswith("UAV at or below the sea surface at t = 1.414 s")
+    assert len(run.table["t"]) == len(ctl.log) == 71
+    assert _rel(run.x, np.array(res.x[:len(ctl.log)])) < 1e-10
+
+
+def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypatch):
+    plant, ctl, x0, hover, _ = cl.setup("C1", seed=0, duration=1.0)
+    step = cl.build_step(plant, ctl)
+    compiled = cl.rollout(cl.compile_step(step), plant, ctl, x0, hover, 1.0)
+    monkeypatch.setenv("CC", "no-such-compiler")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        vm = cl.compile_step(step)
+    assert vm is step and any(issubclass(w.category, CompilerMissingWarning) for w in caught)
+    for a, b in zip(cl.rollout(vm, plant, ctl, x0, hover, 1.0), compiled):
+        assert _rel(a, b) < 1e-12
