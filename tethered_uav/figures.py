@@ -1,0 +1,177 @@
+"""Result figures in the style of the paper's Section 4: states and inputs (Fig. 6), the buoy's
+planar motion (Fig. 7) and an overlay of several runs' trajectories (Fig. 8).
+
+Each ``*_figure`` function builds and returns a ``matplotlib.figure.Figure`` without pyplot (no
+global state, nothing to close); the writers save it as ``<stem>.png`` and ``<stem>.pdf`` and
+return both paths. ``cols`` is a run's columns as named in ``scenarios.COLUMNS``.
+"""
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from matplotlib.axes import Axes
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Patch
+
+from .compare import load_csv
+
+Cols = Mapping[str, np.ndarray]
+SLACK_STYLE = {"color": "0.5", "alpha": 0.15, "lw": 0}
+REF_STYLE = {"color": "k", "ls": "--", "lw": 0.9}
+
+
+@dataclass(frozen=True)
+class Panel:
+    """One time-history panel: solid ``lines`` (named ``legend`` when there are several), dashed
+    black ``refs``, all multiplied by ``scale``."""
+    label: str
+    lines: tuple[str, ...]
+    refs: tuple[str, ...] = ()
+    scale: float = 1.0
+    legend: tuple[str, ...] = ()
+
+
+DEG = 180.0 / np.pi
+STATE_PANELS = (
+    Panel(r"$u_b$ (m s$^{-1}$)", ("u_b",), ("u_b_ref",)),
+    Panel(r"$r$ (m)", ("r",), ("r_ref",)),
+    Panel(r"$\alpha$ (deg)", ("alpha_deg",), ("alpha_ref_deg",)),
+    Panel(r"$\varphi$ (deg)", ("varphi_deg",), ("varphi_ref_deg",)),
+    Panel(r"$z_b$ (m)", ("z_b",)),
+    Panel(r"$\Upsilon_\mathrm{im}$ (m$^3$)", ("immersed_volume",)),
+    Panel(r"$z_u$ (m)", ("z_u",), ("z_u_ref",)),
+    Panel(r"$\phi_u$ (deg)", ("phi_u",), ("phi_u_cmd",), DEG),
+    Panel(r"$\theta_u$ (deg)", ("theta_u",), ("theta_u_cmd",), DEG),
+    Panel(r"$\psi_u$ (deg)", ("psi_u",), ("psi_u_cmd",), DEG),
+    Panel(r"$T$ (N)", ("T",)),
+    Panel(r"$u_1$ (N)", ("u1_cmd",)),
+    Panel(r"$u_2, u_3, u_4$ (N m)", ("u2_cmd", "u3_cmd", "u4_cmd"), legend=("$u_2$", "$u_3$", "$u_4$")),
+)
+
+
+def slack_intervals(t: np.ndarray, coupled: np.ndarray) -> list[tuple[float, float]]:
+    """Time intervals with a slack tether (coupled == 0): from the first slack sample to the
+    next taut sample (or the last sample)."""
+    slack = np.concatenate([[False], np.asarray(coupled) < 0.5, [False]])
+    edges = np.flatnonzero(np.diff(slack.astype(int)))
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def shade_slack(ax: Axes, cols: Cols) -> None:
+    for a, b in slack_intervals(cols["t"], cols["coupled"]):
+        ax.axvspan(a, b, **SLACK_STYLE)
+
+
+def draw_panel(ax: Axes, cols: Cols, panel: Panel) -> None:
+    """Lines solid, references dashed black, slack intervals shaded."""
+    for i, key in enumerate(panel.lines):
+        ax.plot(cols["t"], panel.scale * cols[key], color=f"C{i}", lw=1.0, gid=key)
+    for key in panel.refs:
+        ax.plot(cols["t"], panel.scale * cols[key], gid=key, **REF_STYLE)
+    if panel.legend:
+        ax.legend(ax.lines[:len(panel.legend)], panel.legend, fontsize=7, ncol=len(panel.legend))
+    ax.set_ylabel(panel.label)
+    ax.grid(alpha=0.3)
+    shade_slack(ax, cols)
+
+
+def states_figure(cols: Cols) -> Figure:
+    """Fig. 6: states, references (dashed) and inputs against time; slack tether shaded."""
+    fig = Figure(figsize=(10, 13), layout="constrained")
+    axes = fig.subplots(-(-len(STATE_PANELS) // 2), 2, sharex=True).ravel()
+    for ax, panel in zip(axes, STATE_PANELS):
+        draw_panel(ax, cols, panel)
+    for ax in axes[len(STATE_PANELS):]:
+        fig.delaxes(ax)
+    key = [Line2D([], [], color="C0", lw=1.0), Line2D([], [], **REF_STYLE), Patch(**SLACK_STYLE)]
+    fig.legend(key, ["simulated", "reference", "slack tether"], loc="outside upper center", ncol=3)
+    for ax in axes[len(STATE_PANELS) - 2:len(STATE_PANELS)]:
+        ax.set_xlabel("t (s)")
+        ax.xaxis.set_tick_params(labelbottom=True)
+    return fig
+
+
+def side_slip_deg(cols: Cols) -> np.ndarray:
+    """The buoy's side-slip angle beta_b = atan2(v_b, u_b) in degrees (Fig. 7)."""
+    return np.degrees(np.arctan2(cols["v_b"], cols["u_b"]))
+
+
+def buoy_figure(cols: Cols) -> Figure:
+    """Fig. 7: the buoy's path x_b-y_b, its surge, sway and speed, and its side-slip angle."""
+    fig = Figure(figsize=(10, 7), layout="constrained")
+    grid = fig.add_gridspec(2, 2)
+    xy = fig.add_subplot(grid[:, 0])
+    xy.plot(cols["x_b"], cols["y_b"], color="C0", lw=1.2, label="buoy")
+    mark_ends(xy, cols)
+    xy.set(xlabel=r"$x_b$ (m)", ylabel=r"$y_b$ (m)", aspect="equal", title="xy")
+    xy.legend(fontsize=7)
+    xy.grid(alpha=0.3)
+    speed = dict(cols, V_b=np.hypot(cols["u_b"], cols["v_b"]), beta_deg=side_slip_deg(cols))
+    vel, beta = fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, 1])
+    draw_panel(vel, speed, Panel(r"velocity (m s$^{-1}$)", ("u_b", "v_b", "V_b"),
+                                 legend=("$u_b$", "$v_b$", "$V_b$")))
+    draw_panel(beta, speed, Panel(r"$\beta_b$ (deg)", ("beta_deg",)))
+    vel.set_title("Vel.")
+    vel.set_xlabel("t (s)")
+    beta.set_xlabel("t (s)")
+    return fig
+
+
+def mark_ends(ax: Axes, cols: Cols, color: str = "k") -> None:
+    """Start (circle) and end (square) of a buoy path."""
+    ax.plot(cols["x_b"][0], cols["y_b"][0], "o", color=color, ms=5, label="start")
+    ax.plot(cols["x_b"][-1], cols["y_b"][-1], "s", color=color, ms=5, label="end")
+
+
+def trajectories_figure(runs: Mapping[str, Cols], baseline: str | None = None) -> Figure:
+    """Fig. 8: the buoy paths of several runs overlaid, one colour each; ``baseline`` (a key of
+    ``runs``) is drawn black and dashed underneath the others."""
+    if baseline is not None and baseline not in runs:
+        raise ValueError(f"baseline {baseline!r} is not one of the runs: {', '.join(runs)}")
+    fig = Figure(figsize=(7, 6), layout="constrained")
+    ax = fig.add_subplot()
+    colours = iter(f"C{i}" for i in range(len(runs)))
+    for name, cols in runs.items():
+        style = {"color": "k", "ls": "--", "zorder": 1} if name == baseline else {"color": next(colours)}
+        ax.plot(cols["x_b"], cols["y_b"], lw=1.2, label=name, **style)
+        ax.plot(cols["x_b"][0], cols["y_b"][0], "o", ms=4, color=style["color"])
+    ax.set(xlabel=r"$x_b$ (m)", ylabel=r"$y_b$ (m)", aspect="equal")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def save(fig: Figure, stem: Path | str) -> list[Path]:
+    """Write ``<stem>.png`` and ``<stem>.pdf``; returns their paths."""
+    stem = Path(stem)
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    paths = [stem.with_name(stem.name + ext) for ext in (".png", ".pdf")]
+    for p in paths:
+        fig.savefig(p, dpi=120)
+    return paths
+
+
+def states_and_inputs(cols: Cols, stem: Path | str) -> list[Path]:
+    """Fig. 6 as PNG and PDF."""
+    return save(states_figure(cols), stem)
+
+
+def buoy_motion(cols: Cols, stem: Path | str) -> list[Path]:
+    """Fig. 7 as PNG and PDF."""
+    return save(buoy_figure(cols), stem)
+
+
+def trajectories(runs: Mapping[str, Cols], stem: Path | str, baseline: str | None = None) -> list[Path]:
+    """Fig. 8 as PNG and PDF."""
+    return save(trajectories_figure(runs, baseline), stem)
+
+
+def run_figures(folder: Path | str, name: str) -> list[Path]:
+    """Figs. 6 and 7 of ``folder/name.csv`` as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
+    folder = Path(folder)
+    cols = load_csv(folder / f"{name}.csv")
+    return states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
