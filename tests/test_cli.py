@@ -39,12 +39,26 @@ def test_same_seed_same_results_other_seed_differs(tmp_path):
     assert a == b and a != c
 
 
+BAD_TOML = "BAD_TOML"
+
+
 @pytest.mark.parametrize("argv, message", [
     (["run", "C9"], "unknown scenario 'C9'"),
+    (["run", BAD_TOML], "malformed TOML"),
+    (["run", "C1", "--set", "parameters.lx=3"], "unknown key 'lx' (did you mean 'l'?)"),
+    (["run", "C1", "--set", "schedule.u_b=3"], "unknown key 'u_b'"),
+    (["run", "C1", "--set", "parameters.l=abc"], "parameters.l: expected a finite number, got 'abc'"),
+    (["run", "C1", "--set", "noise=3"], "noise: expected bool, got 3"),
+    (["run", "C1", "--set", "parameters.m_b=60"], "a buoy heavier than the water it displaces sinks"),
+    (["run", "C1", "--set", "system=S3"], "system 'S3' is unknown"),
+    (["run", "C1", "--config", "/nonexistent.toml"], "no such scenario file"),
+    (["figures", "/nonexistent-folder"], "no runs"),
     (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
 ])
-def test_bad_input_gives_one_clear_line_and_exit_2(argv, message, capsys):
-    assert cli.main(argv) == 2
+def test_bad_input_gives_one_clear_line_and_exit_2(argv, message, capsys, tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "X"\nduration = [\n')
+    assert cli.main([str(bad) if a == BAD_TOML else a for a in argv]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("tethered-uav: ") and message in err[0]
 
@@ -66,10 +80,35 @@ def test_reference_metrics_match_its_readme():
 
 
 def test_a_run_that_leaves_the_models_validity_exits_3_and_keeps_its_data(tmp_path, capsys):
-    """C2's head seas lift the buoy clear of the water after about a minute (fly-over, (32))."""
-    assert cli.main(["run", "C2", "--out", str(tmp_path), "--duration", "70", "--quiet"]) == 3
+    """C2 with its wave doubled to 1.5 m: the slack buoy's 6 cm draft rides out of the water on
+    the first crest (fly-over, (32)). The scenario is a TOML file, with the C1 name kept."""
+    from tethered_uav.config import FILES
+    big = tmp_path / "big.toml"
+    big.write_text((FILES / "C2.toml").read_text().replace("A = 0.75", "A = 1.5"))
+    assert cli.main(["run", str(big), "--out", str(tmp_path), "--duration", "70", "--quiet"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "buoy lifted clear of the water" in err[0]
     data = compare.load_csv(tmp_path / "C2.csv")
-    assert 30.0 < data["t"][-1] < 70.0
+    assert 0.5 < data["t"][-1] < 70.0 and len(data["t"]) > 25
     assert json.loads((tmp_path / "C2.json").read_text())["status"].startswith("buoy lifted clear")
+
+
+def test_list_names_every_scenario_and_system(capsys):
+    assert cli.main(["list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("C1", "C2", "E1", "E2", "E3", "E4", "E5", "E6", "E7", "table1", "S1", "S2"):
+        assert f"  {name} " in out
+    assert "l = 15, m_b = 16" in out
+
+
+def test_set_and_config_reach_the_plant_and_the_results_file(tmp_path):
+    extra = tmp_path / "extra.toml"
+    extra.write_text("[parameters]\nm_u = 5.5\n[schedule]\nu_b_setpoint = 4.0\n")
+    argv = ["run", "C1", "--out", str(tmp_path), "--duration", "1", "--quiet", "--config", str(extra),
+            "--set", "parameters.l=8", "--system", "S1", "--set", "seed=5"]
+    assert cli.main(argv) == 0
+    meta = json.loads((tmp_path / "C1.json").read_text())
+    # S1 sets l = 10 and m_b = 16; --set l = 8 comes after it; --config gives m_u
+    assert meta["parameters"]["l"] == 8.0 and meta["parameters"]["m_b"] == 16.0 and meta["parameters"]["m_u"] == 5.5
+    assert meta["system"] == "S1" and meta["seed"] == 5
+    assert meta["scenario_file"]["schedule"]["u_b_setpoint"] == 4.0

@@ -1,2 +1,15 @@
-"""Tethered UAV model runtime."""
+"""Tethered UAV-buoy toolkit: the runtime (compiled dynamics, simulator, DSVCS controller)."""
 __version__ = "0.1.0"
+
+__all__ = ["run", "load_scenario", "RunResult", "__version__"]
+
+
+def __getattr__(name: str):
+    """``run``, ``load_scenario`` and ``RunResult`` load the model on first use only."""
+    if name in ("run", "load_scenario"):
+        from . import api
+        return getattr(api, name)
+    if name == "RunResult":
+        from .results import RunResult
+        return RunResult
+    raise AttributeError(f"module 'tethered_uav' has no attribute {name!r}")

@@ -1,26 +1,172 @@
-"""``tethered-uav``: run a scenario and compare it with the authors' reference run."""
+"""``tethered-uav``: list, run, sweep and compare the paper's scenarios, draw their figures,
+regenerate the model and run the benchmarks.
+
+Exit codes: 0 done; 2 usage or input error; 3 a run stopped by a validity violation (its reason
+printed, its data written).
+"""
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
 import sys
 import time
 from pathlib import Path
 
-from . import compare, scenarios
-from .parameters import ParameterError
+from . import compare, config, scenarios
+from .parameters import SYSTEMS, ParameterError
+
+ROOT = Path(__file__).resolve().parents[1]
+STOPPED = 3
+
+
+class Progress:
+    """A one-line progress bar on stderr: simulated time, wall time and real-time factor."""
+
+    def __init__(self, name: str, t_end: float, enabled: bool):
+        self.name, self.t_end, self.enabled = name, t_end, enabled and sys.stderr.isatty()
+        self.t0 = self.last = time.perf_counter()
+
+    def __call__(self, t: float) -> None:
+        now = time.perf_counter()
+        if self.enabled and now - self.last > 0.25:
+            self.last = now
+            done = min(t / self.t_end, 1.0)
+            bar = "#" * int(30 * done)
+            print(f"\r{self.name} [{bar:<30}] {t:6.1f}/{self.t_end:.0f} s simulated, {now - self.t0:5.1f} s wall, "
+                  f"{t / max(now - self.t0, 1e-9):5.1f}x real time", end="", file=sys.stderr, flush=True)
+
+    def close(self) -> None:
+        if self.enabled:
+            print(file=sys.stderr)
+
+
+def _config(args) -> config.ScenarioConfig:
+    """The scenario of a ``run``: name or file, then --config, then --system and --set."""
+    sets = list(args.set or [])
+    if args.system:
+        sets.insert(0, f"system={args.system}")
+    sc = config.load(args.scenario)
+    data = sc.data
+    if args.config:
+        data = _merge(data, config.read(args.config))
+    return config.from_data(config.override(data, sets), sc.source + (f" + {args.config}" if args.config else ""))
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = dict(base)
+    for k, v in extra.items():
+        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
+    return out
+
+
+def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, duration: float | None = None,
+            noise: bool | None = None, quiet: bool = False) -> scenarios.RunResult:
+    """Run a scenario, write its results into ``out``, report on stdout."""
+    t0 = time.perf_counter()
+    bar = Progress(sc.name, duration or sc.duration, not quiet)
+    plant, ctl, res = scenarios.simulate(sc, seed=seed, noise=noise, duration=duration, progress=bar)
+    bar.close()
+    result = scenarios.result(sc, plant, ctl, res)
+    path = result.save(out)
+    if not quiet:
+        wall = time.perf_counter() - t0
+        print(f"{sc.name}: {res.status}; {res.t[-1]:.2f} s simulated in {wall:.1f} s "
+              f"({res.t[-1] / wall:.0f}x real time); wrote {path} and {path.with_suffix('.json')}")
+    return result
 
 
 def _run(args) -> int:
+    sc = _config(args)
+    result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet)
+    if args.figures:
+        _draw(Path(args.out), [sc.name], animate=False, quiet=args.quiet)
+    if not result.completed:
+        print(f"tethered-uav: run stopped: {result.status}", file=sys.stderr)
+        return STOPPED
+    return 0
+
+
+def _list(args) -> int:
+    print("scenarios:")
+    for name in config.names():
+        sc = config.load(name)
+        print(f"  {name:4s} {sc.description} [{sc.duration:g} s]")
+    print("systems:")
+    for name, over in SYSTEMS.items():
+        print(f"  {name:6s} " + (", ".join(f"{k} = {v:g}" for k, v in over.items()) or "Table 1 as printed"))
+    return 0
+
+
+SWEEP = ("E1", "E2", "E3", "E4", "E5", "E6", "E7")      # Section 4.4: S1 with E1-E5, S2 with E6-E7
+
+
+def _sweep_case(name: str, out: str, seed: int | None, duration: float | None) -> tuple[str, str]:
+    result = run_one(config.load(name), Path(out), seed, duration, quiet=True)
+    return name, result.status
+
+
+def _sweep(args) -> int:
+    from concurrent.futures import ProcessPoolExecutor
+    out = Path(args.out)
     t0 = time.perf_counter()
-    plant, ctl, res = scenarios.simulate(args.scenario, seed=args.seed, noise=not args.no_noise,
-                                         duration=args.duration)
-    path = scenarios.write(args.scenario, Path(args.out), plant, ctl, res, args.seed, not args.no_noise)
+    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        futures = [pool.submit(_sweep_case, n, str(out), args.seed, args.duration) for n in SWEEP]
+        status = {}
+        for f in futures:
+            name, st = f.result()
+            status[name] = st
+            if not args.quiet:
+                print(f"{name}: {st} ({time.perf_counter() - t0:.0f} s)")
+    drift = sweep_drift(out)
+    (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
+    paths = _draw(out, list(SWEEP), animate=False, quiet=True, overlay=True)
     if not args.quiet:
-        print(f"{args.scenario}: {res.status}; {res.t[-1]:.2f} s simulated in {time.perf_counter() - t0:.1f} s; "
-              f"wrote {path} and {path.with_suffix('.json')}")
-    if res.status != "completed":
-        print(f"tethered-uav: run stopped: {res.status}", file=sys.stderr)
-        return 3
+        print("added drift relative to the current-only case: "
+              + ", ".join(f"{k} {v:.2f} m" for k, v in drift.items()))
+        print(f"wrote {out / 'sweep.json'} and {len(paths)} figure files")
+    return 0 if all(s == "completed" for s in status.values()) else STOPPED
+
+
+WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same current without waves
+
+
+def sweep_drift(folder: Path) -> dict[str, float]:
+    """Section 4.4: the buoy's final position in each wave case minus that of its current-only
+    case, E3 - E2, E5 - E4, E7 - E6 (m)."""
+    import numpy as np
+    end = {}
+    for name in {*WAVE_PAIRS, *WAVE_PAIRS.values()}:
+        cols = compare.load_csv(folder / f"{name}.csv")
+        end[name] = np.array([cols["x_b"][-1], cols["y_b"][-1]])
+    return {k: float(np.linalg.norm(end[k] - end[v])) for k, v in WAVE_PAIRS.items()}
+
+
+def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False) -> list[Path]:
+    from . import figures
+    paths = []
+    for name in names:
+        paths += figures.run_figures(folder, name)
+        if animate:
+            from . import animation
+            res = scenarios.RunResult.load(folder, name)
+            plant = animation.plant_for_run(res.meta)
+            paths.append(animation.animate(res.columns, plant, folder / f"{name}.gif") or folder / f"{name}.gif")
+    if overlay:
+        runs = {n: compare.load_csv(folder / f"{n}.csv") for n in names}
+        paths += figures.trajectories(runs, folder / "trajectories")
+    if not quiet:
+        for p in paths:
+            print(f"wrote {p}")
+    return paths
+
+
+def _figures(args) -> int:
+    folder = Path(args.run)
+    names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
+    if not names:
+        raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
+    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1)
     return 0
 
 
@@ -45,28 +191,77 @@ def _compare(args) -> int:
     return 0
 
 
-def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(prog="tethered-uav", description=__doc__.splitlines()[0])
+def _in_repo(module: str, *extra: str) -> int:
+    """Run a module of the source checkout (derivation, benchmarks) with this Python."""
+    if not (ROOT / module.split(".")[0]).is_dir():
+        raise FileNotFoundError(f"{ROOT / module.split('.')[0]} not found: this needs the source checkout")
+    return subprocess.call([sys.executable, "-m", module, *extra], cwd=ROOT)
+
+
+def _generate(args) -> int:
+    try:
+        import sympy  # noqa: F401
+    except ImportError:
+        raise FileNotFoundError("regenerating needs SymPy: pip install 'tethered-uav[derive]'") from None
+    return _in_repo("derivation.generate", *(["--check", "generated"] if args.check else ["--out", "generated"]))
+
+
+def _bench(args) -> int:
+    return _in_repo("benchmarks.run")
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="tethered-uav", description=__doc__.split("\n\n")[0].replace("\n", " "))
     sub = ap.add_subparsers(dest="command", required=True)
+    sub.add_parser("list", help="the scenarios and systems")
     r = sub.add_parser("run", help="simulate a scenario and write its results")
-    r.add_argument("scenario")
-    r.add_argument("--out", default="out", help="results folder (default: out)")
-    r.add_argument("--seed", type=int, default=0, help="seed of the sensor errors")
+    r.add_argument("scenario", help="a scenario name (see `list`) or a scenario .toml file")
+    r.add_argument("--system", choices=list(SYSTEMS), help="system variant (Section 4.4)")
+    r.add_argument("--seed", type=int, default=None, help="seed of the sensor errors (default: the scenario's)")
     r.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    r.add_argument("--out", default="out", help="results folder (default: out)")
+    r.add_argument("--set", action="append", metavar="KEY=VALUE",
+                   help="override by dotted name, e.g. parameters.l=10 or schedule.u_b_setpoint=3")
+    r.add_argument("--config", help="a TOML file whose tables override the scenario's")
     r.add_argument("--no-noise", action="store_true", help="turn the sensor errors off")
+    r.add_argument("--figures", action="store_true", help="also draw the run's figures")
     r.add_argument("--quiet", action="store_true")
+    s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes")
+    s.add_argument("--out", default="out/sweep")
+    s.add_argument("--jobs", type=int, default=2)
+    s.add_argument("--seed", type=int, default=None)
+    s.add_argument("--duration", type=float, default=None)
+    s.add_argument("--quiet", action="store_true")
+    f = sub.add_parser("figures", help="draw the figures of the runs in a folder")
+    f.add_argument("run", help="folder with NAME.csv and NAME.json")
+    f.add_argument("names", nargs="*", help="runs to draw (default: all in the folder)")
+    f.add_argument("--animate", action="store_true", help="also write a 3D animation NAME.gif")
+    f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
     c.add_argument("--reference", required=True, help="the authors' CSV (z offset +10 m)")
     c.add_argument("--run", default="out", help="folder of our run (default: out)")
     c.add_argument("--write", help="also write the table as markdown to this file")
-    args = ap.parse_args(argv)
+    g = sub.add_parser("generate", help="regenerate generated/ from the derivation (needs SymPy)")
+    g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")
+    sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")
+    return ap
+
+
+COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "compare": _compare,
+            "generate": _generate, "bench": _bench}
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
     try:
-        return _run(args) if args.command == "run" else _compare(args)
-    except (scenarios.UnknownScenario, ParameterError, FileNotFoundError, ValueError) as err:
-        msg = err.args[0] if isinstance(err, KeyError) else str(err)
-        print(f"tethered-uav: {msg}", file=sys.stderr)
+        return COMMANDS[args.command](args)
+    except (config.ConfigError, ParameterError, FileNotFoundError, ValueError) as err:
+        print(f"tethered-uav: {err}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("tethered-uav: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -50,16 +50,23 @@ def _vm(name: str) -> ca.Function:
     return ca.Function.load(str(generated_dir() / f"{name}.casadi"))
 
 
+ALPHA_BAR_MAX = np.radians(80.0)    # (46) bounded away from alpha = 90 deg, where varphi is singular
+
+
 @lru_cache(maxsize=None)
 def alpha_bar() -> ca.Function:
     """(46) alpha_bar = asin((z_u_bar - z_b) / r_bar) and its first two time derivatives (by AD)
-    from s = [z_u_bar, z_b, r_bar] and the rates of s: the reference's feedforward."""
+    from s = [z_u_bar, z_b, r_bar] and the rates of s: the reference's feedforward. Bounded to
+    +-ALPHA_BAR_MAX, with zero rates while bounded."""
     s, s_d, s_dd = ca.SX.sym("s", 3), ca.SX.sym("s_d", 3), ca.SX.sym("s_dd", 3)
-    a = ca.asin(ca.fmin(ca.fmax((s[0] - s[1]) / s[2], -1), 1))
+    a = ca.asin((s[0] - s[1]) / s[2])
     J = ca.jacobian(a, s)
     a_d = J @ s_d
     a_dd = ca.jacobian(a_d, s) @ s_d + J @ s_dd
-    return ca.Function("alpha_bar", [s, s_d, s_dd], [ca.vertcat(a, a_d, a_dd)], ["s", "s_d", "s_dd"], ["alpha_bar"])
+    ratio, bound = (s[0] - s[1]) / s[2], np.sin(ALPHA_BAR_MAX)
+    inside = ca.fabs(ratio) < bound
+    out = ca.if_else(inside, ca.vertcat(a, a_d, a_dd), ca.vertcat(ca.sign(ratio) * ALPHA_BAR_MAX, 0, 0))
+    return ca.Function("alpha_bar", [s, s_d, s_dd], [out], ["s", "s_d", "s_dd"], ["alpha_bar"])
 
 
 def _pid(e, e_i, e_d, ref_dd, kP, kI, kD):

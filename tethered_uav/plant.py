@@ -180,8 +180,9 @@ class Plant:
         return None
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
-            u_a0: np.ndarray | None = None) -> Result:
-        """Integrate from x0 to t_end; ``controller(t, x, taut)`` gives u_c every control_dt."""
+            u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
+        """Integrate from x0 to t_end; ``controller(t, x, taut)`` gives u_c every control_dt;
+        ``progress(t)``, if given, is called once per control step."""
         l, n, ir, ird = self.params["l"], self.n, self.names.index("r"), self.names.index("r_d")
         z = np.concatenate([np.asarray(x0, float), np.zeros(4) if u_a0 is None else u_a0])
         taut = bool(z[ir] >= l - 1e-9)
@@ -193,6 +194,8 @@ class Plant:
         k = 0
         while t < t_end - 1e-12:
             u_c = np.asarray(controller(t, z[:2 * n], taut), float)
+            if progress:
+                progress(t)
             self._record(res, t, z, u_c, T, taut)
             for _ in range(n_sub):
                 z, T, taut = self._advance(z, u_c, t, taut, res)

@@ -1,4 +1,4 @@
-"""The paper's scenarios C1 and C2 (Section 4.2) and their results files.
+"""The paper's scenarios (C1, C2 of Section 4.2; E1-E7 of Section 4.4), their runs and results files.
 
 A run writes ``DIR/NAME.csv`` with the columns, units and meanings of the authors' reference
 file (``../shared/reference/C1.csv``) but in the paper's frame (z = 0 at mean sea level), one row
@@ -7,19 +7,18 @@ version and how the run ended. The data computed before a validity stop are writ
 """
 from __future__ import annotations
 
-import csv
-import json
-from dataclasses import dataclass
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from . import __version__
 from .controller import TUNED
 from .dsvcs import DSVCS
-from .dynamics import Waves
-from .plant import Environment, Plant, Result
+from .config import ConfigError, ScenarioConfig, load
+from .plant import Plant, Result
 from .references import Schedule
+from .results import RunResult
 from .sensors import SensorSpec
 
 COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b_ref,u_b_setpoint,alpha_deg,"
@@ -28,55 +27,41 @@ COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b_ref,u_b_s
            "u3_cmd,u4_cmd,coupled,velocity_mode").split(",")
 
 
-# Yaw damping of the buoy fitted to the reference run: the skin-friction moment alone (MODEL.md)
-# leaves a yaw mode of about 1.2 s period with a damping ratio near 0.05, absent from the authors'
-# run; b66 = 2 N m s removes it and brings the buoy's path within 1% of theirs.
-CALIBRATION = {"b66": 2.0}
+# The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
+# is fitted to the reference run: the skin-friction moment alone (MODEL.md) leaves a yaw mode of
+# about 1.2 s period with a damping ratio near 0.05, absent from the authors' run; b66 = 2 N m s
+# removes it and brings the buoy's path within 1% of theirs.
+UnknownScenario = ConfigError
 
 
-@dataclass(frozen=True)
-class Scenario:
-    name: str
-    env: Environment
-    duration: float = 100.0
-    description: str = ""
-    params: tuple = tuple(CALIBRATION.items())
+def scenario(name: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
+    """A shipped scenario by name, or a TOML file, with ``--set``-style overrides."""
+    return load(name, overrides)
 
 
-# Section 4.2: wind gust U_wd = [-5, 0, 0] m/s, current U_1 = 1 m/s at psi_1 = pi; C2 adds one wave.
-SCENARIOS = {
-    "C1": Scenario("C1", Environment(U_1=1.0, psi_1=np.pi, wind=(-5.0, 0.0)),
-                   description="current and wind gust"),
-    "C2": Scenario("C2", Environment(Waves(A=(0.75,), T=(5.7,), psi_w=(0.0,), sigma=(np.pi,)),
-                                     U_1=1.0, psi_1=np.pi, wind=(-5.0, 0.0)),
-                   description="current, wind gust and one wave component (A = 0.75 m, T = 5.7 s)"),
-}
-
-
-class UnknownScenario(KeyError):
-    pass
-
-
-def scenario(name: str) -> Scenario:
-    if name not in SCENARIOS:
-        raise UnknownScenario(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
-    return SCENARIOS[name]
-
-
-def simulate(name: str, seed: int = 0, noise: bool = True, duration: float | None = None,
-             params: dict | None = None) -> tuple[Plant, DSVCS, Result]:
-    """Run a scenario from the reference's initial state (UAV at r = 3.5 m, alpha = 45 deg,
-    yaw 45 deg; buoy at its draft, drifting with the water)."""
-    sc = scenario(name)
+def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, duration: float | None = None,
+          params: dict | None = None) -> tuple[Plant, DSVCS, np.ndarray, np.ndarray, float]:
+    """Plant, controller, initial state and actuators, and end time of a run from the reference's
+    initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
+    the water). Arguments given here override the scenario's own."""
     T_end = sc.duration if duration is None else duration
-    plant = Plant({**dict(sc.params), **(params or {})}, env=sc.env, coupling="paper")
+    plant = Plant({**sc.params, **(params or {})}, env=sc.env, system=sc.system, coupling=sc.coupling)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
-    ctl = DSVCS(plant, Schedule.C1(), t_end=T_end, sensors=SensorSpec(enabled=noise), seed=seed, gains=TUNED)
+    ctl = DSVCS(plant, Schedule(sc.schedule), t_end=T_end, sensors=SensorSpec(enabled=sc.noise if noise is None else noise),
+                seed=sc.seed if seed is None else seed, gains=TUNED)
     hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
-    res = plant.run(x0, ctl, T_end, u_a0=hover)
-    return plant, ctl, res
+    return plant, ctl, x0, hover, T_end
+
+
+def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: bool | None = None,
+             duration: float | None = None, params: dict | None = None,
+             progress: Callable[[float], None] | None = None) -> tuple[Plant, DSVCS, Result]:
+    """Run a scenario (a name, a TOML path or a loaded configuration)."""
+    sc = name if isinstance(name, ScenarioConfig) else scenario(name)
+    plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
+    return plant, ctl, plant.run(x0, ctl, T_end, u_a0=hover, progress=progress)
 
 
 def table(plant: Plant, ctl: DSVCS, res: Result) -> dict[str, np.ndarray]:
@@ -106,19 +91,16 @@ def table(plant: Plant, ctl: DSVCS, res: Result) -> dict[str, np.ndarray]:
     }
 
 
-def write(name: str, out: Path, plant: Plant, ctl: DSVCS, res: Result, seed: int, noise: bool) -> Path:
-    """Write NAME.csv and NAME.json into ``out``; returns the CSV path."""
-    out.mkdir(parents=True, exist_ok=True)
-    cols = table(plant, ctl, res)
-    path = out / f"{name}.csv"
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(COLUMNS)
-        for i in range(len(cols["t"])):
-            w.writerow([f"{cols[c][i]:.6g}" for c in COLUMNS])
-    meta = {"scenario": name, "description": scenario(name).description, "seed": seed, "sensor_noise": noise,
-            "package_version": __version__, "status": res.status, "coupling": "paper",
+def result(sc: ScenarioConfig, plant: Plant, ctl: DSVCS, res: Result) -> RunResult:
+    """The run's columns and metadata (what NAME.csv and NAME.json hold)."""
+    meta = {"scenario": sc.name, "description": sc.description, "source": sc.source, "seed": ctl.seed,
+            "sensor_noise": ctl.sensors.enabled, "package_version": __version__, "status": res.status,
+            "system": sc.system, "coupling": sc.coupling, "duration": ctl.t_end,
             "switches": [[float(t), kind] for t, kind in res.switches], "parameters": plant.params,
-            "environment": repr(scenario(name).env), "frame": "z = 0 at mean sea level"}
-    (out / f"{name}.json").write_text(json.dumps(meta, indent=1) + "\n")
-    return path
+            "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
+    return RunResult(table(plant, ctl, res), meta)
+
+
+def write(sc: ScenarioConfig, out: Path, plant: Plant, ctl: DSVCS, res: Result) -> Path:
+    """Write NAME.csv and NAME.json into ``out``; returns the CSV path."""
+    return result(sc, plant, ctl, res).save(out)
