@@ -27,8 +27,8 @@ def test_c1_states_agree_sample_by_sample(c1):
     run, _, ctl, res = c1
     assert run.status == res.status == "completed"
     X = np.array(res.x[:len(ctl.log)])
-    assert run.x.shape == X.shape == (1000, 20)
-    assert _rel(run.x, X) < 1e-10          # measured 1.5e-14: the same operations in the same order
+    assert run.rows["x"].shape == X.shape == (1000, 20)
+    assert _rel(run.rows["x"], X) < 1e-10          # measured 1.5e-14: the same operations in the same order
 
 
 def test_c1_table_agrees_column_by_column(c1):
@@ -37,6 +37,8 @@ def test_c1_table_agrees_column_by_column(c1):
     assert list(run.table) == scenarios.COLUMNS
     for c in scenarios.COLUMNS:
         assert _rel(run.table[c], tab[c]) < 1e-10, c
+    for k in ("T_hat", "w"):
+        assert _rel(run.rows[k][:, 0], np.array([e[k] for e in ctl.log])) < 1e-10, k
 
 
 def test_c1_mode_switches_at_the_same_times(c1):
@@ -53,7 +55,7 @@ def test_a_validity_stop_is_detected_and_truncates_the_run():
     _, ctl, res = scenarios.simulate("C1", seed=0, duration=5.0, params={"m_u": 15.0})
     assert run.status == res.status and run.status.startswith("UAV at or below the sea surface at t = 1.414 s")
     assert len(run.table["t"]) == len(ctl.log) == 71
-    assert _rel(run.x, np.array(res.x[:len(ctl.log)])) < 1e-10
+    assert _rel(run.rows["x"], np.array(res.x[:len(ctl.log)])) < 1e-10
 
 
 def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypatch):

@@ -79,9 +79,10 @@ def layouts(plant: Plant) -> Layouts:
     nx = 2 * plant.n
     z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
                ("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
-               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("dpsi", 1), ("first", 1))
+               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("dpsi", 1),
+               ("first", 1))
     w = Layout(("k0", 1), ("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
-    q = Layout(("p", len(plant.p)), ("env", len(plant._env0)), ("act", len(plant.act)))
+    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
     row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
                  ("alpha_ref", 1), ("cmd", 3), ("u", 4), ("T", 1), ("taut", 1), ("T_hat", 1), ("w", 1))
     return Layouts(z, w, q, row)
@@ -95,6 +96,10 @@ def _generated(plant: Plant, name: str) -> ca.Function:
 @lru_cache(maxsize=None)
 def _load(path: str) -> ca.Function:
     return ca.Function.load(path)
+
+
+def _param(plant: Plant, p, name: str):
+    return p[list(plant.params).index(name)]
 
 
 def _wrap(x):
@@ -114,7 +119,7 @@ def _substep(plant: Plant, L: Layouts) -> ca.Function:
                                                         ("T", 1), ("q", L.q.size)))
     Q = L.q.split(q)
     p, env, act = Q["p"], Q["env"], Q["act"]
-    l = p[list(plant.params).index("l")]
+    l = _param(plant, p, "l")
 
     # the tether snaps taut within the step: crossing located linearly, impact, the rest taut
     dr = z1[ir] - z[ir]
@@ -141,7 +146,8 @@ def _substep(plant: Plant, L: Layouts) -> ca.Function:
         T1t >= 0, z, z1t, T1t, u, t, q))
     taut = ca.MX.sym("taut")
     return ca.Function("substep", [z, taut, u, t, q], ca.Function.if_else("mode", from_taut, from_slack)(
-        taut, z, u, t, q), ["z", "taut", "u_c", "t", "q"], ["z_next", "T", "taut_next", "to_slack", "to_taut", "t_taut"])
+        taut, z, u, t, q), ["z", "taut", "u_c", "t", "q"],
+        ["z_next", "T", "taut_next", "to_slack", "to_taut", "t_taut"])
 
 
 def _invalid(plant: Plant, aux: ca.Function, x, t, env, p):
@@ -150,6 +156,37 @@ def _invalid(plant: Plant, aux: ca.Function, x, t, env, p):
     finite = ca.mmin(ca.fabs(x) < ca.inf)
     return ca.if_else(ca.logic_not(finite), 1, ca.if_else(a["Upsilon_im"] <= 0, 2, ca.if_else(
         a["r_u"][2] <= a["zeta_u"], 3, 0)))
+
+
+def _heading(ctl: DSVCS, Z: dict, new: dict, psi_b, varphi):
+    """``DSVCS._heading``: psi_b - varphi low-passed (tau_psi) and added back to varphi."""
+    d = _wrap(psi_b - varphi)
+    dpsi = ca.if_else(Z["first"], d, Z["dpsi"])
+    new["dpsi"] = dpsi + ctl.dt / (ctl.tau_psi + ctl.dt) * _wrap(d - dpsi)
+    return varphi + new["dpsi"]
+
+
+def _weight(ctl: DSVCS, Z: dict, new: dict, mode, r, l):
+    """``DSVCS._weight``: the coupling state machine and the blend ramp, smoothstepped."""
+    new["coupled"] = ca.if_else(r >= l - ctl.couple_margin, 1, ca.if_else(r < l - ctl.decouple_margin, 0,
+                                                                          Z["coupled"]))
+    target = ca.if_else(ca.logic_and(mode, new["coupled"]), 1.0, 0.0)
+    step = ctl.dt / ctl.blend_time
+    ramp = ca.fmin(ca.fmax(Z["ramp"] + ca.fmin(ca.fmax(target - Z["ramp"], -step), step), 0.0), 1.0)
+    new["ramp"] = ramp
+    return ramp * ramp * (3 - 2 * ramp)
+
+
+def _estimate_tension(plant: Plant, ctl: DSVCS, Z: dict, new: dict, X1, psi_b, Xi, v_u, w, p) -> None:
+    """``DSVCS._estimate_tension``: (66), second case, from the differenced INS velocity and the
+    lag-modelled thrust, low-passed (tau_T); zero while the velocity law is not engaged."""
+    dt = ctl.dt
+    v_prev = ca.if_else(Z["first"], v_u, Z["v_prev"])
+    dw_u = ca.dot(_generated(plant, "body_z_axis")(Xi), (v_u - v_prev) / dt)
+    new["v_prev"] = v_u
+    T_uav = _generated(plant, "tension_estimate")(X1, psi_b, Xi, 0.0, 0.0, dw_u, Z["u1_est"], 0.0, p)[0][1]
+    target = ca.if_else(w > 0, ca.fmax(T_uav, 0.0), 0.0)
+    new["T_hat"] = Z["T_hat"] + dt / (ctl.tau_T + dt) * (target - Z["T_hat"])
 
 
 def _dsvcs(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
@@ -167,10 +204,7 @@ def _dsvcs(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
 
     X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
     X2 = true("r_d", "alpha_d", "varphi_d")
-    d = _wrap(meas("psi_b") - X1[2])                           # heading filter (DSVCS._heading)
-    dpsi = ca.if_else(first, d, Z["dpsi"])
-    new["dpsi"] = dpsi + dt / (ctl.tau_psi + dt) * _wrap(d - dpsi)
-    psi_b = X1[2] + new["dpsi"]
+    psi_b = _heading(ctl, Z, new, meas("psi_b"), X1[2])
     aux = _generated(plant, "aux")
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
     r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])
@@ -186,24 +220,9 @@ def _dsvcs(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
     R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
                    ca.horzcat(ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]))
 
-    # coupling state machine and blend ramp (DSVCS._weight), smoothstep
-    l = p[list(plant.params).index("l")]
-    coupled = ca.if_else(X1[0] >= l - ctl.couple_margin, 1, ca.if_else(X1[0] < l - ctl.decouple_margin, 0,
-                                                                       Z["coupled"]))
-    target = ca.if_else(ca.logic_and(ref["velocity_mode"], coupled), 1.0, 0.0)
-    step = dt / ctl.blend_time
-    ramp = ca.fmin(ca.fmax(Z["ramp"] + ca.fmin(ca.fmax(target - Z["ramp"], -step), step), 0.0), 1.0)
-    wgt = ramp * ramp * (3 - 2 * ramp)
-    new["coupled"], new["ramp"] = coupled, ramp
-
-    # tension estimate (66), second case (DSVCS._estimate_tension)
+    wgt = _weight(ctl, Z, new, ref["velocity_mode"], X1[0], _param(plant, p, "l"))
     Xi = ca.vertcat(meas("phi_u"), meas("theta_u"), meas("psi_u"))
-    v_prev = ca.if_else(first, a["v_u"], Z["v_prev"])
-    dw_u = ca.dot(_generated(plant, "body_z_axis")(Xi), (a["v_u"] - v_prev) / dt)
-    new["v_prev"] = a["v_u"]
-    T_uav = _generated(plant, "tension_estimate")(X1, psi_b, Xi, 0.0, 0.0, dw_u, Z["u1_est"], 0.0, p)[0][1]
-    target_T = ca.if_else(wgt > 0, ca.fmax(T_uav, 0.0), 0.0)
-    new["T_hat"] = Z["T_hat"] + dt / (ctl.tau_T + dt) * (target_T - Z["T_hat"])
+    _estimate_tension(plant, ctl, Z, new, X1, psi_b, Xi, a["v_u"], wgt, p)
 
     # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
     cmd, e_dc, e_cp = ctl.L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]),
@@ -239,7 +258,7 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     sub, aux = _substep(plant, L), _generated(plant, "aux")
     zp, taut, T, stop, t_stop = ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["T"], Z["stop"], Z["t_stop"]
     k0, events = L.w.split(w)["k0"], []
-    for j in range(int(round(ctl.dt / plant.dt))):
+    for j in range(_n_sub(plant, ctl)):
         z1, T1, taut1, to_slack, to_taut, t_taut = sub(zp, taut, u_c, (k0 + j) * plant.dt, q)
         t1 = (k0 + j + 1) * plant.dt
         live = stop == 0
@@ -270,12 +289,13 @@ def compile_step(step: ca.Function, cache_dir: Path | None = None) -> ca.Functio
 
 
 class Run(NamedTuple):
-    """A compiled run: the columns of ``scenarios.table``, how it ended, the mode switches
-    (as ``Result.switches``) and the state at every row."""
+    """A compiled run: the columns of ``scenarios.table``, how it ended (``Result.status``), the
+    mode switches (``Result.switches``) and the rows of ``cl_step`` by name, one per control step
+    (``rows["x"]`` the state, shape (n, 2 n_q); also the DSVCS's ``T_hat`` and weight ``w``)."""
     table: dict[str, np.ndarray]
     status: str
     switches: list[tuple[float, str]]
-    x: np.ndarray
+    rows: dict[str, np.ndarray]
 
 
 def setup(name: str, seed: int = 0, noise: bool = True, duration: float | None = None,
@@ -290,6 +310,11 @@ def setup(name: str, seed: int = 0, noise: bool = True, duration: float | None =
     ctl = DSVCS(plant, Schedule.C1(), t_end=T_end, sensors=SensorSpec(enabled=noise), seed=seed, gains=TUNED)
     hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
     return plant, ctl, x0, hover, T_end
+
+
+def _n_sub(plant: Plant, ctl: DSVCS) -> int:
+    """Plant steps per control period, as ``Plant.run``."""
+    return max(1, int(round(ctl.dt / plant.dt)))
 
 
 def _n_periods(t_end: float, n_sub: int, dt: float) -> int:
@@ -315,17 +340,17 @@ def rollout(step: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: n
             t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``step.mapaccum(N)`` over the periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)``;
     returns the inputs w and the states, rows and events of every period (one column each)."""
-    L, n_sub = layouts(plant), int(round(ctl.dt / plant.dt))
+    L, n_sub = layouts(plant), _n_sub(plant, ctl)
     N = _n_periods(t_end, n_sub, plant.dt)
     k = np.minimum(np.arange(N), len(ctl.errors) - 1)
     w = np.vstack([np.arange(N) * n_sub, ctl.errors[k].T, [ctl.refs[r][k] for r in REF_KEYS]])
-    q = np.concatenate([plant.p, plant._env0, plant.act])
+    q = np.concatenate([plant.p, plant.env_at(0.0), plant.act])
     zs, rows, events = step.mapaccum(N)(_initial(plant, L, x0, u_a0), w, np.tile(q[:, None], (1, N)))
     return w, np.asarray(zs), np.asarray(rows), np.asarray(events)
 
 
-def _switches(plant: Plant, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
-    n_sub = events.shape[1] // w.shape[1]
+def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
+    """``Result.switches`` of the first n periods."""
     out = []
     for i in range(n):
         ev = events[:, i * n_sub:(i + 1) * n_sub]
@@ -343,14 +368,15 @@ def simulate_compiled(name: str, seed: int = 0, noise: bool = True, duration: fl
     plant, ctl, x0, hover, T_end = setup(name, seed, noise, duration, params)
     L = layouts(plant)
     w, zs, rows, events = rollout(compile_step(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end)
-    stop = L.z.split(zs)["stop"][0]
-    n, status = len(stop), "completed"
-    if np.any(stop):
-        i = int(np.argmax(stop != 0))
-        n, x, t = i + 1, L.z.split(zs)["x"][:, i], float(L.z.split(zs)["t_stop"][0, i])
-        status = plant._invalid(x, t) or f"invalid state at t = {t:.3f} s"
+    Z = L.z.split(zs)
+    n, status = zs.shape[1], "completed"
+    if np.any(Z["stop"]):                    # truncated after the period of the first violation
+        i = int(np.argmax(Z["stop"][0] != 0))
+        n, t = i + 1, float(Z["t_stop"][0, i])
+        status = plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
     R = L.row.split(rows[:, :n])
-    return Run(_table(plant, ctl, R, w[0, :n] * plant.dt), status, _switches(plant, w, events, n), R["x"].T)
+    return Run(_table(plant, ctl, R, w[0, :n] * plant.dt), status, _switches(plant, _n_sub(plant, ctl), w, events, n),
+               {k: v.T for k, v in R.items()})
 
 
 def _table(plant: Plant, ctl: DSVCS, R: dict, t: np.ndarray) -> dict[str, np.ndarray]:
