@@ -29,7 +29,8 @@ def _timed(f, *args, **kwargs):
 
 
 def main(duration: float = 100.0) -> None:
-    (plant, ctl, x0, hover, t_end), t_setup = _timed(cl.setup, "C1", seed=0, duration=duration)
+    sc = scenarios.scenario("C1")
+    (plant, ctl, x0, hover, t_end), t_setup = _timed(scenarios.setup, sc, seed=0, duration=duration)
     step, t_build = _timed(cl.build_step, plant, ctl)
     with tempfile.TemporaryDirectory() as cold:
         _, t_cold = _timed(cl.compile_step, step, Path(cold))

@@ -59,7 +59,7 @@ def test_a_validity_stop_is_detected_and_truncates_the_run():
 
 
 def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypatch):
-    plant, ctl, x0, hover, _ = cl.setup("C1", seed=0, duration=1.0)
+    plant, ctl, x0, hover, _ = scenarios.setup(scenarios.scenario("C1"), seed=0, duration=1.0)
     step = cl.build_step(plant, ctl)
     compiled = cl.rollout(cl.compile_step(step), plant, ctl, x0, hover, 1.0)
     monkeypatch.setenv("CC", "no-such-compiler")

@@ -35,13 +35,13 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
+from . import scenarios
 from .compiled import CompilerMissingWarning, _compile, default_cache_dir
-from .controller import TUNED, alpha_bar
+from .config import ScenarioConfig
+from .controller import alpha_bar
 from .dsvcs import DSVCS
 from .plant import Plant
-from .references import Schedule
-from .scenarios import COLUMNS, scenario
-from .sensors import SIGNALS, SensorSpec, buoy_from_uav
+from .sensors import SIGNALS, buoy_from_uav
 
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
             "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode")
@@ -298,20 +298,6 @@ class Run(NamedTuple):
     rows: dict[str, np.ndarray]
 
 
-def setup(name: str, seed: int = 0, noise: bool = True, duration: float | None = None,
-          params: dict | None = None) -> tuple[Plant, DSVCS, np.ndarray, np.ndarray, float]:
-    """Plant, controller, initial state, initial actuators and end time of ``scenarios.simulate``."""
-    sc = scenario(name)
-    T_end = sc.duration if duration is None else duration
-    plant = Plant({**dict(sc.params), **(params or {})}, env=sc.env, coupling="paper")
-    x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
-    x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
-    x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
-    ctl = DSVCS(plant, Schedule.C1(), t_end=T_end, sensors=SensorSpec(enabled=noise), seed=seed, gains=TUNED)
-    hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
-    return plant, ctl, x0, hover, T_end
-
-
 def _n_sub(plant: Plant, ctl: DSVCS) -> int:
     """Plant steps per control period, as ``Plant.run``."""
     return max(1, int(round(ctl.dt / plant.dt)))
@@ -362,10 +348,12 @@ def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: in
     return out
 
 
-def simulate_compiled(name: str, seed: int = 0, noise: bool = True, duration: float | None = None,
-                      params: dict | None = None, cache_dir: Path | None = None) -> Run:
+def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None, noise: bool | None = None,
+                      duration: float | None = None, params: dict | None = None,
+                      cache_dir: Path | None = None) -> Run:
     """``scenarios.simulate`` through the compiled closed loop; ``Run.table`` is ``scenarios.table``'s."""
-    plant, ctl, x0, hover, T_end = setup(name, seed, noise, duration, params)
+    sc = name if isinstance(name, ScenarioConfig) else scenarios.scenario(name)
+    plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed, noise, duration, params)
     L = layouts(plant)
     w, zs, rows, events = rollout(compile_step(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end)
     Z = L.z.split(zs)
@@ -401,4 +389,4 @@ def _table(plant: Plant, ctl: DSVCS, R: dict, t: np.ndarray) -> dict[str, np.nda
         "u1_cmd": R["u"][0], "u2_cmd": R["u"][1], "u3_cmd": R["u"][2], "u4_cmd": R["u"][3],
         "coupled": R["taut"][0], "velocity_mode": ref["velocity_mode"],
     }
-    return {c: cols[c] for c in COLUMNS}
+    return {c: cols[c] for c in scenarios.COLUMNS}
