@@ -122,8 +122,8 @@ def _sweep(args) -> int:
     (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
     paths = _draw(out, list(SWEEP), animate=False, quiet=True, overlay=True)
     if not args.quiet:
-        print("added drift relative to the current-only case: "
-              + ", ".join(f"{k} {v:.2f} m" for k, v in drift.items()))
+        print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
+              + ", ".join(f"{k} {v:.2f} m" for k, v in drift.items() if k != "t"))
         print(f"wrote {out / 'sweep.json'} and {len(paths)} figure files")
     return 0 if all(s == "completed" for s in status.values()) else STOPPED
 
@@ -132,14 +132,13 @@ WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same cu
 
 
 def sweep_drift(folder: Path) -> dict[str, float]:
-    """Section 4.4: the buoy's final position in each wave case minus that of its current-only
-    case, E3 - E2, E5 - E4, E7 - E6 (m)."""
+    """Section 4.4: the distance between the buoy in each wave case and in its current-only case
+    (E3 - E2, E5 - E4, E7 - E6), at the last time all of them reach, in m; ``"t"`` is that time."""
     import numpy as np
-    end = {}
-    for name in {*WAVE_PAIRS, *WAVE_PAIRS.values()}:
-        cols = compare.load_csv(folder / f"{name}.csv")
-        end[name] = np.array([cols["x_b"][-1], cols["y_b"][-1]])
-    return {k: float(np.linalg.norm(end[k] - end[v])) for k, v in WAVE_PAIRS.items()}
+    cols = {n: compare.load_csv(folder / f"{n}.csv") for n in {*WAVE_PAIRS, *WAVE_PAIRS.values()}}
+    t_c = min(c["t"][-1] for c in cols.values())
+    at = {n: np.array([np.interp(t_c, c["t"], c["x_b"]), np.interp(t_c, c["t"], c["y_b"])]) for n, c in cols.items()}
+    return {"t": float(t_c), **{k: float(np.linalg.norm(at[k] - at[v])) for k, v in WAVE_PAIRS.items()}}
 
 
 def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False) -> list[Path]:
