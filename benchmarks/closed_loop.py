@@ -5,8 +5,8 @@
 * end to end: ``scenarios.simulate`` against ``closed_loop.simulate_compiled`` from a warm cache;
 * the parts: the setup both share (Plant, initial state, the DSVCS with its references from
   ``Schedule.run`` and its pre-drawn errors), ``Plant.run`` stepping the DSVCS, and for the
-  compiled path the graph (``build_step``), codegen with the cache load (``compile_step``) and
-  the ``mapaccum`` rollout; the first compile into a fresh cache (codegen and C compiler);
+  compiled path the graph (``build_step``), codegen with the cache load (``compile_rollout``) and
+  the rollout by compiled ``mapaccum`` chunks; the first compile into a fresh cache (codegen and C compiler);
 * the ratios and the largest state difference between the two runs.
 """
 from __future__ import annotations
@@ -33,8 +33,8 @@ def main(duration: float = 100.0) -> None:
     (plant, ctl, x0, hover, t_end), t_setup = _timed(scenarios.setup, sc, seed=0, duration=duration)
     step, t_build = _timed(cl.build_step, plant, ctl)
     with tempfile.TemporaryDirectory() as cold:
-        _, t_cold = _timed(cl.compile_step, step, Path(cold))
-    compiled, t_load = _timed(cl.compile_step, step)
+        _, t_cold = _timed(cl.compile_rollout, step, Path(cold))
+    compiled, t_load = _timed(cl.compile_rollout, step)
     _, t_rollout = _timed(cl.rollout, compiled, plant, ctl, x0, hover, t_end)
     res, t_loop = _timed(plant.run, x0, ctl, t_end, u_a0=hover)
     run, t_compiled = _timed(cl.simulate_compiled, "C1", seed=0, duration=duration)
@@ -49,9 +49,9 @@ def main(duration: float = 100.0) -> None:
     print(f"  shared setup (Plant, DSVCS: Schedule.run)     {t_setup:8.3f} s")
     print(f"  Plant.run stepping the DSVCS                  {t_loop:8.3f} s")
     print(f"  build_step (graph)                            {t_build:8.3f} s")
-    print(f"  compile_step, warm cache (codegen + load)     {t_load:8.3f} s")
-    print(f"  mapaccum rollout                              {t_rollout:8.3f} s   ratio {t_loop / t_rollout:5.1f}")
-    print(f"  compile_step, cold cache (codegen + cc)       {t_cold:8.3f} s")
+    print(f"  compile_rollout, warm cache (codegen + load)  {t_load:8.3f} s")
+    print(f"  rollout (compiled mapaccum chunks)            {t_rollout:8.3f} s   ratio {t_loop / t_rollout:5.1f}")
+    print(f"  compile_rollout, cold cache (codegen + cc)    {t_cold:8.3f} s")
     print(f"status {run.status} / {res.status}; max relative state difference {err:.1e}")
 
 

@@ -61,11 +61,13 @@ def test_a_validity_stop_is_detected_and_truncates_the_run():
 def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypatch):
     plant, ctl, x0, hover, _ = scenarios.setup(scenarios.scenario("C1"), seed=0, duration=1.0)
     step = cl.build_step(plant, ctl)
-    compiled = cl.rollout(cl.compile_step(step), plant, ctl, x0, hover, 1.0)
+    chunk = cl.compile_rollout(step)
+    assert chunk.is_a("External")
+    compiled = cl.rollout(chunk, plant, ctl, x0, hover, 1.0)
     monkeypatch.setenv("CC", "no-such-compiler")
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        vm = cl.compile_step(step)
-    assert vm is step and any(issubclass(w.category, CompilerMissingWarning) for w in caught)
+        vm = cl.compile_rollout(step)
+    assert not vm.is_a("External") and any(issubclass(w.category, CompilerMissingWarning) for w in caught)
     for a, b in zip(cl.rollout(vm, plant, ctl, x0, hover, 1.0), compiled):
         assert _rel(a, b) < 1e-12

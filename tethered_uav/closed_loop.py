@@ -20,8 +20,11 @@ rest of the step taut. After every substep the validity checks of ``Plant._inval
 from the first violation on the plant part of z is frozen, so the stop's state and time are those
 ``Plant.run`` ends with.
 
-``compile_step`` compiles ``cl_step`` once through the project's content-hash cache (the CasADi
-virtual machine if no compiler works); ``simulate_compiled`` rolls it out with ``mapaccum``.
+``compile_rollout`` code-generates ``cl_step.mapaccum(CHUNK)`` and compiles it once through the
+project's content-hash cache (the CasADi virtual machine if no compiler works); ``rollout`` calls
+it chunk after chunk for a run of any length. p, the environment and the inputs are arguments, so
+one library (compiled in about 3 s) serves every scenario, parameter set and duration.
+``simulate_compiled`` is ``scenarios.simulate`` through it.
 """
 from __future__ import annotations
 
@@ -46,6 +49,7 @@ from .sensors import SIGNALS, buoy_from_uav
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
             "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode")
 AUX_KEYS = ("r_u", "v_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
+CHUNK = 50      # control periods per call of the compiled rollout (1 s at 50 Hz)
 
 
 class Layout:
@@ -271,27 +275,28 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
                        ["z", "w", "q"], ["z_next", "row", "events"])
 
 
-def compile_step(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
-    """``step`` as compiled C from the content-hash cache (compiled on first use), or, with one
-    ``CompilerMissingWarning``, ``step`` itself in the CasADi virtual machine."""
+def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
+    """``step.mapaccum(CHUNK)`` as compiled C from the content-hash cache (compiled on first use),
+    or, with one ``CompilerMissingWarning``, in the CasADi virtual machine."""
+    f = step.mapaccum("cl_rollout", CHUNK)
     with TemporaryDirectory() as tmp:
-        source = Path(tmp) / f"{step.name()}.c"
+        source = Path(tmp) / f"{f.name()}.c"
         gen = ca.CodeGenerator(source.name)
-        gen.add(step)
+        gen.add(f)
         gen.generate(tmp + "/")
         try:
-            lib = _compile(source, step.name(), Path(cache_dir or default_cache_dir()))
+            lib = _compile(source, f.name(), Path(cache_dir or default_cache_dir()))
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile the closed loop: {err}. Falling back to the CasADi "
                           "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
-            return step
-    return ca.external(step.name(), str(lib))
+            return f
+    return ca.external(f.name(), str(lib))
 
 
 class Run(NamedTuple):
     """A compiled run: the columns of ``scenarios.table``, how it ended (``Result.status``), the
     mode switches (``Result.switches``) and the rows of ``cl_step`` by name, one per control step
-    (``rows["x"]`` the state, shape (n, 2 n_q); also the DSVCS's ``T_hat`` and weight ``w``)."""
+    (``rows["x"]`` the state at the control instants, shape (n, 20); also the DSVCS's ``T_hat`` and weight ``w``)."""
     table: dict[str, np.ndarray]
     status: str
     switches: list[tuple[float, str]]
@@ -312,6 +317,7 @@ def _n_periods(t_end: float, n_sub: int, dt: float) -> int:
 
 
 def _initial(plant: Plant, L: Layouts, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
+    """z at t = 0: taut (r = l, r_d = 0) as ``Plant.run`` decides it, the DSVCS at rest."""
     z = np.zeros(L.z.size)
     Z = L.z.split(z)
     Z["x"][:], Z["u_a"][:], Z["first"][:] = x0, u_a0, 1.0
@@ -322,17 +328,23 @@ def _initial(plant: Plant, L: Layouts, x0: np.ndarray, u_a0: np.ndarray) -> np.n
     return z
 
 
-def rollout(step: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray,
+def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray,
             t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """``step.mapaccum(N)`` over the periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)``;
-    returns the inputs w and the states, rows and events of every period (one column each)."""
-    L, n_sub = layouts(plant), _n_sub(plant, ctl)
+    """The N periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` by ``compile_rollout``'s chunks
+    (the last one run past N and cut); returns the inputs w and the states, rows and events of
+    every period (one column per period, n_sub per period for the events)."""
+    L, n_sub, K = layouts(plant), _n_sub(plant, ctl), chunk.size2_in(1)
     N = _n_periods(t_end, n_sub, plant.dt)
-    k = np.minimum(np.arange(N), len(ctl.errors) - 1)
-    w = np.vstack([np.arange(N) * n_sub, ctl.errors[k].T, [ctl.refs[r][k] for r in REF_KEYS]])
-    q = np.concatenate([plant.p, plant.env_at(0.0), plant.act])
-    zs, rows, events = step.mapaccum(N)(_initial(plant, L, x0, u_a0), w, np.tile(q[:, None], (1, N)))
-    return w, np.asarray(zs), np.asarray(rows), np.asarray(events)
+    k = np.arange(-(-N // K) * K)
+    kc = np.minimum(k, len(ctl.errors) - 1)                        # as DSVCS clamps its row index
+    w = np.vstack([k * n_sub, ctl.errors[kc].T, [ctl.refs[r][kc] for r in REF_KEYS]])
+    q = np.tile(np.concatenate([plant.p, plant.env_at(0.0), plant.act])[:, None], (1, K))
+    z, out = _initial(plant, L, x0, u_a0), []
+    for c in range(0, len(k), K):
+        out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
+        z = out[-1][0][:, -1]
+    zs, rows, events = (np.hstack(o) for o in zip(*out))
+    return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
 
 
 def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
@@ -355,7 +367,7 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
     sc = name if isinstance(name, ScenarioConfig) else scenarios.scenario(name)
     plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed, noise, duration, params)
     L = layouts(plant)
-    w, zs, rows, events = rollout(compile_step(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end)
+    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end)
     Z = L.z.split(zs)
     n, status = zs.shape[1], "completed"
     if np.any(Z["stop"]):                    # truncated after the period of the first violation
