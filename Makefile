@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test verify generate check-generated clean bench fidelity
+.PHONY: demo test verify generate check-generated clean bench fidelity gallery
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -33,8 +33,15 @@ test: $(STAMP)
 
 ## fidelity: run C1 (sensor noise on, seed 0) and write FIDELITY.md beside the reference
 fidelity: $(STAMP)
-	$(BIN)/tethered-uav run C1 --out out/C1
+	$(BIN)/tethered-uav run C1 --out out/C1 --figures
 	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run out/C1 --write FIDELITY.md
+
+## gallery: the figures of the README (C1, C2 and the Section 4.4 sweep) from real runs, into docs/
+gallery: $(STAMP)
+	$(BIN)/tethered-uav run C2 --out out/C2 --figures
+	$(BIN)/tethered-uav figures out/C2 --animate
+	$(BIN)/tethered-uav sweep --out out/sweep
+	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C2/C2_states.png out/C2/C2.gif out/sweep/trajectories.png docs/
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run
