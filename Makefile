@@ -39,8 +39,8 @@ fidelity: $(STAMP)
 ## gallery: the figures of the README (C1, C2 and the Section 4.4 sweep) from real runs, into docs/
 gallery: $(STAMP)
 	$(BIN)/tethered-uav run C2 --out out/C2 --figures
-	$(BIN)/tethered-uav figures out/C2 --animate
-	$(BIN)/tethered-uav sweep --out out/sweep
+	$(BIN)/tethered-uav figures out/C2 --animate --clip 50 70 --speedup 4 --fps 5
+	-$(BIN)/tethered-uav sweep --out out/sweep   # E3, E5 stop near 95 s (MODEL.md); keep their figures
 	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C2/C2_states.png out/C2/C2.gif out/sweep/trajectories.png docs/
 
 bench: $(STAMP)

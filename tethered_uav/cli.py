@@ -141,7 +141,8 @@ def sweep_drift(folder: Path) -> dict[str, float]:
     return {"t": float(t_c), **{k: float(np.linalg.norm(at[k] - at[v])) for k, v in WAVE_PAIRS.items()}}
 
 
-def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False) -> list[Path]:
+def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False,
+          clip: tuple[float, float] | None = None, speedup: float = 5.0, fps: float = 10.0) -> list[Path]:
     from . import figures
     paths = []
     for name in names:
@@ -149,8 +150,12 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
         if animate:
             from . import animation
             res = scenarios.RunResult.load(folder, name)
-            plant = animation.plant_for_run(res.meta)
-            paths.append(animation.animate(res.columns, plant, folder / f"{name}.gif") or folder / f"{name}.gif")
+            cols = res.columns
+            if clip:
+                keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
+                cols = {k: v[keep] for k, v in cols.items()}
+            paths.append(animation.animate(cols, animation.plant_for_run(res.meta), folder / f"{name}.gif",
+                                           fps=fps, speedup=speedup))
     if overlay:
         runs = {n: compare.load_csv(folder / f"{n}.csv") for n in names}
         paths += figures.trajectories(runs, folder / "trajectories")
@@ -165,7 +170,8 @@ def _figures(args) -> int:
     names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
     if not names:
         raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
-    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1)
+    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1, clip=args.clip, speedup=args.speedup,
+          fps=args.fps)
     return 0
 
 
@@ -235,6 +241,9 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("run", help="folder with NAME.csv and NAME.json")
     f.add_argument("names", nargs="*", help="runs to draw (default: all in the folder)")
     f.add_argument("--animate", action="store_true", help="also write a 3D animation NAME.gif")
+    f.add_argument("--clip", nargs=2, type=float, metavar=("START", "END"), help="animate only t in [START, END] s")
+    f.add_argument("--speedup", type=float, default=5.0, help="simulated seconds per second of animation")
+    f.add_argument("--fps", type=float, default=10.0, help="frames per second of animation")
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
