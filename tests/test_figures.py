@@ -130,8 +130,11 @@ def test_animation_sea_surface_is_the_simulators(wave_run):
     np.testing.assert_allclose(at_buoy, cols["zeta_at_buoy"][idx], atol=1e-6)
     assert np.ptp(at_buoy) > 0.5                                         # the wave is there (A = 0.75 m)
     assert np.ptp(frames[0].sea_z) > 0.1                                 # and varies across the patch
-    meta = {"scenario": "C2", "parameters": plant.params}
-    np.testing.assert_array_equal(animation.plant_for_run(meta).p, plant.p)
+    from tethered_uav import config
+    meta = {"scenario": "C2", "parameters": plant.params, "scenario_file": config.load("C2").data}
+    again = animation.plant_for_run(meta)
+    np.testing.assert_array_equal(again.p, plant.p)
+    np.testing.assert_array_equal(again.env_at(3.0), plant.env_at(3.0))
 
 
 def test_uav_attitude_matches_generated_body_axis(wave_run):

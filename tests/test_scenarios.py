@@ -84,3 +84,15 @@ def test_unknown_scenario_key_in_a_file_names_the_file_and_key(tmp_path):
     f.write_text('name = "mine"\nduration = 5.0\n[environment]\ncurrent_speeed = 1.0\n')
     with pytest.raises(config.ConfigError, match=r"mine.toml: environment.current_speeed: unknown key .*current_speed"):
         config.load(f)
+
+
+def test_compiled_and_stepped_engines_give_the_same_run():
+    a = tu.run("C2", duration=15.0, seed=4, engine="compiled")
+    b = tu.run("C2", duration=15.0, seed=4, engine="stepped")
+    assert (a.meta["engine"], b.meta["engine"]) == ("compiled", "stepped")
+    assert [s[1] for s in a.meta["switches"]] == [s[1] for s in b.meta["switches"]]
+    np.testing.assert_allclose([s[0] for s in a.meta["switches"]], [s[0] for s in b.meta["switches"]], atol=1e-9)
+    for k in a.columns:
+        np.testing.assert_allclose(a[k], b[k], rtol=1e-9, atol=1e-9, err_msg=k)
+    with pytest.raises(ValueError, match="unknown engine 'fast'"):
+        tu.run("C1", duration=0.1, engine="fast")

@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from .plant import Plant
-from .scenarios import scenario
+from . import config
 
 ARM = 0.04         # drawn length of each UAV body axis, as a fraction of the view's width
 N_GRID = 21        # sea-surface nodes per side (odd: the centre node is at the buoy)
@@ -27,9 +27,9 @@ _BOX_PATH = [0, 1, 2, 3, 0, 4, 5, 1, 5, 6, 2, 6, 7, 3, 7, 4]
 
 
 def plant_for_run(meta: Mapping) -> Plant:
-    """The Plant of a results JSON (``scenarios.write``): its scenario's environment and its parameters."""
-    return Plant(dict(meta["parameters"]), env=scenario(meta["scenario"]).env,
-                 coupling=meta.get("coupling", "paper"))
+    """The Plant of a results JSON (``RunResult.meta``): its scenario's environment and parameters."""
+    sc = config.from_data(meta["scenario_file"], f"results of {meta['scenario']}")
+    return Plant(dict(meta["parameters"]), env=sc.env, coupling=meta.get("coupling", "paper"))
 
 
 def body_to_world(phi: float, theta: float, psi: float) -> np.ndarray:

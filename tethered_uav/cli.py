@@ -13,7 +13,8 @@ import sys
 import time
 from pathlib import Path
 
-from . import compare, config, scenarios
+from . import api, compare, config, scenarios
+from .results import RunResult
 from .parameters import SYSTEMS, ParameterError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,24 +62,24 @@ def _merge(base: dict, extra: dict) -> dict:
 
 
 def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, duration: float | None = None,
-            noise: bool | None = None, quiet: bool = False) -> scenarios.RunResult:
+            noise: bool | None = None, quiet: bool = False, engine: str = "compiled") -> RunResult:
     """Run a scenario, write its results into ``out``, report on stdout."""
     t0 = time.perf_counter()
     bar = Progress(sc.name, duration or sc.duration, not quiet)
-    plant, ctl, res = scenarios.simulate(sc, seed=seed, noise=noise, duration=duration, progress=bar)
+    result = api.run(sc, seed=seed, noise=noise, duration=duration, progress=bar, engine=engine)
     bar.close()
-    result = scenarios.result(sc, plant, ctl, res)
     path = result.save(out)
     if not quiet:
-        wall = time.perf_counter() - t0
-        print(f"{sc.name}: {res.status}; {res.t[-1]:.2f} s simulated in {wall:.1f} s "
-              f"({res.t[-1] / wall:.0f}x real time); wrote {path} and {path.with_suffix('.json')}")
+        wall, t_end = time.perf_counter() - t0, result["t"][-1]
+        print(f"{sc.name}: {result.status}; {t_end:.2f} s simulated in {wall:.1f} s "
+              f"({t_end / wall:.0f}x real time, {engine}); wrote {path} and {path.with_suffix('.json')}")
     return result
 
 
 def _run(args) -> int:
     sc = _config(args)
-    result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet)
+    result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
+                     "stepped" if args.stepped else "compiled")
     if args.figures:
         _draw(Path(args.out), [sc.name], animate=False, quiet=args.quiet)
     if not result.completed:
@@ -149,7 +150,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
         paths += figures.run_figures(folder, name)
         if animate:
             from . import animation
-            res = scenarios.RunResult.load(folder, name)
+            res = RunResult.load(folder, name)
             cols = res.columns
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
@@ -230,6 +231,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--config", help="a TOML file whose tables override the scenario's")
     r.add_argument("--no-noise", action="store_true", help="turn the sensor errors off")
     r.add_argument("--figures", action="store_true", help="also draw the run's figures")
+    r.add_argument("--stepped", action="store_true",
+                   help="step the plant from Python (default: the whole loop compiled; same results)")
     r.add_argument("--quiet", action="store_true")
     s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes")
     s.add_argument("--out", default="out/sweep")

@@ -33,6 +33,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
 from tempfile import TemporaryDirectory
+from collections.abc import Callable
 from typing import NamedTuple
 
 import casadi as ca
@@ -301,6 +302,8 @@ class Run(NamedTuple):
     status: str
     switches: list[tuple[float, str]]
     rows: dict[str, np.ndarray]
+    plant: Plant | None = None
+    ctl: DSVCS | None = None
 
 
 def _n_sub(plant: Plant, ctl: DSVCS) -> int:
@@ -329,10 +332,12 @@ def _initial(plant: Plant, L: Layouts, x0: np.ndarray, u_a0: np.ndarray) -> np.n
 
 
 def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray,
-            t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+            t_end: float, progress: Callable[[float], None] | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The N periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` by ``compile_rollout``'s chunks
-    (the last one run past N and cut); returns the inputs w and the states, rows and events of
-    every period (one column per period, n_sub per period for the events)."""
+    (the last one run past N and cut; none after a validity stop); returns the inputs w and the
+    states, rows and events of every period (one column per period, n_sub per period for the
+    events). ``progress(t)`` is called after every chunk."""
     L, n_sub, K = layouts(plant), _n_sub(plant, ctl), chunk.size2_in(1)
     N = _n_periods(t_end, n_sub, plant.dt)
     k = np.arange(-(-N // K) * K)
@@ -343,6 +348,10 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: 
     for c in range(0, len(k), K):
         out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
         z = out[-1][0][:, -1]
+        if progress:
+            progress(min(c + K, N) * n_sub * plant.dt)
+        if L.z.split(z)["stop"][0]:
+            break
     zs, rows, events = (np.hstack(o) for o in zip(*out))
     return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
 
@@ -362,12 +371,13 @@ def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: in
 
 def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None, noise: bool | None = None,
                       duration: float | None = None, params: dict | None = None,
-                      cache_dir: Path | None = None) -> Run:
+                      cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
     """``scenarios.simulate`` through the compiled closed loop; ``Run.table`` is ``scenarios.table``'s."""
     sc = name if isinstance(name, ScenarioConfig) else scenarios.scenario(name)
     plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed, noise, duration, params)
     L = layouts(plant)
-    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end)
+    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end,
+                                  progress)
     Z = L.z.split(zs)
     n, status = zs.shape[1], "completed"
     if np.any(Z["stop"]):                    # truncated after the period of the first violation
@@ -376,7 +386,7 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
         status = plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
     R = L.row.split(rows[:, :n])
     return Run(_table(plant, ctl, R, w[0, :n] * plant.dt), status, _switches(plant, _n_sub(plant, ctl), w, events, n),
-               {k: v.T for k, v in R.items()})
+               {k: v.T for k, v in R.items()}, plant, ctl)
 
 
 def _table(plant: Plant, ctl: DSVCS, R: dict, t: np.ndarray) -> dict[str, np.ndarray]:

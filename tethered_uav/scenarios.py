@@ -91,16 +91,12 @@ def table(plant: Plant, ctl: DSVCS, res: Result) -> dict[str, np.ndarray]:
     }
 
 
-def result(sc: ScenarioConfig, plant: Plant, ctl: DSVCS, res: Result) -> RunResult:
-    """The run's columns and metadata (what NAME.csv and NAME.json hold)."""
+def result(sc: ScenarioConfig, plant: Plant, ctl: DSVCS, columns: dict[str, np.ndarray], status: str,
+           switches: list[tuple[float, str]], engine: str) -> RunResult:
+    """A run's columns and metadata (what NAME.csv and NAME.json hold)."""
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source, "seed": ctl.seed,
-            "sensor_noise": ctl.sensors.enabled, "package_version": __version__, "status": res.status,
-            "system": sc.system, "coupling": sc.coupling, "duration": ctl.t_end,
-            "switches": [[float(t), kind] for t, kind in res.switches], "parameters": plant.params,
+            "sensor_noise": ctl.sensors.enabled, "package_version": __version__, "status": status,
+            "system": sc.system, "coupling": sc.coupling, "duration": ctl.t_end, "engine": engine,
+            "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
-    return RunResult(table(plant, ctl, res), meta)
-
-
-def write(sc: ScenarioConfig, out: Path, plant: Plant, ctl: DSVCS, res: Result) -> Path:
-    """Write NAME.csv and NAME.json into ``out``; returns the CSV path."""
-    return result(sc, plant, ctl, res).save(out)
+    return RunResult(columns, meta)
