@@ -391,24 +391,6 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 def _table(plant: Plant, ctl: DSVCS, R: dict, t: np.ndarray) -> dict[str, np.ndarray]:
     """The columns of ``scenarios.table`` from the rows of a rollout."""
-    n = len(t)
-    st = {k: R["x"][i] for i, k in enumerate(plant.names)}
-    ref = {k: np.asarray(ctl.refs[k][:n], float) for k in ("u_b_ref", "u_b0", "varphi_ref", "r_ref", "z_u_ref",
-                                                            "velocity_mode")}
-    deg = np.degrees
-    cols = {
-        "t": t, "x_b": st["x_b"], "y_b": st["y_b"], "z_b": st["z_b"],
-        "xdot_b": st["x_b_d"], "ydot_b": st["y_b_d"], "zdot_b": st["z_b_d"],
-        "x_u": R["r_u"][0], "y_u": R["r_u"][1], "z_u": R["r_u"][2],
-        "u_b": R["uv_b"][0], "v_b": R["uv_b"][1], "u_b_ref": ref["u_b_ref"], "u_b_setpoint": ref["u_b0"],
-        "alpha_deg": deg(st["alpha"]), "varphi_deg": deg(st["varphi"]), "alpha_ref_deg": deg(R["alpha_ref"][0]),
-        "varphi_ref_deg": deg(ref["varphi_ref"]), "r": st["r"], "r_ref": ref["r_ref"], "z_u_ref": ref["z_u_ref"],
-        "T": R["T"][0], "immersed_volume": R["Upsilon_im"][0], "zeta_at_buoy": R["zeta_b"][0],
-        "phi_w": R["tilt_b"][0], "theta_w": R["tilt_b"][1],
-        "phi_u": st["phi_u"], "theta_u": st["theta_u"], "psi_u": st["psi_u"],
-        "phi_u_cmd": R["cmd"][1], "theta_u_cmd": R["cmd"][2], "psi_u_cmd": ref["varphi_ref"],
-        "phi_b": R["tilt_b"][0], "theta_b": R["tilt_b"][1], "psi_b": st["psi_b"],
-        "u1_cmd": R["u"][0], "u2_cmd": R["u"][1], "u3_cmd": R["u"][2], "u4_cmd": R["u"][3],
-        "coupled": R["taut"][0], "velocity_mode": ref["velocity_mode"],
-    }
-    return {c: cols[c] for c in scenarios.COLUMNS}
+    aux = {k: R[k].T for k in ("r_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")}
+    return scenarios.columns(plant, ctl, t, R["x"].T, aux, R["alpha_ref"][0], R["cmd"].T, R["u"].T, R["T"][0],
+                             R["taut"][0])

@@ -64,31 +64,41 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     return plant, ctl, plant.run(x0, ctl, T_end, u_a0=hover, progress=progress)
 
 
-def table(plant: Plant, ctl: DSVCS, res: Result) -> dict[str, np.ndarray]:
-    """The results as named columns (COLUMNS), one row per control step."""
-    n = len(ctl.log)
-    st = {k: res.state(k)[:n] for k in plant.names}
-    aux = {k: res.series(k)[:n] for k in ("r_u", "v_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")}
-    log = {k: np.array([e[k] for e in ctl.log]) for k in ("alpha_ref", "u_b_ref", "u_b0", "r_ref", "z_u_ref",
-                                                           "varphi_ref", "velocity_mode")}
-    cmd = np.array([e["cmd"] for e in ctl.log])
-    u = np.array([e["u"] for e in ctl.log])
+def columns(plant: Plant, ctl: DSVCS, t: np.ndarray, x: np.ndarray, aux: dict[str, np.ndarray],
+            alpha_ref: np.ndarray, cmd: np.ndarray, u: np.ndarray, T: np.ndarray, taut: np.ndarray
+            ) -> dict[str, np.ndarray]:
+    """The results as named columns (COLUMNS) from per-step arrays (one row per control step):
+    the state x, the plant's aux outputs, the DSVCS's alpha_bar (46), commands and inputs."""
+    n = len(t)
+    st = dict(zip(plant.names, x.T))
+    ref = {k: np.asarray(ctl.refs[k][:n], float) for k in ("u_b_ref", "u_b0", "varphi_ref", "r_ref", "z_u_ref",
+                                                            "velocity_mode")}
     deg = np.degrees
-    return {
-        "t": np.array(res.t[:n]), "x_b": st["x_b"], "y_b": st["y_b"], "z_b": st["z_b"],
+    cols = {
+        "t": t, "x_b": st["x_b"], "y_b": st["y_b"], "z_b": st["z_b"],
         "xdot_b": st["x_b_d"], "ydot_b": st["y_b_d"], "zdot_b": st["z_b_d"],
         "x_u": aux["r_u"][:, 0], "y_u": aux["r_u"][:, 1], "z_u": aux["r_u"][:, 2],
-        "u_b": aux["uv_b"][:, 0], "v_b": aux["uv_b"][:, 1], "u_b_ref": log["u_b_ref"], "u_b_setpoint": log["u_b0"],
-        "alpha_deg": deg(st["alpha"]), "varphi_deg": deg(st["varphi"]), "alpha_ref_deg": deg(log["alpha_ref"]),
-        "varphi_ref_deg": deg(log["varphi_ref"]), "r": st["r"], "r_ref": log["r_ref"], "z_u_ref": log["z_u_ref"],
-        "T": np.array(res.T[:n]), "immersed_volume": aux["Upsilon_im"][:, 0], "zeta_at_buoy": aux["zeta_b"][:, 0],
+        "u_b": aux["uv_b"][:, 0], "v_b": aux["uv_b"][:, 1], "u_b_ref": ref["u_b_ref"], "u_b_setpoint": ref["u_b0"],
+        "alpha_deg": deg(st["alpha"]), "varphi_deg": deg(st["varphi"]), "alpha_ref_deg": deg(alpha_ref),
+        "varphi_ref_deg": deg(ref["varphi_ref"]), "r": st["r"], "r_ref": ref["r_ref"], "z_u_ref": ref["z_u_ref"],
+        "T": T, "immersed_volume": aux["Upsilon_im"][:, 0], "zeta_at_buoy": aux["zeta_b"][:, 0],
         "phi_w": aux["tilt_b"][:, 0], "theta_w": aux["tilt_b"][:, 1],
         "phi_u": st["phi_u"], "theta_u": st["theta_u"], "psi_u": st["psi_u"],
-        "phi_u_cmd": cmd[:, 1], "theta_u_cmd": cmd[:, 2], "psi_u_cmd": log["varphi_ref"],
+        "phi_u_cmd": cmd[:, 1], "theta_u_cmd": cmd[:, 2], "psi_u_cmd": ref["varphi_ref"],
         "phi_b": aux["tilt_b"][:, 0], "theta_b": aux["tilt_b"][:, 1], "psi_b": st["psi_b"],
         "u1_cmd": u[:, 0], "u2_cmd": u[:, 1], "u3_cmd": u[:, 2], "u4_cmd": u[:, 3],
-        "coupled": np.array(res.taut[:n], float), "velocity_mode": log["velocity_mode"].astype(float),
+        "coupled": np.asarray(taut, float), "velocity_mode": ref["velocity_mode"],
     }
+    return {c: cols[c] for c in COLUMNS}
+
+
+def table(plant: Plant, ctl: DSVCS, res: Result) -> dict[str, np.ndarray]:
+    """The columns of a Python-stepped run (``simulate``), one row per control step."""
+    n = len(ctl.log)
+    aux = {k: res.series(k)[:n] for k in ("r_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")}
+    log = lambda k: np.array([e[k] for e in ctl.log])                      # noqa: E731
+    return columns(plant, ctl, np.array(res.t[:n]), np.array(res.x[:n])[:, :len(plant.names)], aux,
+                   log("alpha_ref"), log("cmd"), log("u"), np.array(res.T[:n]), np.array(res.taut[:n]))
 
 
 def result(sc: ScenarioConfig, plant: Plant, ctl: DSVCS, columns: dict[str, np.ndarray], status: str,
