@@ -75,15 +75,18 @@ def _validate(e: sp.Basic, inputs: Mapping, seen: set) -> None:
         _validate(a, inputs, seen)
 
 
-def _pow(b: CasadiExpr, ex: sp.Expr, T: Callable) -> CasadiExpr:
+def _pow(base: sp.Expr, ex: sp.Expr, T: Callable) -> CasadiExpr:
+    """``base**ex``; a half-integer power uses the (shared) sqrt(base) instead of pow()."""
+    b = T(base)
     if ex == 1:
         return b
     if ex == -1:
         return 1 / b
-    if ex == sp.S.Half:
-        return ca.sqrt(b)
-    if ex == -sp.S.Half:
-        return 1 / ca.sqrt(b)
+    if ex.is_Rational and ex.q == 2:  # b**(k/2) = b**((k-1)/2) * sqrt(b)
+        if ex < 0:
+            return 1 / _pow(base, -ex, T)
+        root = T(sp.Pow(base, sp.S.Half, evaluate=False))
+        return root if ex == sp.S.Half else ca.constpow(b, float(ex - sp.S.Half)) * root
     if ex.is_Number:  # casadi expands small integer powers into multiplications itself
         return ca.constpow(b, float(ex))
     return ca.power(b, T(ex))
@@ -146,13 +149,15 @@ def to_casadi(exprs: sp.Expr | Sequence[sp.Expr] | sp.MatrixBase,
         if isinstance(e, sp.Mul):  # coeff * (numerator factors) / (denominator factors)
             coeff, factors = e.as_coeff_mul()
             num = [T(f) for f in factors if not _is_reciprocal(f)]
-            den = [_pow(T(f.base), -f.exp, T) for f in factors if _is_reciprocal(f)]
+            den = [_pow(f.base, -f.exp, T) for f in factors if _is_reciprocal(f)]
             val = reduce(lambda a, b: a * b, num) if num else cls(1.0)
             if den:
                 val = val / reduce(lambda a, b: a * b, den)
             return -val if coeff == -1 else val if coeff == 1 else T(coeff) * val
         if isinstance(e, sp.Pow):
-            return _pow(T(e.base), e.exp, T)
+            if e.exp == sp.S.Half:
+                return ca.sqrt(T(e.base))
+            return _pow(e.base, e.exp, T)
         if isinstance(e, sp.Heaviside):
             x, h0 = T(e.args[0]), T(e.args[1] if len(e.args) > 1 else sp.S.Half)
             return ca.gt(x, 0) + h0 * ca.eq(x, 0)

@@ -125,6 +125,11 @@ class FastFunction:
                             for i in range(function.n_in()))
         self.outputs = tuple(self._bind(function.sparsity_out(i), i, self._buffer.set_res, self._scatter)
                              for i in range(function.n_out()))
+        if not self._gather and not self._scatter:
+            # all dense: ``eval`` is the trigger itself, one Python frame less per call
+            # (~60 ns). The trigger keeps the buffer it points into alive on its own.
+            self._trigger.buffer = self._buffer
+            self.eval = self._trigger
 
     @staticmethod
     def _bind(sp: casadi.Sparsity, i: int, setter: Callable[[int, memoryview], None],
@@ -140,7 +145,10 @@ class FastFunction:
         return flat.reshape(shape, order="F")
 
     def eval(self) -> None:
-        """Evaluate on the current ``inputs`` into ``outputs`` (return code not checked)."""
+        """Evaluate on the current ``inputs`` into ``outputs`` (return code not checked).
+
+        For a function with only dense inputs and outputs this method is replaced, per
+        instance, by CasADi's buffer trigger (same effect, less overhead)."""
         for flat, nz, idx in self._gather:
             np.take(flat, idx, out=nz)
         self._trigger()
