@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import api, compare, config, scenarios
+from . import api, compare, config, scenarios, trim
 from .results import RunResult
 from .parameters import SYSTEMS, ParameterError
 
@@ -256,11 +256,12 @@ def parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="regenerate generated/ from the derivation (needs SymPy)")
     g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")
     sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")
+    trim.add_parser(sub)
     return ap
 
 
 COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "compare": _compare,
-            "generate": _generate, "bench": _bench}
+            "generate": _generate, "bench": _bench, "trim": trim.command}
 
 
 def main(argv: list[str] | None = None) -> int:
