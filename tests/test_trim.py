@@ -155,9 +155,10 @@ def _deviation(t, dx, n_steps):
 def test_linear_response_matches_the_nonlinear_plant(tr):
     """From a perturbation of size eps in heave, elevation, azimuth, buoy yaw and surge, 2 s of the plant's
     nonlinear RK4 (every mode but the slow ones goes through more than a period) against exp(A t) dx. The
-    difference is second order: below 1e-3 of the response at eps = 1e-4 and growing 4x when eps doubles
-    (a wrong A would leave a first-order difference, growing 2x). The response itself is far from constant,
-    and A with the yaw stiffness 2% off fails the same bound."""
+    difference is second order (the drag terms are quadratic): about 5e-5 of the response at eps = 1e-4, so
+    the bound 1e-3 leaves a margin of 20, and it grows 4x when eps doubles (a wrong A would leave a
+    first-order difference, growing 2x). The response itself is far from constant, and A with the yaw
+    stiffness 2% off misses the bound by a factor above 3."""
     names = tr.names
     direction = np.zeros(len(names))
     for k, v in (("z_b", 1.0), ("alpha", 1.0), ("varphi", 1.0), ("psi_b", 1.0), ("x_b_d", 3.0)):
@@ -213,15 +214,22 @@ def test_bad_trims_raise_clear_errors():
         trim(0.5, ALPHA, 0.0, current=(1.0, 0.0))          # slower than the current: the tether would push
     with pytest.raises(ValueError, match="alpha = 95 deg"):
         trim(3.0, np.radians(95), 0.0)
+    with pytest.raises(ValueError, match=r"did not converge .*\(31\)"):
+        trim(30.0, ALPHA, 0.0)                             # the tension to overcome the drag would lift the buoy
     with pytest.raises(ValueError, match="sideslip"):
         trim(3.0, ALPHA, 0.0, params={"y_GH_b": 0.05})     # hinge off the axis: pulled across its heading
 
 
-def test_cli_prints_the_report_and_rejects_bad_input(capsys):
+def test_cli_prints_the_report(capsys):
     argv = ["trim", "--u-b", "3", "--alpha", "45", "--varphi", "0", "--system", "S1", "--current", "1.0", "3.14159"]
     assert cli.main(argv) == 0
     out = capsys.readouterr().out
-    assert "tension T = 16.67" in out and "modes of A" in out
-    assert cli.main(["trim", "--u-b", "3", "--alpha", "95"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "alpha = 95 deg" in err[0]
+    assert "tension T = 16.67" in out and "u_r = 4.0000 m/s" in out and "modes of A" in out
+
+
+@pytest.mark.parametrize("alpha, message", [("95", "alpha = 95 deg"), ("89.9", "did not converge")])
+def test_cli_bad_input_gives_one_line_and_exit_2(alpha, message, capfd):
+    """capfd: CasADi's own warnings (printed from C++) would show here too."""
+    assert cli.main(["trim", "--u-b", "3", "--alpha", alpha]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and len(err.strip().splitlines()) == 1 and message in err

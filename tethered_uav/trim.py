@@ -98,7 +98,8 @@ class Trim:
 
     def report(self) -> str:
         """The trim, its checks and the modes as text (angles in degrees)."""
-        deg = np.degrees
+        def deg(v: float) -> float:
+            return _shown(np.degrees(v))
         a = self.plant.aux(self.plant_state(), 0.0)
         hang = float(a["T_hang"][0])
         lines = [
@@ -106,11 +107,11 @@ class Trim:
             f"system {self.system}, coupling {self.coupling}, current U_1 = {self.current[0]:g} m/s at "
             f"psi_1 = {deg(self.current[1]):g} deg, calm water",
             f"  buoy: z_b = {self.value('z_b'):.6f} m, psi_b = {deg(self.value('psi_b')):.4f} deg, "
-            f"velocity [{self.value('x_b_d'):.4f}, {self.value('y_b_d'):.4f}] m/s, surge through the water "
-            f"u_r = {self.u_r:.4f} m/s, immersed volume {a['Upsilon_im'][0]:.6g} m^3 (32)",
+            f"velocity [{_shown(self.value('x_b_d')):.4f}, {_shown(self.value('y_b_d')):.4f}] m/s, surge through "
+            f"the water u_r = {self.u_r:.4f} m/s, immersed volume {a['Upsilon_im'][0]:.6g} m^3 (32)",
             f"  UAV: phi_u = {deg(self.value('phi_u')):.4f} deg, theta_u = {deg(self.value('theta_u')):.4f} deg, "
             f"psi_u = {deg(self.value('psi_u')):.4f} deg (47), r_u = [{', '.join(f'{v:.3f}' for v in a['r_u'])}] m",
-            f"  input: u1 = {self.u[0]:.4f} N, u2..u4 = [{', '.join(f'{v:.3g}' for v in self.u[1:])}] N m"
+            f"  input: u1 = {self.u[0]:.4f} N, u2..u4 = [{', '.join(f'{_shown(v):.3g}' for v in self.u[1:])}] N m"
             + (f"  (above the thrust limit {self.plant.act[1]:g} N)" if self.u[0] > self.plant.act[1] else ""),
             f"  tension T = {self.T:.4f} N (30: T > 0; 31: T < m_b g / sin(alpha) = {hang:.2f} N)",
             f"  max |acceleration| at the trim: {self.residual:.2e}",
@@ -122,6 +123,11 @@ class Trim:
             lines.append(f"  {ev:>24s} {m.omega_n:13.4g} {m.zeta:8.4f} {m.period:9.4g}  {m.kind:12s} "
                          f"{', '.join(m.states)}")
         return "\n".join(lines)
+
+
+def _shown(v: float) -> float:
+    """v for printing, with rounding residue (|v| < 1e-12) shown as 0."""
+    return 0.0 if abs(v) < 1e-12 else float(v)
 
 
 def _serialized(plant: Plant, name: str) -> ca.Function:
@@ -169,11 +175,15 @@ def _solve(plant: Plant, f: ca.Function, u_b: float, alpha: float, varphi: float
     x = _state(plant, w, u_b, alpha, varphi)
     xdot = f(x, w[4:], plant.p, 0.0, plant._env0)[0]
     g = ca.Function("g", [w], [_residual(names, xdot, w[3])])
-    solver = ca.rootfinder("trim", "newton", g, {"abstol": 1e-12, "max_iter": 60, "error_on_fail": False})
+    solver = ca.rootfinder("trim", "newton", g, {"abstol": 1e-12, "max_iter": 60, "error_on_fail": False,
+                                                 "show_eval_warnings": False})
     sol = solver(_guess(plant, varphi))
-    if not solver.stats()["success"]:
-        raise ValueError(f"trim did not converge (Newton: {solver.stats()['return_status']}) for u_b = {u_b:g} m/s, "
-                         f"alpha = {np.degrees(alpha):g} deg")
+    finite = bool(np.all(np.isfinite(np.asarray(sol))))
+    if not (solver.stats()["success"] and finite):
+        status = solver.stats()["return_status"] if finite else "non-finite iterate"
+        raise ValueError(f"trim did not converge (Newton: {status}) for u_b = {u_b:g} m/s, "
+                         f"alpha = {np.degrees(alpha):g} deg: there may be no steady tow here (a tension above "
+                         "(31) would lift the buoy clear of the water, (32))")
     xs = ca.Function("x", [w], [x])(sol)
     return np.asarray(xs, float).ravel(), np.asarray(sol, float).ravel()[4:]
 
