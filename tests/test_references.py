@@ -154,3 +154,63 @@ def test_c1_derivatives_consistent(c1):
         fd = np.gradient(o[f"{k}_ref"], t)
         sc = np.abs(o[f"{k}_dot"]).max()
         assert np.max(np.abs(fd - o[f"{k}_dot"])) < 0.05 * sc, k
+
+
+def _raw_reference(p, t: float) -> dict:
+    """The schedule's raw setpoints at one time, written out plainly (as before the speed-up)."""
+    vel = t >= p.t_velocity - 1e-9
+    u_b0 = p.u_b_setpoint if vel else 0.0
+    if t < p.t_reposition - 1e-9:
+        r0, z0 = p.r_hover, p.z_u_hover
+    else:
+        r0, z0 = (p.r_pull if vel else p.r_approach), p.z_u_pull
+    if p.varphi_rate > 0:
+        phi0 = min(max(t - p.t_azimuth, 0.0) * p.varphi_rate, p.varphi_final)
+    else:
+        phi0 = p.varphi_final if t >= p.t_azimuth - 1e-9 else 0.0
+    return {"u_b0_filter_input": u_b0 if t >= p.t_couple - 1e-9 else 0.0, "r_0": r0, "z_u0": z0, "varphi_0": phi0}
+
+
+def _run_reference(s: Schedule, ts: np.ndarray, substeps: int) -> dict:
+    """``Schedule.run`` as a plain loop: the four filters stepped one substep at a time."""
+    dt = (ts[1] - ts[0]) / substeps if len(ts) > 1 else 0.002
+    fl = s.filters(dt)
+    keys = {"u_b": "u_b0_filter_input", "r": "r_0", "z_u": "z_u0", "varphi": "varphi_0"}
+    out = {f"{k}_{x}": np.zeros(len(ts)) for k in keys for x in ("ref", "dot", "ddot")}
+    for j in range(int(round(ts[0] / dt)) if ts[0] > 0 else 0):
+        for k, name in keys.items():
+            fl[k].step(_raw_reference(s.p, j * dt)[name])
+    for i in range(len(ts)):
+        rw = _raw_reference(s.p, ts[i])
+        for k, name in keys.items():
+            out[f"{k}_ref"][i], out[f"{k}_dot"][i], out[f"{k}_ddot"][i] = fl[k].derivatives(rw[name])
+        for j in range(substeps if i < len(ts) - 1 else 0):
+            rw = _raw_reference(s.p, ts[i] + j * dt)
+            for k, name in keys.items():
+                fl[k].step(rw[name])
+    return out
+
+
+@pytest.mark.parametrize("name,ts,substeps", [
+    ("C1", np.arange(2000) * 0.02, 10),              # every step of C1's schedule (azimuth at 35 s)
+    ("E1", np.arange(3500) * 0.02, 10),              # the azimuth ramp of Section 4.4 from 45 s
+    ("C1", 0.7 + np.arange(300) * 0.05, 7),          # a grid starting late, another substep count
+    ("C1", np.array([3.0]), 10),                      # a single instant
+])
+def test_run_equals_the_plain_substep_loop(name, ts, substeps):
+    from tethered_uav import config
+    s = Schedule(config.load(name).schedule)
+    fast, plain = s.run(ts, substeps), _run_reference(s, ts, substeps)
+    for k, v in plain.items():
+        assert np.max(np.abs(fast[k] - v)) <= 1e-12 * max(1.0, np.max(np.abs(v))), k
+    for k in ("u_b0_filter_input", "r_0", "z_u0", "varphi_0"):
+        assert np.array_equal(fast[k], [_raw_reference(s.p, t)[k] for t in ts]), k
+
+
+def test_run_is_fast():
+    import time
+    s, ts = C1Schedule(), np.arange(5002) * 0.02
+    s.run(ts)
+    t0 = time.perf_counter()
+    s.run(ts)
+    assert time.perf_counter() - t0 < 0.1           # 100 s at 500 Hz; measured 5-10 ms (the loop: 1.2-2 s)

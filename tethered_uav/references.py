@@ -21,9 +21,23 @@ from dataclasses import dataclass
 from math import comb, pi
 
 import numpy as np
-from scipy.linalg import expm
 
 __all__ = ["LowPass", "ScheduleC1Params", "Schedule", "C1Schedule", "alpha_ref"]
+
+
+def _expm(M: np.ndarray) -> np.ndarray:
+    """exp(M) by scaling and squaring with a Taylor series (numpy only, no SciPy at run time):
+    M / 2^s of 1-norm <= 1/4, 20 terms (remainder below 1e-30), then s squarings."""
+    norm = np.linalg.norm(M, 1)
+    s = int(np.ceil(np.log2(norm / 0.25))) if norm > 0.25 else 0
+    A = M / 2.0**s
+    E = term = np.eye(len(M))
+    for k in range(1, 20):
+        term = term @ A / k
+        E = E + term
+    for _ in range(s):
+        E = E @ E
+    return E
 
 
 def _denominator(order: int, omega_n: float, zeta: float | None) -> np.ndarray:
@@ -78,7 +92,7 @@ class LowPass:
         M = np.zeros((n + 1, n + 1))
         M[:n, :n] = A
         M[:n, n] = B
-        E = expm(M * self.dt)
+        E = _expm(M * self.dt)
         self.Ad, self.Bd = E[:n, :n], E[:n, n]
         self.x = np.zeros(n)
         self._u = 0.0
@@ -98,17 +112,30 @@ class LowPass:
     def derivatives(self, u: float | None = None) -> tuple[float, float, float]:
         """(y, y_dot, y_ddot) of the current state, with input ``u`` held (defaults to last)."""
         u = self._u if u is None else float(u)
-        x = self.x
-        xdot = self.A @ x + self.B * u        # = [y', y'', ..., y^(n)]
-        y = x[0]
-        yd = xdot[0]
+        y, yd, ydd = self.rates(self.x, u)
+        return float(y), float(yd), float(ydd)
+
+    def rates(self, x: np.ndarray, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(y, y_dot, y_ddot) of states x (shape (order,) or (order, M)) with inputs u held."""
+        xdot = self.A @ x + np.multiply.outer(self.B, u)     # = [y', y'', ..., y^(n)]
         if self.order >= 3:
             ydd = x[2]
         elif self.order == 2:
             ydd = xdot[1]                     # uses the held input
         else:
-            ydd = -self.den[1] * yd           # order 1, input assumed constant
-        return float(y), float(yd), float(ydd)
+            ydd = -self.den[1] * xdot[0]      # order 1, input assumed constant
+        return x[0], xdot[0], ydd
+
+    def states(self, u: np.ndarray, every: int = 1) -> np.ndarray:
+        """The states after 0, every, 2 every, ... of the steps with inputs u (one a step, len(u)
+        a multiple of every) from the current state, shape (order, len(u) // every + 1); the
+        filter itself is not advanced. Exact for the held inputs, to rounding."""
+        U = np.asarray(u, float).reshape(-1, every)
+        G = np.empty((self.order, every))              # Ad^(every-1-j) Bd: input j's part of a group
+        G[:, -1] = self.Bd
+        for j in range(every - 2, -1, -1):
+            G[:, j] = self.Ad @ G[:, j + 1]
+        return _scan(np.linalg.matrix_power(self.Ad, every), self.x, G @ U.T)
 
     def step(self, u: float) -> tuple[float, float, float]:
         self._u = float(u)
@@ -123,7 +150,18 @@ class LowPass:
         M[:n, n] = self.B
         z0 = np.zeros(n + 1)
         z0[n] = 1.0
-        return np.array([(expm(M * ti) @ z0)[0] for ti in np.atleast_1d(t)])
+        return np.array([(_expm(M * ti) @ z0)[0] for ti in np.atleast_1d(t)])
+
+
+def _scan(A: np.ndarray, x0: np.ndarray, C: np.ndarray) -> np.ndarray:
+    """x_0, ..., x_M of x_(k+1) = A x_k + C[:, k] as a prefix scan: log2(M) matrix products."""
+    X = np.empty((len(x0), C.shape[1] + 1))
+    X[:, 0], X[:, 1:] = x0, C
+    P, d = A, 1
+    while d < X.shape[1]:                 # X[:, k] = sum of A^(k-m) X0[:, m] over the last 2d m
+        X[:, d:] += P @ X[:, :-d]
+        P, d = P @ P, 2 * d
+    return X
 
 
 def alpha_ref(z_u_ref, z_b, r_ref):
@@ -174,21 +212,23 @@ class Schedule:
     def raw(self, t: float) -> dict:
         """Raw setpoints at time t: u_b0 (as commanded), u_b0_filter_input (gated by coupling),
         r_0, z_u0 (paper frame), varphi_0 (rad), velocity_mode (0/1)."""
+        return {k: v.item() for k, v in self.raw_at(np.asarray(t, float)).items()}
+
+    def raw_at(self, t: np.ndarray) -> dict[str, np.ndarray]:
+        """``raw`` at every time of the array t (arrays of t's shape)."""
         p = self.p
         vel = t >= p.t_velocity - _EPS
-        u_b0 = p.u_b_setpoint if vel else 0.0
-        u_in = u_b0 if t >= p.t_couple - _EPS else 0.0
-        if t < p.t_reposition - _EPS:
-            r0, z0 = p.r_hover, p.z_u_hover
-        else:
-            r0 = p.r_pull if vel else p.r_approach
-            z0 = p.z_u_pull
+        u_b0 = np.where(vel, p.u_b_setpoint, 0.0)
+        u_in = np.where(t >= p.t_couple - _EPS, u_b0, 0.0)
+        early = t < p.t_reposition - _EPS
+        r0 = np.where(early, p.r_hover, np.where(vel, p.r_pull, p.r_approach))
+        z0 = np.where(early, p.z_u_hover, p.z_u_pull)
         if p.varphi_rate > 0:
-            phi0 = min(max(t - p.t_azimuth, 0.0) * p.varphi_rate, p.varphi_final)
+            phi0 = np.minimum(np.maximum(t - p.t_azimuth, 0.0) * p.varphi_rate, p.varphi_final)
         else:
-            phi0 = p.varphi_final if t >= p.t_azimuth - _EPS else 0.0
+            phi0 = np.where(t >= p.t_azimuth - _EPS, p.varphi_final, 0.0)
         return {"u_b0": u_b0, "u_b0_filter_input": u_in, "r_0": r0, "z_u0": z0,
-                "varphi_0": phi0, "velocity_mode": int(vel)}
+                "varphi_0": phi0, "velocity_mode": vel.astype(int)}
 
     def filters(self, dt: float) -> dict:
         p = self.p
@@ -220,31 +260,17 @@ class Schedule:
             dt = 0.002
         fl = self.filters(dt)
         keys = {"u_b": "u_b0_filter_input", "r": "r_0", "z_u": "z_u0", "varphi": "varphi_0"}
-        out = {f"{k}_{s}": np.zeros(N) for k in keys for s in ("ref", "dot", "ddot")}
-        raw_names = ("u_b0", "u_b0_filter_input", "r_0", "z_u0", "varphi_0", "velocity_mode")
-        for k in raw_names:
-            out[k] = np.zeros(N)
-        # advance the (rest) filters from 0 to ts[0]
-        tau = 0.0
+        # the substeps: from 0 to ts[0] (filters at rest), then `substeps` per interval of ts
         n0 = int(round(ts[0] / dt)) if ts[0] > 0 else 0
-        for j in range(n0):
-            rw = self.raw(j * dt)
-            for k, name in keys.items():
-                fl[k].step(rw[name])
-        for i in range(N):
-            rw = self.raw(ts[i])
-            for k in raw_names:
-                out[k][i] = rw[k]
-            for k, name in keys.items():
-                y, yd, ydd = fl[k].derivatives(rw[name])
-                out[f"{k}_ref"][i], out[f"{k}_dot"][i], out[f"{k}_ddot"][i] = y, yd, ydd
-            if i < N - 1:
-                for j in range(substeps):
-                    tau = ts[i] + j * dt
-                    rw = self.raw(tau)
-                    for k, name in keys.items():
-                        fl[k].step(rw[name])
-        out["velocity_mode"] = out["velocity_mode"].astype(int)
+        tau = np.concatenate([np.arange(n0) * dt, (ts[:-1, None] + np.arange(substeps) * dt).ravel()])
+        held, at = self.raw_at(tau), self.raw_at(ts)
+        out = {}
+        for name, raw in keys.items():
+            f = fl[name]
+            f.x = f.states(held[raw][:n0])[:, -1]
+            y = f.rates(f.states(held[raw][n0:], substeps), at[raw])
+            out.update({f"{name}_{s}": v for s, v in zip(("ref", "dot", "ddot"), y)})
+        out.update({key: at[key] for key in ("u_b0", "u_b0_filter_input", "r_0", "z_u0", "varphi_0", "velocity_mode")})
         out["varphi_ref_deg"] = np.degrees(out["varphi_ref"])
         out["psi_u_ref"] = out["varphi_ref"].copy()
         if z_b is not None:
