@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import api, compare, config, scenarios, trim
+from . import api, compare, config, montecarlo, scenarios, trim
 from .results import RunResult
 from .parameters import SYSTEMS, ParameterError
 
@@ -257,11 +257,13 @@ def parser() -> argparse.ArgumentParser:
     g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")
     sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")
     trim.add_parser(sub)
+    montecarlo.add_parser(sub)
     return ap
 
 
 COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "compare": _compare,
-            "generate": _generate, "bench": _bench, "trim": trim.command}
+            "generate": _generate, "bench": _bench, "trim": trim.command,
+            "montecarlo": montecarlo.command}
 
 
 def main(argv: list[str] | None = None) -> int:

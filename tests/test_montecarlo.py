@@ -1,0 +1,122 @@
+"""Monte Carlo runs of the compiled closed loop: seeds, spreads, batching, workers, Dask, the CLI."""
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from tethered_uav import cli, compare, config
+from tethered_uav import closed_loop as cl
+from tethered_uav import montecarlo as mc
+
+D = 15.0            # s simulated per run: past the first taut tether (about 13 s)
+
+
+def _same(a: mc.MonteCarlo, b: mc.MonteCarlo) -> bool:
+    """Bit for bit the same seeds, parameters, status, metrics and series."""
+    return (a.seeds == b.seeds and a.params == b.params and a.status == b.status
+            and all(np.array_equal([m[k] for m in a.metrics], [m[k] for m in b.metrics], equal_nan=True)
+                    for k in a.metrics[0])
+            and all(np.array_equal(a.series[s], b.series[s], equal_nan=True) for s in mc.SERIES))
+
+
+@pytest.fixture(scope="module")
+def base() -> mc.MonteCarlo:
+    return mc.run("C1", 6, seed=3, duration=D, batch=4)
+
+
+def test_seeds_come_from_the_seed_sequence_and_are_recorded(base):
+    assert base.seeds == [int(s) for s in np.random.SeedSequence(3).generate_state(6, np.uint64)]
+    assert mc.run_seeds(3, 2) == base.seeds[:2] and len(set(base.seeds)) == 6
+    assert [r["seed"] for r in base.to_json()["per_run"]] == base.seeds
+
+
+def test_same_seeds_same_results_with_one_and_two_workers(base):
+    assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=2, workers=2))
+    assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=6))
+    assert not np.array_equal(mc.run("C1", 1, seed=4, duration=D).series["u_b"][0], base.series["u_b"][0])
+
+
+def test_a_run_equals_simulate_compiled_for_its_seed(base):
+    for i in (0, 5):
+        ref = cl.simulate_compiled("C1", seed=base.seeds[i], duration=D)
+        assert base.status[i] == ref.status == "completed"
+        m = compare.metrics(ref.table)
+        assert np.array_equal(list(m.values()), list(base.metrics[i].values()), equal_nan=True)
+        for s in mc.SERIES:
+            assert np.array_equal(base.series[s][i], ref.table[s]), s
+
+
+def test_the_band_contains_the_median(base):
+    for s in mc.SERIES:
+        lo, med, hi = base.band(s)
+        assert np.all(lo <= med) and np.all(med <= hi), s
+    for k, a in base.aggregate.items():
+        if a["n"]:
+            v = [m[k] for m in base.metrics if np.isfinite(m[k])]
+            assert a["p5"] <= np.median(v) <= a["p95"] and a["mean"] == pytest.approx(np.mean(v)), k
+    assert base.stopped == 0 and base.aggregate["first taut (s)"]["n"] == 6
+
+
+def test_spreads_draw_the_parameters_and_the_runs_use_them():
+    spreads = {"m_b": ("normal", 0.05), "l": ("uniform", 6.9, 7.1)}
+    run = mc.run("C1", 3, seed=5, spreads=spreads, duration=D)
+    for s, p in zip(run.seeds, run.params):
+        rng = np.random.default_rng(np.random.SeedSequence(s).spawn(1)[0])
+        assert p == {"l": rng.uniform(6.9, 7.1), "m_b": 12.5 * (1 + 0.05 * rng.standard_normal())}
+    assert len({p["m_b"] for p in run.params}) == 3
+    # the run is the scenario with those parameters (l also moves the schedule's pull distance)
+    p = run.params[1]
+    sc = config.load("C1", [f"parameters.{k}={v!r}" for k, v in p.items()])
+    assert sc.schedule.r_pull == p["l"]
+    ref = cl.simulate_compiled(sc, seed=run.seeds[1], duration=D)
+    assert np.array_equal(list(compare.metrics(ref.table).values()), list(run.metrics[1].values()), equal_nan=True)
+    assert run.to_json()["per_run"][1]["parameters"] == p
+
+
+@pytest.mark.parametrize("spreads,message", [
+    ({"m_bb": ("normal", 0.1)}, "no such parameter .*did you mean 'm_b'"),
+    ({"m_b": ("gauss", 0.1)}, "unknown kind 'gauss'"),
+    ({"m_b": ("uniform", 1.0)}, "uniform takes 2 finite numbers"),
+    ({"m_b": ("normal", -0.1)}, "std must be >= 0"),
+    ({"m_b": ("uniform", 13.0, 12.0)}, "lo <= hi"),
+])
+def test_a_bad_spread_is_a_clear_error(spreads, message):
+    with pytest.raises(ValueError, match=message):
+        mc.run("C1", 1, spreads=spreads, duration=1.0)
+
+
+def test_the_cli_writes_json_and_figure(tmp_path, capsys):
+    out = tmp_path / "mc"
+    assert cli.main(["montecarlo", "C1", "--runs", "3", "--seed", "7", "--duration", "2", "--spread",
+                     "m_b=normal:0.02", "--out", str(out)]) == 0
+    data = json.loads((out / "montecarlo.json").read_text())
+    assert (data["scenario"], data["runs"], data["seed"], data["stopped"]) == ("C1", 3, 7, 0)
+    assert [r["seed"] for r in data["per_run"]] == mc.run_seeds(7, 3)
+    assert set(data["aggregate"]["first taut (s)"]) == {"mean", "p5", "p95", "n"} and data["package_version"]
+    assert (out / "montecarlo.png").stat().st_size > 10_000
+    assert "3 runs (0 stopped)" in capsys.readouterr().out
+    assert cli.main(["montecarlo", "C1", "--runs", "1", "--spread", "m_b=normal", "--out", str(out)]) == 2
+    assert cli.main(["montecarlo", "C1", "--runs", "1", "--spread", "mb:normal:1", "--out", str(out)]) == 2
+    assert "expected NAME=normal:STD or NAME=uniform:LO:HI" in capsys.readouterr().err
+
+
+def test_dask_missing_is_a_one_line_error(monkeypatch, tmp_path, capsys):
+    import builtins
+    real = builtins.__import__
+
+    def no_dask(name, *args, **kwargs):
+        if name.startswith("dask"):
+            raise ImportError(name)
+        return real(name, *args, **kwargs)
+    monkeypatch.setattr(builtins, "__import__", no_dask)
+    assert cli.main(["montecarlo", "C1", "--runs", "1", "--duration", "1", "--dask", "tcp://127.0.0.1:1",
+                     "--out", str(tmp_path)]) == 2
+    assert capsys.readouterr().err.strip() == "tethered-uav: --dask needs Dask: pip install 'tethered-uav[dask]'"
+
+
+def test_a_local_dask_cluster_gives_the_same_results(base):
+    distributed = pytest.importorskip("dask.distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address))

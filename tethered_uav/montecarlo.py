@@ -1,0 +1,391 @@
+"""Monte Carlo runs of a scenario through the compiled closed loop (``closed_loop``).
+
+``run(scenario, runs)`` draws one seed per run from ``np.random.SeedSequence(seed)`` (the sensor
+errors of ``sensors.draw``) and, with ``spreads``, the parameters of every run from a generator
+of its own seed. The closed-loop step is built and compiled once; its inputs (errors,
+references, parameters) are arguments, so the same library serves every run. The references
+depend on the schedule only and are computed once, except for runs whose drawn parameters change
+the schedule (``l`` sets the approach and pull distances, ``config._length_defaults``): those runs
+are set up from their own configuration, as ``--set parameters.NAME=VALUE`` would.
+
+Runs go in batches of ``BATCH``: one call into C per chunk of 50 control periods advances a
+whole batch (``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
+that many processes; with ``dask`` they go to the workers of a Dask distributed cluster. A run's
+result depends on its seed and parameters only, never on the batching or the workers.
+
+Per run: ``compare.metrics`` of its table and how it ended. ``MonteCarlo.aggregate``: mean and
+5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure.
+"""
+from __future__ import annotations
+
+import argparse
+import difflib
+import json
+import sys
+import time
+import warnings
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from functools import lru_cache
+from pathlib import Path
+from typing import Callable, Iterable, NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from . import __version__, compare, config, scenarios
+from . import closed_loop as cl
+from .compiled import FastFunction
+from .sensors import draw
+
+BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
+SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per run, for the figure
+KINDS = {"normal": "relative std", "uniform": "lo, hi"}
+
+
+class DaskMissing(ImportError):
+    """``dask=...`` without Dask installed."""
+
+
+# ---- seeds and parameter spreads -------------------------------------------------------------
+
+def run_seeds(seed: int, runs: int) -> list[int]:
+    """The runs' seeds: the first ``runs`` 64-bit words of ``SeedSequence(seed)`` (so the first
+    n runs of a larger Monte Carlo are those of a smaller one)."""
+    if runs < 1:
+        raise ValueError(f"runs must be >= 1, got {runs}")
+    return [int(s) for s in np.random.SeedSequence(seed).generate_state(runs, np.uint64)]
+
+
+def check_spreads(spreads: dict, params: dict[str, float]) -> dict[str, tuple]:
+    """Validated spreads ``{name: ("normal", rel_std) | ("uniform", lo, hi)}`` of the parameters
+    ``params``; a ValueError names the first bad entry."""
+    out = {}
+    for name, spec in spreads.items():
+        if name not in params:
+            close = difflib.get_close_matches(name, list(params), n=1)
+            raise ValueError(f"spread of {name!r}: no such parameter" + (f" (did you mean {close[0]!r}?)" if close else
+                                                                         f"; parameters: {', '.join(params)}"))
+        kind, *args = spec if isinstance(spec, (tuple, list)) and spec else (spec,)
+        if kind not in KINDS:
+            raise ValueError(f"spread of {name!r}: unknown kind {kind!r} (known: normal, uniform)")
+        n = 1 if kind == "normal" else 2
+        if len(args) != n or not all(isinstance(a, (int, float)) and np.isfinite(a) for a in args):
+            raise ValueError(f"spread of {name!r}: {kind} takes {n} finite number{'s' * (n > 1)} ({KINDS[kind]}), "
+                             f"got {list(args)}")
+        if (kind == "normal" and args[0] < 0) or (kind == "uniform" and args[0] > args[1]):
+            raise ValueError(f"spread of {name!r}: " + ("the std must be >= 0" if kind == "normal" else "needs lo <= hi"))
+        out[name] = (kind, *map(float, args))
+    return dict(sorted(out.items()))
+
+
+def parse_spread(text: str) -> tuple[str, tuple]:
+    """``NAME=normal:STD`` or ``NAME=uniform:LO:HI`` (the CLI's ``--spread``)."""
+    name, sep, spec = text.partition("=")
+    kind, *args = spec.split(":")
+    try:
+        if not sep or not name:
+            raise ValueError
+        return name.strip(), (kind.strip(), *map(float, args))
+    except ValueError:
+        raise ValueError(f"--spread {text!r}: expected NAME=normal:STD or NAME=uniform:LO:HI") from None
+
+
+def draw_params(spreads: dict[str, tuple], base: dict[str, float], seed: int) -> dict[str, float]:
+    """One run's parameters: for each spread (in name order) ``base * (1 + std N(0, 1))`` or
+    ``U(lo, hi)``, from the first child of ``SeedSequence(seed)`` (independent of the sensor
+    errors, which use ``SeedSequence(seed)`` itself)."""
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0])
+    out = {}
+    for name, (kind, *a) in sorted(spreads.items()):
+        out[name] = float(base[name] * (1 + a[0] * rng.standard_normal()) if kind == "normal" else rng.uniform(*a))
+    return out
+
+
+# ---- one batch of runs -------------------------------------------------------------------------
+
+class Batch(NamedTuple):
+    """What a worker needs for some runs: the scenario (as validated data), the duration and
+    the runs' seeds and drawn parameters."""
+    data: str
+    source: str
+    duration: float | None
+    seeds: list[int]
+    params: list[dict[str, float]]
+
+
+class Outcome(NamedTuple):
+    """One run: how it ended, its metrics and the SERIES (NaN after a stop)."""
+    status: str
+    metrics: dict[str, float]
+    series: dict[str, np.ndarray]
+
+
+@dataclass
+class _Context:
+    """What every run of a scenario shares: the compiled rollout and the runs without spreads'
+    plant, controller (references) and initial state."""
+    sc: config.ScenarioConfig
+    duration: float | None
+    plant: object
+    ctl: object
+    z0: np.ndarray
+    chunk: ca.Function
+    k: np.ndarray            # the control periods of the rollout, padded to whole chunks
+    n: int                   # periods of a run
+
+
+@lru_cache(maxsize=4)
+def _context(data: str, source: str, duration: float | None) -> _Context:
+    """Built and compiled once per process and scenario."""
+    sc = config.from_data(json.loads(data), source)
+    plant, ctl, x0, hover, T = scenarios.setup(sc, duration=duration)
+    chunk = cl.compile_rollout(cl.build_step(plant, ctl))
+    n_sub, K = cl._n_sub(plant, ctl), chunk.size2_in(1)
+    n = cl._n_periods(T, n_sub, plant.dt)
+    return _Context(sc, duration, plant, ctl, cl._initial(plant, cl.layouts(plant), x0, hover), chunk,
+                    np.arange(-(-n // K) * K), n)
+
+
+def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> tuple:
+    """A run's plant, controller, z0 and inputs w (one column a period) and q."""
+    if params:                       # the run's own configuration: parameters, and the schedule they set
+        d = ctx.sc.data
+        sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
+        plant, ctl, x0, hover, _ = scenarios.setup(sc, seed=seed, duration=ctx.duration)
+        z0, errors = cl._initial(plant, cl.layouts(plant), x0, hover), ctl.errors
+    else:
+        plant, ctl, z0 = ctx.plant, ctx.ctl, ctx.z0
+        errors = draw(ctl.sensors, len(ctl.errors), seed)
+    kc = np.minimum(ctx.k, len(errors) - 1)                 # as the DSVCS clamps its row index
+    w = np.vstack([ctx.k * cl._n_sub(plant, ctl), errors[kc].T, [ctl.refs[r][kc] for r in cl.REF_KEYS]])
+    return plant, ctl, z0, w, np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+
+
+def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray, threads: int):
+    """B runs at once, chunk after chunk: z (nz, B), W (nw, B, periods), q (nq, B) -> the states
+    and rows of every period, (nz, B, periods) and (nrow, B, periods)."""
+    B, K, n = z.shape[1], chunk.size2_in(1), W.shape[2]
+    f = FastFunction(chunk.map(B, "thread", threads) if threads > 1 else chunk.map(B))
+    z_in, w_in, q_in = f.inputs
+    z_in[...], q_in[...] = z.reshape(z_in.shape), np.repeat(q, K, axis=1)
+    zs, rows = np.empty((chunk.size1_out(0), B, n)), np.empty((chunk.size1_out(1), B, n))
+    for c in range(0, n, K):
+        w_in[...] = W[:, :, c:c + K].reshape(len(W), B * K)
+        f.eval()
+        zs[:, :, c:c + K], rows[:, :, c:c + K] = (f.outputs[i].reshape(-1, B, K) for i in (0, 1))
+        z_in[...] = zs[:, :, c + K - 1].reshape(z_in.shape)
+    return zs, rows
+
+
+def _outcome(ctx: _Context, plant, ctl, zs: np.ndarray, rows: np.ndarray) -> Outcome:
+    """A run's status, metrics and series from its states and rows, as ``simulate_compiled``."""
+    L, n, status = cl.layouts(plant), ctx.n, "completed"
+    Z = L.z.split(zs[:, :n])
+    if np.any(Z["stop"]):                    # truncated after the period of the first violation
+        i = int(np.argmax(Z["stop"][0] != 0))
+        n, t = i + 1, float(Z["t_stop"][0, i])
+        status = plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
+    table = cl._table(plant, ctl, L.row.split(rows[:, :n]), ctx.k[:n] * cl._n_sub(plant, ctl) * plant.dt)
+    series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
+    return Outcome(status, compare.metrics(table), series)
+
+
+def run_batch(batch: Batch, threads: int = 1) -> list[Outcome]:
+    """The runs of one batch (in a worker process, or here with ``threads`` CasADi threads)."""
+    ctx = _context(batch.data, batch.source, batch.duration)
+    runs = [_setup(ctx, s, p) for s, p in zip(batch.seeds, batch.params)]
+    zs, rows = _rollout(ctx.chunk, np.stack([r[2] for r in runs], 1), np.stack([r[3] for r in runs], 1),
+                        np.stack([r[4] for r in runs], 1), threads)
+    return [_outcome(ctx, plant, ctl, zs[:, b], rows[:, b]) for b, (plant, ctl, *_) in enumerate(runs)]
+
+
+# ---- executing the batches ------------------------------------------------------------------------
+
+def _local(batches: list[Batch], workers: int, mode: str) -> Iterable[list[Outcome]]:
+    if workers <= 1:
+        return map(run_batch, batches)
+    if mode == "thread":
+        return (run_batch(b, workers) for b in batches)
+    pool = ProcessPoolExecutor(workers)
+    return _closing(pool, pool.map(run_batch, batches))
+
+
+def _closing(pool: ProcessPoolExecutor, results: Iterable) -> Iterable:
+    with pool:
+        yield from results
+
+
+def _dask(batches: list[Batch], address: str) -> Iterable[list[Outcome]]:
+    """The batches on the workers of the Dask cluster at ``address``, results in batch order."""
+    try:
+        from dask.distributed import Client
+    except ImportError:
+        raise DaskMissing("--dask needs Dask: pip install 'tethered-uav[dask]'") from None
+    with Client(address) as client:
+        for future in client.map(run_batch, batches, pure=False):
+            yield future.result()
+
+
+# ---- the Monte Carlo ------------------------------------------------------------------------------
+
+@dataclass
+class MonteCarlo:
+    """The runs of a Monte Carlo: seeds, parameters, status and metrics per run, the SERIES of
+    every run on the common time grid ``t`` (rows: runs) and the references of the figure."""
+    scenario: str
+    seed: int
+    duration: float
+    spreads: dict[str, tuple]
+    seeds: list[int]
+    params: list[dict[str, float]]
+    status: list[str]
+    metrics: list[dict[str, float]]
+    t: np.ndarray
+    series: dict[str, np.ndarray]
+    references: dict[str, np.ndarray]
+
+    @property
+    def runs(self) -> int:
+        return len(self.seeds)
+
+    @property
+    def stopped(self) -> int:
+        """Runs stopped by a validity violation."""
+        return sum(s != "completed" for s in self.status)
+
+    @property
+    def aggregate(self) -> dict[str, dict[str, float]]:
+        """Per metric over the runs where it is defined: mean, 5 and 95 % percentiles, count."""
+        out = {}
+        for k in self.metrics[0]:
+            v = np.array([m[k] for m in self.metrics])
+            v = v[np.isfinite(v)]
+            out[k] = ({"mean": float(v.mean()), "p5": float(np.percentile(v, 5)), "p95": float(np.percentile(v, 95)),
+                       "n": int(v.size)} if v.size else {"mean": None, "p5": None, "p95": None, "n": 0})
+        return out
+
+    def band(self, name: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """5 %, median and 95 % of a series at every time (over the runs still going)."""
+        with warnings.catch_warnings():              # all-NaN columns once every run has stopped
+            warnings.simplefilter("ignore", RuntimeWarning)
+            p = np.nanpercentile(self.series[name], [5, 50, 95], axis=0)
+        return p[0], p[1], p[2]
+
+    def to_json(self) -> dict:
+        return _finite({"scenario": self.scenario, "runs": self.runs, "seed": self.seed, "duration": self.duration,
+                        "spreads": {k: list(v) for k, v in self.spreads.items()}, "stopped": self.stopped,
+                        "aggregate": self.aggregate, "package_version": __version__,
+                        "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m} for s, p, st, m in
+                                    zip(self.seeds, self.params, self.status, self.metrics)]})
+
+    def save(self, out: Path) -> tuple[Path, Path]:
+        """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        path = out / "montecarlo.json"
+        path.write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        return path, self.figure(out / "montecarlo.png")
+
+    def figure(self, path: Path) -> Path:
+        """u_b, alpha, varphi and T over time: median and 5-95 % band, references dashed."""
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        panels = [("u_b", "u_b (m/s)", self.references["u_b_ref"]),
+                  ("alpha_deg", "alpha (deg)", self.band("alpha_ref_deg")[1]),
+                  ("varphi_deg", "varphi (deg)", self.references["varphi_ref_deg"]), ("T", "T (N)", None)]
+        fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+        for ax, (k, label, ref) in zip(axes, panels):
+            lo, med, hi = self.band(k)
+            ax.fill_between(self.t, lo, hi, color="C0", alpha=0.3, lw=0, label="5-95 %")
+            ax.plot(self.t, med, color="C0", lw=1, label="median")
+            if ref is not None:
+                ax.plot(self.t, ref, "k--", lw=0.8, label="reference")
+            ax.set_ylabel(label)
+        axes[0].legend(loc="lower right")
+        axes[0].set_title(f"{self.scenario}: {self.runs} runs, seed {self.seed}"
+                          + (f", spreads {', '.join(self.spreads)}" if self.spreads else "")
+                          + (f", {self.stopped} stopped" if self.stopped else ""))
+        axes[-1].set_xlabel("t (s)")
+        fig.tight_layout()
+        fig.savefig(path, dpi=110)
+        plt.close(fig)
+        return Path(path)
+
+
+def _finite(x):
+    """JSON-safe: NaN and infinities as null."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, list):
+        return [_finite(v) for v in x]
+    return None if isinstance(x, float) and not np.isfinite(x) else x
+
+
+def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, spreads: dict | None = None,
+        workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int = BATCH,
+        progress: Callable[[int, int], None] | None = None, mode: str = "process") -> MonteCarlo:
+    """``runs`` copies of a scenario (name, TOML path or configuration) with seeds from
+    ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
+    ``batch`` runs on ``workers`` local processes or the Dask cluster at ``dask``.
+    ``progress(done, runs)`` is called after every batch."""
+    sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
+    key = (json.dumps(sc.data, sort_keys=True), sc.source, duration)
+    ctx = _context(*key)
+    spreads = check_spreads(spreads or {}, ctx.plant.params)
+    seeds = run_seeds(seed, runs)
+    params = [draw_params(spreads, ctx.plant.params, s) for s in seeds]
+    batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
+    outcomes: list[Outcome] = []
+    for res in (_dask(batches, dask) if dask else _local(batches, workers, mode)):
+        outcomes += res
+        if progress:
+            progress(len(outcomes), runs)
+    refs = ctx.ctl.refs
+    return MonteCarlo(sc.name, seed, sc.duration if duration is None else duration, spreads, seeds, params,
+                      [o.status for o in outcomes], [o.metrics for o in outcomes], ctx.k[:ctx.n] * ctx.ctl.dt,
+                      {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
+                      {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])})
+
+
+# ---- command line ---------------------------------------------------------------------------------
+
+def add_parser(sub) -> None:
+    """The ``montecarlo`` subcommand."""
+    m = sub.add_parser("montecarlo", help="many runs of a scenario: seeds and parameter spreads, metrics' band")
+    m.add_argument("scenario", help="a scenario name (see `list`) or a scenario .toml file")
+    m.add_argument("--runs", type=int, required=True, help="number of runs")
+    m.add_argument("--seed", type=int, default=0, help="base seed of the runs' seeds (default: 0)")
+    m.add_argument("--workers", type=int, default=1, help="local worker processes (default: 1)")
+    m.add_argument("--duration", type=float, default=None, help="simulated seconds per run")
+    m.add_argument("--spread", action="append", default=[], metavar="NAME=KIND:ARGS",
+                   help="a parameter spread: m_b=normal:0.05 (relative std) or l=uniform:6.8:7.2 (bounds)")
+    m.add_argument("--dask", metavar="ADDRESS", help="run the batches on this Dask distributed scheduler")
+    m.add_argument("--out", default="out/montecarlo", help="results folder (default: out/montecarlo)")
+    m.add_argument("--quiet", action="store_true")
+
+
+def command(args: argparse.Namespace) -> int:
+    """``tethered-uav montecarlo``: run, write montecarlo.json and .png, print the aggregate."""
+    spreads = dict(parse_spread(s) for s in args.spread)
+    t0 = time.perf_counter()
+    show = not args.quiet and sys.stderr.isatty()
+    bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
+                                 file=sys.stderr, flush=True)) if show else None
+    try:
+        mc = run(args.scenario, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
+    except DaskMissing as err:
+        print(f"tethered-uav: {err}", file=sys.stderr)
+        return 2
+    if show:
+        print(file=sys.stderr)
+    paths = mc.save(Path(args.out))
+    if not args.quiet:
+        print(f"{mc.scenario}: {mc.runs} runs ({mc.stopped} stopped) in {time.perf_counter() - t0:.1f} s")
+        print("| metric | mean | 5 % | 95 % |\n|---|---:|---:|---:|")
+        fmt = lambda v: "n/a" if v is None else f"{v:.3f}"            # noqa: E731
+        for k, a in mc.aggregate.items():
+            print(f"| {k} | {fmt(a['mean'])} | {fmt(a['p5'])} | {fmt(a['p95'])} |")
+        print(f"wrote {paths[0]} and {paths[1]}")
+    return 0
