@@ -24,12 +24,15 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from tethered_uav.compiled import CFLAGS
 from tethered_uav.dynamics import Waves, generated_dir, load
 
 REPEATS = 5
 MIN_TIME = 0.2          # seconds per repeat
 FLOOR_NS = 1000.0       # f_taut through the low-overhead path
 FLOOR_SPEEDUP = 100.0   # f_taut vs lambdify
+ZC_ROW = "FastFunction zero-copy (all five inputs written, eval(), outputs)"
+ELL_ROW = "… the same, t written as `inputs[3][...] = t`"
 XT_ROW = "… zero-copy, writing only x and t (u, p, env unchanged)"
 EVAL_ROW = "… `eval()` only (inputs unchanged; ≈ the C evaluation)"
 
@@ -177,6 +180,15 @@ def run() -> str:
             xi[...] = x
             ui[...] = u
             pi[...] = p
+            ti[0] = t
+            ei[...] = env
+            fast.eval()
+            return outs[0][0], outs[nout - 1]
+
+        def zero_copy_ellipsis(fast=fast, xi=xi, ui=ui, pi=pi, ti=ti, ei=ei, outs=outs, nout=nout):
+            xi[...] = x
+            ui[...] = u
+            pi[...] = p
             ti[...] = t
             ei[...] = env
             fast.eval()
@@ -184,14 +196,15 @@ def run() -> str:
 
         def x_t_only(fast=fast, xi=xi, ti=ti, outs=outs, nout=nout):
             xi[...] = x
-            ti[...] = t
+            ti[0] = t
             fast.eval()
             return outs[0][0], outs[nout - 1]
 
         fn, vf = plain[name], vm[name]
         base = f_sym if name == "f_taut" else jac_sym
         rows = {
-            "FastFunction zero-copy (inputs[...] =, eval(), outputs)": lambda: zero_copy(),
+            ZC_ROW: lambda: zero_copy(),
+            ELL_ROW: lambda: zero_copy_ellipsis(),
             XT_ROW: lambda: x_t_only(),
             EVAL_ROW: fast.eval,
             "FastFunction.__call__": lambda: fast(x, u, p, t, env),
@@ -223,6 +236,8 @@ def run() -> str:
         f"- f_taut ≤ 1 µs per call through the low-overhead path: zero-copy {fmt(zc_f)}, "
         f"`__call__` {fmt(f_res['FastFunction.__call__'])} — "
         f"**{'met' if zc_f <= FLOOR_NS * 1e-9 else 'NOT met'}** (all five inputs written). "
+        f"With t written as `[...] = t`: {fmt(f_res[ELL_ROW])} "
+        f"({'≤' if f_res[ELL_ROW] <= FLOOR_NS * 1e-9 else '>'} 1 µs). "
         f"Writing only x and t: {fmt(f_res[XT_ROW])} "
         f"({'≤' if f_res[XT_ROW] <= FLOOR_NS * 1e-9 else '>'} 1 µs); `eval()` alone: {fmt(f_res[EVAL_ROW])} "
         f"({'≤' if f_res[EVAL_ROW] <= FLOOR_NS * 1e-9 else '>'} 1 µs).",
@@ -230,7 +245,8 @@ def run() -> str:
         f"`__call__` {lam_f / f_res['FastFunction.__call__']:,.0f}×, "
         f"plain call {lam_f / f_res['casadi.Function call (compiled C)']:,.0f}× — "
         f"**{'met' if lam_f / zc_f >= FLOOR_SPEEDUP else 'NOT met'}** "
-        f"(x and t only: {lam_f / f_res[XT_ROW]:,.0f}×; `eval()` alone: {lam_f / f_res[EVAL_ROW]:,.0f}×).",
+        f"(t as `[...] = t`: {lam_f / f_res[ELL_ROW]:,.0f}×; "
+        f"x and t only: {lam_f / f_res[XT_ROW]:,.0f}×; `eval()` alone: {lam_f / f_res[EVAL_ROW]:,.0f}×).",
     ]
     mach = "\n".join(f"| {k} | {v} |" for k, v in machine())
     names = m.manifest["state_taut"]
@@ -251,11 +267,14 @@ Do not edit by hand; rerun the command.
 - Test point: {state}; u = {u.tolist()}; Table 1 parameters (`param_vector()`); t = {t};
   env: one wave component A = 0.75 m, T = 5.7 s (psi_w = sigma = 0), no current or wind.
 - Timing: `timeit`, best of {REPEATS} repeats, each repeat ≥ {MIN_TIME} s of calls; per-call time.
-- Compiled path: generated C built with `cc {' '.join(('-O3', '-fPIC', '-shared', '-std=c99'))}`
+- Compiled path: generated C built with `cc {' '.join(CFLAGS)}` (`tethered_uav.compiled.CFLAGS`)
   and loaded through `casadi.external` ({'yes' if compiled else 'NO — VM fallback was used'}).
-- Zero-copy row: writes all five inputs into `FastFunction.inputs[i][...]`, calls `eval()`,
-  reads the outputs in place; the two "…" rows are the same path writing only x and t (an
-  integrator step, parameters fixed) and `eval()` alone. `__call__` copies inputs in and outputs out.
+- Zero-copy row: writes all five inputs every call — x, u, p, env as `FastFunction.inputs[i][...] = v`,
+  the scalar t as `inputs[3][0] = t` (numpy's scalar element store; `[...] = t` on a 1-element
+  array costs ~0.1 µs more, shown in the next row) — calls `eval()`, reads the outputs in place.
+  The other "…" rows are the same path writing only x and t (an integrator step, parameters
+  fixed) and `eval()` alone. Nothing is cached: every `eval()` runs the whole generated C on
+  the buffers. `__call__` copies inputs in and outputs out.
   Plain and VM rows pass numpy arrays and get `casadi.DM` back.
 - SymPy baseline (same model): `derivation.terms.reduced_residual(False)` — the taut rows for
   {', '.join(names[:9])} with (67) imposed, plus the slack model's radial row at r = l — is

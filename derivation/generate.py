@@ -70,17 +70,18 @@ def _ldl_solve(A: ca.SX, b: list) -> list:
     """
     n = A.size1()
     L = [[None] * n for _ in range(n)]
-    D, iD = [None] * n, [None] * n
+    W = [[None] * n for _ in range(n)]      # W[i][k] = L[i][k] * D[k]
+    iD = [None] * n
     for j in range(n):
         d = A[j, j]
         for k in range(j):
-            d -= L[j][k] * L[j][k] * D[k]
-        D[j], iD[j] = d, 1 / d
+            d -= W[j][k] * L[j][k]
+        iD[j] = 1 / d
         for i in range(j + 1, n):
             s = A[i, j]
             for k in range(j):
-                s -= L[i][k] * L[j][k] * D[k]
-            L[i][j] = s * iD[j]
+                s -= W[i][k] * L[j][k]
+            W[i][j], L[i][j] = s, s * iD[j]
     y = list(b)
     for i in range(n):
         for k in range(i):

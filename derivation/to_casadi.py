@@ -3,7 +3,9 @@
 The whole batch goes through ``sympy.cse`` first; the replacements are then built in
 order with a memo, so a shared sub-expression becomes one CasADi node. Everything is
 iterated in a fixed order (SymPy args, the cse list), never in hash order, so the same
-input yields the same graph and byte-identical generated C.
+input yields the same graph and byte-identical generated C. Before that, sin/cos/exp calls
+whose arguments agree after ``sympy.expand`` are written as one call (``_unify_calls``), and
+a half-integer power b**(k/2) is b**((k-1)/2) * sqrt(b), not pow().
 
 Conventions (CasADi is real-valued double arithmetic):
 
@@ -61,8 +63,9 @@ def _unsupported(e: sp.Basic) -> UnsupportedExpression:
     return UnsupportedExpression(f"cannot translate {e} (type {kind}) to CasADi")
 
 
-def _validate(e: sp.Basic, inputs: Mapping, seen: set) -> None:
-    """Reject unsupported nodes and missing symbols, naming them as the caller wrote them."""
+def _validate(e: sp.Basic, inputs: Mapping, seen: set, calls: list) -> None:
+    """Reject unsupported nodes and missing symbols, naming them as the caller wrote them.
+    Collects the sin/cos/exp nodes into ``calls`` (post-order, deterministic)."""
     if e in seen:  # membership test only; traversal order is that of the args
         return
     seen.add(e)
@@ -72,7 +75,36 @@ def _validate(e: sp.Basic, inputs: Mapping, seen: set) -> None:
     elif not isinstance(e, _SUPPORTED):
         raise _unsupported(e)
     for a in e.args:
-        _validate(a, inputs, seen)
+        _validate(a, inputs, seen, calls)
+    if isinstance(e, _SHARED_CALLS):
+        calls.append(e)
+
+
+_SHARED_CALLS = (sp.sin, sp.cos, sp.exp)
+_MAX_ARG_OPS = 80   # arguments larger than this are left as they are
+
+
+def _unify_calls(flat: list, calls: list) -> list:
+    """One node for sin/cos/exp of the same argument written differently.
+
+    Two calls of one function whose arguments are equal after ``sympy.expand`` (e.g. a wave
+    phase ``a - b/g`` and ``(g*a - b)/g``) are both written as the first one met, so the memo
+    and cse build a single call. An exact rewrite; the values differ only by rounding.
+    """
+    first: dict = {}
+    mapping: dict = {}
+    for c in calls:
+        if sp.count_ops(c.args[0]) > _MAX_ARG_OPS:
+            continue
+        rep = first.setdefault((type(c), sp.expand(c.args[0])), c)
+        if rep is not c:
+            mapping[c] = rep
+    for _ in range(len(mapping)):  # a representative may hold calls that are mapped too
+        new = [e.xreplace(mapping) for e in flat]
+        if new == flat:
+            break
+        flat = new
+    return flat
 
 
 def _pow(base: sp.Expr, ex: sp.Expr, T: Callable) -> CasadiExpr:
@@ -114,8 +146,10 @@ def to_casadi(exprs: sp.Expr | Sequence[sp.Expr] | sp.MatrixBase,
         shape = (len(flat), 1)
     flat = [sp.sympify(e, strict=True) for e in flat]
     seen: set = set()
+    calls: list = []
     for e in flat:
-        _validate(e, inputs, seen)
+        _validate(e, inputs, seen, calls)
+    flat = _unify_calls(flat, calls)
 
     memo: dict[sp.Basic, CasadiExpr] = dict(inputs)
 

@@ -11,7 +11,7 @@ import pytest
 import sympy as sp
 
 from derivation import symbols as S
-from derivation.generate import drift
+from derivation.generate import block_solve, drift
 from derivation.model import build
 from derivation.terms import reduced_residual
 from tethered_uav.dynamics import Waves, generated_dir, load
@@ -143,3 +143,37 @@ def test_generated_files_say_do_not_edit():
     for c in GEN.glob("*.c"):
         head = c.read_text()[:400]
         assert "Do not edit" in head and "instructions" in head
+
+
+def test_block_solve_matches_a_dense_solve():
+    """LDL^T on the mass-matrix blocks, the other blocks by ca.solve or division, in an order
+    that feeds solved unknowns forward; compared with numpy on random SPD mass matrices."""
+    rng = np.random.default_rng(15)
+    n_sym = 5                                     # 5 accelerations, then T
+    pattern = np.zeros((6, 6), bool)
+    pattern[:3, :3] = pattern[3:5, 3:5] = True    # two mass-matrix blocks
+    pattern[3, 5] = pattern[5, 0] = pattern[5, 5] = True   # T into row 3; the T row on q_0
+    a = ca.SX.sym("a", int(pattern.sum()))
+    A = ca.SX(6, 6)
+    for k, (i, j) in enumerate(zip(*np.nonzero(pattern))):
+        A[int(i), int(j)] = a[k]
+    b = ca.SX.sym("b", 6)
+    fun = ca.Function("s", [a, b], [block_solve(A, b, n_sym)])
+    for _ in range(20):
+        M = np.zeros((5, 5))
+        for blk in (slice(0, 3), slice(3, 5)):
+            G = rng.normal(size=(blk.stop - blk.start,) * 2)
+            M[blk, blk] = G @ G.T + 0.1 * np.eye(blk.stop - blk.start)
+        full = np.zeros((6, 6))
+        full[:5, :5] = M
+        full[3, 5], full[5, 0], full[5, 5] = rng.normal(size=3)
+        rhs = rng.normal(size=6)
+        got = np.asarray(fun(full[pattern], rhs)).ravel()
+        np.testing.assert_allclose(got, np.linalg.solve(full, rhs), rtol=1e-10, atol=1e-12)
+
+
+def test_casadi_helpers_are_static():
+    """casadi_sq & co. with external linkage would be PLT calls in the shared library."""
+    for c in GEN.glob("*.c"):
+        code = c.read_text()
+        assert "\ncasadi_real casadi_" not in code, c.name

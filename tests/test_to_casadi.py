@@ -250,3 +250,31 @@ def test_inputs_must_be_one_casadi_kind():
         to_casadi(x + y, {x: ca.SX.sym("x"), y: ca.MX.sym("y")})
     with pytest.raises(TypeError):
         to_casadi(x, {x: 1.0})
+
+
+def _ops(fun: ca.Function) -> list[int]:
+    return [fun.instruction_id(k) for k in range(fun.n_instructions())]
+
+
+def test_calls_of_one_argument_written_two_ways_are_one_call():
+    X, Y, Z = (ca.SX.sym(n) for n in "xyz")
+    phase1 = x - y / z                       # a wave phase, and the same phase over a common
+    phase2 = (z * x - y) / z                 # denominator, as the derivation writes both
+    exprs = [sp.sin(phase1) * sp.cos(phase1), sp.sin(phase2) + sp.exp(phase2), sp.exp(phase1)]
+    fun = ca.Function("u", [X, Y, Z], [to_casadi(exprs, {x: X, y: Y, z: Z})])
+    ops = _ops(fun)
+    assert ops.count(ca.OP_SIN) == 1 and ops.count(ca.OP_COS) == 1 and ops.count(ca.OP_EXP) == 1
+    pt = {x: 0.7, y: -1.3, z: 2.1}
+    got = np.array(fun(0.7, -1.3, 2.1)).ravel()
+    np.testing.assert_allclose(got, [float(e.subs(pt)) for e in exprs], rtol=RTOL)
+
+
+def test_half_integer_powers_use_the_shared_sqrt():
+    X, Y = ca.SX.sym("x"), ca.SX.sym("y")
+    b = 1 + x**2 + y**2
+    exprs = [sp.sqrt(b), b ** sp.Rational(3, 2), x / b ** sp.Rational(5, 2), b ** sp.Rational(-3, 2)]
+    fun = ca.Function("h", [X, Y], [to_casadi(exprs, {x: X, y: Y})])
+    ops = _ops(fun)
+    assert ca.OP_POW not in ops and ca.OP_CONSTPOW not in ops and ops.count(ca.OP_SQRT) == 1
+    got = np.array(fun(0.4, -1.7)).ravel()
+    np.testing.assert_allclose(got, [float(e.subs({x: 0.4, y: -1.7})) for e in exprs], rtol=RTOL)

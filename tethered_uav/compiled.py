@@ -22,7 +22,10 @@ from pathlib import Path
 import casadi
 import numpy as np
 
-CFLAGS = ("-O3", "-fPIC", "-shared", "-std=c99")
+# -freciprocal-math lets the compiler divide once by a repeated denominator and multiply
+# (CasADi writes every x * (1/y) back as x / y): results move by rounding only, and f_taut
+# takes 304 -> 279 ns per C call.
+CFLAGS = ("-O3", "-freciprocal-math", "-fPIC", "-shared", "-std=c99")
 LDLIBS = ("-lm",)
 
 _LOADED: dict[tuple[Path, str], dict[str, casadi.Function]] = {}
