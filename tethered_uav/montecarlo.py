@@ -4,12 +4,12 @@
 errors of ``sensors.draw``) and, with ``spreads``, the parameters of every run from a generator
 of its own seed. The closed-loop step is built and compiled once; its inputs (errors,
 references, parameters) are arguments, so the same library serves every run. The references
-depend on the schedule only and are computed once, except for runs whose drawn parameters change
-the schedule (``l`` sets the approach and pull distances, ``config._length_defaults``): those runs
-are set up from their own configuration, as ``--set parameters.NAME=VALUE`` would.
+depend on the schedule only: runs without spreads share one computation of them; a run with
+drawn parameters is set up from its own configuration, as ``--set parameters.NAME=VALUE`` would,
+references included (``l`` moves the schedule's approach and pull distances).
 
-Runs go in batches of ``BATCH``: one call into C per chunk of 50 control periods advances a
-whole batch (``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
+Runs go in batches: one call into C per chunk of 50 control periods advances a whole batch
+(``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
 that many processes; with ``dask`` they go to the workers of a Dask distributed cluster. A run's
 result depends on its seed and parameters only, never on the batching or the workers.
 
@@ -28,7 +28,7 @@ from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
-from typing import Callable, Iterable, NamedTuple
+from typing import Callable, Iterator, NamedTuple
 
 import casadi as ca
 import numpy as np
@@ -36,6 +36,8 @@ import numpy as np
 from . import __version__, compare, config, scenarios
 from . import closed_loop as cl
 from .compiled import FastFunction
+from .dsvcs import DSVCS
+from .plant import Plant
 from .sensors import draw
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
@@ -59,24 +61,27 @@ def run_seeds(seed: int, runs: int) -> list[int]:
 
 def check_spreads(spreads: dict, params: dict[str, float]) -> dict[str, tuple]:
     """Validated spreads ``{name: ("normal", rel_std) | ("uniform", lo, hi)}`` of the parameters
-    ``params``; a ValueError names the first bad entry."""
-    out = {}
-    for name, spec in spreads.items():
-        if name not in params:
-            close = difflib.get_close_matches(name, list(params), n=1)
-            raise ValueError(f"spread of {name!r}: no such parameter" + (f" (did you mean {close[0]!r}?)" if close else
-                                                                         f"; parameters: {', '.join(params)}"))
-        kind, *args = spec if isinstance(spec, (tuple, list)) and spec else (spec,)
-        if kind not in KINDS:
-            raise ValueError(f"spread of {name!r}: unknown kind {kind!r} (known: normal, uniform)")
-        n = 1 if kind == "normal" else 2
-        if len(args) != n or not all(isinstance(a, (int, float)) and np.isfinite(a) for a in args):
-            raise ValueError(f"spread of {name!r}: {kind} takes {n} finite number{'s' * (n > 1)} ({KINDS[kind]}), "
-                             f"got {list(args)}")
-        if (kind == "normal" and args[0] < 0) or (kind == "uniform" and args[0] > args[1]):
-            raise ValueError(f"spread of {name!r}: " + ("the std must be >= 0" if kind == "normal" else "needs lo <= hi"))
-        out[name] = (kind, *map(float, args))
-    return dict(sorted(out.items()))
+    ``params``, in name order; a ValueError names the first bad entry."""
+    return {name: _check_spread(name, spreads[name], params) for name in sorted(spreads)}
+
+
+def _check_spread(name: str, spec, params: dict[str, float]) -> tuple:
+    where = f"spread of {name!r}"
+    if name not in params:
+        close = difflib.get_close_matches(name, list(params), n=1)
+        raise ValueError(f"{where}: no such parameter" + (f" (did you mean {close[0]!r}?)" if close
+                                                           else f"; parameters: {', '.join(params)}"))
+    kind, *args = spec if isinstance(spec, (tuple, list)) and spec else (spec,)
+    if kind not in KINDS:
+        raise ValueError(f"{where}: unknown kind {kind!r} (known: normal, uniform)")
+    n = 1 if kind == "normal" else 2
+    if len(args) != n or not all(isinstance(a, (int, float)) and np.isfinite(a) for a in args):
+        raise ValueError(f"{where}: {kind} takes {n} finite number{'s' * (n > 1)} ({KINDS[kind]}), got {list(args)}")
+    if kind == "normal" and args[0] < 0:
+        raise ValueError(f"{where}: the std must be >= 0")
+    if kind == "uniform" and args[0] > args[1]:
+        raise ValueError(f"{where}: needs lo <= hi")
+    return (kind, *map(float, args))
 
 
 def parse_spread(text: str) -> tuple[str, tuple]:
@@ -127,8 +132,8 @@ class _Context:
     plant, controller (references) and initial state."""
     sc: config.ScenarioConfig
     duration: float | None
-    plant: object
-    ctl: object
+    plant: Plant
+    ctl: DSVCS
     z0: np.ndarray
     chunk: ca.Function
     k: np.ndarray            # the control periods of the rollout, padded to whole chunks
@@ -147,8 +152,17 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
                     np.arange(-(-n // K) * K), n)
 
 
-def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> tuple:
-    """A run's plant, controller, z0 and inputs w (one column a period) and q."""
+class _Run(NamedTuple):
+    """A run's plant, controller (its references), initial z and inputs w (one column a period), q."""
+    plant: Plant
+    ctl: DSVCS
+    z0: np.ndarray
+    w: np.ndarray
+    q: np.ndarray
+
+
+def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
+    """A run's inputs: the shared ones for the scenario's parameters, its own for drawn ones."""
     if params:                       # the run's own configuration: parameters, and the schedule they set
         d = ctx.sc.data
         sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
@@ -159,14 +173,14 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> tuple:
         errors = draw(ctl.sensors, len(ctl.errors), seed)
     kc = np.minimum(ctx.k, len(errors) - 1)                 # as the DSVCS clamps its row index
     w = np.vstack([ctx.k * cl._n_sub(plant, ctl), errors[kc].T, [ctl.refs[r][kc] for r in cl.REF_KEYS]])
-    return plant, ctl, z0, w, np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+    return _Run(plant, ctl, z0, w, np.concatenate([plant.p, plant.env_at(0.0), plant.act]))
 
 
-def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray, threads: int):
+def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """B runs at once, chunk after chunk: z (nz, B), W (nw, B, periods), q (nq, B) -> the states
     and rows of every period, (nz, B, periods) and (nrow, B, periods)."""
     B, K, n = z.shape[1], chunk.size2_in(1), W.shape[2]
-    f = FastFunction(chunk.map(B, "thread", threads) if threads > 1 else chunk.map(B))
+    f = FastFunction(chunk.map(B))
     z_in, w_in, q_in = f.inputs
     z_in[...], q_in[...] = z.reshape(z_in.shape), np.repeat(q, K, axis=1)
     zs, rows = np.empty((chunk.size1_out(0), B, n)), np.empty((chunk.size1_out(1), B, n))
@@ -178,7 +192,7 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray, th
     return zs, rows
 
 
-def _outcome(ctx: _Context, plant, ctl, zs: np.ndarray, rows: np.ndarray) -> Outcome:
+def _outcome(ctx: _Context, plant: Plant, ctl: DSVCS, zs: np.ndarray, rows: np.ndarray) -> Outcome:
     """A run's status, metrics and series from its states and rows, as ``simulate_compiled``."""
     L, n, status = cl.layouts(plant), ctx.n, "completed"
     Z = L.z.split(zs[:, :n])
@@ -191,32 +205,28 @@ def _outcome(ctx: _Context, plant, ctl, zs: np.ndarray, rows: np.ndarray) -> Out
     return Outcome(status, compare.metrics(table), series)
 
 
-def run_batch(batch: Batch, threads: int = 1) -> list[Outcome]:
-    """The runs of one batch (in a worker process, or here with ``threads`` CasADi threads)."""
+def run_batch(batch: Batch) -> list[Outcome]:
+    """The runs of one batch (here, in a worker process or on a Dask worker)."""
     ctx = _context(batch.data, batch.source, batch.duration)
     runs = [_setup(ctx, s, p) for s, p in zip(batch.seeds, batch.params)]
-    zs, rows = _rollout(ctx.chunk, np.stack([r[2] for r in runs], 1), np.stack([r[3] for r in runs], 1),
-                        np.stack([r[4] for r in runs], 1), threads)
-    return [_outcome(ctx, plant, ctl, zs[:, b], rows[:, b]) for b, (plant, ctl, *_) in enumerate(runs)]
+    zs, rows = _rollout(ctx.chunk, *(np.stack([getattr(r, k) for r in runs], 1) for k in ("z0", "w", "q")))
+    return [_outcome(ctx, r.plant, r.ctl, zs[:, b], rows[:, b]) for b, r in enumerate(runs)]
 
 
 # ---- executing the batches ------------------------------------------------------------------------
 
-def _local(batches: list[Batch], workers: int, mode: str) -> Iterable[list[Outcome]]:
+def _local(batches: list[Batch], workers: int) -> Iterator[list[Outcome]]:
+    """The batches here or, with workers > 1, in that many processes, results in batch order.
+    (Processes beat ``Function.map(B, "thread", 2)`` on two cores: about 5.5 s against 6.6 s for
+    100 runs of C1, the conversion of the rows to metrics being parallel too.)"""
     if workers <= 1:
-        return map(run_batch, batches)
-    if mode == "thread":
-        return (run_batch(b, workers) for b in batches)
-    pool = ProcessPoolExecutor(workers)
-    return _closing(pool, pool.map(run_batch, batches))
+        yield from map(run_batch, batches)
+        return
+    with ProcessPoolExecutor(workers) as pool:
+        yield from pool.map(run_batch, batches)
 
 
-def _closing(pool: ProcessPoolExecutor, results: Iterable) -> Iterable:
-    with pool:
-        yield from results
-
-
-def _dask(batches: list[Batch], address: str) -> Iterable[list[Outcome]]:
+def _dask(batches: list[Batch], address: str) -> Iterator[list[Outcome]]:
     """The batches on the workers of the Dask cluster at ``address``, results in batch order."""
     try:
         from dask.distributed import Client
@@ -255,7 +265,7 @@ class MonteCarlo:
         return sum(s != "completed" for s in self.status)
 
     @property
-    def aggregate(self) -> dict[str, dict[str, float]]:
+    def aggregate(self) -> dict[str, dict[str, float | int | None]]:
         """Per metric over the runs where it is defined: mean, 5 and 95 % percentiles, count."""
         out = {}
         for k in self.metrics[0]:
@@ -273,6 +283,7 @@ class MonteCarlo:
         return p[0], p[1], p[2]
 
     def to_json(self) -> dict:
+        """What ``montecarlo.json`` holds (NaN as null)."""
         return _finite({"scenario": self.scenario, "runs": self.runs, "seed": self.seed, "duration": self.duration,
                         "spreads": {k: list(v) for k, v in self.spreads.items()}, "stopped": self.stopped,
                         "aggregate": self.aggregate, "package_version": __version__,
@@ -324,21 +335,23 @@ def _finite(x):
 
 
 def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, spreads: dict | None = None,
-        workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int = BATCH,
-        progress: Callable[[int, int], None] | None = None, mode: str = "process") -> MonteCarlo:
+        workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int | None = None,
+        progress: Callable[[int, int], None] | None = None) -> MonteCarlo:
     """``runs`` copies of a scenario (name, TOML path or configuration) with seeds from
     ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
-    ``batch`` runs on ``workers`` local processes or the Dask cluster at ``dask``.
-    ``progress(done, runs)`` is called after every batch."""
+    ``batch`` runs (default: at most BATCH, and at least four batches per local worker) on
+    ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
+    called after every batch. The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
     key = (json.dumps(sc.data, sort_keys=True), sc.source, duration)
     ctx = _context(*key)
     spreads = check_spreads(spreads or {}, ctx.plant.params)
     seeds = run_seeds(seed, runs)
     params = [draw_params(spreads, ctx.plant.params, s) for s in seeds]
+    batch = batch or (BATCH if dask else max(1, min(BATCH, -(-runs // (4 * workers)))))
     batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
-    for res in (_dask(batches, dask) if dask else _local(batches, workers, mode)):
+    for res in (_dask(batches, dask) if dask else _local(batches, workers)):
         outcomes += res
         if progress:
             progress(len(outcomes), runs)

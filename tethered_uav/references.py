@@ -248,6 +248,8 @@ class Schedule:
         ``<name>_ref, <name>_dot, <name>_ddot`` for name in u_b, r, z_u, varphi (rad), plus
         varphi_ref_deg, psi_u_ref (= varphi_ref, eq. (47)), velocity_mode, the raw setpoints and,
         if ``z_b`` (scalar or array on ts, paper frame) is given, alpha_ref (eq. (46)).
+        No Python loop over the substeps: the setpoints are evaluated on all of them at once and
+        each filter is advanced by ``LowPass.states`` (its exact step, grouped per interval).
         """
         ts = np.asarray(ts, float)
         N = len(ts)
