@@ -120,3 +120,12 @@ def test_a_local_dask_cluster_gives_the_same_results(base):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
         assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address))
+
+
+def test_stopped_runs_are_counted_and_cut_as_simulate_compiled_cuts_them():
+    run = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0)   # too heavy to fly
+    ref = cl.simulate_compiled(config.load("C1", ["parameters.m_u=15.0"]), seed=run.seeds[0], duration=3.0)
+    assert run.stopped == 2 and run.status[0] == ref.status and ref.status.startswith("UAV at or below")
+    n = len(ref.table["t"])
+    assert np.array_equal(run.series["T"][0, :n], ref.table["T"]) and np.all(np.isnan(run.series["T"][0, n:]))
+    assert run.to_json()["stopped"] == 2
