@@ -43,8 +43,10 @@ gallery: $(STAMP)
 	-$(BIN)/tethered-uav sweep --out out/sweep   # E3, E5 stop near 95 s (MODEL.md); keep their figures
 	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C2/C2_states.png out/C2/C2.gif out/sweep/trajectories.png docs/
 
+## bench: the benchmarks of issues 3 and 7 in one run (C1 compiled / stepped / lambdify + solve_ivp, per-call cost,
+## Monte Carlo, generate and first-use compile), written to BENCHMARKS.md
 bench: $(STAMP)
-	$(BIN)/python -m benchmarks.run
+	$(BIN)/python -m benchmarks.run --write BENCHMARKS.md
 
 clean:
 	rm -rf $(VENV) .cache
