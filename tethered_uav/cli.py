@@ -213,7 +213,7 @@ def _generate(args) -> int:
 
 
 def _bench(args) -> int:
-    return _in_repo("benchmarks.run")
+    return _in_repo("benchmarks.run", "--write", "BENCHMARKS.md")
 
 
 def parser() -> argparse.ArgumentParser:
