@@ -99,11 +99,12 @@ def _unify_calls(flat: list, calls: list) -> list:
         rep = first.setdefault((type(c), sp.expand(c.args[0])), c)
         if rep is not c:
             mapping[c] = rep
-    for _ in range(len(mapping)):  # a representative may hold calls that are mapped too
-        new = [e.xreplace(mapping) for e in flat]
-        if new == flat:
-            break
-        flat = new
+    with sp.evaluate(False):    # rebuild only the changed nodes, without re-simplifying Max/Min
+        for _ in range(len(mapping)):  # a representative may hold calls that are mapped too
+            new = [e.xreplace(mapping) for e in flat]
+            if new == flat:
+                break
+            flat = new
     return flat
 
 
