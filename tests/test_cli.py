@@ -47,6 +47,8 @@ BAD_TOML = "BAD_TOML"
     (["run", BAD_TOML], "malformed TOML"),
     (["run", "C1", "--set", "parameters.lx=3"], "unknown key 'lx' (did you mean 'l'?)"),
     (["run", "C1", "--set", "schedule.u_b=3"], "unknown key 'u_b'"),
+    (["run", "C1", "--set", "parameters.l.x=3"], "'l' is a value, not a table"),
+    (["run", "C1", "--set", "paramters.l=3"], "unknown key 'paramters' (did you mean 'parameters'?)"),
     (["run", "C1", "--set", "parameters.l=abc"], "parameters.l: expected a finite number, got 'abc'"),
     (["run", "C1", "--set", "noise=3"], "noise: expected bool, got 3"),
     (["run", "C1", "--set", "parameters.m_b=60"], "a buoy heavier than the water it displaces sinks"),

@@ -122,8 +122,11 @@ def override(data: dict, assignments: list[str]) -> dict:
         *path, last = key.split(".")
         node, kind = out, SCHEMA
         for part in path:
-            if not isinstance(kind, dict) or part not in kind or not isinstance(kind[part], dict):
-                raise ConfigError(f"--set {key}: unknown key {part!r}{_suggest(part, [k for k, v in kind.items() if isinstance(v, dict)])}")
+            if part in kind and not isinstance(kind[part], dict):
+                raise ConfigError(f"--set {key}: {part!r} is a value, not a table")
+            if part not in kind:
+                tables = [k for k, v in kind.items() if isinstance(v, dict)]
+                raise ConfigError(f"--set {key}: unknown key {part!r}{_suggest(part, tables)}")
             kind = kind[part]
             node = node.setdefault(part, {})
         if last not in kind:

@@ -118,8 +118,9 @@ class DSVCS:
         self.vb_prev = v_b
         self.vz_b += self.dt / (self.tau_heave + self.dt) * (v_b[2] - self.vz_b)
         dv_b = -np.sin(psi_b) * self.a_b[0] + np.cos(psi_b) * self.a_b[1]
-        a_bar = np.asarray(self._alpha_bar([ref["z_u_ref"], r_b[2], ref["r_ref"]], [ref["z_u_dot"], self.vz_b, ref["r_dot"]],
-                                           [ref["z_u_ddot"], self.a_b[2], ref["r_ddot"]])).ravel()      # (46)
+        a_bar = np.asarray(self._alpha_bar([ref["z_u_ref"], r_b[2], ref["r_ref"]],                       # (46)
+                                           [ref["z_u_dot"], self.vz_b, ref["r_dot"]],
+                                           [ref["z_u_ddot"], self.a_b[2], ref["r_ddot"]])).ravel()
         alpha_bar = a_bar[0]
         R = np.array([[ref["r_ref"], ref["r_dot"], ref["r_ddot"]], a_bar,
                       [ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]]])

@@ -49,8 +49,9 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
-    ctl = DSVCS(plant, Schedule(sc.schedule), t_end=T_end, sensors=SensorSpec(enabled=sc.noise if noise is None else noise),
-                seed=sc.seed if seed is None else seed, gains=TUNED)
+    sensors = SensorSpec(enabled=sc.noise if noise is None else noise)
+    ctl = DSVCS(plant, Schedule(sc.schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed,
+                gains=TUNED)
     hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
     return plant, ctl, x0, hover, T_end
 
