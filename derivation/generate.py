@@ -340,7 +340,10 @@ def controller_functions() -> list[ca.Function]:
     e_z = R1(S.phi_u, S.theta_u, S.psi_u)[:, 2]                                    # (1), thrust axis
     f_ez = ca.Function("body_z_axis", [Xi_u], [to_casadi(e_z, {S.phi_u: Xi_u[0], S.theta_u: Xi_u[1],
                                                                 S.psi_u: Xi_u[2]})], ["Xi_u"], ["e_z"])
-    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez]
+    f_R1 = ca.Function("body_rotation", [Xi_u], [to_casadi(R1(S.phi_u, S.theta_u, S.psi_u),     # (1), body -> W
+                                                           {S.phi_u: Xi_u[0], S.theta_u: Xi_u[1], S.psi_u: Xi_u[2]})],
+                       ["Xi_u"], ["R_1"])
+    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez, f_R1]
 
 
 def environment_functions() -> list[ca.Function]:

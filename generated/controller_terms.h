@@ -143,6 +143,24 @@ int body_z_axis_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *s
 #define body_z_axis_SZ_RES 1
 #define body_z_axis_SZ_IW 0
 #define body_z_axis_SZ_W 0
+int body_rotation(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_rotation_checkout(void);
+void body_rotation_release(int mem);
+void body_rotation_incref(void);
+void body_rotation_decref(void);
+casadi_int body_rotation_n_in(void);
+casadi_int body_rotation_n_out(void);
+casadi_real body_rotation_default_in(casadi_int i);
+const char* body_rotation_name_in(casadi_int i);
+const char* body_rotation_name_out(casadi_int i);
+const casadi_int* body_rotation_sparsity_in(casadi_int i);
+const casadi_int* body_rotation_sparsity_out(casadi_int i);
+int body_rotation_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_rotation_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_rotation_SZ_ARG 1
+#define body_rotation_SZ_RES 1
+#define body_rotation_SZ_IW 0
+#define body_rotation_SZ_W 0
 void controller_terms_casadi_version(int* major, int* minor, int* patch);
 int controller_terms_casadi_int_size(void);
 int controller_terms_casadi_real_size(void);

@@ -138,11 +138,13 @@ def test_animation_sea_surface_is_the_simulators(wave_run):
 
 
 def test_uav_attitude_matches_generated_body_axis(wave_run):
+    from formulas import R1
     plant, _ = wave_run
     ez = plant.model["body_z_axis"]
     for angles in np.random.default_rng(1).uniform(-1.2, 1.2, (5, 3)):
-        R = animation.body_to_world(*angles)
+        R = animation.body_to_world(plant, *angles)
         np.testing.assert_allclose(R @ R.T, np.eye(3), atol=1e-12)
+        np.testing.assert_allclose(R, R1(*angles), atol=1e-12)
         np.testing.assert_allclose(R[:, 2], np.asarray(ez(angles)).ravel(), atol=1e-12)
 
 

@@ -32,13 +32,9 @@ def plant_for_run(meta: Mapping) -> Plant:
     return Plant(dict(meta["parameters"]), env=sc.env, coupling=meta.get("coupling", "paper"))
 
 
-def body_to_world(phi: float, theta: float, psi: float) -> np.ndarray:
-    """(1): R_1 = R_z(psi) R_x(phi) R_y(theta), the UAV body frame to W (Z-X-Y Euler order)."""
-    c, s = np.cos, np.sin
-    Rz = np.array([[c(psi), -s(psi), 0], [s(psi), c(psi), 0], [0, 0, 1]])
-    Rx = np.array([[1, 0, 0], [0, c(phi), -s(phi)], [0, s(phi), c(phi)]])
-    Ry = np.array([[c(theta), 0, s(theta)], [0, 1, 0], [-s(theta), 0, c(theta)]])
-    return Rz @ Rx @ Ry
+def body_to_world(plant: Plant, phi: float, theta: float, psi: float) -> np.ndarray:
+    """(1): R_1, the body frame to W (Z-X-Y Euler order), from the generated ``body_rotation``."""
+    return np.asarray(plant.model["body_rotation"]([phi, theta, psi]))
 
 
 def sea_surface(plant: Plant, x: np.ndarray, y: np.ndarray, t: np.ndarray) -> np.ndarray:
@@ -70,10 +66,11 @@ def frame_indices(t: np.ndarray, fps: float, speedup: float) -> np.ndarray:
     return np.unique(np.clip(np.searchsorted(t, targets - 1e-9), 0, len(t) - 1))
 
 
-def _box(centre: np.ndarray, psi: float, length: float, side: float) -> np.ndarray:
-    half = np.array([length, side, side]) / 2
+def _box(plant: Plant, centre: np.ndarray, psi: float) -> np.ndarray:
+    """The buoy as an l_b x h_b x h_b box turned by its yaw psi_b."""
+    half = np.array([plant.params["l_b"], plant.params["h_b"], plant.params["h_b"]]) / 2
     corners = np.array([[sx, sy, sz] for sz in (-1, 1) for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))]) * half
-    return centre + corners[_BOX_PATH] @ body_to_world(0.0, 0.0, psi).T
+    return centre + corners[_BOX_PATH] @ body_to_world(plant, 0.0, 0.0, psi).T
 
 
 def frames(cols: Mapping[str, np.ndarray], plant: Plant, fps: float = 10, speedup: float = 5.0,
@@ -89,9 +86,8 @@ def frames(cols: Mapping[str, np.ndarray], plant: Plant, fps: float = 10, speedu
     for j, i in enumerate(idx):
         uav = np.array([cols["x_u"][i], cols["y_u"][i], cols["z_u"][i]])
         buoy = np.array([cols["x_b"][i], cols["y_b"][i], cols["z_b"][i]])
-        R = body_to_world(cols["phi_u"][i], cols["theta_u"][i], cols["psi_u"][i])
-        out.append(Frame(float(cols["t"][i]), uav, ARM * window * R, buoy,
-                         _box(buoy, cols["psi_b"][i], plant.params["l_b"], plant.params["h_b"]),
+        R = body_to_world(plant, cols["phi_u"][i], cols["theta_u"][i], cols["psi_u"][i])
+        out.append(Frame(float(cols["t"][i]), uav, ARM * window * R, buoy, _box(plant, buoy, cols["psi_b"][i]),
                          bool(cols["coupled"][i] > 0.5), sx[j], sy[j], sz[j]))
     return out
 
