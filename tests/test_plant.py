@@ -20,6 +20,7 @@ if str(ROOT) not in sys.path:
 from tethered_uav.dynamics import Waves  # noqa: E402
 from tethered_uav.parameters import TABLE1, ParameterError  # noqa: E402
 from tethered_uav.plant import Actuators, Environment, Plant  # noqa: E402
+from formulas import R1, skin_friction_factor  # noqa: E402
 
 P = TABLE1
 G = P["g"]
@@ -38,21 +39,9 @@ def hold(u):
     return lambda t, x, taut: u
 
 
-def R1(phi, theta, psi):
-    """(1): Z-X-Y Euler angles, body -> W."""
-    cz, sz, cx, sx, cy, sy = np.cos(psi), np.sin(psi), np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    return Rz @ Rx @ Ry
-
-
 def skin_friction(u: float, h_im: float) -> float:
     """(20) surge force D_S,1 u with the ITTC-1957 line as MODEL.md documents it."""
-    Re = max(abs(u) * P["l_b"] / P["nu_w"], P["Re_min"])
-    C_S = 0.075 / (np.log10(Re) - 2) ** 2
-    A_wt = P["l_b"] * P["h_b"] + 2 * (P["l_b"] + P["h_b"]) * h_im
-    return 0.5 * P["rho_w"] * C_S * A_wt * abs(u) * u
+    return skin_friction_factor(u, h_im, P) * abs(u) * u
 
 
 # 1 ------------------------------------------------------------------------------------------

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from scipy.linalg import expm
 
+from formulas import R1, skin_friction_factor
 from tethered_uav import cli
 from tethered_uav.parameters import parameters
 from tethered_uav.trim import trim
@@ -32,15 +33,6 @@ def full():
     return trim(3.0, ALPHA, 0.0, "S1", current=CASES["current"], coupling="full")
 
 
-def R1(phi, theta, psi):
-    """(1): Z-X-Y Euler angles, body -> W."""
-    cz, sz, cx, sx, cy, sy = np.cos(psi), np.sin(psi), np.cos(phi), np.sin(phi), np.cos(theta), np.sin(theta)
-    Rz = np.array([[cz, -sz, 0], [sz, cz, 0], [0, 0, 1]])
-    Rx = np.array([[1, 0, 0], [0, cx, -sx], [0, sx, cx]])
-    Ry = np.array([[cy, 0, sy], [0, 1, 0], [-sy, 0, cy]])
-    return Rz @ Rx @ Ry
-
-
 def e_r(alpha, varphi):
     """(4): the tether direction from the buoy to the UAV."""
     return np.array([np.cos(alpha) * np.cos(varphi), np.cos(alpha) * np.sin(varphi), np.sin(alpha)])
@@ -48,10 +40,7 @@ def e_r(alpha, varphi):
 
 def surge_damping(u_r: float, h_im: float) -> float:
     """D'_b,11 of (19)-(20): ITTC-1957 skin friction as MODEL.md documents it, plus b11."""
-    Re = max(abs(u_r) * P["l_b"] / P["nu_w"], P["Re_min"])
-    C_S = 0.075 / (np.log10(Re) - 2) ** 2
-    A_wt = P["l_b"] * P["h_b"] + 2 * (P["l_b"] + P["h_b"]) * h_im
-    return 0.5 * P["rho_w"] * C_S * A_wt * abs(u_r) + P["b11"]
+    return skin_friction_factor(u_r, h_im, P) * abs(u_r) + P["b11"]
 
 
 def f_taut(tr, x, u):
