@@ -341,9 +341,8 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: 
     L, n_sub, K = layouts(plant), _n_sub(plant, ctl), chunk.size2_in(1)
     N = _n_periods(t_end, n_sub, plant.dt)
     k = np.arange(-(-N // K) * K)
-    kc = np.minimum(k, len(ctl.errors) - 1)                        # as DSVCS clamps its row index
-    w = np.vstack([k * n_sub, ctl.errors[kc].T, [ctl.refs[r][kc] for r in REF_KEYS]])
-    q = np.tile(np.concatenate([plant.p, plant.env_at(0.0), plant.act])[:, None], (1, K))
+    w = step_inputs(plant, ctl, k, ctl.errors)
+    q = np.tile(constants(plant)[:, None], (1, K))
     z, out = _initial(plant, L, x0, u_a0), []
     for c in range(0, len(k), K):
         out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
@@ -354,6 +353,28 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: 
             break
     zs, rows, events = (np.hstack(o) for o in zip(*out))
     return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
+
+
+def step_inputs(plant: Plant, ctl: DSVCS, k: np.ndarray, errors: np.ndarray) -> np.ndarray:
+    """The inputs w of periods k (one column each): first substep, sensor-error row, references."""
+    kc = np.minimum(k, len(errors) - 1)                           # as DSVCS clamps its row index
+    return np.vstack([k * _n_sub(plant, ctl), errors[kc].T, [ctl.refs[r][kc] for r in REF_KEYS]])
+
+
+def constants(plant: Plant) -> np.ndarray:
+    """The input q: parameters, environment and actuator constants."""
+    return np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+
+
+def ending(plant: Plant, zs: np.ndarray) -> tuple[int, str]:
+    """How many periods of the states zs to keep, and how the run ended: cut after the period of
+    the first validity violation, with ``Plant.run``'s reason."""
+    Z = layouts(plant).z.split(zs)
+    if not np.any(Z["stop"]):
+        return zs.shape[1], "completed"
+    i = int(np.argmax(Z["stop"][0] != 0))
+    t = float(Z["t_stop"][0, i])
+    return i + 1, plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
 
 
 def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
@@ -378,12 +399,7 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
     L = layouts(plant)
     w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end,
                                   progress)
-    Z = L.z.split(zs)
-    n, status = zs.shape[1], "completed"
-    if np.any(Z["stop"]):                    # truncated after the period of the first violation
-        i = int(np.argmax(Z["stop"][0] != 0))
-        n, t = i + 1, float(Z["t_stop"][0, i])
-        status = plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
+    n, status = ending(plant, zs)
     R = L.row.split(rows[:, :n])
     return Run(_table(plant, ctl, R, w[0, :n] * plant.dt), status, _switches(plant, _n_sub(plant, ctl), w, events, n),
                {k: v.T for k, v in R.items()}, plant, ctl)

@@ -171,9 +171,7 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
     else:
         plant, ctl, z0 = ctx.plant, ctx.ctl, ctx.z0
         errors = draw(ctl.sensors, len(ctl.errors), seed)
-    kc = np.minimum(ctx.k, len(errors) - 1)                 # as the DSVCS clamps its row index
-    w = np.vstack([ctx.k * cl._n_sub(plant, ctl), errors[kc].T, [ctl.refs[r][kc] for r in cl.REF_KEYS]])
-    return _Run(plant, ctl, z0, w, np.concatenate([plant.p, plant.env_at(0.0), plant.act]))
+    return _Run(plant, ctl, z0, cl.step_inputs(plant, ctl, ctx.k, errors), cl.constants(plant))
 
 
 def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -194,13 +192,9 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
 
 def _outcome(ctx: _Context, plant: Plant, ctl: DSVCS, zs: np.ndarray, rows: np.ndarray) -> Outcome:
     """A run's status, metrics and series from its states and rows, as ``simulate_compiled``."""
-    L, n, status = cl.layouts(plant), ctx.n, "completed"
-    Z = L.z.split(zs[:, :n])
-    if np.any(Z["stop"]):                    # truncated after the period of the first violation
-        i = int(np.argmax(Z["stop"][0] != 0))
-        n, t = i + 1, float(Z["t_stop"][0, i])
-        status = plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
-    table = cl._table(plant, ctl, L.row.split(rows[:, :n]), ctx.k[:n] * cl._n_sub(plant, ctl) * plant.dt)
+    n, status = cl.ending(plant, zs[:, :ctx.n])
+    t = ctx.k[:n] * cl._n_sub(plant, ctl) * plant.dt
+    table = cl._table(plant, ctl, cl.layouts(plant).row.split(rows[:, :n]), t)
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
     return Outcome(status, compare.metrics(table), series)
 
