@@ -164,7 +164,7 @@ def _invalid(plant: Plant, aux: ca.Function, x, t, env, p):
 
 
 def _heading(ctl: DSVCS, Z: dict, new: dict, psi_b, varphi):
-    """``DSVCS._heading``: psi_b - varphi low-passed (tau_psi) and added back to varphi."""
+    """The complementary heading filter: psi_b - varphi low-passed (tau_psi) and added back to varphi."""
     d = _wrap(psi_b - varphi)
     dpsi = ca.if_else(Z["first"], d, Z["dpsi"])
     new["dpsi"] = dpsi + ctl.dt / (ctl.tau_psi + ctl.dt) * _wrap(d - dpsi)
@@ -172,7 +172,9 @@ def _heading(ctl: DSVCS, Z: dict, new: dict, psi_b, varphi):
 
 
 def _weight(ctl: DSVCS, Z: dict, new: dict, mode, r, l):
-    """``DSVCS._weight``: the coupling state machine and the blend ramp, smoothstepped."""
+    """The coupling state machine: on a velocity request the position law first pulls the tether to
+    r = l; coupled once r >= l - couple_margin, decoupled below l - decouple_margin; the weight
+    between the laws ramps over blend_time through a smoothstep (Section 3.2)."""
     new["coupled"] = ca.if_else(r >= l - ctl.couple_margin, 1, ca.if_else(r < l - ctl.decouple_margin, 0,
                                                                           Z["coupled"]))
     target = ca.if_else(ca.logic_and(mode, new["coupled"]), 1.0, 0.0)
@@ -183,7 +185,7 @@ def _weight(ctl: DSVCS, Z: dict, new: dict, mode, r, l):
 
 
 def _estimate_tension(plant: Plant, ctl: DSVCS, Z: dict, new: dict, X1, psi_b, Xi, v_u, w, p) -> None:
-    """``DSVCS._estimate_tension``: (66), second case, from the differenced INS velocity and the
+    """The tension estimate: (66), second case, from the differenced INS velocity and the
     lag-modelled thrust, low-passed (tau_T); zero while the velocity law is not engaged."""
     dt = ctl.dt
     v_prev = ca.if_else(Z["first"], v_u, Z["v_prev"])
@@ -194,9 +196,10 @@ def _estimate_tension(plant: Plant, ctl: DSVCS, Z: dict, new: dict, X1, psi_b, X
     new["T_hat"] = Z["T_hat"] + dt / (ctl.tau_T + dt) * (target - Z["T_hat"])
 
 
-def _dsvcs(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
-    """``DSVCS.__call__`` for one period: (z, w, q) -> (u_c, z with the controller's state updated,
-    row). The laws are controller.py's (``ctl.L``), the model terms the generated functions."""
+def controller_step(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
+    """The DSVCS step for one period, called by ``dsvcs.DSVCS`` and by the compiled loop: (z, w, q)
+    -> (u_c, z with the controller's state updated, row). The laws are controller.py's (``ctl.L``),
+    the model terms the generated functions."""
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     p, env, dt, first = Q["p"], Q["env"], ctl.dt, Z["first"]
@@ -258,7 +261,7 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     if plant.env.gust is not None:
         raise NotImplementedError("the compiled closed loop takes no gust(t)")
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
-    u_c, zc, row = _dsvcs(plant, ctl, L)(z, w, q)
+    u_c, zc, row = controller_step(plant, ctl, L)(z, w, q)
     Z, Q, nx = L.z.split(zc), L.q.split(q), 2 * plant.n
     sub, aux = _substep(plant, L), _generated(plant, "aux")
     zp, taut, T, stop, t_stop = ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["T"], Z["stop"], Z["t_stop"]
