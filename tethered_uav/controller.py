@@ -35,14 +35,16 @@ class Gains:
     phi_max: float = np.pi / 4
     theta_max: float = np.pi / 4
     u1_max: float = 108.0
-    du_max: float = 2.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
+    du_max: float = 3.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
 
 
 # Section 4.1's gains, except (MODEL.md): the derivative gain on alpha and varphi of both outer
-# laws (1.6 -> 4.8: with 1.6 the loop oscillates and diverges within about 10 s of hovering), and a
+# laws (1.6 -> 4.8: with 1.6 the loop oscillates and diverges within about 10 s of hovering), a
 # faster roll/pitch loop (k_P 10 -> 20, k_D 5 -> 8: with the paper's, the tilt lags the outer loop at
-# the 50 Hz control rate and a 0.8 Hz oscillation remains while towing).
-TUNED = Gains(kD=(19.5, 4.8, 4.8), kD_v=(0.0, 4.8, 4.8), kP_att=(20.0, 20.0, 30.0), kD_att=(8.0, 8.0, 15.0))
+# the 50 Hz control rate and a 0.8 Hz oscillation remains while towing), and a slower surge loop
+# (k'_P of u_b 25 -> 15: with 25 the towing rings at about 1.1 Hz, tension 18-45 N in calm water).
+TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(15.0, 9.6, 9.6), kD_v=(0.0, 4.8, 4.8), kP_att=(20.0, 20.0, 30.0),
+              kD_att=(8.0, 8.0, 15.0))
 
 
 @lru_cache(maxsize=None)
