@@ -343,7 +343,12 @@ def controller_functions() -> list[ca.Function]:
     f_R1 = ca.Function("body_rotation", [Xi_u], [to_casadi(R1(S.phi_u, S.theta_u, S.psi_u),     # (1), body -> W
                                                            {S.phi_u: Xi_u[0], S.theta_u: Xi_u[1], S.psi_u: Xi_u[2]})],
                        ["Xi_u"], ["R_1"])
-    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez, f_R1]
+    ins, r_b, v_b = terms.buoy_from_uav()                                          # (9), (10)
+    r_u, v_u = ca.SX.sym("r_u", 3), ca.SX.sym("v_u", 3)
+    mb = dict(zip(ins, [*ca.vertsplit(r_u), *ca.vertsplit(v_u), *ca.vertsplit(X1), *ca.vertsplit(X2)]))
+    f_b = ca.Function("buoy_from_uav", [r_u, v_u, X1, X2], [to_casadi(r_b, mb), to_casadi(v_b, mb)],
+                      ["r_u", "v_u", "X1", "X2"], ["r_b", "v_b"])
+    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez, f_R1, f_b]
 
 
 def environment_functions() -> list[ca.Function]:

@@ -186,6 +186,20 @@ def tension_estimates() -> sp.Matrix:
     return sp.Matrix([sp.simplify(T_surge), T_uav])
 
 
+def buoy_from_uav() -> tuple[list[sp.Symbol], sp.Matrix, sp.Matrix]:
+    """(9)-(10): the buoy's position and velocity from the UAV's and the tether's.
+
+    r_b = r_u - R_S2C [r, 0, 0] and v_b its time derivative, with r, alpha, varphi functions of
+    time. Returns the inputs [r_u (3), v_u (3), r, alpha, varphi, r_d, alpha_d, varphi_d], r_b, v_b.
+    """
+    r_u, v_u = sp.Matrix(sp.symbols("x_u y_u z_u", real=True)), sp.Matrix(sp.symbols("xdot_u ydot_u zdot_u", real=True))
+    q, q_d = [S.r, S.alpha, S.varphi], [S.r_d, S.alpha_d, S.varphi_d]
+    arm = spherical_basis(S.alpha, S.varphi) * sp.Matrix([S.r, 0, 0])
+    r_b = r_u - arm
+    v_b = v_u - arm.jacobian(q) * sp.Matrix(q_d)
+    return [*r_u, *v_u, *q, *q_d], r_b, v_b
+
+
 def surge_damping() -> sp.Expr:
     """D'_b,11 of (19)-(20) at surge speed u_b and immersed depth h_im (no sway, heave, rotation)."""
     D1, _, _ = hydro(sp.Matrix([u_b, 0, 0]), sp.zeros(3, 1), h_im)

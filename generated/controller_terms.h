@@ -161,6 +161,24 @@ int body_rotation_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define body_rotation_SZ_RES 1
 #define body_rotation_SZ_IW 0
 #define body_rotation_SZ_W 0
+int buoy_from_uav(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int buoy_from_uav_checkout(void);
+void buoy_from_uav_release(int mem);
+void buoy_from_uav_incref(void);
+void buoy_from_uav_decref(void);
+casadi_int buoy_from_uav_n_in(void);
+casadi_int buoy_from_uav_n_out(void);
+casadi_real buoy_from_uav_default_in(casadi_int i);
+const char* buoy_from_uav_name_in(casadi_int i);
+const char* buoy_from_uav_name_out(casadi_int i);
+const casadi_int* buoy_from_uav_sparsity_in(casadi_int i);
+const casadi_int* buoy_from_uav_sparsity_out(casadi_int i);
+int buoy_from_uav_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int buoy_from_uav_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define buoy_from_uav_SZ_ARG 4
+#define buoy_from_uav_SZ_RES 2
+#define buoy_from_uav_SZ_IW 0
+#define buoy_from_uav_SZ_W 0
 void controller_terms_casadi_version(int* major, int* minor, int* patch);
 int controller_terms_casadi_int_size(void);
 int controller_terms_casadi_real_size(void);

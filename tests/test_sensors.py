@@ -1,12 +1,13 @@
-"""Tests for tethered_uav.sensors (paper Section 4.1, (9)-(10))."""
+"""Tests for tethered_uav.sensors (paper Section 4.1) and the generated (9)-(10)."""
 import math
 
 import casadi as ca
 import numpy as np
 import pytest
 
+from tethered_uav.dynamics import generated_dir
 from tethered_uav.sensors import (
-    PAPER_MAV, SIGNALS, SensorSpec, buoy_from_uav, draw, draw_components,
+    PAPER_MAV, SIGNALS, SensorSpec, draw, draw_components,
     mean_abs_biased_normal, noise_std_for_mav,
 )
 
@@ -107,6 +108,13 @@ def _e_r(alpha, varphi):
                      np.sin(alpha)])
 
 
+def buoy_from_uav(r_u, v_u, r, alpha, varphi, r_d, alpha_d, varphi_d):
+    """The generated (9)-(10) as numpy."""
+    f = ca.Function.load(str(generated_dir() / "buoy_from_uav.casadi"))
+    r_b, v_b = f(r_u, v_u, [r, alpha, varphi], [r_d, alpha_d, varphi_d])
+    return np.asarray(r_b).ravel(), np.asarray(v_b).ravel()
+
+
 def test_position_inverts_eq9():
     rng = np.random.default_rng(0)
     for _ in range(200):
@@ -114,7 +122,7 @@ def test_position_inverts_eq9():
         r = rng.uniform(0.5, 30)
         alpha = rng.uniform(-math.pi / 2, math.pi / 2)
         varphi = rng.uniform(-math.pi, math.pi)
-        # (9) with R_S2C from (5) and spherical vector [r, 0, 0]
+        # (9) with R_S2C from (5) and spherical vector [r, 0, 0], typed here as the check
         ca_, sa, cp, sp = np.cos(alpha), np.sin(alpha), np.cos(varphi), np.sin(varphi)
         R = np.array([[ca_ * cp, -sa * cp, -sp], [ca_ * sp, -sa * sp, cp], [sa, ca_, 0.0]])
         r_u = r_b + R @ np.array([r, 0.0, 0.0])
@@ -135,7 +143,7 @@ def _traj(t):
     return r_u, v_u, r, alpha, varphi, r_d, alpha_d, varphi_d
 
 
-def test_velocity_matches_finite_difference():
+def test_velocity_eq10_matches_finite_difference_of_eq9():
     h = 1e-5
     for t in np.linspace(0.0, 10.0, 41):
         _, v_b = buoy_from_uav(*_traj(t))
@@ -147,33 +155,3 @@ def test_velocity_matches_finite_difference():
     r_u, v_u, *_ = _traj(1.0)
     _, v_b = buoy_from_uav(*_traj(1.0))
     assert np.linalg.norm(v_b - v_u) > 1.0
-
-
-def test_numpy_batched():
-    ts = np.linspace(0, 5, 7)
-    cols = [_traj(t) for t in ts]
-    r_u = np.array([c[0] for c in cols])
-    v_u = np.array([c[1] for c in cols])
-    scal = [np.array([c[k] for c in cols]) for k in range(2, 8)]
-    rb, vb = buoy_from_uav(r_u, v_u, *scal)
-    assert rb.shape == (7, 3) and vb.shape == (7, 3)
-    for i, t in enumerate(ts):
-        rb_i, vb_i = buoy_from_uav(*_traj(t))
-        np.testing.assert_allclose(rb[i], rb_i, atol=1e-14)
-        np.testing.assert_allclose(vb[i], vb_i, atol=1e-14)
-
-
-@pytest.mark.parametrize("sym", [ca.SX, ca.MX])
-def test_casadi_matches_numpy(sym):
-    r_u = sym.sym("r_u", 3)
-    v_u = sym.sym("v_u", 3)
-    sc = sym.sym("sc", 6)
-    r_b, v_b = buoy_from_uav(r_u, v_u, *[sc[i] for i in range(6)])
-    assert r_b.shape == (3, 1) and v_b.shape == (3, 1)
-    f = ca.Function("buoy_from_uav", [r_u, v_u, sc], [r_b, v_b])
-    for t in np.linspace(0, 8, 9):
-        tr = _traj(t)
-        rb_np, vb_np = buoy_from_uav(*tr)
-        rb_ca, vb_ca = f(tr[0], tr[1], np.array(tr[2:], dtype=float))
-        np.testing.assert_allclose(np.asarray(rb_ca).ravel(), rb_np, rtol=0, atol=1e-12)
-        np.testing.assert_allclose(np.asarray(vb_ca).ravel(), vb_np, rtol=0, atol=1e-12)

@@ -222,3 +222,21 @@ def test_cli_bad_input_gives_one_line_and_exit_2(alpha, message, capfd):
     assert cli.main(["trim", "--u-b", "3", "--alpha", alpha]) == 2
     out, err = capfd.readouterr()
     assert out == "" and len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_cli_set_overrides_a_parameter_and_rejects_other_tables(capsys):
+    """--set parameters.m_b=16 trims the S1 buoy mass on Table 1: the same trim as --system S1
+    with its own tether length, other tables are refused."""
+    base = ["trim", "--u-b", "3", "--alpha", "45"]
+    assert cli.main(base + ["--set", "parameters.m_b=16", "--set", "parameters.l=10"]) == 0
+    with_set = capsys.readouterr().out
+    assert cli.main(base + ["--system", "S1"]) == 0
+    s1 = capsys.readouterr().out
+    assert "system table1" in with_set and "system S1" in s1
+    assert with_set.splitlines()[1:] == s1.splitlines()[1:]            # all but the label line
+    assert cli.main(base + ["--set", "parameters.m_b=14"]) == 0
+    assert capsys.readouterr().out != with_set
+    assert cli.main(base + ["--set", "schedule.u_b_setpoint=2"]) == 2
+    assert "only parameters.NAME=VALUE" in capsys.readouterr().err
+    assert cli.main(base + ["--set", "parameters.mb=16"]) == 2
+    assert "did you mean" in capsys.readouterr().err

@@ -16,7 +16,7 @@ period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by 
 Every substep replicates ``Plant._advance`` with ``Function.if_else`` (only the branch taken is
 evaluated): the taut step, the switch to slack when its tension is negative, the slack step and,
 on r >= l, the crossing located linearly within the step, the generated plastic ``impact`` and the
-rest of the step taut. After every substep the validity checks of ``Plant._invalid`` are made;
+rest of the step taut. After every substep the validity checks of ``Plant.invalid`` are made;
 from the first violation on the plant part of z is frozen, so the stop's state and time are those
 ``Plant.run`` ends with.
 
@@ -40,12 +40,12 @@ import casadi as ca
 import numpy as np
 
 from . import scenarios
-from .compiled import CompilerMissingWarning, _compile, default_cache_dir
+from .compiled import CompilerMissingWarning, compile_library, default_cache_dir
 from .config import ScenarioConfig
 from .controller import alpha_bar
 from .dsvcs import DSVCS
 from .plant import Plant
-from .sensors import SIGNALS, buoy_from_uav
+from .sensors import SIGNALS
 
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
             "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode")
@@ -155,8 +155,8 @@ def _substep(plant: Plant, L: Layouts) -> ca.Function:
         ["z_next", "T", "taut_next", "to_slack", "to_taut", "t_taut"])
 
 
-def _invalid(plant: Plant, aux: ca.Function, x, t, env, p):
-    """``Plant._invalid`` as a code: 0 valid, 1 non-finite, 2 buoy lifted clear (32), 3 UAV at the surface."""
+def _validity_code(plant: Plant, aux: ca.Function, x, t, env, p):
+    """``Plant.invalid`` as a code: 0 valid, 1 non-finite, 2 buoy lifted clear (32), 3 UAV at the surface."""
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
     finite = ca.mmin(ca.fabs(x) < ca.inf)
     return ca.if_else(ca.logic_not(finite), 1, ca.if_else(a["Upsilon_im"] <= 0, 2, ca.if_else(
@@ -216,7 +216,7 @@ def controller_step(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
     aux = _generated(plant, "aux")
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
     r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])
-    r_b, v_b = buoy_from_uav(r_u, a["v_u"], X1[0], X1[1], X1[2], X2[0], X2[1], X2[2])   # (9), (10)
+    r_b, v_b = _generated(plant, "buoy_from_uav")(r_u, a["v_u"], X1, X2)               # (9), (10)
     u_b = ca.cos(psi_b) * v_b[0] + ca.sin(psi_b) * v_b[1]
     vb_prev = ca.if_else(first, v_b, Z["vb_prev"])
     a_b = Z["a_b"] + dt / (ctl.tau_a + dt) * ((v_b - vb_prev) / dt - Z["a_b"])
@@ -270,7 +270,7 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
         z1, T1, taut1, to_slack, to_taut, t_taut = sub(zp, taut, u_c, (k0 + j) * plant.dt, q)
         t1 = (k0 + j + 1) * plant.dt
         live = stop == 0
-        code = _invalid(plant, aux, z1[:nx], t1, Q["env"], Q["p"])
+        code = _validity_code(plant, aux, z1[:nx], t1, Q["env"], Q["p"])
         zp, T, taut = ca.if_else(live, z1, zp), ca.if_else(live, T1, T), ca.if_else(live, taut1, taut)
         stop, t_stop = ca.if_else(live, code, stop), ca.if_else(live, t1, t_stop)
         events.append(ca.vertcat(live * to_slack, live * to_taut, t_taut))
@@ -289,7 +289,7 @@ def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Func
         gen.add(f)
         gen.generate(tmp + "/")
         try:
-            lib = _compile(source, f.name(), Path(cache_dir or default_cache_dir()))
+            lib = compile_library(source, f.name(), Path(cache_dir or default_cache_dir()))
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile the closed loop: {err}. Falling back to the CasADi "
                           "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
@@ -377,7 +377,7 @@ def ending(plant: Plant, zs: np.ndarray) -> tuple[int, str]:
         return zs.shape[1], "completed"
     i = int(np.argmax(Z["stop"][0] != 0))
     t = float(Z["t_stop"][0, i])
-    return i + 1, plant._invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
+    return i + 1, plant.invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
 
 
 def _switches(plant: Plant, n_sub: int, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:

@@ -48,7 +48,7 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tethered_uav"
 
 
-def _compile(source: Path, name: str, cache_dir: Path) -> Path:
+def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
     """Return the cached shared library for ``source``, compiling it if needed.
 
     Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
@@ -94,7 +94,7 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
         source = _require(gen_dir / f"{name}.c")
         saved = {f: _require(gen_dir / f"{f}.casadi") for f in groups[name]}
         try:
-            importer = casadi.Importer(str(_compile(source, name, Path(cache_dir or default_cache_dir()))), "dll")
+            importer = casadi.Importer(str(compile_library(source, name, Path(cache_dir or default_cache_dir()))), "dll")
             funcs = {f: casadi.external(f, importer) for f in saved}
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile {source}: {err}. Falling back to the CasADi "

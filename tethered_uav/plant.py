@@ -169,7 +169,8 @@ class Plant:
             return z1.ravel(), float(T[0])
         return self._slack(z, u_c, self.p, t, env, h, self.act)[0].ravel(), 0.0
 
-    def _invalid(self, x: np.ndarray, t: float) -> str | None:
+    def invalid(self, x: np.ndarray, t: float) -> str | None:
+        """Why the state x at t leaves the model's validity (non-finite, (32), UAV in the sea), or None."""
         if not np.all(np.isfinite(x)):
             return f"non-finite state at t = {t:.3f} s"
         a = self.aux(x, t)
@@ -201,7 +202,7 @@ class Plant:
                 z, T, taut = self._advance(z, u_c, t, taut, res)
                 k += 1
                 t = k * self.dt
-                reason = self._invalid(z[:2 * n], t)
+                reason = self.invalid(z[:2 * n], t)
                 if reason:
                     res.status = reason
                     self._record(res, t, z, u_c, T, taut)

@@ -31,16 +31,14 @@ Errors are pre-drawn (:func:`draw`) because the closed loop is compiled into a
 single CasADi function that takes the error sequence as an input.
 
 The buoy's translational states are then recovered from the measured UAV
-position/velocity and tether coordinates via (9)-(10) (:func:`buoy_from_uav`).
+position/velocity and tether coordinates via (9)-(10) (the generated ``buoy_from_uav``).
 All angles are in radians, lengths in metres.
 """
 from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
 
-import casadi as ca
 import numpy as np
 
 SIGNALS: tuple[str, ...] = (
@@ -172,56 +170,3 @@ def draw(spec: SensorSpec, n_samples: int, seed: int) -> np.ndarray:
     """
     bias, noise = draw_components(spec, n_samples, seed)
     return noise + bias
-
-
-def _is_casadi(*args: Any) -> bool:
-    return any(isinstance(a, (ca.SX, ca.MX, ca.DM)) for a in args)
-
-
-def _col3(x: Any) -> Any:
-    """A 3-vector as a casadi 3x1 column."""
-    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
-        return ca.vec(x)
-    if isinstance(x, (list, tuple)):
-        return ca.vertcat(*x)
-    return ca.DM(np.asarray(x, dtype=float).reshape(3, 1))
-
-
-def buoy_from_uav(r_u: Any, v_u: Any, r: Any, alpha: Any, varphi: Any,
-                  r_d: Any, alpha_d: Any, varphi_d: Any) -> tuple[Any, Any]:
-    """Buoy position and velocity from UAV and tether measurements, (9)-(10).
-
-    r_b = r_u - r e_r(alpha, varphi),  e_r = [c_a c_p, c_a s_p, s_a] (first column of R_S2C, (5));
-    v_b = v_u - d/dt(r e_r)
-        = v_u - (r_d e_r + r alpha_d e_alpha + r c_a varphi_d e_varphi)          (10a)
-    with e_alpha = [-s_a c_p, -s_a s_p, c_a], e_varphi = [-s_p, c_p, 0] the 2nd/3rd
-    columns of R_S2C.  The rates (r_d, alpha_d, varphi_d) are supplied by the caller.
-
-    Works with casadi SX/MX/DM (3x1 column results) or numpy (r_u, v_u of shape
-    (..., 3) with scalar/broadcastable tether arguments; results of shape (..., 3)).
-    """
-    if _is_casadi(r_u, v_u, r, alpha, varphi, r_d, alpha_d, varphi_d):
-        ca_, sa = ca.cos(alpha), ca.sin(alpha)
-        cp, sp = ca.cos(varphi), ca.sin(varphi)
-        e_r = ca.vertcat(ca_ * cp, ca_ * sp, sa)
-        e_a = ca.vertcat(-sa * cp, -sa * sp, ca_)
-        e_p = ca.vertcat(-sp, cp, 0)
-        r_u, v_u = _col3(r_u), _col3(v_u)
-        r_b = r_u - r * e_r
-        v_b = v_u - (r_d * e_r + r * alpha_d * e_a + r * ca_ * varphi_d * e_p)
-        return r_b, v_b
-
-    r_u = np.asarray(r_u, dtype=float)
-    v_u = np.asarray(v_u, dtype=float)
-    r, alpha, varphi, r_d, alpha_d, varphi_d = (
-        np.asarray(a, dtype=float)[..., None]
-        for a in (r, alpha, varphi, r_d, alpha_d, varphi_d))
-    ca_, sa = np.cos(alpha), np.sin(alpha)
-    cp, sp = np.cos(varphi), np.sin(varphi)
-    zero = np.zeros_like(cp)
-    e_r = np.concatenate([ca_ * cp, ca_ * sp, sa], axis=-1)
-    e_a = np.concatenate([-sa * cp, -sa * sp, ca_], axis=-1)
-    e_p = np.concatenate([-sp, cp, zero], axis=-1)
-    r_b = r_u - r * e_r
-    v_b = v_u - (r_d * e_r + r * alpha_d * e_a + r * ca_ * varphi_d * e_p)
-    return r_b, v_b

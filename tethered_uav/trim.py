@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from .config import ConfigError, override
 from .parameters import SYSTEMS
 from .plant import Environment, Plant
 
@@ -292,11 +293,17 @@ def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     t.add_argument("--current", nargs=2, type=float, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
                    help="current speed m/s and direction rad (16)")
     t.add_argument("--coupling", choices=("paper", "full"), default="paper")
+    t.add_argument("--set", action="append", default=[], metavar="parameters.NAME=VALUE",
+                   help="override a physical parameter, e.g. parameters.m_b=14 (repeatable)")
     return t
 
 
 def command(args: argparse.Namespace) -> int:
     """Print the trim's report."""
-    print(trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system,
+    other = [a for a in args.set if not a.strip().startswith("parameters.")]
+    if other:
+        raise ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
+    params = override({"parameters": {}}, args.set)["parameters"]
+    print(trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system, params or None,
                current=tuple(args.current), coupling=args.coupling).report())
     return 0
