@@ -1,4 +1,4 @@
-"""Virtual sensor model and buoy-state reconstruction (paper Section 4.1, (5), (9)-(10)).
+"""Virtual sensor model of Section 4.1: the measurement errors, pre-drawn and seeded.
 
 Section 4.1 of the paper feeds the controller "conditioned virtual measurements"
 whose estimation errors have a prescribed mean absolute value ``mav``:
