@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from tethered_uav import compare
@@ -32,10 +33,20 @@ def test_c1_meets_the_bounds_against_the_reference(c1):
 
 
 def test_c2_runs_to_100_s_and_tracks_alpha_varphi_and_altitude():
-    """C2's surge bound (0.05 m/s) is not met (0.134 m/s, README "Fidelity"); the others are."""
+    """C2's surge bound (0.05 m/s) is not met (0.126 m/s, README "Fidelity"); the others are."""
     run = simulate_compiled("C2", seed=0)
     m = compare.metrics(run.table)
     assert run.status == "completed" and m["duration (s)"] >= 100.0 - 0.02 - 1e-9
     assert m["RMS alpha error (deg)"] <= 1.0
     assert m["RMS azimuth error (deg)"] <= 0.5
     assert m["max altitude error (m)"] <= 0.35
+
+
+def test_e6_with_the_long_tether_stays_coupled_and_tracks_its_surge():
+    """S2 (l = 15 m) in calm water: once coupled, the tether stays taut and u_b follows 3 m/s (with a
+    0.5 s blend between the laws it snapped and slackened every 2 s for a minute, u_b up to 6 m/s)."""
+    run = simulate_compiled("E6", seed=0, duration=120.0)
+    d = run.table
+    w = (d["t"] >= 40) & (d["t"] <= 120)
+    assert run.status == "completed" and d["coupled"][w].mean() > 0.97
+    assert np.sqrt(np.mean((d["u_b"][w] - d["u_b_ref"][w]) ** 2)) < 0.1 and d["u_b"][w].max() < 3.3

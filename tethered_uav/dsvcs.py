@@ -29,7 +29,7 @@ class DSVCS:
     sensors: SensorSpec = SensorSpec()
     seed: int = 0
     gains: Gains = Gains()
-    blend_time: float = 0.5          # s, smooth transition between the two outer-loop laws
+    blend_time: float = 0.1          # s, smooth transition between the two outer-loop laws
     couple_margin: float = 0.05      # m, r within this of l counts as taut (2.5 times mav(r))
     decouple_margin: float = 0.15    # m, r shorter than l by this counts as slack
     windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
