@@ -10,7 +10,7 @@ states.  They are discretised exactly for a zero-order-hold input (matrix expone
 step of the raw setpoint that falls on the grid is reproduced without discretisation error.
 
 The C1 schedule (setpoint times, values, filter orders and bandwidths) was read off the
-authors' reference run /work/shared/reference/C1.csv -- see docs_schedule.md.  Note: the
+authors' reference run ../shared/reference/C1.csv -- see MODEL.md, "Setpoint schedule of C1".  Note: the
 fitted filters differ from the paper's text ("fourth-order for r, second-order for u_b"):
 r and z_u use (s/2+1)^-4, u_b uses (3s+1)^-3, and the azimuth uses (8s+1)^-3 on a step
 0 -> 360 deg (not a ramp).
@@ -173,7 +173,7 @@ def alpha_ref(z_u_ref, z_b, r_ref):
 class ScheduleC1Params:
     """Setpoint times/values (paper frame, z = 0 at mean water level) and filter parameters.
 
-    Values read off /work/shared/reference/C1.csv (see docs_schedule.md)."""
+    Values read off ../shared/reference/C1.csv (MODEL.md, "Setpoint schedule of C1")."""
     # hover -> reposition
     r_hover: float = 3.5            # m, r_0 on [0, t_reposition)
     z_u_hover: float = 2.5224       # m, z_u0 on [0, t_reposition)  (12.5224 in the file's frame)
