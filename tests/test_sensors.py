@@ -1,5 +1,6 @@
 """Tests for tethered_uav.sensors (paper Section 4.1) and the generated (9)-(10)."""
 import math
+from functools import lru_cache
 
 import casadi as ca
 import numpy as np
@@ -108,10 +109,14 @@ def _e_r(alpha, varphi):
                      np.sin(alpha)])
 
 
+@lru_cache(maxsize=None)
+def _generated_buoy_from_uav() -> ca.Function:
+    return ca.Function.load(str(generated_dir() / "buoy_from_uav.casadi"))
+
+
 def buoy_from_uav(r_u, v_u, r, alpha, varphi, r_d, alpha_d, varphi_d):
     """The generated (9)-(10) as numpy."""
-    f = ca.Function.load(str(generated_dir() / "buoy_from_uav.casadi"))
-    r_b, v_b = f(r_u, v_u, [r, alpha, varphi], [r_d, alpha_d, varphi_d])
+    r_b, v_b = _generated_buoy_from_uav()(r_u, v_u, [r, alpha, varphi], [r_d, alpha_d, varphi_d])
     return np.asarray(r_b).ravel(), np.asarray(v_b).ravel()
 
 

@@ -322,7 +322,14 @@ def _n_periods(t_end: float, n_sub: int, dt: float) -> int:
     return k
 
 
-def _initial(plant: Plant, L: Layouts, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
+def periods(plant: Plant, ctl: DSVCS, t_end: float, chunk: int) -> tuple[int, np.ndarray]:
+    """N, the control periods of a run to t_end (as ``Plant.run``), and their indices padded to
+    whole chunks of the rollout."""
+    N = _n_periods(t_end, _n_sub(plant, ctl), plant.dt)
+    return N, np.arange(-(-N // chunk) * chunk)
+
+
+def initial_state(plant: Plant, L: Layouts, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
     """z at t = 0: taut (r = l, r_d = 0) as ``Plant.run`` decides it, the DSVCS at rest."""
     z = np.zeros(L.z.size)
     Z = L.z.split(z)
@@ -342,11 +349,10 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: 
     states, rows and events of every period (one column per period, n_sub per period for the
     events). ``progress(t)`` is called after every chunk."""
     L, n_sub, K = layouts(plant), _n_sub(plant, ctl), chunk.size2_in(1)
-    N = _n_periods(t_end, n_sub, plant.dt)
-    k = np.arange(-(-N // K) * K)
+    N, k = periods(plant, ctl, t_end, K)
     w = step_inputs(plant, ctl, k, ctl.errors)
     q = np.tile(constants(plant)[:, None], (1, K))
-    z, out = _initial(plant, L, x0, u_a0), []
+    z, out = initial_state(plant, L, x0, u_a0), []
     for c in range(0, len(k), K):
         out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
         z = out[-1][0][:, -1]
@@ -399,17 +405,20 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
     """``scenarios.simulate`` through the compiled closed loop; ``Run.table`` is ``scenarios.table``'s."""
     sc = name if isinstance(name, ScenarioConfig) else scenarios.scenario(name)
     plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed, noise, duration, params)
-    L = layouts(plant)
     w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, hover, T_end,
                                   progress)
+    n, status, R, table = finish(plant, ctl, w, zs, rows)
+    return Run(table, status, _switches(plant, _n_sub(plant, ctl), w, events, n), {k: v.T for k, v in R.items()},
+               plant, ctl)
+
+
+def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
+           ) -> tuple[int, str, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """A rollout's periods kept and its status (``ending``), its rows by name and the columns of
+    ``scenarios.table``, from the inputs w, states zs and rows of its periods."""
     n, status = ending(plant, zs)
-    R = L.row.split(rows[:, :n])
-    return Run(_table(plant, ctl, R, w[0, :n] * plant.dt), status, _switches(plant, _n_sub(plant, ctl), w, events, n),
-               {k: v.T for k, v in R.items()}, plant, ctl)
-
-
-def _table(plant: Plant, ctl: DSVCS, R: dict, t: np.ndarray) -> dict[str, np.ndarray]:
-    """The columns of ``scenarios.table`` from the rows of a rollout."""
+    R = layouts(plant).row.split(rows[:, :n])
     aux = {k: R[k].T for k in ("r_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")}
-    return scenarios.columns(plant, ctl, t, R["x"].T, aux, R["alpha_ref"][0], R["cmd"].T, R["u"].T, R["T"][0],
-                             R["taut"][0])
+    table = scenarios.columns(plant, ctl, w[0, :n] * plant.dt, R["x"].T, aux, R["alpha_ref"][0], R["cmd"].T,
+                              R["u"].T, R["T"][0], R["taut"][0])
+    return n, status, R, table

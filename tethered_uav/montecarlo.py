@@ -146,10 +146,8 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
     sc = config.from_data(json.loads(data), source)
     plant, ctl, x0, hover, T = scenarios.setup(sc, duration=duration)
     chunk = cl.compile_rollout(cl.build_step(plant, ctl))
-    n_sub, K = cl._n_sub(plant, ctl), chunk.size2_in(1)
-    n = cl._n_periods(T, n_sub, plant.dt)
-    return _Context(sc, duration, plant, ctl, cl._initial(plant, cl.layouts(plant), x0, hover), chunk,
-                    np.arange(-(-n // K) * K), n)
+    n, k = cl.periods(plant, ctl, T, chunk.size2_in(1))
+    return _Context(sc, duration, plant, ctl, cl.initial_state(plant, cl.layouts(plant), x0, hover), chunk, k, n)
 
 
 class _Run(NamedTuple):
@@ -167,7 +165,7 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
         d = ctx.sc.data
         sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
         plant, ctl, x0, hover, _ = scenarios.setup(sc, seed=seed, duration=ctx.duration)
-        z0, errors = cl._initial(plant, cl.layouts(plant), x0, hover), ctl.errors
+        z0, errors = cl.initial_state(plant, cl.layouts(plant), x0, hover), ctl.errors
     else:
         plant, ctl, z0 = ctx.plant, ctx.ctl, ctx.z0
         errors = draw(ctl.sensors, len(ctl.errors), seed)
@@ -190,11 +188,9 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
     return zs, rows
 
 
-def _outcome(ctx: _Context, plant: Plant, ctl: DSVCS, zs: np.ndarray, rows: np.ndarray) -> Outcome:
+def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outcome:
     """A run's status, metrics and series from its states and rows, as ``simulate_compiled``."""
-    n, status = cl.ending(plant, zs[:, :ctx.n])
-    t = ctx.k[:n] * cl._n_sub(plant, ctl) * plant.dt
-    table = cl._table(plant, ctl, cl.layouts(plant).row.split(rows[:, :n]), t)
+    n, status, _, table = cl.finish(run.plant, run.ctl, run.w, zs[:, :ctx.n], rows[:, :ctx.n])
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
     return Outcome(status, compare.metrics(table), series)
 
@@ -204,7 +200,7 @@ def run_batch(batch: Batch) -> list[Outcome]:
     ctx = _context(batch.data, batch.source, batch.duration)
     runs = [_setup(ctx, s, p) for s, p in zip(batch.seeds, batch.params)]
     zs, rows = _rollout(ctx.chunk, *(np.stack([getattr(r, k) for r in runs], 1) for k in ("z0", "w", "q")))
-    return [_outcome(ctx, r.plant, r.ctl, zs[:, b], rows[:, b]) for b, r in enumerate(runs)]
+    return [_outcome(ctx, r, zs[:, b], rows[:, b]) for b, r in enumerate(runs)]
 
 
 # ---- executing the batches ------------------------------------------------------------------------
