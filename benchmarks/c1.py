@@ -34,7 +34,7 @@ class Options:
 
 
 def _state_diff(a: np.ndarray, b: np.ndarray) -> float:
-    """max |a - b| / max(|b|, 1) over all states and instants (as benchmarks/closed_loop.py)."""
+    """max |a - b| / max(|b|, 1) over all states and instants."""
     return float(np.max(np.abs(a - b) / np.maximum(np.abs(b), 1.0)))
 
 
