@@ -50,11 +50,15 @@ def test_c1_mode_switches_at_the_same_times(c1):
 
 
 def test_a_validity_stop_is_detected_and_truncates_the_run():
-    """A UAV heavier than its thrust limit falls into the sea."""
+    """A UAV heavier than its thrust limit falls into the sea: from z_u = 2.5 m, no sooner than in
+    free fall and no later than at the net g - 120 N / 15 kg (plus the 0.05 s motor lag)."""
     run = cl.simulate_compiled("C1", seed=0, duration=5.0, params={"m_u": 15.0})
     _, ctl, res = scenarios.simulate("C1", seed=0, duration=5.0, params={"m_u": 15.0})
-    assert run.status == res.status and run.status.startswith("UAV at or below the sea surface at t = 1.414 s")
-    assert len(run.table["t"]) == len(ctl.log) == 71
+    prefix = "UAV at or below the sea surface at t = "
+    assert run.status == res.status and run.status.startswith(prefix)
+    t_stop = float(run.status[len(prefix):].split()[0])
+    assert np.sqrt(2 * 2.5 / 9.81) < t_stop < np.sqrt(2 * 2.5 / (9.81 - 120 / 15)) + 0.05
+    assert len(run.table["t"]) == len(ctl.log) == int(t_stop / 0.02) + 1
     assert _rel(run.rows["x"], np.array(res.x[:len(ctl.log)])) < 1e-10
 
 

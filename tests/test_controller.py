@@ -11,10 +11,12 @@ from tethered_uav.plant import Plant
 NO_TANH = Gains(phi_max=100.0, theta_max=100.0, u1_max=1e6)   # the tanh bounds out of the way
 
 
-def _outer(L, pl, X1, X2, R, w, psi_u, psi_b=0.0, u_b=0.0, dv_b=0.0, a_b=np.zeros(3), T_hat=0.0):
-    out = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, R, [u_b, R[0, 2]], np.zeros(3), np.zeros(3), T_hat, w,
+def _outer(L, pl, X1, X2, R, w, psi_u, psi_b=0.0, u_b=0.0, dv_b=0.0, a_b=np.zeros(3), T_hat=0.0, a_b_raw=None,
+           out=0):
+    a_b_raw = a_b if a_b_raw is None else a_b_raw
+    res = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, R, [u_b, R[0, 2]], np.zeros(3), np.zeros(3), T_hat, w,
                      psi_u, pl.p)
-    return np.asarray(out[0]).ravel()
+    return np.asarray(res[out]).ravel()
 
 
 def _case(rng):
@@ -73,6 +75,32 @@ def test_velocity_law_produces_the_commanded_accelerations():
         a = xd[9:12]
         du = np.cos(psi_b) * a[0] + np.sin(psi_b) * a[1]
         assert np.allclose([du, xd[9 + 3], xd[9 + 4]], nu, atol=1e-6)
+
+
+def test_velocity_law_takes_the_raw_buoy_acceleration_in_its_radial_row_only():
+    """(58) with two buoy-acceleration estimates: its u_r equation (row 0 of (56)) holds for the
+    unfiltered one, its alpha and varphi equations for the filtered one; with zero tracking errors
+    nu is the reference's acceleration (MODEL.md, "Buoy acceleration")."""
+    import casadi as ca
+    from tethered_uav.dynamics import generated_dir
+    pl = Plant()
+    L = laws(NO_TANH)
+    terms = ca.Function.load(str(generated_dir() / "terms_cp.casadi"))
+    rng = np.random.default_rng(4)
+    for _ in range(5):
+        X1 = np.array([7.0, rng.uniform(0.5, 1.0), rng.uniform(-3, 3)])
+        X2 = np.array([0.0, *rng.uniform(-0.2, 0.2, 2)])
+        nu = rng.uniform(-0.3, 0.3, 3)
+        psi_b, dv, T_hat = X1[2] + rng.uniform(-0.5, 0.5), rng.uniform(-1, 1), rng.uniform(10, 40)
+        a_f, a_r = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        U = _outer(L, pl, X1, X2, np.column_stack([X1, X2, nu]), 1.0, 0.0, psi_b=psi_b, dv_b=dv, a_b=a_f,
+                   T_hat=T_hat, a_b_raw=a_r, out=3)
+        res = {}
+        for name, a in (("filtered", a_f), ("raw", a_r)):
+            M, Phi, H, b = (np.asarray(o) for o in terms(X1, X2, psi_b, dv, a, pl.p)[:4])
+            res[name] = b @ U - (M @ nu - Phi.ravel() * T_hat - H.ravel())
+        assert abs(res["raw"][0]) < 1e-8 and np.allclose(res["filtered"][1:], 0.0, atol=1e-8)
+        assert abs(res["filtered"][0]) > 1e-3       # the two estimates differ in that row
 
 
 def test_attitude_loop_follows_its_linear_design():

@@ -219,10 +219,11 @@ def controller_step(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
     r_b, v_b = _generated(plant, "buoy_from_uav")(r_u, a["v_u"], X1, X2)               # (9), (10)
     u_b = ca.cos(psi_b) * v_b[0] + ca.sin(psi_b) * v_b[1]
     vb_prev = ca.if_else(first, v_b, Z["vb_prev"])
-    a_b = Z["a_b"] + dt / (ctl.tau_a + dt) * ((v_b - vb_prev) / dt - Z["a_b"])
+    a_raw = (v_b - vb_prev) / dt
+    a_b = Z["a_b"] + dt / (ctl.tau_a + dt) * (a_raw - Z["a_b"])
     new["a_b"], new["vb_prev"] = a_b, v_b
     new["vz_b"] = Z["vz_b"] + dt / (ctl.tau_heave + dt) * (v_b[2] - Z["vz_b"])
-    dv_b = -ca.sin(psi_b) * a_b[0] + ca.cos(psi_b) * a_b[1]
+    dv_b = -ca.sin(psi_b) * a_raw[0] + ca.cos(psi_b) * a_raw[1]
     a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], r_b[2], ref["r_ref"]), ca.vertcat(  # (46) and its rates
         ref["z_u_dot"], new["vz_b"], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], a_b[2], ref["r_ddot"]))
     R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
@@ -233,15 +234,17 @@ def controller_step(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
     _estimate_tension(plant, ctl, Z, new, X1, psi_b, Xi, a["v_u"], wgt, p)
 
     # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
-    cmd, e_dc, e_cp = ctl.L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]),
+    cmd, e_dc, e_cp = ctl.L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw, R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]),
                                      Z["I_dc"], Z["I_cp"], new["T_hat"], wgt, meas("psi_u"), p)[:3]
     new["I_dc"] = Z["I_dc"] + dt * e_dc * (1 - wgt)
     e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > ctl.windup_band, 0.0, e_cp[0]), e_cp[1:])
     new["I_cp"] = Z["I_cp"] + dt * e_cp * wgt
 
-    # attitude (65) with psi_u,c = varphi_bar and the differenced tilt command (47)
+    # attitude (65) with psi_u,c = varphi_bar and the differenced tilt command (47), its rate
+    # feedforward weighted by tilt_ff while the position law acts
     tilt_c = cmd[1:3]
-    tilt_rate = ca.if_else(first, ca.DM.zeros(2), (tilt_c - Z["tilt_prev"]) / dt)
+    ff = ctl.tilt_ff + (1 - ctl.tilt_ff) * wgt
+    tilt_rate = ca.if_else(first, ca.DM.zeros(2), ff * (tilt_c - Z["tilt_prev"]) / dt)
     new["tilt_prev"] = tilt_c
     Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], 0), ca.horzcat(tilt_c[1], tilt_rate[1], 0), R[2, :])
     tq, e_a = ctl.L["attitude"](Xi, true("phi_u_d", "theta_u_d", "psi_u_d"), Xi_ref, Z["I_att"], X1, new["T_hat"], p)

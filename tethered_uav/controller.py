@@ -38,13 +38,13 @@ class Gains:
     du_max: float = 3.0          # m/s^2, bound on the commanded surge acceleration (MODEL.md)
 
 
-# Section 4.1's gains, except (MODEL.md): the derivative gain on alpha and varphi of both outer
-# laws (1.6 -> 4.8: with 1.6 the loop oscillates and diverges within about 10 s of hovering), a
-# faster roll/pitch loop (k_P 10 -> 20, k_D 5 -> 8: with the paper's, the tilt lags the outer loop at
-# the 50 Hz control rate and a 0.8 Hz oscillation remains while towing), and a slower surge loop
-# (k'_P of u_b 25 -> 15: with 25 the towing rings at about 1.1 Hz, tension 18-45 N in calm water).
-TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(15.0, 9.6, 9.6), kD_v=(0.0, 4.8, 4.8), kP_att=(20.0, 20.0, 30.0),
-              kD_att=(8.0, 8.0, 15.0))
+# Section 4.1's gains, except (MODEL.md, "Gains"): the derivative gain on alpha and varphi of both
+# outer laws (1.6 -> 4.8: with 1.6 the loop oscillates and diverges within about 10 s of hovering), a
+# faster, better damped roll/pitch loop (k_P 10 -> 20, k_D 5 -> 14: with the paper's, the tilt lags
+# the outer loop at the 50 Hz control rate and a 0.8 Hz oscillation remains while towing), and the
+# surge loop (k'_P of u_b 25 -> 20: with 25 the towing rings at about 1.1 Hz; k'_I 12 -> 5).
+TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(20.0, 9.6, 9.6), kI_v=(5.0, 5.6, 5.6), kD_v=(0.0, 4.8, 4.8),
+              kP_att=(20.0, 20.0, 30.0), kD_att=(14.0, 14.0, 15.0))
 
 
 @lru_cache(maxsize=None)
@@ -81,6 +81,7 @@ def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
     p = ca.SX.sym("p", _vm("terms_dc").size_in(3))
     X1, X2 = ca.SX.sym("X1", 3), ca.SX.sym("X2", 3)           # [r, alpha, varphi] and rates
     u_b, psi_b, dv_b, a_b = ca.SX.sym("u_b"), ca.SX.sym("psi_b"), ca.SX.sym("dv_b"), ca.SX.sym("a_b", 3)
+    a_b_raw = ca.SX.sym("a_b_raw", 3)   # the unfiltered estimate, for the radial row of (58)
     ref = ca.SX.sym("ref", 3, 3)        # rows r_bar, alpha_bar, varphi_bar; columns value, rate, accel
     ref_u = ca.SX.sym("ref_u", 2)       # u_b_bar and its rate
     I_dc, I_cp, T_hat, w = ca.SX.sym("I_dc", 3), ca.SX.sym("I_cp", 3), ca.SX.sym("T_hat"), ca.SX.sym("w")
@@ -90,6 +91,8 @@ def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
     nu = _pid(e, I_dc, X2 - ref[:, 1], ref[:, 2], gains.kP, gains.kI, gains.kD)
     U_dc = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (53)
     M, Phi, H, b = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b, p)[:4]              # (56)
+    radial = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b_raw, p)[:4]                # its u_r row, lag-free
+    M[0, :], Phi[0], H[0], b[0, :] = radial[0][0, :], radial[1][0], radial[2][0], radial[3][0, :]
     e_v = ca.vertcat(u_b - ref_u[0], e[1:])
     nu = _pid(e_v, I_cp, ca.vertcat(0, X2[1:] - ref[1:, 1]), ca.vertcat(ref_u[1], ref[1:, 2]),
               gains.kP_v, gains.kI_v, gains.kD_v)
@@ -103,9 +106,9 @@ def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
     phi_c = gains.phi_max * ca.tanh(u1_phi_theta[1] / gains.phi_max)
     theta_c = gains.theta_max * ca.tanh(u1_phi_theta[2] / gains.theta_max)
     outer = ca.Function(
-        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p],
+        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p],
         [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S],
-        ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p"],
+        ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "a_b_raw", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p"],
         ["u1_phi_theta", "e_dc", "e_cp", "U_S"])
 
     Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)

@@ -34,8 +34,10 @@ class DSVCS:
     decouple_margin: float = 0.15    # m, r shorter than l by this counts as slack
     windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
     tau_T: float = 0.1               # s, low-pass of the tension estimate
-    tau_a: float = 0.2               # s, low-pass of the buoy's acceleration estimate
-    tau_heave: float = 0.1           # s, low-pass of the buoy's heave rate in the (46) feedforward
+    tau_a: float = 0.2               # s, low-pass of the buoy's acceleration in (46), (53), (58)'s
+                                     # alpha and varphi rows (its u_r row and v_b_dot take it unfiltered)
+    tau_heave: float = 0.05          # s, low-pass of the buoy's heave rate in the (46) feedforward
+    tilt_ff: float = 0.7             # weight of the tilt-rate feedforward under the position law (53)
     tau_psi: float = 5.0             # s, low-pass of the buoy's heading relative to the tether
     log: list = field(default_factory=list)
 
