@@ -84,7 +84,7 @@ def layouts(plant: Plant) -> Layouts:
     nx = 2 * plant.n
     z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
                ("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
-               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("dpsi", 1),
+               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("heading", 3),
                ("first", 1))
     w = Layout(("k0", 1), ("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
     q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
@@ -163,12 +163,18 @@ def _validity_code(plant: Plant, aux: ca.Function, x, t, env, p):
         a["r_u"][2] <= a["zeta_u"], 3, 0)))
 
 
-def _heading(ctl: DSVCS, Z: dict, new: dict, psi_b, varphi):
-    """The complementary heading filter: psi_b - varphi low-passed (tau_psi) and added back to varphi."""
-    d = _wrap(psi_b - varphi)
-    dpsi = ca.if_else(Z["first"], d, Z["dpsi"])
-    new["dpsi"] = dpsi + ctl.dt / (ctl.tau_psi + ctl.dt) * _wrap(d - dpsi)
-    return varphi + new["dpsi"]
+def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
+    """The buoy-heading estimate (not in the paper; MODEL.md, "Heading filter"): the buoy turns
+    towards its pull with a short lag, so varphi through a first-order lag (tau_yaw) predicts psi_b;
+    the rest, psi_b minus that, is averaged: the mean of all samples while there are fewer than
+    tau_psi/dt, a first-order low-pass (tau_psi) after. (s, psi_b, varphi) -> (psi_hat, s_next),
+    s = [lagged varphi, averaged rest, samples so far], zero before the first sample."""
+    s, psi_b, varphi = ca.SX.sym("s", 3), ca.SX.sym("psi_b"), ca.SX.sym("varphi")
+    lagged = ca.if_else(s[2] == 0, varphi, s[0] + dt / (tau_yaw + dt) * _wrap(varphi - s[0]))
+    n = s[2] + 1
+    rest = s[1] + ca.fmax(dt / (tau_psi + dt), 1 / n) * _wrap(_wrap(psi_b - lagged) - s[1])
+    return ca.Function("heading_filter", [s, psi_b, varphi], [lagged + rest, ca.vertcat(lagged, rest, n)],
+                       ["s", "psi_b", "varphi"], ["psi_hat", "s_next"])
 
 
 def _weight(ctl: DSVCS, Z: dict, new: dict, mode, r, l):
@@ -212,7 +218,7 @@ def controller_step(plant: Plant, ctl: DSVCS, L: Layouts) -> ca.Function:
 
     X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
     X2 = true("r_d", "alpha_d", "varphi_d")
-    psi_b = _heading(ctl, Z, new, meas("psi_b"), X1[2])
+    psi_b, new["heading"] = heading_filter(dt, ctl.tau_yaw, ctl.tau_psi)(Z["heading"], meas("psi_b"), X1[2])
     aux = _generated(plant, "aux")
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
     r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])

@@ -38,7 +38,8 @@ class DSVCS:
                                      # alpha and varphi rows (its u_r row and v_b_dot take it unfiltered)
     tau_heave: float = 0.05          # s, low-pass of the buoy's heave rate in the (46) feedforward
     tilt_ff: float = 0.7             # weight of the tilt-rate feedforward under the position law (53)
-    tau_psi: float = 5.0             # s, low-pass of the buoy's heading relative to the tether
+    tau_yaw: float = 0.15            # s, lag of the buoy's heading behind the tether azimuth
+    tau_psi: float = 20.0            # s, averaging of the measured heading's rest (heading_filter)
     log: list = field(default_factory=list)
 
     def __post_init__(self):
