@@ -1,11 +1,13 @@
 """The DSVCS laws in isolation: the outer law inverts the model, the attitude loop settles a step."""
 from __future__ import annotations
 
+import casadi as ca
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
 from tethered_uav.controller import Gains, laws
+from tethered_uav.dynamics import generated_dir
 from tethered_uav.plant import Plant
 
 NO_TANH = Gains(phi_max=100.0, theta_max=100.0, u1_max=1e6)   # the tanh bounds out of the way
@@ -81,8 +83,6 @@ def test_velocity_law_takes_the_raw_buoy_acceleration_in_its_radial_row_only():
     """(58) with two buoy-acceleration estimates: its u_r equation (row 0 of (56)) holds for the
     unfiltered one, its alpha and varphi equations for the filtered one; with zero tracking errors
     nu is the reference's acceleration (MODEL.md, "Buoy acceleration")."""
-    import casadi as ca
-    from tethered_uav.dynamics import generated_dir
     pl = Plant()
     L = laws(NO_TANH)
     terms = ca.Function.load(str(generated_dir() / "terms_cp.casadi"))

@@ -172,7 +172,7 @@ def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
     s, psi_b, varphi = ca.SX.sym("s", 3), ca.SX.sym("psi_b"), ca.SX.sym("varphi")
     lagged = ca.if_else(s[2] == 0, varphi, s[0] + dt / (tau_yaw + dt) * _wrap(varphi - s[0]))
     n = s[2] + 1
-    rest = s[1] + ca.fmax(dt / (tau_psi + dt), 1 / n) * _wrap(_wrap(psi_b - lagged) - s[1])
+    rest = s[1] + ca.fmax(dt / (tau_psi + dt), 1 / n) * _wrap(psi_b - lagged - s[1])
     return ca.Function("heading_filter", [s, psi_b, varphi], [lagged + rest, ca.vertcat(lagged, rest, n)],
                        ["s", "psi_b", "varphi"], ["psi_hat", "s_next"])
 
