@@ -17,15 +17,15 @@ demo: verify fidelity
 
 ## verify: rebuild the derivation from scratch and compare every printed equation
 verify: $(STAMP)
-	$(BIN)/python -m derivation.verify --errata generated/ERRATA.md
+	$(BIN)/python -m tethered_uav.derivation.verify --errata generated/ERRATA.md
 
 ## generate: derivation -> CasADi -> C, into generated/
 generate: $(STAMP)
-	$(BIN)/python -m derivation.generate --out generated
+	$(BIN)/python -m tethered_uav.derivation.generate --out generated
 
 ## check-generated: regenerate into a scratch directory and fail if generated/ differs
 check-generated: $(STAMP)
-	$(BIN)/python -m derivation.generate --check generated
+	$(BIN)/python -m tethered_uav.derivation.generate --check generated
 
 ## test: the whole test suite
 test: $(STAMP)

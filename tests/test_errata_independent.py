@@ -39,7 +39,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from derivation.paper import PRINTED  # noqa: E402
+from tethered_uav.derivation.paper import PRINTED  # noqa: E402
 
 PI = np.pi
 N_STATES = 24

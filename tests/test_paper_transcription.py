@@ -19,10 +19,10 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from derivation import paper  # noqa: E402
-from derivation import symbols as S  # noqa: E402
-from derivation.paper import Db, Mb, Mu, get  # noqa: E402
-from derivation.symbols import P  # noqa: E402
+from tethered_uav.derivation import paper  # noqa: E402
+from tethered_uav.derivation import symbols as S  # noqa: E402
+from tethered_uav.derivation.paper import Db, Mb, Mu, get  # noqa: E402
+from tethered_uav.derivation.symbols import P  # noqa: E402
 
 REQUIRED = [
     "(1)", "(2)", "(3)", "(C4)", "(C5)", "(5)", "(7)", "(C6)", "(C7b)", "(C7c)",
@@ -141,7 +141,7 @@ def test_placeholders_symmetric():
 
 def test_import_is_fast():
     code = ("import sys, time; sys.path.insert(0, %r); t0 = time.perf_counter(); "
-            "import derivation.paper; print(time.perf_counter() - t0)" % str(ROOT))
+            "import tethered_uav.derivation.paper; print(time.perf_counter() - t0)" % str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True)
     assert float(out.stdout.strip()) < 2.0

@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from derivation.to_casadi import UnsupportedExpression, to_casadi  # noqa: E402
+from tethered_uav.derivation.to_casadi import UnsupportedExpression, to_casadi  # noqa: E402
 
 x, y, z = sp.symbols("x y z", real=True)
 SYMS = (x, y, z)
@@ -176,7 +176,7 @@ DETERMINISM_SCRIPT = textwrap.dedent("""
     import sys
     sys.path.insert(0, {root!r})
     import casadi as ca, sympy as sp
-    from derivation.to_casadi import to_casadi
+    from tethered_uav.derivation.to_casadi import to_casadi
     x, y, z = sp.symbols("x y z", real=True)
     s = sp.sin(x + y) * sp.exp(z) + sp.Min(x, y, z) * sp.Max(z, x * y, 1)
     exprs = sp.Matrix([[s**2 + sp.cos(s) * sp.Heaviside(x - z), sp.atan2(s, x)],

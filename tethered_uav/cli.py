@@ -199,8 +199,8 @@ def _compare(args) -> int:
 
 def _in_repo(module: str, *extra: str) -> int:
     """Run a module of the source checkout (derivation, benchmarks) with this Python."""
-    if not (ROOT / module.split(".")[0]).is_dir():
-        raise FileNotFoundError(f"{ROOT / module.split('.')[0]} not found: this needs the source checkout")
+    if not (ROOT / "pyproject.toml").is_file():
+        raise FileNotFoundError(f"{ROOT / 'pyproject.toml'} not found: this needs the source checkout")
     return subprocess.call([sys.executable, "-m", module, *extra], cwd=ROOT)
 
 
@@ -209,7 +209,7 @@ def _generate(args) -> int:
         import sympy  # noqa: F401
     except ImportError:
         raise FileNotFoundError("regenerating needs SymPy: pip install 'tethered-uav[derive]'") from None
-    return _in_repo("derivation.generate", *(["--check", "generated"] if args.check else ["--out", "generated"]))
+    return _in_repo("tethered_uav.derivation.generate", *(["--check", "generated"] if args.check else ["--out", "generated"]))
 
 
 def _bench(args) -> int:

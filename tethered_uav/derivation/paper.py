@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import sympy as sp
 
-from derivation.symbols import (
+from .symbols import (
     A_w, P, T, U_1, alpha, alpha_d, alpha_dd, omega_w, phi_b, phi_b_d, phi_u,
     phi_u_d, psi_1, psi_b, psi_b_d, psi_u, psi_u_d, psi_w, r, r_d, r_dd,
     sigma_w, t, theta_b, theta_b_d, theta_u, theta_u_d, u1, u2, u3, u4,
