@@ -3,7 +3,7 @@
 * generate: ``python -m tethered_uav.derivation.generate --out TMP`` (derivation -> CasADi -> C), so the
   committed ``generated/`` is not touched; the output is compared with it byte for byte.
 * first-use compile: a fresh process with ``TETHERED_UAV_CACHE`` set to an empty temporary
-  folder loads ``tethered_uav.dynamics.load()`` (compiles every generated C group) and then builds
+  folder loads ``tethered_uav.model.generated.load()`` (compiles every generated C group) and then builds
   and compiles C1's closed-loop rollout (``build_step`` + ``compile_rollout``: codegen and cc);
   and, with another empty cache, the whole ``tethered-uav run C1`` process (first use end to end).
 """
@@ -26,11 +26,12 @@ import json, time, warnings
 t0 = time.perf_counter()
 with warnings.catch_warnings(record=True) as caught:
     warnings.simplefilter("always")
-    from tethered_uav import dynamics
+    from tethered_uav.model import generated as dynamics
     t1 = time.perf_counter()
     m = dynamics.load()
     t2 = time.perf_counter()
-    from tethered_uav import closed_loop as cl, scenarios
+    from tethered_uav.sim import closed_loop as cl
+    from tethered_uav.scenarios import run as scenarios
     plant, ctl, x0, hover, T = scenarios.setup(scenarios.scenario("C1"), seed=0)
     t3 = time.perf_counter()
     step = cl.build_step(plant, ctl)
@@ -100,7 +101,7 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
         parts.append(
             f"- First-use compile, a fresh process with `TETHERED_UAV_CACHE` an empty temporary folder (one run): "
             f"`import tethered_uav.dynamics` {sec(info['import'])}; `dynamics.load()` compiling the "
-            f"{info['groups']} generated C groups (`cc` with `tethered_uav.compiled.CFLAGS`, one after the other) "
+            f"{info['groups']} generated C groups (`cc` with `tethered_uav.model.compiled.CFLAGS`, one after the other) "
             f"**{sec(info['load'])}**; C1's `scenarios.setup` {sec(info['setup'])}; `closed_loop.build_step` "
             f"{sec(info['build_step'])}; `closed_loop.compile_rollout` (codegen of the mapaccum and cc) "
             f"**{sec(info['compile_rollout'])}**; compile total **{sec(total)}**; the whole process {sec(wall)}. "

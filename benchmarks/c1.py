@@ -11,8 +11,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tethered_uav import closed_loop as cl
-from tethered_uav import scenarios
+from tethered_uav.sim import closed_loop as cl
+from tethered_uav.scenarios import run as scenarios
 
 from .baseline import Baseline, lambdified
 from .common import Floor, Section, fmt_load, loadavg, repeat, run_process, say, sec, stats, timed

@@ -1,9 +1,9 @@
-"""Monte Carlo throughput of C1 (100 s per run) through ``tethered_uav.montecarlo.run``."""
+"""Monte Carlo throughput of C1 (100 s per run) through ``tethered_uav.scenarios.montecarlo.run``."""
 from __future__ import annotations
 
 import numpy as np
 
-from tethered_uav import montecarlo
+from tethered_uav.scenarios import montecarlo
 
 from .common import Floor, Section, fmt_load, loadavg, say, sec, timed
 
@@ -42,7 +42,7 @@ def section(runs: int = 100, direct: int | None = 1000, duration: float | None =
     md = f"""## 3. Monte Carlo throughput
 
 Load average at the start of this section: {fmt_load(la)}.
-`tethered_uav.montecarlo.run("C1", runs, seed=0, workers=w)`: C1, {D:g} s per run, sensor noise on,
+`tethered_uav.scenarios.montecarlo.run("C1", runs, seed=0, workers=w)`: C1, {D:g} s per run, sensor noise on,
 seeds from `SeedSequence(0)`, no parameter spreads; batches of runs mapped over in the compiled
 rollout (`Function.map`), `workers = 2` in a `ProcessPoolExecutor`. Wall time of the whole call,
 including the per-process context (setup, `build_step`, `compile_rollout` from the warm library

@@ -31,8 +31,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from tethered_uav.compiled import CFLAGS
-from tethered_uav.dynamics import Waves, generated_dir, load
+from tethered_uav.model.compiled import CFLAGS
+from tethered_uav.model.generated import Waves, generated_dir, load
 
 from . import build, c1, mc
 from .common import Floor, Section, fmt_load, loadavg, machine, say
@@ -251,7 +251,7 @@ Load average at the start of this section: {fmt_load(la)}.
 - Test point: {state}; u = {u.tolist()}; Table 1 parameters (`param_vector()`); t = {t};
   env: one wave component A = 0.75 m, T = 5.7 s (psi_w = sigma = 0), no current or wind.
 - Timing: `timeit`, best of {REPEATS} repeats, each repeat ≥ {MIN_TIME} s of calls; per-call time.
-- Compiled path: generated C built with `cc {' '.join(CFLAGS)}` (`tethered_uav.compiled.CFLAGS`)
+- Compiled path: generated C built with `cc {' '.join(CFLAGS)}` (`tethered_uav.model.compiled.CFLAGS`)
   and loaded through `casadi.external` ({'yes' if compiled else 'NO — VM fallback was used'}).
 - Zero-copy row: writes all five inputs every call — x, u, p, env as `FastFunction.inputs[i][...] = v`,
   the scalar t as `inputs[3][0] = t` (numpy's scalar element store; `[...] = t` on a 1-element

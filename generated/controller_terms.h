@@ -161,6 +161,24 @@ int body_rotation_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define body_rotation_SZ_RES 1
 #define body_rotation_SZ_IW 0
 #define body_rotation_SZ_W 0
+int yaw_frame(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int yaw_frame_checkout(void);
+void yaw_frame_release(int mem);
+void yaw_frame_incref(void);
+void yaw_frame_decref(void);
+casadi_int yaw_frame_n_in(void);
+casadi_int yaw_frame_n_out(void);
+casadi_real yaw_frame_default_in(casadi_int i);
+const char* yaw_frame_name_in(casadi_int i);
+const char* yaw_frame_name_out(casadi_int i);
+const casadi_int* yaw_frame_sparsity_in(casadi_int i);
+const casadi_int* yaw_frame_sparsity_out(casadi_int i);
+int yaw_frame_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int yaw_frame_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define yaw_frame_SZ_ARG 2
+#define yaw_frame_SZ_RES 1
+#define yaw_frame_SZ_IW 0
+#define yaw_frame_SZ_W 0
 int buoy_from_uav(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int buoy_from_uav_checkout(void);
 void buoy_from_uav_release(int mem);

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from tethered_uav.controller import TUNED
-from tethered_uav.dsvcs import DSVCS
-from tethered_uav.plant import Environment, Plant
-from tethered_uav.references import Schedule
-from tethered_uav.sensors import SensorSpec
+from tethered_uav.control.laws import TUNED
+from tethered_uav.control.dsvcs import DSVCS
+from tethered_uav.sim.plant import Environment, Plant
+from tethered_uav.control.references import Schedule
+from tethered_uav.control.sensors import SensorSpec
 
 
 def test_c1_repositioning_tracks_its_references_with_noise():
@@ -30,7 +30,7 @@ def test_c1_repositioning_tracks_its_references_with_noise():
 def test_tension_estimate_tracks_the_true_tension_in_steady_towing():
     """(66) as the DSVCS computes it (the UAV's body-z balance) against the plant's constraint
     force, during C1's straight tow at 5 m/s (t in [25, 38] s), with sensor noise on."""
-    from tethered_uav import scenarios
+    from tethered_uav.scenarios import run as scenarios
     _, ctl, res = scenarios.simulate("C1", seed=0, noise=True, duration=38.0)
     assert res.status == "completed"
     n = len(ctl.log)

@@ -7,9 +7,9 @@ import warnings
 import numpy as np
 import pytest
 
-from tethered_uav import closed_loop as cl
-from tethered_uav import scenarios
-from tethered_uav.compiled import CompilerMissingWarning
+from tethered_uav.sim import closed_loop as cl
+from tethered_uav.scenarios import run as scenarios
+from tethered_uav.model.compiled import CompilerMissingWarning
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:

@@ -14,7 +14,7 @@ from tethered_uav.derivation import symbols as S
 from tethered_uav.derivation.generate import block_solve, drift
 from tethered_uav.derivation.model import build
 from tethered_uav.derivation.terms import reduced_residual
-from tethered_uav.dynamics import Waves, generated_dir, load
+from tethered_uav.model.generated import Waves, generated_dir, load
 
 GEN = generated_dir()
 N_STATES = 100

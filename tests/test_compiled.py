@@ -17,7 +17,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # also inherited by the spawned processes below
     sys.path.insert(0, str(ROOT))
 
-from tethered_uav.compiled import CompilerMissingWarning, FastFunction, load_group  # noqa: E402
+from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group  # noqa: E402
 
 GROUP = "toy"
 

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from tethered_uav.controller import Gains, laws
-from tethered_uav.dynamics import generated_dir
-from tethered_uav.plant import Plant
+from tethered_uav.control.laws import Gains, laws
+from tethered_uav.model.generated import generated_dir
+from tethered_uav.sim.plant import Plant
 
 NO_TANH = Gains(phi_max=100.0, theta_max=100.0, u1_max=1e6)   # the tanh bounds out of the way
 
@@ -138,7 +138,7 @@ def test_attitude_loop_follows_its_linear_design():
 
 def test_alpha_bar_feedforward_is_the_time_derivative_of_46():
     """alpha_bar's rate and acceleration equal central differences of (46) along a trajectory."""
-    from tethered_uav.controller import alpha_bar
+    from tethered_uav.control.laws import alpha_bar
     f = alpha_bar()
     s = lambda t: np.array([5.0 + 0.3 * np.sin(t), 0.7 * np.sin(1.1 * t), 7.0 + 0.2 * np.cos(0.5 * t)])  # noqa: E731
     h, t = 1e-4, 0.8

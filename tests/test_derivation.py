@@ -11,7 +11,7 @@ from scipy.integrate import solve_ivp
 from tethered_uav.derivation import symbols as S
 from tethered_uav.derivation import verify
 from tethered_uav.derivation.model import build
-from tethered_uav.parameters import TABLE1
+from tethered_uav.model.parameters import TABLE1
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = {S.P[k]: v for k, v in TABLE1.items()}

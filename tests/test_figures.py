@@ -10,8 +10,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tethered_uav import animation, figures, scenarios
-from tethered_uav.scenarios import COLUMNS
+from tethered_uav.viz import animation
+from tethered_uav.viz import figures
+from tethered_uav.scenarios import run as scenarios
+from tethered_uav.scenarios.run.run import COLUMNS
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -130,7 +132,7 @@ def test_animation_sea_surface_is_the_simulators(wave_run):
     np.testing.assert_allclose(at_buoy, cols["zeta_at_buoy"][idx], atol=1e-6)
     assert np.ptp(at_buoy) > 0.5                                         # the wave is there (A = 0.75 m)
     assert np.ptp(frames[0].sea_z) > 0.1                                 # and varies across the patch
-    from tethered_uav import config
+    from tethered_uav.scenarios import config
     meta = {"scenario": "C2", "parameters": plant.params, "scenario_file": config.load("C2").data}
     again = animation.plant_for_run(meta)
     np.testing.assert_array_equal(again.p, plant.p)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from tethered_uav.closed_loop import heading_filter
+from tethered_uav.sim.closed_loop import heading_filter
 
 DT, TAU_YAW, TAU_PSI = 0.02, 0.15, 20.0
 

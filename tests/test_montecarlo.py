@@ -6,9 +6,11 @@ import json
 import numpy as np
 import pytest
 
-from tethered_uav import cli, compare, config
-from tethered_uav import closed_loop as cl
-from tethered_uav import montecarlo as mc
+from tethered_uav import cli
+from tethered_uav.io import compare
+from tethered_uav.scenarios import config
+from tethered_uav.sim import closed_loop as cl
+from tethered_uav.scenarios import montecarlo as mc
 
 D = 15.0            # s simulated per run: past the first taut tether (about 13 s)
 

@@ -5,7 +5,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tethered_uav.references import LowPass, C1Schedule, Schedule, alpha_ref
+from tethered_uav.control.references import LowPass, C1Schedule, Schedule, alpha_ref
 
 REF = Path("/work/shared/reference/C1.csv")
 
@@ -198,7 +198,7 @@ def _run_reference(s: Schedule, ts: np.ndarray, substeps: int) -> dict:
     ("C1", np.array([3.0]), 10),                      # a single instant
 ])
 def test_run_equals_the_plain_substep_loop(name, ts, substeps):
-    from tethered_uav import config
+    from tethered_uav.scenarios import config
     s = Schedule(config.load(name).schedule)
     fast, plain = s.run(ts, substeps), _run_reference(s, ts, substeps)
     for k, v in plain.items():

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import tethered_uav as tu
-from tethered_uav import config
-from tethered_uav.parameters import SYSTEMS
+from tethered_uav.scenarios import config
+from tethered_uav.model.parameters import SYSTEMS
 
 # Section 4.4, transcribed from the paper: (system, current (U, psi) or None, waves [(A, T, psi, sigma)])
 PAPER_4_4 = {
@@ -54,7 +54,7 @@ def test_c1_c2_are_section_4_2():
 
 
 def test_varphi_ramp_has_the_constant_slope_of_the_file():
-    from tethered_uav.references import Schedule
+    from tethered_uav.control.references import Schedule
     s = Schedule(config.load("E1").schedule)
     p = s.p
     t = np.array([p.t_azimuth - 1, p.t_azimuth + 10, p.t_azimuth + 50, p.t_azimuth + 200])

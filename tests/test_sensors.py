@@ -6,8 +6,8 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tethered_uav.dynamics import generated_dir
-from tethered_uav.sensors import (
+from tethered_uav.model.generated import generated_dir
+from tethered_uav.control.sensors import (
     PAPER_MAV, SIGNALS, SensorSpec, draw, draw_components,
     mean_abs_biased_normal, noise_std_for_mav,
 )

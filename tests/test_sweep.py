@@ -6,7 +6,8 @@ import json
 
 import numpy as np
 
-from tethered_uav import cli, compare
+from tethered_uav import cli
+from tethered_uav.io import compare
 
 
 def test_sweep_writes_every_case_and_reproduces_the_drift_ordering(tmp_path):

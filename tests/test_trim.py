@@ -13,8 +13,8 @@ from scipy.linalg import expm
 
 from formulas import R1, skin_friction_factor
 from tethered_uav import cli
-from tethered_uav.parameters import parameters
-from tethered_uav.trim import trim
+from tethered_uav.model.parameters import parameters
+from tethered_uav.sim.trim import trim
 
 P = parameters("S1")
 G = P["g"]

@@ -10,6 +10,6 @@ def __getattr__(name: str):
         from . import api
         return getattr(api, name)
     if name == "RunResult":
-        from .results import RunResult
+        from .io.results import RunResult
         return RunResult
     raise AttributeError(f"module 'tethered_uav' has no attribute {name!r}")

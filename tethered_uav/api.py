@@ -9,8 +9,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from . import closed_loop, config, scenarios
-from .results import RunResult
+from .io.results import RunResult
+from .scenarios import config
+from .scenarios import run as scenarios
+from .control.base import ControllerFactory
+from .sim.columns import table
 
 
 ENGINES = ("compiled", "stepped")
@@ -18,21 +21,27 @@ ENGINES = ("compiled", "stepped")
 
 def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None = None,
         duration: float | None = None, noise: bool | None = None, set: list[str] | None = None,  # noqa: A002
-        progress: Callable[[float], None] | None = None, engine: str = "compiled") -> RunResult:
+        progress: Callable[[float], None] | None = None, engine: str | None = None,
+        controller: ControllerFactory | None = None) -> RunResult:
     """Simulate a scenario (a name, a TOML file or a loaded configuration) with ``--set``-style
     overrides (``"parameters.l=10"``); the result has named columns, metadata and writers.
 
-    ``engine="compiled"`` runs the whole closed loop as compiled C (``closed_loop``);
-    ``"stepped"`` steps the plant from Python and calls the DSVCS object every control period
-    (``scenarios.simulate``: the path for a controller of your own). Both give the same run."""
+    ``engine="compiled"`` (the default) runs the whole closed loop with the DSVCS as compiled C
+    (``closed_loop``); ``"stepped"`` steps the plant from Python and calls the controller every
+    control period (``scenarios.run.simulate``). Both give the same run. ``controller(plant, sc)``
+    builds a controller of your own (``control.base.Controller``); it runs stepped."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else config.load(scenario, set)
+    engine = engine or ("stepped" if controller else "compiled")
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
     if engine == "compiled":
-        r = closed_loop.simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
+        if controller is not None:
+            raise ValueError("a controller of your own runs with engine='stepped'")
+        r = scenarios.simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
         return scenarios.result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
-    if engine == "stepped":
-        plant, ctl, res = scenarios.simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress)
-        return scenarios.result(sc, plant, ctl, scenarios.table(plant, ctl, res), res.status, res.switches, engine)
-    raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+    plant, ctl, res = scenarios.simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress,
+                                         controller=controller)
+    return scenarios.result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine)
 
 
 load_scenario = config.load

@@ -13,9 +13,13 @@ import sys
 import time
 from pathlib import Path
 
-from . import api, compare, config, montecarlo, scenarios, trim
-from .results import RunResult
-from .parameters import SYSTEMS, ParameterError
+from . import api
+from .io import compare
+from .io.results import RunResult
+from .model.parameters import SYSTEMS, ParameterError
+from .scenarios import config, montecarlo
+from .scenarios import run as scenarios
+from .sim import trim
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
@@ -216,6 +220,32 @@ def _bench(args) -> int:
     return _in_repo("benchmarks.run", "--write", "BENCHMARKS.md")
 
 
+def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
+    """The ``trim`` subcommand (angles in degrees)."""
+    t = sub.add_parser("trim", help="steady towing: trim, linearisation and modes")
+    t.add_argument("--u-b", type=float, required=True, help="buoy surge over the ground, m/s")
+    t.add_argument("--alpha", type=float, required=True, help="tether elevation, deg")
+    t.add_argument("--varphi", type=float, default=0.0, help="tether azimuth, deg (default 0)")
+    t.add_argument("--system", choices=list(SYSTEMS), default="table1", help="system variant (Section 4.4)")
+    t.add_argument("--current", nargs=2, type=float, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
+                   help="current speed m/s and direction rad (16)")
+    t.add_argument("--coupling", choices=("paper", "full"), default="paper")
+    t.add_argument("--set", action="append", default=[], metavar="parameters.NAME=VALUE",
+                   help="override a physical parameter, e.g. parameters.m_b=14 (repeatable)")
+    return t
+
+
+def _trim(args: argparse.Namespace) -> int:
+    """Print the trim's report."""
+    other = [a for a in args.set if not a.strip().startswith("parameters.")]
+    if other:
+        raise config.ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
+    params = config.override({"parameters": {}}, args.set)["parameters"]
+    print(trim.trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system, params or None,
+               current=tuple(args.current), coupling=args.coupling).report())
+    return 0
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="tethered-uav", description=__doc__.split("\n\n")[0].replace("\n", " "))
     sub = ap.add_subparsers(dest="command", required=True)
@@ -256,13 +286,13 @@ def parser() -> argparse.ArgumentParser:
     g = sub.add_parser("generate", help="regenerate generated/ from the derivation (needs SymPy)")
     g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")
     sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")
-    trim.add_parser(sub)
+    _trim_parser(sub)
     montecarlo.add_parser(sub)
     return ap
 
 
 COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "compare": _compare,
-            "generate": _generate, "bench": _bench, "trim": trim.command,
+            "generate": _generate, "bench": _bench, "trim": _trim,
             "montecarlo": montecarlo.command}
 
 

@@ -24,7 +24,7 @@ from . import terms, water
 from .terms import RED
 from .equations import write_equations
 from .model import build
-from .rotations import R1, R2, spherical_basis
+from .rotations import R1, R2, Rz, spherical_basis
 from .to_casadi import to_casadi
 from .water import tangent_angles, zeta
 
@@ -343,12 +343,16 @@ def controller_functions() -> list[ca.Function]:
     f_R1 = ca.Function("body_rotation", [Xi_u], [to_casadi(R1(S.phi_u, S.theta_u, S.psi_u),     # (1), body -> W
                                                            {S.phi_u: Xi_u[0], S.theta_u: Xi_u[1], S.psi_u: Xi_u[2]})],
                        ["Xi_u"], ["R_1"])
+    psi, v = sp.Symbol("psi"), sp.Matrix(sp.symbols("v_x v_y v_z"))
+    psi_c, v_c = ca.SX.sym("psi"), ca.SX.sym("v", 3)
+    f_yaw = ca.Function("yaw_frame", [psi_c, v_c], [to_casadi(Rz(psi).T * v, dict(zip([psi, *v], [psi_c, *ca.vertsplit(v_c)])))],
+                        ["psi", "v"], ["v_psi"])                                   # (3): W -> the yaw frame
     ins, r_b, v_b = terms.buoy_from_uav()                                          # (9), (10)
     r_u, v_u = ca.SX.sym("r_u", 3), ca.SX.sym("v_u", 3)
     mb = dict(zip(ins, [*ca.vertsplit(r_u), *ca.vertsplit(v_u), *ca.vertsplit(X1), *ca.vertsplit(X2)]))
     f_b = ca.Function("buoy_from_uav", [r_u, v_u, X1, X2], [to_casadi(r_b, mb), to_casadi(v_b, mb)],
                       ["r_u", "v_u", "X1", "X2"], ["r_b", "v_b"])
-    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez, f_R1, f_b]
+    return [f_dc, f_cp, f_ur, f_te, f_inv, f_sph, f_ez, f_R1, f_yaw, f_b]
 
 
 def environment_functions() -> list[ca.Function]:

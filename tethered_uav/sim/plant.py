@@ -3,7 +3,7 @@
 Taut (30): the 11-DOF model with r = l; its tension T (the constraint force) is checked at
 every step and the tether goes slack when T would turn negative. Slack: r free, T = 0; when r
 reaches l moving outward, the crossing is located within the step and the plastic impact of
-the generated ``impact`` function makes the tether taut. Every step also checks the model's
+the generated ``impact`` function makes the tether taut (one definition: ``hybrid``). Every step also checks the model's
 validity (32): a buoy lifted clear of the water, a UAV at or below the sea surface or a
 non-finite state stops the run with its reason; what was computed is kept.
 """
@@ -11,27 +11,14 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
-from .dynamics import Model, Waves, load
-
-
-@dataclass(frozen=True)
-class Environment:
-    """Water and air (Section 2.4): waves, the current U_1 at psi_1, wind U_wd plus a gust(t)."""
-    waves: Waves = Waves()
-    U_1: float = 0.0
-    psi_1: float = 0.0
-    wind: tuple[float, float] = (0.0, 0.0)
-    gust: Callable[[float], tuple[float, float]] | None = None
-
-
-@dataclass(frozen=True)
-class Actuators:
-    """Section 4.1: motor time constant and thrust limit (thrust-to-weight about 2.5)."""
-    tau_m: float = 0.05
-    u1_max: float = 120.0
+from ..model.compiled import FastFunction, compile_function
+from ..model.environment import Actuators, Environment
+from ..model.generated import Model, load
+from . import hybrid
 
 
 @dataclass
@@ -65,6 +52,11 @@ class Result:
 Controller = Callable[[float, np.ndarray, bool], np.ndarray]
 
 
+@lru_cache(maxsize=None)
+def _compiled_period(model: Model, suffix: str, dt: float, n: int) -> FastFunction:
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n)))
+
+
 class Plant:
     """The plant with one parameter set and environment; ``run`` integrates it.
 
@@ -87,8 +79,8 @@ class Plant:
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
         f = self.model.fast
-        self._taut, self._slack = f["step_taut" + self.suffix], f["step_slack" + self.suffix]
-        self._impact, self._aux, self._energy = f["impact"], f["aux"], f["energy"]
+        self._aux, self._energy = f["aux"], f["energy"]
+        self._validity: FastFunction | None = None
 
     def state(self, **values: float) -> np.ndarray:
         """A state vector from named entries; r defaults to the tether length l."""
@@ -148,7 +140,7 @@ class Plant:
         """
         import casadi as ca
         name = ("f_taut" if taut else "f_slack") + self.suffix
-        f = ca.Function.load(str(self.model.dir / f"{name}.casadi"))   # CVODES needs its sparsity
+        f = self.model.casadi(name)                         # CVODES needs its sparsity
         keep = [i for i, nme in enumerate(self.names) if not taut or nme not in ("r", "r_d")]
         x = ca.MX.sym("x", len(keep))
         t = ca.MX.sym("t")
@@ -162,78 +154,60 @@ class Plant:
         out[:, keep] = xs
         return out
 
-    def _step(self, z, u_c, t, h, taut):
-        env = self.env_at(t)
-        if taut:
-            z1, T = self._taut(z, u_c, self.p, t, env, h, self.act)
-            return z1.ravel(), float(T[0])
-        return self._slack(z, u_c, self.p, t, env, h, self.act)[0].ravel(), 0.0
-
     def invalid(self, x: np.ndarray, t: float) -> str | None:
-        """Why the state x at t leaves the model's validity (non-finite, (32), UAV in the sea), or None."""
-        if not np.all(np.isfinite(x)):
-            return f"non-finite state at t = {t:.3f} s"
-        a = self.aux(x, t)
-        if a["Upsilon_im"][0] <= 0:
-            return f"buoy lifted clear of the water at t = {t:.3f} s (immersed volume 0, constraint (32))"
-        if a["r_u"][2] <= a["zeta_u"][0]:
-            return f"UAV at or below the sea surface at t = {t:.3f} s (z_u = {a['r_u'][2]:.3f} m)"
-        return None
+        """Why the state x at t leaves the model's validity (``hybrid.validity``), or None."""
+        if self._validity is None:
+            self._validity = FastFunction(hybrid.validity(self.model))
+        code = self._validity(x, t, self.p, self.env_at(t))[0]
+        return hybrid.reason(code, t, float(self.aux(x, t)["r_u"][2]) if code == hybrid.UAV_IN_SEA else 0.0)
+
+    def period(self, n: int) -> FastFunction:
+        """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n)."""
+        return _compiled_period(self.model, self.suffix, self.dt, n)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
-        """Integrate from x0 to t_end; ``controller(t, x, taut)`` gives u_c every control_dt;
-        ``progress(t)``, if given, is called once per control step."""
-        l, n, ir, ird = self.params["l"], self.n, self.names.index("r"), self.names.index("r_d")
+        """Integrate from x0 to t_end; ``controller(t, x, taut)`` gives u_c every control_dt, held over
+        the period's plant steps (``hybrid.period``); ``progress(t)``, if given, is called once per
+        control step."""
+        l, nx, ir, ird = self.params["l"], 2 * self.n, self.names.index("r"), self.names.index("r_d")
         z = np.concatenate([np.asarray(x0, float), np.zeros(4) if u_a0 is None else u_a0])
         taut = bool(z[ir] >= l - 1e-9)
         if taut:
             z[ir], z[ird] = l, 0.0
         res = Result(self.names)
-        n_sub = max(1, int(round(control_dt / self.dt)))
-        t, T = 0.0, 0.0
-        k = 0
-        while t < t_end - 1e-12:
-            u_c = np.asarray(controller(t, z[:2 * n], taut), float)
+        n = hybrid.n_sub(control_dt, self.dt)
+        f = self.period(n)
+        z_in, taut_in, T_in, stop_in, t_stop_in, u_in, k0_in, p_in, env_in, act_in = f.inputs
+        z_out, taut_out, T_out, stop_out, t_stop_out, events = f.outputs
+        p_in[:], act_in[:] = self.p, self.act
+        env_in[:] = self._env0[:, None]
+        T, u_c = 0.0, np.zeros(4)
+        for k in range(hybrid.n_periods(t_end, n, self.dt)):
+            t = k * n * self.dt
+            u_c = np.asarray(controller(t, z[:nx], taut), float)
             if progress:
                 progress(t)
             self._record(res, t, z, u_c, T, taut)
-            for _ in range(n_sub):
-                z, T, taut = self._advance(z, u_c, t, taut, res)
-                k += 1
-                t = k * self.dt
-                reason = self.invalid(z[:2 * n], t)
-                if reason:
-                    res.status = reason
-                    self._record(res, t, z, u_c, T, taut)
-                    return res
-        self._record(res, t, z, u_c, T, taut)
+            if self.env.gust is not None:
+                for j in range(n):
+                    env_in[:, j] = self.env_at((k * n + j) * self.dt)
+            z_in[:], taut_in[0], T_in[0], stop_in[0], t_stop_in[0], u_in[:], k0_in[0] = z, taut, T, 0, 0, u_c, k * n
+            f.eval()
+            z, taut, T = z_out.copy(), bool(taut_out[0]), float(T_out[0])
+            for j in range(n):
+                if events[0, j]:
+                    res.switches.append(((k * n + j) * self.dt, "taut->slack"))
+                if events[1, j]:
+                    res.switches.append((float(events[2, j]), "slack->taut"))
+            if stop_out[0]:
+                t_stop = float(t_stop_out[0])
+                res.status = self.invalid(z[:nx], t_stop) or f"invalid state at t = {t_stop:.3f} s"
+                self._record(res, t_stop, z, u_c, T, taut)
+                return res
+        self._record(res, hybrid.n_periods(t_end, n, self.dt) * n * self.dt, z, u_c, T, taut)
         res.status = "completed"
         return res
-
-    def _advance(self, z, u_c, t, taut, res):
-        """One step of dt with the mode switches of (30)."""
-        l, ir, ird, h = self.params["l"], self.names.index("r"), self.names.index("r_d"), self.dt
-        if taut:
-            z1, T = self._step(z, u_c, t, h, True)
-            if T >= 0:
-                return z1, T, True
-            res.switches.append((t, "taut->slack"))
-        z1, _ = self._step(z, u_c, t, h, False)
-        if z1[ir] < l:
-            return z1, 0.0, False
-        # the tether snaps taut within this step: locate the crossing, impact, finish taut
-        s = min(max((l - z[ir]) / (z1[ir] - z[ir]), 0.0), 1.0) if z1[ir] != z[ir] else 0.0
-        zc, _ = self._step(z, u_c, t, s * h, False) if s > 0 else (z.copy(), 0.0)
-        zc[ir] = l
-        x_plus = self._impact(zc[:2 * self.n], self.p, t + s * h, self.env_at(t + s * h))[0]
-        zc[:2 * self.n] = np.asarray(x_plus).ravel()
-        zc[ird] = 0.0
-        res.switches.append((t + s * h, "slack->taut"))
-        if s < 1:
-            zc, T = self._step(zc, u_c, t + s * h, (1 - s) * h, True)
-            return zc, T, True
-        return zc, 0.0, True
 
     def _record(self, res, t, z, u_c, T, taut):
         n = 2 * self.n

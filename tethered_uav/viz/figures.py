@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from .compare import load_csv
+from ..io.compare import load_csv
 
 Cols = Mapping[str, np.ndarray]
 SLACK_STYLE = {"color": "0.5", "alpha": 0.15, "lw": 0}

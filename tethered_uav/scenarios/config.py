@@ -16,12 +16,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .dynamics import Waves
-from .parameters import SYSTEMS, TABLE1
-from .plant import Environment
-from .references import ScheduleC1Params
+from ..control.references import ScheduleC1Params
+from ..model.environment import Environment, Waves
+from ..model.parameters import SYSTEMS, TABLE1
 
-FILES = Path(__file__).parent / "scenario_files"
+FILES = Path(__file__).parent / "files"
 
 
 class ConfigError(ValueError):

@@ -9,30 +9,28 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass
 from functools import cached_property, lru_cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .compiled import FastFunction, load_group
+from .compiled import FastFunction, load_group, require as _require
+from .environment import Waves
 from .parameters import parameters
 
 
+PACKAGED = Path(__file__).resolve().parents[1] / "_generated"     # an installed wheel's copy
+SOURCE = Path(__file__).resolve().parents[2] / "generated"         # the source checkout's, the one written
+
+
 def generated_dir() -> Path:
-    """``$TETHERED_UAV_GENERATED`` or the project's ``generated/`` folder."""
+    """``$TETHERED_UAV_GENERATED``, else the copy inside an installed package, else the source
+    checkout's ``generated/`` folder."""
     env = os.environ.get("TETHERED_UAV_GENERATED")
-    return Path(env) if env else Path(__file__).resolve().parents[1] / "generated"
-
-
-@dataclass(frozen=True)
-class Waves:
-    """Wave components of (11): amplitudes A (m), periods T (s), directions psi_w, phases sigma."""
-    A: tuple[float, ...] = ()
-    T: tuple[float, ...] = ()
-    psi_w: tuple[float, ...] = ()
-    sigma: tuple[float, ...] = ()
+    if env:
+        return Path(env)
+    return PACKAGED if (PACKAGED / "manifest.json").is_file() else SOURCE
 
 
 class Model:
@@ -45,11 +43,19 @@ class Model:
             raise FileNotFoundError(f"{manifest} is missing; run `make generate`")
         self.manifest = json.loads(manifest.read_text())
         self.functions: dict[str, ca.Function] = {}
+        self._graphs: dict[str, ca.Function] = {}
         for group in self.manifest["groups"]:
             self.functions.update(load_group(self.dir, group))
 
     def __getitem__(self, name: str) -> ca.Function:
         return self.functions[name]
+
+    def casadi(self, name: str) -> ca.Function:
+        """A generated function as its serialized expression graph (``NAME.casadi``): for AD, for
+        building larger functions from it and for code generation, where the compiled one cannot go."""
+        if name not in self._graphs:
+            self._graphs[name] = ca.Function.load(str(_require(self.dir / f"{name}.casadi")))
+        return self._graphs[name]
 
     @cached_property
     def fast(self) -> dict[str, FastFunction]:

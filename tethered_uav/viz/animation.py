@@ -17,8 +17,8 @@ from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from .plant import Plant
-from . import config
+from ..scenarios import config
+from ..sim.plant import Plant
 
 ARM = 0.04         # drawn length of each UAV body axis, as a fraction of the view's width
 N_GRID = 21        # sea-surface nodes per side (odd: the centre node is at the buoy)

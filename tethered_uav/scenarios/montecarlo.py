@@ -33,12 +33,15 @@ from typing import Callable, Iterator, NamedTuple
 import casadi as ca
 import numpy as np
 
-from . import __version__, compare, config, scenarios
-from . import closed_loop as cl
-from .compiled import FastFunction
-from .dsvcs import DSVCS
-from .plant import Plant
-from .sensors import draw
+from .. import __version__
+from ..control.dsvcs import DSVCS
+from ..control.sensors import draw
+from ..io import compare
+from ..model.compiled import FastFunction
+from ..sim import closed_loop as cl
+from ..sim.plant import Plant
+from . import config
+from . import run as scenarios
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
 SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per run, for the figure
@@ -147,7 +150,7 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
     plant, ctl, x0, hover, T = scenarios.setup(sc, duration=duration)
     chunk = cl.compile_rollout(cl.build_step(plant, ctl))
     n, k = cl.periods(plant, ctl, T, chunk.size2_in(1))
-    return _Context(sc, duration, plant, ctl, cl.initial_state(plant, cl.layouts(plant), x0, hover), chunk, k, n)
+    return _Context(sc, duration, plant, ctl, cl.initial_state(plant, ctl, x0, hover), chunk, k, n)
 
 
 class _Run(NamedTuple):
@@ -165,7 +168,7 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
         d = ctx.sc.data
         sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
         plant, ctl, x0, hover, _ = scenarios.setup(sc, seed=seed, duration=ctx.duration)
-        z0, errors = cl.initial_state(plant, cl.layouts(plant), x0, hover), ctl.errors
+        z0, errors = cl.initial_state(plant, ctl, x0, hover), ctl.errors
     else:
         plant, ctl, z0 = ctx.plant, ctx.ctl, ctx.z0
         errors = draw(ctl.sensors, len(ctl.errors), seed)
@@ -189,7 +192,7 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
 
 
 def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outcome:
-    """A run's status, metrics and series from its states and rows, as ``simulate_compiled``."""
+    """A run's status, metrics and series from its states and rows, as ``closed_loop.simulate``."""
     n, status, _, table = cl.finish(run.plant, run.ctl, run.w, zs[:, :ctx.n], rows[:, :ctx.n])
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
     return Outcome(status, compare.metrics(table), series)

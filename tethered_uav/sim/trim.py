@@ -12,15 +12,13 @@ with all the others. Derivatives come from CasADi AD of the generated functions.
 """
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from .config import ConfigError, override
-from .parameters import SYSTEMS
-from .plant import Environment, Plant
+from ..model.environment import Environment
+from .plant import Plant
 
 UNKNOWNS = ("z_b", "phi_u", "theta_u", "psi_b", "u1", "u2", "u3", "u4")
 RESIDUAL_TOL = 1e-9     # max |acceleration| accepted at the trim (m/s^2, rad/s^2)
@@ -131,15 +129,10 @@ def _shown(v: float) -> float:
     return 0.0 if abs(v) < 1e-12 else float(v)
 
 
-def _serialized(plant: Plant, name: str) -> ca.Function:
-    """A generated function as its serialized expression graph (AD works on it; compiled ones do not)."""
-    return ca.Function.load(str(plant.model.dir / f"{name}.casadi"))
-
-
 def _functions(plant: Plant) -> tuple[ca.Function, ca.Function | None]:
     """The f_taut of the plant's coupling and its generated Jacobian, if any."""
     name = "f_taut" + plant.suffix
-    return _serialized(plant, name), plant.model.functions.get("jac_" + name)
+    return plant.model.casadi(name), plant.model.functions.get("jac_" + name)
 
 
 def _state(plant: Plant, w: ca.MX, u_b: float, alpha: float, varphi: float) -> ca.MX:
@@ -149,10 +142,11 @@ def _state(plant: Plant, w: ca.MX, u_b: float, alpha: float, varphi: float) -> c
     x[names.index("z_b")], x[names.index("alpha")], x[names.index("varphi")] = w[0], alpha, varphi
     x[names.index("phi_u")], x[names.index("theta_u")] = w[1], w[2]
     x[names.index("psi_u")], x[names.index("psi_b")] = varphi, w[3]
-    water = _serialized(plant, "water_velocity")(ca.vertcat(0, 0, w[0]), 0.0, plant.p, plant._env0)
-    c, s = ca.cos(w[3]), ca.sin(w[3])
-    v_b = -s * water[0] + c * water[1]                   # the current across the heading
-    x[names.index("x_b_d")], x[names.index("y_b_d")] = c * u_b - s * v_b, s * u_b + c * v_b
+    water = plant.model.casadi("water_velocity")(ca.vertcat(0, 0, w[0]), 0.0, plant.p, plant._env0)
+    yaw_frame = plant.model.casadi("yaw_frame")                                     # (3)
+    v_b = yaw_frame(w[3], water)[1]                      # the current across the heading
+    v_W = yaw_frame(-w[3], ca.vertcat(u_b, v_b, 0))      # back to W: R_z(psi_b) = R_z(-psi_b)^T
+    x[names.index("x_b_d")], x[names.index("y_b_d")] = v_W[0], v_W[1]
     return ca.vertcat(*x)
 
 
@@ -162,10 +156,10 @@ def _guess(plant: Plant, varphi: float) -> np.ndarray:
     return np.array([z_b, 0.0, 0.0, varphi, plant.params["m_u"] * plant.params["g"], 0.0, 0.0, 0.0])
 
 
-def _residual(names: list[str], xdot: ca.MX, psi_b: ca.MX) -> ca.MX:
+def _residual(plant: Plant, names: list[str], xdot: ca.MX, psi_b: ca.MX) -> ca.MX:
     """The accelerations, the buoy's two horizontal ones replaced by the one along its heading."""
     acc = xdot[len(names) // 2:]
-    along = ca.cos(psi_b) * acc[0] + ca.sin(psi_b) * acc[1]
+    along = plant.model.casadi("yaw_frame")(psi_b, acc[:3])[0]                    # (3)
     return ca.vertcat(along, acc[2:])
 
 
@@ -175,7 +169,7 @@ def _solve(plant: Plant, f: ca.Function, u_b: float, alpha: float, varphi: float
     w = ca.MX.sym("w", len(UNKNOWNS))
     x = _state(plant, w, u_b, alpha, varphi)
     xdot = f(x, w[4:], plant.p, 0.0, plant._env0)[0]
-    g = ca.Function("g", [w], [_residual(names, xdot, w[3])])
+    g = ca.Function("g", [w], [_residual(plant, names, xdot, w[3])])
     solver = ca.rootfinder("trim", "newton", g, {"abstol": 1e-12, "max_iter": 60, "error_on_fail": False,
                                                  "show_eval_warnings": False})
     sol = solver(_guess(plant, varphi))
@@ -278,32 +272,6 @@ def trim(u_b: float, alpha: float, varphi: float, system: str = "table1", params
     A, B = linearise(plant, x, u)
     water = np.asarray(plant.aux(plant.state(**dict(zip(names, x))), 0.0)["U_water"])
     psi_b = x[names.index("psi_b")]
-    u_r = u_b - (np.cos(psi_b) * water[0] + np.sin(psi_b) * water[1])
+    u_r = u_b - float(plant.model["yaw_frame"](psi_b, water)[0])                  # (3)
     return Trim(names, x, u, T, A, B, modes(A, names), zero_modes(A, names), u_b, alpha, varphi, float(u_r),
                 tuple(current), coupling, system, residual, plant)
-
-
-def add_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
-    """The ``trim`` subcommand (angles in degrees)."""
-    t = sub.add_parser("trim", help="steady towing: trim, linearisation and modes")
-    t.add_argument("--u-b", type=float, required=True, help="buoy surge over the ground, m/s")
-    t.add_argument("--alpha", type=float, required=True, help="tether elevation, deg")
-    t.add_argument("--varphi", type=float, default=0.0, help="tether azimuth, deg (default 0)")
-    t.add_argument("--system", choices=list(SYSTEMS), default="table1", help="system variant (Section 4.4)")
-    t.add_argument("--current", nargs=2, type=float, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
-                   help="current speed m/s and direction rad (16)")
-    t.add_argument("--coupling", choices=("paper", "full"), default="paper")
-    t.add_argument("--set", action="append", default=[], metavar="parameters.NAME=VALUE",
-                   help="override a physical parameter, e.g. parameters.m_b=14 (repeatable)")
-    return t
-
-
-def command(args: argparse.Namespace) -> int:
-    """Print the trim's report."""
-    other = [a for a in args.set if not a.strip().startswith("parameters.")]
-    if other:
-        raise ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
-    params = override({"parameters": {}}, args.set)["parameters"]
-    print(trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system, params or None,
-               current=tuple(args.current), coupling=args.coupling).report())
-    return 0

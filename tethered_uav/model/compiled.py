@@ -36,7 +36,8 @@ class CompilerMissingWarning(UserWarning):
     """No working C compiler: the slower CasADi virtual machine is used instead."""
 
 
-def _require(path: Path) -> Path:
+def require(path: Path) -> Path:
+    """path, or FileNotFoundError naming it and the command that writes it."""
     if not path.is_file():
         raise FileNotFoundError(f"generated file {path} is missing; run `make generate`")
     return path
@@ -87,12 +88,12 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
     with _LOCK:
         if (gen_dir, name) in _LOADED:
             return _LOADED[gen_dir, name]
-        manifest = _require(gen_dir / "manifest.json")
+        manifest = require(gen_dir / "manifest.json")
         groups = json.loads(manifest.read_text())["groups"]
         if name not in groups:
             raise KeyError(f"group {name!r} is not in {manifest}; run `make generate`")
-        source = _require(gen_dir / f"{name}.c")
-        saved = {f: _require(gen_dir / f"{f}.casadi") for f in groups[name]}
+        source = require(gen_dir / f"{name}.c")
+        saved = {f: require(gen_dir / f"{f}.casadi") for f in groups[name]}
         try:
             importer = casadi.Importer(str(compile_library(source, name, Path(cache_dir or default_cache_dir()))), "dll")
             funcs = {f: casadi.external(f, importer) for f in saved}
@@ -102,6 +103,23 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
             funcs = {f: casadi.Function.load(str(path)) for f, path in saved.items()}
         _LOADED[gen_dir, name] = funcs
         return funcs
+
+
+def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casadi.Function:
+    """f as compiled C from the content-hash cache (code-generated and compiled on first use), or,
+    with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine."""
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / f"{f.name()}.c"
+        gen = casadi.CodeGenerator(source.name)
+        gen.add(f)
+        gen.generate(tmp + "/")
+        try:
+            lib = compile_library(source, f.name(), Path(cache_dir or default_cache_dir()))
+        except (OSError, RuntimeError) as err:
+            warnings.warn(f"could not compile {f.name()}: {err}. Falling back to the CasADi "
+                          "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
+            return f
+    return casadi.external(f.name(), str(lib))
 
 
 class FastFunction:

@@ -18,7 +18,8 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 
-from .dynamics import generated_dir
+from ..model.generated import Model
+from .filters import wrap
 
 
 @dataclass(frozen=True)
@@ -48,37 +49,14 @@ TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(20.0, 9.6, 9.6), kI_v=(5.0, 5.6, 5.6), 
               kP_att=(20.0, 20.0, 30.0), kD_att=(14.0, 14.0, 15.0))
 
 
-@lru_cache(maxsize=None)
-def _vm(name: str) -> ca.Function:
-    return ca.Function.load(str(generated_dir() / f"{name}.casadi"))
-
-
-ALPHA_BAR_MAX = np.radians(80.0)    # (46) bounded away from alpha = 90 deg, where varphi is singular
-
-
-@lru_cache(maxsize=None)
-def alpha_bar() -> ca.Function:
-    """(46) alpha_bar = asin((z_u_bar - z_b) / r_bar) and its first two time derivatives (by AD)
-    from s = [z_u_bar, z_b, r_bar] and the rates of s: the reference's feedforward. Bounded to
-    +-ALPHA_BAR_MAX, with zero rates while bounded."""
-    s, s_d, s_dd = ca.SX.sym("s", 3), ca.SX.sym("s_d", 3), ca.SX.sym("s_dd", 3)
-    a = ca.asin((s[0] - s[1]) / s[2])
-    J = ca.jacobian(a, s)
-    a_d = J @ s_d
-    a_dd = ca.jacobian(a_d, s) @ s_d + J @ s_dd
-    ratio, bound = (s[0] - s[1]) / s[2], np.sin(ALPHA_BAR_MAX)
-    inside = ca.fabs(ratio) < bound
-    out = ca.if_else(inside, ca.vertcat(a, a_d, a_dd), ca.vertcat(ca.sign(ratio) * ALPHA_BAR_MAX, 0, 0))
-    return ca.Function("alpha_bar", [s, s_d, s_dd], [out], ["s", "s_d", "s_dd"], ["alpha_bar"])
-
-
 def _pid(e, e_i, e_d, ref_dd, kP, kI, kD):
     return ref_dd - ca.diag(ca.DM(kP)) @ e - ca.diag(ca.DM(kI)) @ e_i - ca.diag(ca.DM(kD)) @ e_d
 
 
 @lru_cache(maxsize=None)
-def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
-    """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs)."""
+def laws(model: Model, gains: Gains = Gains()) -> dict[str, ca.Function]:
+    """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs) of the model's terms."""
+    _vm = model.casadi
     p = ca.SX.sym("p", _vm("terms_dc").size_in(3))
     X1, X2 = ca.SX.sym("X1", 3), ca.SX.sym("X2", 3)           # [r, alpha, varphi] and rates
     u_b, psi_b, dv_b, a_b = ca.SX.sym("u_b"), ca.SX.sym("psi_b"), ca.SX.sym("dv_b"), ca.SX.sym("a_b", 3)
@@ -115,7 +93,7 @@ def laws(gains: Gains = Gains()) -> dict[str, ca.Function]:
     Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)
     M_ur, H_ur, Phi_ur, _ = _vm("terms_ur")(Xi, Xi_d, X1, p)                       # (63)
     e_a = Xi - Xi_ref[:, 0]
-    e_a[2] = ca.atan2(ca.sin(e_a[2]), ca.cos(e_a[2]))                              # yaw error wrapped
+    e_a[2] = wrap(e_a[2])                                                          # yaw error wrapped
     nu = _pid(e_a, I_att, Xi_d - Xi_ref[:, 1], Xi_ref[:, 2], gains.kP_att, gains.kI_att, gains.kD_att)
     torques = M_ur @ nu - Phi_ur * T_hat - H_ur                                    # (65)
     attitude = ca.Function("attitude", [Xi, Xi_d, Xi_ref, I_att, X1, T_hat, p], [torques, e_a],

@@ -18,11 +18,15 @@ r and z_u use (s/2+1)^-4, u_b uses (3s+1)^-3, and the azimuth uses (8s+1)^-3 on 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from math import comb, pi
 
+import casadi as ca
 import numpy as np
 
-__all__ = ["LowPass", "ScheduleC1Params", "Schedule", "C1Schedule", "alpha_ref"]
+__all__ = ["LowPass", "ScheduleC1Params", "Schedule", "C1Schedule", "alpha_bar"]
+
+ALPHA_BAR_MAX = np.radians(80.0)    # (46) bounded away from alpha = 90 deg, where varphi is singular
 
 
 def _expm(M: np.ndarray) -> np.ndarray:
@@ -164,9 +168,20 @@ def _scan(A: np.ndarray, x0: np.ndarray, C: np.ndarray) -> np.ndarray:
     return X
 
 
-def alpha_ref(z_u_ref, z_b, r_ref):
-    """Eq. (46): reference elevation from the altitude reference (paper frame, z up)."""
-    return np.arcsin(np.clip((np.asarray(z_u_ref) - np.asarray(z_b)) / np.asarray(r_ref), -1.0, 1.0))
+@lru_cache(maxsize=None)
+def alpha_bar() -> ca.Function:
+    """(46) alpha_bar = asin((z_u_bar - z_b) / r_bar) and its first two time derivatives (by AD)
+    from s = [z_u_bar, z_b, r_bar] and the rates of s: the reference's feedforward. Bounded to
+    +-ALPHA_BAR_MAX, with zero rates while bounded."""
+    s, s_d, s_dd = ca.SX.sym("s", 3), ca.SX.sym("s_d", 3), ca.SX.sym("s_dd", 3)
+    a = ca.asin((s[0] - s[1]) / s[2])
+    J = ca.jacobian(a, s)
+    a_d = J @ s_d
+    a_dd = ca.jacobian(a_d, s) @ s_d + J @ s_dd
+    ratio, bound = (s[0] - s[1]) / s[2], np.sin(ALPHA_BAR_MAX)
+    inside = ca.fabs(ratio) < bound
+    out = ca.if_else(inside, ca.vertcat(a, a_d, a_dd), ca.vertcat(ca.sign(ratio) * ALPHA_BAR_MAX, 0, 0))
+    return ca.Function("alpha_bar", [s, s_d, s_dd], [out], ["s", "s_d", "s_dd"], ["alpha_bar"])
 
 
 @dataclass(frozen=True)
@@ -276,7 +291,8 @@ class Schedule:
         out["varphi_ref_deg"] = np.degrees(out["varphi_ref"])
         out["psi_u_ref"] = out["varphi_ref"].copy()
         if z_b is not None:
-            out["alpha_ref"] = alpha_ref(out["z_u_ref"], z_b, out["r_ref"])
+            s = np.vstack(np.broadcast_arrays(out["z_u_ref"], z_b, out["r_ref"]))
+            out["alpha_ref"] = np.asarray(alpha_bar().map(N)(s, 0.0, 0.0))[0]     # (46)
         out["t"] = ts
         return out
 

@@ -1,0 +1,203 @@
+"""The DSVCS of Section 3: its settings, its step (one CasADi function) and its discrete state.
+
+``DSVCS.step()`` is the controller for one period, ``(t, x, c, w, q) -> (u_c, c_next, row)``:
+measurements with the pre-drawn sensor errors, the heading and heave filters, (46), the coupling
+state machine, the tension estimate (66), the laws (53)/(58)/(65) and the integrators with
+anti-windup. ``c`` is the controller's own state (``DSVCS.state``), ``w`` the period's sensor errors
+and open-loop references (``DSVCS.inputs``), ``q`` the plant's parameters, environment and
+actuator constants. The compiled closed loop inlines this function; ``DSVCS(t, x, taut)`` calls it
+from Python for ``Plant.run``. The rates and the UAV's velocity come from the GPS/INS without
+error (MODEL.md).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from ..model.layout import Layout
+from .filters import lowpass, wrap
+from .laws import TUNED, Gains, laws
+from .references import Schedule, alpha_bar
+from .sensors import SIGNALS, SensorSpec, draw
+
+REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
+            "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode")
+COLUMN_REFS = ("u_b_ref", "u_b0", "varphi_ref", "r_ref", "z_u_ref", "velocity_mode")
+STATE = Layout(("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
+               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("heading", 3),
+               ("first", 1))
+INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
+ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1))
+
+
+def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
+    """The buoy-heading estimate (not in the paper; MODEL.md, "Heading filter"): the buoy turns
+    towards its pull with a short lag, so varphi through a first-order lag (tau_yaw) predicts psi_b;
+    the rest, psi_b minus that, is averaged: the mean of all samples while there are fewer than
+    tau_psi/dt, a first-order low-pass (tau_psi) after. (s, psi_b, varphi) -> (psi_hat, s_next),
+    s = [lagged varphi, averaged rest, samples so far], zero before the first sample."""
+    s, psi_b, varphi = ca.SX.sym("s", 3), ca.SX.sym("psi_b"), ca.SX.sym("varphi")
+    lagged = ca.if_else(s[2] == 0, varphi, s[0] + dt / (tau_yaw + dt) * wrap(varphi - s[0]))
+    n = s[2] + 1
+    rest = s[1] + ca.fmax(dt / (tau_psi + dt), 1 / n) * wrap(psi_b - lagged - s[1])
+    return ca.Function("heading_filter", [s, psi_b, varphi], [lagged + rest, ca.vertcat(lagged, rest, n)],
+                       ["s", "psi_b", "varphi"], ["psi_hat", "s_next"])
+
+
+@dataclass
+class DSVCS:
+    """The controller of Section 3 for one plant and schedule; callable as ``controller(t, x, taut)``."""
+    plant: object
+    schedule: Schedule
+    t_end: float = 100.0
+    dt: float = 0.02
+    sensors: SensorSpec = SensorSpec()
+    seed: int = 0
+    gains: Gains = TUNED
+    blend_time: float = 0.1          # s, smooth transition between the two outer-loop laws
+    couple_margin: float = 0.05      # m, r within this of l counts as taut (2.5 times mav(r))
+    decouple_margin: float = 0.15    # m, r shorter than l by this counts as slack
+    windup_band: float = 0.2         # m/s, the u_b error is integrated only inside this band
+    tau_T: float = 0.1               # s, low-pass of the tension estimate
+    tau_a: float = 0.2               # s, low-pass of the buoy's acceleration in (46), (53), (58)'s
+                                     # alpha and varphi rows (its u_r row and v_b_dot take it unfiltered)
+    tau_heave: float = 0.05          # s, low-pass of the buoy's heave rate in the (46) feedforward
+    tilt_ff: float = 0.7             # weight of the tilt-rate feedforward under the position law (53)
+    tau_yaw: float = 0.15            # s, lag of the buoy's heading behind the tether azimuth
+    tau_psi: float = 20.0            # s, averaging of the measured heading's rest (heading_filter)
+    rows: list = field(default_factory=list)
+
+    state, row = STATE, ROW
+
+    def __post_init__(self):
+        n = int(np.ceil(self.t_end / self.dt)) + 2
+        self.refs = self.schedule.run(np.arange(n) * self.dt)
+        self.errors = draw(self.sensors, n, self.seed)
+        self.k = 0
+        self._step = self.step().expand()
+        self._c = self.initial_state()
+        self._q = np.concatenate([self.plant.p, self.plant.env_at(0.0), self.plant.act])
+
+    def initial_state(self) -> np.ndarray:
+        """c before the first period: integrators, filters and ramp at zero."""
+        c = np.zeros(STATE.size)
+        STATE.split(c)["first"][:] = 1.0
+        return c
+
+    def inputs(self, k: np.ndarray, errors: np.ndarray | None = None) -> np.ndarray:
+        """w of periods k (one column each): the sensor-error row (of ``errors``, default the
+        controller's own draw) and the open-loop references."""
+        errors = self.errors if errors is None else errors
+        kc = np.minimum(k, len(errors) - 1)
+        return np.vstack([errors[kc].T, [self.refs[r][kc] for r in REF_KEYS]])
+
+    def columns(self, rows: np.ndarray) -> dict[str, np.ndarray]:
+        """The results-file columns that this controller knows (references and commands), from its
+        rows of n periods (``ROW``, one column per period)."""
+        R, n = ROW.split(rows), rows.shape[1]
+        ref = {k: np.asarray(self.refs[k][:n], float) for k in COLUMN_REFS}
+        return {"u_b_ref": ref["u_b_ref"], "u_b_setpoint": ref["u_b0"], "alpha_ref_deg": np.degrees(R["alpha_ref"][0]),
+                "varphi_ref_deg": np.degrees(ref["varphi_ref"]), "r_ref": ref["r_ref"], "z_u_ref": ref["z_u_ref"],
+                "phi_u_cmd": R["cmd"][1], "theta_u_cmd": R["cmd"][2], "psi_u_cmd": ref["varphi_ref"],
+                "velocity_mode": ref["velocity_mode"]}
+
+    def report(self, n: int) -> dict[str, np.ndarray]:
+        """``columns`` of the first n periods run from Python."""
+        return self.columns(np.reshape(np.array(self.rows[:n]), (-1, ROW.size)).T)
+
+    def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
+        """One control period from Python, the controller's state carried from call to call."""
+        w = self.inputs(np.array([self.k]))
+        self.k += 1
+        u, self._c, row = (np.asarray(v).ravel() for v in self._step(t, x, self._c, w, self._q))
+        self.rows.append(row)
+        return u
+
+    def _weight(self, c: dict, new: dict, mode, r, l):
+        """The coupling state machine: on a velocity request the position law first pulls the tether to
+        r = l; coupled once r >= l - couple_margin, decoupled below l - decouple_margin; the weight
+        between the laws ramps over blend_time through a smoothstep (Section 3.2)."""
+        new["coupled"] = ca.if_else(r >= l - self.couple_margin, 1, ca.if_else(r < l - self.decouple_margin, 0,
+                                                                               c["coupled"]))
+        target = ca.if_else(ca.logic_and(mode, new["coupled"]), 1.0, 0.0)
+        step = self.dt / self.blend_time
+        ramp = ca.fmin(ca.fmax(c["ramp"] + ca.fmin(ca.fmax(target - c["ramp"], -step), step), 0.0), 1.0)
+        new["ramp"] = ramp
+        return ramp * ramp * (3 - 2 * ramp)
+
+    def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p) -> None:
+        """The tension estimate: (66), second case, from the differenced INS velocity and the
+        lag-modelled thrust, low-passed (tau_T); zero while the velocity law is not engaged."""
+        model, dt = self.plant.model, self.dt
+        v_prev = ca.if_else(c["first"], v_u, c["v_prev"])
+        dw_u = ca.dot(model.casadi("body_z_axis")(Xi), (v_u - v_prev) / dt)
+        new["v_prev"] = v_u
+        T_uav = model.casadi("tension_estimate")(X1, psi_b, Xi, 0.0, 0.0, dw_u, c["u1_est"], 0.0, p)[0][1]
+        new["T_hat"] = lowpass(c["T_hat"], ca.if_else(w > 0, ca.fmax(T_uav, 0.0), 0.0), dt, self.tau_T)
+
+    def step(self) -> ca.Function:
+        """``(t, x, c, w, q) -> (u_c, c_next, row)`` for one period; the laws are ``laws.py``'s, the
+        model terms the generated functions."""
+        plant, model, dt = self.plant, self.plant.model, self.dt
+        names, params = plant.names, list(plant.params)
+        q_sizes = (len(plant.p), len(plant.env_at(0.0)), len(plant.act))
+        t, x, cv = ca.MX.sym("t"), ca.MX.sym("x", len(names)), ca.MX.sym("c", STATE.size)
+        wv, q = ca.MX.sym("w", INPUTS.size), ca.MX.sym("q", sum(q_sizes))
+        p, env, act = ca.vertsplit(q, np.cumsum([0, *q_sizes]).tolist())
+        c, W = STATE.split(cv), INPUTS.split(wv)
+        first = c["first"]
+        err = dict(zip(SIGNALS, ca.vertsplit(W["err"])))
+        ref = dict(zip(REF_KEYS, ca.vertsplit(W["ref"])))
+        true = lambda *n: ca.vertcat(*(x[names.index(k)] for k in n))                # noqa: E731
+        meas = lambda n: x[names.index(n)] + err[n]                                  # noqa: E731
+        new = dict(c)
+
+        X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
+        X2 = true("r_d", "alpha_d", "varphi_d")
+        psi_b, new["heading"] = heading_filter(dt, self.tau_yaw, self.tau_psi)(c["heading"], meas("psi_b"), X1[2])
+        aux = model.casadi("aux")
+        a = dict(zip(aux.name_out(), aux(x, p, t, env)))
+        r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])
+        r_b, v_b = model.casadi("buoy_from_uav")(r_u, a["v_u"], X1, X2)              # (9), (10)
+        u_b = model.casadi("yaw_frame")(psi_b, v_b)[0]                               # (3)
+        vb_prev = ca.if_else(first, v_b, c["vb_prev"])
+        a_raw = (v_b - vb_prev) / dt
+        a_b = lowpass(c["a_b"], a_raw, dt, self.tau_a)
+        new["a_b"], new["vb_prev"] = a_b, v_b
+        new["vz_b"] = lowpass(c["vz_b"], v_b[2], dt, self.tau_heave)
+        dv_b = model.casadi("yaw_frame")(psi_b, a_raw)[1]                            # (3)
+        a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], r_b[2], ref["r_ref"]), ca.vertcat(  # (46) and its rates
+            ref["z_u_dot"], new["vz_b"], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], a_b[2], ref["r_ddot"]))
+        R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
+                       ca.horzcat(ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]))
+
+        wgt = self._weight(c, new, ref["velocity_mode"], X1[0], p[params.index("l")])
+        Xi = ca.vertcat(meas("phi_u"), meas("theta_u"), meas("psi_u"))
+        self._estimate_tension(c, new, X1, psi_b, Xi, a["v_u"], wgt, p)
+
+        # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
+        L = laws(model, self.gains)
+        cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw, R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]),
+                                     c["I_dc"], c["I_cp"], new["T_hat"], wgt, meas("psi_u"), p)[:3]
+        new["I_dc"] = c["I_dc"] + dt * e_dc * (1 - wgt)
+        e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > self.windup_band, 0.0, e_cp[0]), e_cp[1:])
+        new["I_cp"] = c["I_cp"] + dt * e_cp * wgt
+
+        # attitude (65) with psi_u,c = varphi_bar and the differenced tilt command (47), its rate
+        # feedforward weighted by tilt_ff while the position law acts
+        tilt_c = cmd[1:3]
+        ff = self.tilt_ff + (1 - self.tilt_ff) * wgt
+        tilt_rate = ca.if_else(first, ca.DM.zeros(2), ff * (tilt_c - c["tilt_prev"]) / dt)
+        new["tilt_prev"] = tilt_c
+        Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], 0), ca.horzcat(tilt_c[1], tilt_rate[1], 0), R[2, :])
+        tq, e_a = L["attitude"](Xi, true("phi_u_d", "theta_u_d", "psi_u_d"), Xi_ref, c["I_att"], X1, new["T_hat"], p)
+        new["I_att"] = c["I_att"] + dt * e_a
+        u = ca.vertcat(cmd[0], tq)
+        new["u1_est"] = lowpass(c["u1_est"], cmd[0], dt, act[0])                     # motor lag model
+        new["first"] = 0
+
+        row = ROW.join({"alpha_ref": a_bar[0], "cmd": cmd, "T_hat": new["T_hat"], "w": wgt})
+        return ca.Function("dsvcs", [t, x, cv, wv, q], [u, STATE.join(new), row],
+                           ["t", "x", "c", "w", "q"], ["u_c", "c_next", "row"])

@@ -1,0 +1,85 @@
+"""The paper's scenarios (C1, C2 of Section 4.2; E1-E7 of Section 4.4), their runs and results files.
+
+A run writes ``DIR/NAME.csv`` with the columns, units and meanings of the authors' reference
+file (``../shared/reference/C1.csv``) but in the paper's frame (z = 0 at mean sea level), one row
+per control step (50 Hz), and ``DIR/NAME.json`` with the scenario, parameters, seed, package
+version and how the run ended. The data computed before a validity stop are written too.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from .. import __version__
+from ..control.base import Controller, ControllerFactory
+from ..control.dsvcs import DSVCS
+from ..control.references import Schedule
+from ..control.sensors import SensorSpec
+from ..io.results import RunResult
+from ..sim import closed_loop
+from ..sim.plant import Plant, Result
+from .config import ConfigError, ScenarioConfig, load
+
+# The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
+# is fitted to the reference run: the skin-friction moment alone (MODEL.md) leaves a yaw mode of
+# about 1.2 s period with a damping ratio near 0.05, absent from the authors' run; b66 = 2 N m s
+# removes it and brings the buoy's path within 1% of theirs.
+UnknownScenario = ConfigError
+
+
+def scenario(name: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
+    """A shipped scenario by name, or a TOML file, with ``--set``-style overrides."""
+    return load(name, overrides)
+
+
+def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, duration: float | None = None,
+          params: dict | None = None) -> tuple[Plant, DSVCS, np.ndarray, np.ndarray, float]:
+    """Plant, controller, initial state and actuators, and end time of a run from the reference's
+    initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
+    the water). Arguments given here override the scenario's own."""
+    T_end = sc.duration if duration is None else duration
+    plant = Plant({**sc.params, **(params or {})}, env=sc.env, system=sc.system, coupling=sc.coupling)
+    x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
+    x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
+    x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
+    sensors = SensorSpec(enabled=sc.noise if noise is None else noise)
+    ctl = DSVCS(plant, Schedule(sc.schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed)
+    hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
+    return plant, ctl, x0, hover, T_end
+
+
+def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: bool | None = None,
+             duration: float | None = None, params: dict | None = None,
+             progress: Callable[[float], None] | None = None, controller: ControllerFactory | None = None
+             ) -> tuple[Plant, Controller, Result]:
+    """Run a scenario (a name, a TOML path or a loaded configuration) from Python, with the DSVCS
+    or the controller that ``controller(plant, sc)`` builds."""
+    sc = name if isinstance(name, ScenarioConfig) else scenario(name)
+    plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
+    if controller is not None:
+        ctl = controller(plant, sc)
+    return plant, ctl, plant.run(x0, ctl, T_end, control_dt=ctl.dt, u_a0=hover, progress=progress)
+
+
+def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None, noise: bool | None = None,
+                      duration: float | None = None, params: dict | None = None, cache_dir: Path | None = None,
+                      progress: Callable[[float], None] | None = None) -> closed_loop.Run:
+    """``simulate`` through the compiled closed loop (``closed_loop.simulate``)."""
+    sc = name if isinstance(name, ScenarioConfig) else scenario(name)
+    plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
+    return closed_loop.simulate(plant, ctl, x0, hover, T_end, cache_dir, progress)
+
+
+def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
+           switches: list[tuple[float, str]], engine: str) -> RunResult:
+    """A run's columns and metadata (what NAME.csv and NAME.json hold)."""
+    meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
+            "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
+            "controller": type(ctl).__name__, "package_version": __version__, "status": status,
+            "system": sc.system, "coupling": sc.coupling, "duration": getattr(ctl, "t_end", sc.duration),
+            "engine": engine,
+            "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
+            "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
+    return RunResult(columns, meta)

@@ -1,0 +1,193 @@
+"""The closed loop -- a controller with a CasADi step (the DSVCS) and the hybrid plant -- as one
+CasADi function per control period, rolled out with ``mapaccum`` in compiled C.
+
+``build_step(plant, ctl)`` gives ``cl_step(z, w, q) -> (z_next, row, events)`` for one control
+period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by ``layouts``:
+
+* ``z``: the plant state and actuators, the mode (taut), the last tension, the stop code and
+  time (``hybrid.period``), then the controller's own state (``ctl.state``);
+* ``w``: the period's first substep index, then the controller's inputs (``ctl.inputs``);
+* ``q``: parameters p, environment and actuators (no gust: it is a Python callable);
+* ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
+* ``events``: per substep the taut->slack and slack->taut flags and the slack->taut time.
+
+``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk for a
+run of any length. p, the environment and the inputs are arguments, so one library (compiled in
+about 3 s) serves every scenario, parameter set and duration.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
+
+import casadi as ca
+import numpy as np
+
+from ..control.dsvcs import DSVCS
+from ..model.compiled import compile_function
+from ..model.layout import Layout
+from . import hybrid
+from .columns import columns
+from .plant import Plant
+
+AUX_KEYS = ("r_u", "v_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
+CHUNK = 50      # control periods per call of the compiled rollout (1 s at 50 Hz)
+
+
+@dataclass(frozen=True)
+class Layouts:
+    z: Layout
+    w: Layout
+    q: Layout
+    row: Layout
+
+
+def layouts(plant: Plant, ctl: DSVCS) -> Layouts:
+    """The vectors of ``cl_step`` for one plant and controller."""
+    nx = 2 * plant.n
+    z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("T", 1), ("stop", 1), ("t_stop", 1), ("c", ctl.state.size))
+    w = Layout(("k0", 1), ("ctl", ctl.inputs(np.zeros(1, int)).shape[0]))
+    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
+    row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
+                 ("u", 4), ("T", 1), ("taut", 1), ("ctl", ctl.row.size))
+    return Layouts(z, w, q, row)
+
+
+def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
+    """``cl_step(z, w, q) -> (z_next, row, events)``: one control period of the closed loop."""
+    if plant.env.gust is not None:
+        raise NotImplementedError("the compiled closed loop takes no gust(t)")
+    L, n = layouts(plant, ctl), hybrid.n_sub(ctl.dt, plant.dt)
+    z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
+    Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
+    t = W["k0"] * plant.dt
+    u_c, c_next, ctl_row = ctl.step()(t, Z["x"], Z["c"], W["ctl"], q)
+    aux = plant.model.casadi("aux")
+    a = dict(zip(aux.name_out(), aux(Z["x"], Q["p"], t, Q["env"])))
+    row = L.row.join({"x": Z["x"], **{k: a[k] for k in AUX_KEYS}, "u": u_c, "T": Z["T"], "taut": Z["taut"],
+                      "ctl": ctl_row})
+    period = hybrid.period(plant.model, plant.suffix, plant.dt, n)
+    zp, taut, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["T"], Z["stop"],
+                                               Z["t_stop"], u_c, W["k0"], Q["p"], ca.repmat(Q["env"], 1, n), Q["act"])
+    nx = 2 * plant.n
+    Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, T=T, stop=stop, t_stop=t_stop, c=c_next)
+    return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"])
+
+
+def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
+    """``step.mapaccum(CHUNK)``, compiled (``compiled.compile_function``)."""
+    return compile_function(step.mapaccum("cl_rollout", CHUNK), cache_dir)
+
+
+class Run(NamedTuple):
+    """A compiled run: the results columns (``columns.COLUMNS``), how it ended (``Result.status``),
+    the mode switches (``Result.switches``) and the rows of ``cl_step`` by name, one per control
+    step (``rows["x"]`` the state at the control instants, shape (n, 20); ``rows["ctl"]`` the
+    controller's row)."""
+    table: dict[str, np.ndarray]
+    status: str
+    switches: list[tuple[float, str]]
+    rows: dict[str, np.ndarray]
+    plant: Plant | None = None
+    ctl: DSVCS | None = None
+
+
+def periods(plant: Plant, ctl: DSVCS, t_end: float, chunk: int) -> tuple[int, np.ndarray]:
+    """N, the control periods of a run to t_end (as ``Plant.run``), and their indices padded to
+    whole chunks of the rollout."""
+    N = hybrid.n_periods(t_end, hybrid.n_sub(ctl.dt, plant.dt), plant.dt)
+    return N, np.arange(-(-N // chunk) * chunk)
+
+
+def initial_state(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
+    """z at t = 0: taut (r = l, r_d = 0) as ``Plant.run`` decides it, the controller at rest."""
+    L = layouts(plant, ctl)
+    z = np.zeros(L.z.size)
+    Z = L.z.split(z)
+    Z["x"][:], Z["u_a"][:], Z["c"][:] = x0, u_a0, ctl.initial_state()
+    ir, ird, l = plant.names.index("r"), plant.names.index("r_d"), plant.params["l"]
+    Z["taut"][:] = float(x0[ir] >= l - 1e-9)
+    if Z["taut"][0]:
+        Z["x"][ir], Z["x"][ird] = l, 0.0
+    return z
+
+
+def step_inputs(plant: Plant, ctl: DSVCS, k: np.ndarray, errors: np.ndarray | None = None) -> np.ndarray:
+    """The inputs w of periods k (one column each): first substep, the controller's inputs (with
+    the sensor errors ``errors``, default its own)."""
+    return np.vstack([k * hybrid.n_sub(ctl.dt, plant.dt), ctl.inputs(k, errors)])
+
+
+def constants(plant: Plant) -> np.ndarray:
+    """The input q: parameters, environment and actuator constants."""
+    return np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+
+
+def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray,
+            t_end: float, progress: Callable[[float], None] | None = None
+            ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The N periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` by ``compile_rollout``'s chunks
+    (the last one run past N and cut; none after a validity stop); returns the inputs w and the
+    states, rows and events of every period (one column per period, n_sub per period for the
+    events). ``progress(t)`` is called after every chunk."""
+    L, n_sub, K = layouts(plant, ctl), hybrid.n_sub(ctl.dt, plant.dt), chunk.size2_in(1)
+    N, k = periods(plant, ctl, t_end, K)
+    w = step_inputs(plant, ctl, k)
+    q = np.tile(constants(plant)[:, None], (1, K))
+    z, out = initial_state(plant, ctl, x0, u_a0), []
+    for c in range(0, len(k), K):
+        out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
+        z = out[-1][0][:, -1]
+        if progress:
+            progress(min(c + K, N) * n_sub * plant.dt)
+        if L.z.split(z)["stop"][0]:
+            break
+    zs, rows, events = (np.hstack(o) for o in zip(*out))
+    return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
+
+
+def ending(plant: Plant, ctl: DSVCS, zs: np.ndarray) -> tuple[int, str]:
+    """How many periods of the states zs to keep, and how the run ended: cut after the period of
+    the first validity violation, with ``Plant.run``'s reason."""
+    Z = layouts(plant, ctl).z.split(zs)
+    if not np.any(Z["stop"]):
+        return zs.shape[1], "completed"
+    i = int(np.argmax(Z["stop"][0] != 0))
+    t = float(Z["t_stop"][0, i])
+    return i + 1, plant.invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
+
+
+def switches(plant: Plant, ctl: DSVCS, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
+    """``Result.switches`` of the first n periods."""
+    n_sub, out = hybrid.n_sub(ctl.dt, plant.dt), []
+    for i in range(n):
+        ev = events[:, i * n_sub:(i + 1) * n_sub]
+        for j in range(n_sub):
+            if ev[0, j]:
+                out.append(((int(w[0, i]) + j) * plant.dt, "taut->slack"))
+            if ev[1, j]:
+                out.append((float(ev[2, j]), "slack->taut"))
+    return out
+
+
+def simulate(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
+             cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
+    """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
+    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, u_a0, t_end,
+                                  progress)
+    n, status, R, table = finish(plant, ctl, w, zs, rows)
+    return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, plant, ctl)
+
+
+def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
+           ) -> tuple[int, str, dict[str, np.ndarray], dict[str, np.ndarray]]:
+    """A rollout's periods kept and its status (``ending``), its rows by name and its results
+    columns, from the inputs w, states zs and rows of its periods."""
+    n, status = ending(plant, ctl, zs)
+    R = layouts(plant, ctl).row.split(rows[:, :n])
+    aux = {k: R[k].T for k in AUX_KEYS}
+    table = columns(plant, w[0, :n] * plant.dt, R["x"].T, aux, R["u"].T, R["T"][0], R["taut"][0],
+                    ctl.columns(R["ctl"]))
+    return n, status, R, table
