@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test verify generate check-generated clean bench fidelity gallery
+.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -23,13 +23,22 @@ verify: $(STAMP)
 generate: $(STAMP)
 	$(BIN)/python -m tethered_uav.derivation.generate --out generated
 
-## check-generated: regenerate into a scratch directory and fail if generated/ differs
+## check-generated: regenerate (kept in .cache/fresh-generated for the tests) and fail if generated/ differs
+FRESH := .cache/fresh-generated
 check-generated: $(STAMP)
-	$(BIN)/python -m tethered_uav.derivation.generate --check generated
+	$(BIN)/python -m tethered_uav.derivation.generate --check generated --keep $(FRESH)
 
-## test: the whole test suite
+## test: the whole test suite (reuses the regeneration of check-generated while the derivation is unchanged)
 test: $(STAMP)
-	$(BIN)/python -m pytest -q
+	TETHERED_UAV_FRESH=$(FRESH) $(BIN)/python -m pytest -q
+
+## test-quick: the inner loop, without the tests marked slow
+test-quick: $(STAMP)
+	$(BIN)/python -m pytest -q -m "not slow"
+
+## lint: ruff (pyproject.toml's [tool.ruff])
+lint: $(STAMP)
+	$(BIN)/ruff check .
 
 ## fidelity: run C1 (sensor noise on, seed 0) and write FIDELITY.md beside the reference
 fidelity: $(STAMP)

@@ -78,7 +78,8 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
     floors, parts = [], []
     if do_generate:
         wall, diff, n = generate()
-        say(f"  python -m tethered_uav.derivation.generate --out TMP: {sec(wall)}; differs from generated/ in {diff or 'nothing'}")
+        say(f"  python -m tethered_uav.derivation.generate --out TMP: {sec(wall)}; "
+            f"differs from generated/ in {diff or 'nothing'}")
         floors.append(Floor("7", "`make generate` ≤ 2 min", sec(wall), wall <= FLOOR_GENERATE,
                             "`python -m tethered_uav.derivation.generate --out TMP` subprocess wall time (one run)"))
         parts.append(f"- `make generate`: `{Path(sys.executable).name} -m tethered_uav.derivation.generate --out TMP` (what the "

@@ -11,11 +11,22 @@ from pathlib import Path
 
 import numpy as np
 
-from tethered_uav.sim import closed_loop as cl
 from tethered_uav.scenarios import run as scenarios
+from tethered_uav.sim import closed_loop as cl
 
 from .baseline import Baseline, lambdified
-from .common import Floor, Section, fmt_load, loadavg, repeat, run_process, say, sec, stats, timed
+from .common import (
+    Floor,
+    Section,
+    fmt_load,
+    loadavg,
+    repeat,
+    run_process,
+    say,
+    sec,
+    stats,
+    timed,
+)
 
 FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
@@ -74,7 +85,7 @@ def section(opt: Options) -> Section:
         for _ in range(opt.stepped_repeats):
             (p_, ctl_s, res), t = timed(scenarios.simulate, "C1", seed=0)
             t_step.append(t)
-        Xs = np.array(res.x[:len(ctl_s.log)])
+        Xs = np.array(res.x[:len(ctl_s.rows)])
         t_loops = []
         for _ in range(opt.stepped_repeats):
             p2, ctl2, x02, hov2, T2 = scenarios.setup(sc, seed=0)
@@ -232,6 +243,7 @@ Compiled rollout: `{chunk.class_name()}` function (`cl_step.mapaccum({cl.CHUNK})
 {chr(10).join(agree)}{scale_note}
 
 Whole process: `tethered-uav {' '.join(cmd[-5:-3])} --out TMP --quiet` (TMP a temporary
-folder), wall time from start to exit measured with `subprocess.run`, warm cache, one warm-up run discarded, then {len(t_proc)} runs: {', '.join(sec(t) for t in t_proc)} (min {sec(p_min)}, median {sec(p_med)}).
+folder), wall time from start to exit measured with `subprocess.run`, warm cache, one warm-up run discarded,
+then {len(t_proc)} runs: {', '.join(sec(t) for t in t_proc)} (min {sec(p_min)}, median {sec(p_med)}).
 """
     return Section("C1", md, floors, la)

@@ -11,7 +11,7 @@ import pytest
 
 from tethered_uav import cli
 from tethered_uav.io import compare
-from tethered_uav.scenarios.run.run import COLUMNS
+from tethered_uav.sim.columns import COLUMNS
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 
@@ -85,7 +85,7 @@ def test_reference_metrics_match_its_readme():
 def test_a_run_that_leaves_the_models_validity_exits_3_and_keeps_its_data(tmp_path, capsys):
     """C2 with its wave doubled to 1.5 m: the slack buoy's 6 cm draft rides out of the water on
     the first crest (fly-over, (32)). The scenario is a TOML file, with the C1 name kept."""
-    from tethered_uav.scenarios.run.config import FILES
+    from tethered_uav.scenarios.config import FILES
     big = tmp_path / "big.toml"
     big.write_text((FILES / "C2.toml").read_text().replace("A = 0.75", "A = 1.5"))
     assert cli.main(["run", str(big), "--out", str(tmp_path), "--duration", "70", "--quiet"]) == 3

@@ -3,11 +3,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from tethered_uav.control.laws import TUNED
 from tethered_uav.control.dsvcs import DSVCS
-from tethered_uav.sim.plant import Environment, Plant
+from tethered_uav.control.laws import TUNED
 from tethered_uav.control.references import Schedule
 from tethered_uav.control.sensors import SensorSpec
+from tethered_uav.sim.plant import Environment, Plant
 
 
 def test_c1_repositioning_tracks_its_references_with_noise():
@@ -18,7 +18,7 @@ def test_c1_repositioning_tracks_its_references_with_noise():
     assert res.status == "completed" and not res.switches          # still slack: r < l throughout
     t = np.array(res.t)[:-1]
     w = t >= 5.0                                                   # after the repositioning step
-    ref = {k: np.array([entry[k] for entry in ctl.log]) for k in ("r_ref", "alpha_ref", "z_u_ref")}
+    ref = {k: ctl.logged(k) for k in ("r_ref", "alpha_ref", "z_u_ref")}
     rms = lambda e: float(np.sqrt(np.mean(e[w] ** 2)))               # noqa: E731
     assert rms(res.state("r")[:-1] - ref["r_ref"]) < 0.05
     assert np.degrees(rms(res.state("alpha")[:-1] - ref["alpha_ref"])) < 1.0
@@ -33,9 +33,9 @@ def test_tension_estimate_tracks_the_true_tension_in_steady_towing():
     from tethered_uav.scenarios import run as scenarios
     _, ctl, res = scenarios.simulate("C1", seed=0, noise=True, duration=38.0)
     assert res.status == "completed"
-    n = len(ctl.log)
+    n = len(ctl.rows)
     t, T = np.array(res.t[:n]), np.array(res.T[:n])
-    T_hat = np.array([entry["T_hat"] for entry in ctl.log])
+    T_hat = ctl.logged("T_hat")
     w = (t >= 25.0) & (t <= 38.0)
     assert T[w].min() > 10.0                                     # taut and pulling
     box = np.ones(50) / 50                                        # 1 s moving averages

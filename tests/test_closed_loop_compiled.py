@@ -7,9 +7,10 @@ import warnings
 import numpy as np
 import pytest
 
-from tethered_uav.sim import closed_loop as cl
-from tethered_uav.scenarios import run as scenarios
 from tethered_uav.model.compiled import CompilerMissingWarning
+from tethered_uav.scenarios import run as scenarios
+from tethered_uav.sim import closed_loop as cl
+from tethered_uav.sim.columns import COLUMNS, table
 
 
 def _rel(a: np.ndarray, b: np.ndarray) -> float:
@@ -18,7 +19,7 @@ def _rel(a: np.ndarray, b: np.ndarray) -> float:
 
 @pytest.fixture(scope="module")
 def c1():
-    run = cl.simulate_compiled("C1", seed=0, noise=True, duration=20.0)
+    run = scenarios.simulate_compiled("C1", seed=0, noise=True, duration=20.0)
     plant, ctl, res = scenarios.simulate("C1", seed=0, noise=True, duration=20.0)
     return run, plant, ctl, res
 
@@ -26,19 +27,19 @@ def c1():
 def test_c1_states_agree_sample_by_sample(c1):
     run, _, ctl, res = c1
     assert run.status == res.status == "completed"
-    X = np.array(res.x[:len(ctl.log)])
+    X = np.array(res.x[:len(ctl.rows)])
     assert run.rows["x"].shape == X.shape == (1000, 20)
     assert _rel(run.rows["x"], X) < 1e-10          # measured 1.5e-14: the same operations in the same order
 
 
 def test_c1_table_agrees_column_by_column(c1):
     run, plant, ctl, res = c1
-    tab = scenarios.table(plant, ctl, res)
-    assert list(run.table) == scenarios.COLUMNS
-    for c in scenarios.COLUMNS:
+    tab = table(plant, ctl, res)
+    assert list(run.table) == COLUMNS
+    for c in COLUMNS:
         assert _rel(run.table[c], tab[c]) < 1e-10, c
     for k in ("T_hat", "w"):
-        assert _rel(run.rows[k][:, 0], np.array([e[k] for e in ctl.log])) < 1e-10, k
+        assert _rel(run.rows[k][:, 0], ctl.logged(k)) < 1e-10, k
 
 
 def test_c1_mode_switches_at_the_same_times(c1):
@@ -52,14 +53,14 @@ def test_c1_mode_switches_at_the_same_times(c1):
 def test_a_validity_stop_is_detected_and_truncates_the_run():
     """A UAV heavier than its thrust limit falls into the sea: from z_u = 2.5 m, no sooner than in
     free fall and no later than at the net g - 120 N / 15 kg (plus the 0.05 s motor lag)."""
-    run = cl.simulate_compiled("C1", seed=0, duration=5.0, params={"m_u": 15.0})
+    run = scenarios.simulate_compiled("C1", seed=0, duration=5.0, params={"m_u": 15.0})
     _, ctl, res = scenarios.simulate("C1", seed=0, duration=5.0, params={"m_u": 15.0})
     prefix = "UAV at or below the sea surface at t = "
     assert run.status == res.status and run.status.startswith(prefix)
     t_stop = float(run.status[len(prefix):].split()[0])
     assert np.sqrt(2 * 2.5 / 9.81) < t_stop < np.sqrt(2 * 2.5 / (9.81 - 120 / 15)) + 0.05
-    assert len(run.table["t"]) == len(ctl.log) == int(t_stop / 0.02) + 1
-    assert _rel(run.rows["x"], np.array(res.x[:len(ctl.log)])) < 1e-10
+    assert len(run.table["t"]) == len(ctl.rows) == int(t_stop / 0.02) + 1
+    assert _rel(run.rows["x"], np.array(res.x[:len(ctl.rows)])) < 1e-10
 
 
 def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypatch):

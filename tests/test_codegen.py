@@ -3,7 +3,6 @@ from __future__ import annotations
 
 import shutil
 import subprocess
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -120,14 +119,15 @@ def test_terms_39_match_sympy(model):
             assert np.allclose(np.asarray(a), b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
 
 
-def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(tmp_path):
+@pytest.mark.slow
+def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(tmp_path, fresh_generated):
     copy = tmp_path / "generated"
     shutil.copytree(GEN, copy)
     with open(copy / "f_taut.casadi", "ab") as fh:
         fh.write(b"\n")
     (copy / "equations.md").write_text("edited by hand\n")
-    assert drift(GEN) == []
-    assert drift(copy) == ["equations.md", "f_taut.casadi"]
+    assert drift(GEN, fresh_generated) == []
+    assert drift(copy, fresh_generated) == ["equations.md", "f_taut.casadi"]
 
 
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")

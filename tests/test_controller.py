@@ -1,13 +1,10 @@
 """The DSVCS laws in isolation: the outer law inverts the model, the attitude loop settles a step."""
 from __future__ import annotations
 
-import casadi as ca
 import numpy as np
-import pytest
 from scipy.integrate import solve_ivp
 
 from tethered_uav.control.laws import Gains, laws
-from tethered_uav.model.generated import generated_dir
 from tethered_uav.sim.plant import Plant
 
 NO_TANH = Gains(phi_max=100.0, theta_max=100.0, u1_max=1e6)   # the tanh bounds out of the way
@@ -30,7 +27,7 @@ def test_position_law_produces_the_commanded_accelerations():
     """(53) with zero tracking errors: the plant's r, alpha, varphi accelerate exactly as commanded
     (slack tether, no drag, still water)."""
     pl = Plant({"C_u1": 0.0, "C_u2": 0.0, "C_u3": 0.0})
-    L, f, n = laws(NO_TANH), pl.model["f_slack"], pl.n
+    L, f, n = laws(pl.model, NO_TANH), pl.model["f_slack"], pl.n
     rng = np.random.default_rng(1)
     for _ in range(10):
         X1, X2, nu, psi_u = _case(rng)
@@ -48,7 +45,7 @@ def test_velocity_law_produces_the_commanded_accelerations():
     acceleration and the tether's alpha, varphi accelerations are the commanded ones.
     Moderate commands keep the thrust pointing up (a quadrotor cannot push down)."""
     pl = Plant({"C_u1": 0.0, "C_u2": 0.0, "C_u3": 0.0})
-    L, f = laws(NO_TANH), pl.model["f_taut"]
+    L, f = laws(pl.model, NO_TANH), pl.model["f_taut"]
     taut = [i for i, k in enumerate(pl.names) if k not in ("r", "r_d")]
     rng = np.random.default_rng(2)
     for _ in range(5):
@@ -84,8 +81,8 @@ def test_velocity_law_takes_the_raw_buoy_acceleration_in_its_radial_row_only():
     unfiltered one, its alpha and varphi equations for the filtered one; with zero tracking errors
     nu is the reference's acceleration (MODEL.md, "Buoy acceleration")."""
     pl = Plant()
-    L = laws(NO_TANH)
-    terms = ca.Function.load(str(generated_dir() / "terms_cp.casadi"))
+    L = laws(pl.model, NO_TANH)
+    terms = pl.model.casadi("terms_cp")
     rng = np.random.default_rng(4)
     for _ in range(5):
         X1 = np.array([7.0, rng.uniform(0.5, 1.0), rng.uniform(-3, 3)])
@@ -108,7 +105,7 @@ def test_attitude_loop_follows_its_linear_design():
     e'' = -k_P e - k_I int(e) - k_D e' (per axis) up to the motor lag and the 50 Hz hold."""
     g = Gains()
     pl = Plant()
-    L = laws(g)
+    L = laws(pl.model, g)
     step = np.array([0.1, -0.1, 0.5])
     I_att = np.zeros(3)
     hover = 5.0 * 9.81
@@ -138,7 +135,7 @@ def test_attitude_loop_follows_its_linear_design():
 
 def test_alpha_bar_feedforward_is_the_time_derivative_of_46():
     """alpha_bar's rate and acceleration equal central differences of (46) along a trajectory."""
-    from tethered_uav.control.laws import alpha_bar
+    from tethered_uav.control.references import alpha_bar
     f = alpha_bar()
     s = lambda t: np.array([5.0 + 0.3 * np.sin(t), 0.7 * np.sin(1.1 * t), 7.0 + 0.2 * np.cos(0.5 * t)])  # noqa: E731
     h, t = 1e-4, 0.8

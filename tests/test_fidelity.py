@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tethered_uav.io import compare
-from tethered_uav.sim.closed_loop import simulate_compiled
+from tethered_uav.scenarios.run import simulate_compiled
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 

@@ -10,10 +10,9 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from tethered_uav.viz import animation
-from tethered_uav.viz import figures
 from tethered_uav.scenarios import run as scenarios
-from tethered_uav.scenarios.run.run import COLUMNS
+from tethered_uav.sim.columns import COLUMNS, table
+from tethered_uav.viz import animation, figures
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -115,7 +114,7 @@ def test_run_figures_from_csv(cols, tmp_path):
 def wave_run():
     """15 s of C2 (one wave component), its plant and columns."""
     plant, ctl, res = scenarios.simulate("C2", duration=15)
-    return plant, scenarios.table(plant, ctl, res)
+    return plant, table(plant, ctl, res)
 
 
 def test_animation_sea_surface_is_the_simulators(wave_run):

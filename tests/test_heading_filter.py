@@ -1,10 +1,10 @@
-"""The buoy-heading estimate of the DSVCS (closed_loop.heading_filter) against what it is built to do:
+"""The buoy-heading estimate of the DSVCS (control.dsvcs.heading_filter) against what it is built to do:
 exact on its own model, the running mean at first, the low-pass's noise variance after, wrap-safe."""
 from __future__ import annotations
 
 import numpy as np
 
-from tethered_uav.sim.closed_loop import heading_filter
+from tethered_uav.control.dsvcs import heading_filter
 
 DT, TAU_YAW, TAU_PSI = 0.02, 0.15, 20.0
 

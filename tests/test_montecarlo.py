@@ -9,8 +9,8 @@ import pytest
 from tethered_uav import cli
 from tethered_uav.io import compare
 from tethered_uav.scenarios import config
-from tethered_uav.sim import closed_loop as cl
 from tethered_uav.scenarios import montecarlo as mc
+from tethered_uav.scenarios.run import simulate_compiled
 
 D = 15.0            # s simulated per run: past the first taut tether (about 13 s)
 
@@ -42,7 +42,7 @@ def test_same_seeds_same_results_with_one_and_two_workers(base):
 
 def test_a_run_equals_simulate_compiled_for_its_seed(base):
     for i in (0, 5):
-        ref = cl.simulate_compiled("C1", seed=base.seeds[i], duration=D)
+        ref = simulate_compiled("C1", seed=base.seeds[i], duration=D)
         assert base.status[i] == ref.status == "completed"
         m = compare.metrics(ref.table)
         assert np.array_equal(list(m.values()), list(base.metrics[i].values()), equal_nan=True)
@@ -72,7 +72,7 @@ def test_spreads_draw_the_parameters_and_the_runs_use_them():
     p = run.params[1]
     sc = config.load("C1", [f"parameters.{k}={v!r}" for k, v in p.items()])
     assert sc.schedule.r_pull == p["l"]
-    ref = cl.simulate_compiled(sc, seed=run.seeds[1], duration=D)
+    ref = simulate_compiled(sc, seed=run.seeds[1], duration=D)
     assert np.array_equal(list(compare.metrics(ref.table).values()), list(run.metrics[1].values()), equal_nan=True)
     assert run.to_json()["per_run"][1]["parameters"] == p
 
@@ -126,7 +126,7 @@ def test_a_local_dask_cluster_gives_the_same_results(base):
 
 def test_stopped_runs_are_counted_and_cut_as_simulate_compiled_cuts_them():
     run = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0)   # too heavy to fly
-    ref = cl.simulate_compiled(config.load("C1", ["parameters.m_u=15.0"]), seed=run.seeds[0], duration=3.0)
+    ref = simulate_compiled(config.load("C1", ["parameters.m_u=15.0"]), seed=run.seeds[0], duration=3.0)
     assert run.stopped == 2 and run.status[0] == ref.status and ref.status.startswith("UAV at or below")
     n = len(ref.table["t"])
     assert np.array_equal(run.series["T"][0, :n], ref.table["T"]) and np.all(np.isnan(run.series["T"][0, n:]))

@@ -6,7 +6,13 @@ import math
 import numpy as np
 import pytest
 
-from tethered_uav.model.parameters import SYSTEMS, TABLE1, ParameterError, parameters, validate
+from tethered_uav.model.parameters import (
+    SYSTEMS,
+    TABLE1,
+    ParameterError,
+    parameters,
+    validate,
+)
 
 
 def test_table1_validates_and_is_returned_in_table_order():

@@ -17,10 +17,11 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
+from formulas import R1, skin_friction_factor  # noqa: E402
+
 from tethered_uav.model.generated import Waves  # noqa: E402
 from tethered_uav.model.parameters import TABLE1, ParameterError  # noqa: E402
 from tethered_uav.sim.plant import Actuators, Environment, Plant  # noqa: E402
-from formulas import R1, skin_friction_factor  # noqa: E402
 
 P = TABLE1
 G = P["g"]

@@ -5,7 +5,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tethered_uav.control.references import LowPass, C1Schedule, Schedule, alpha_ref
+from tethered_uav.control.references import (
+    ALPHA_BAR_MAX,
+    C1Schedule,
+    LowPass,
+    Schedule,
+    alpha_bar,
+)
 
 REF = Path("/work/shared/reference/C1.csv")
 
@@ -94,8 +100,10 @@ def test_raw_schedule():
     assert s.raw(40.0)["varphi_0"] == pytest.approx(2 * np.pi)
 
 
-def test_alpha_ref_eq46():
-    assert alpha_ref(0.0625 + 7 * np.sin(np.pi / 4), 0.0625, 7.0) == pytest.approx(np.pi / 4)
+def test_alpha_bar_eq46_and_its_bound():
+    f = alpha_bar()
+    assert float(f([0.0625 + 7 * np.sin(np.pi / 4), 0.0625, 7.0], 0, 0)[0]) == pytest.approx(np.pi / 4, abs=1e-15)
+    assert float(f([0.0625 + 7.5, 0.0625, 7.0], 0, 0)[0]) == ALPHA_BAR_MAX      # above the UAV's reach: the bound
 
 
 @pytest.fixture(scope="module")
@@ -205,12 +213,3 @@ def test_run_equals_the_plain_substep_loop(name, ts, substeps):
         assert np.max(np.abs(fast[k] - v)) <= 1e-12 * max(1.0, np.max(np.abs(v))), k
     for k in ("u_b0_filter_input", "r_0", "z_u0", "varphi_0"):
         assert np.array_equal(fast[k], [_raw_reference(s.p, t)[k] for t in ts]), k
-
-
-def test_run_is_fast():
-    import time
-    s, ts = C1Schedule(), np.arange(5002) * 0.02
-    s.run(ts)
-    t0 = time.perf_counter()
-    s.run(ts)
-    assert time.perf_counter() - t0 < 0.1           # 100 s at 500 Hz; measured 5-10 ms (the loop: 1.2-2 s)

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 import tethered_uav as tu
-from tethered_uav.scenarios import config
 from tethered_uav.model.parameters import SYSTEMS
+from tethered_uav.scenarios import config
 
 # Section 4.4, transcribed from the paper: (system, current (U, psi) or None, waves [(A, T, psi, sigma)])
 PAPER_4_4 = {

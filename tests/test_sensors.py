@@ -6,11 +6,16 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tethered_uav.model.generated import generated_dir
 from tethered_uav.control.sensors import (
-    PAPER_MAV, SIGNALS, SensorSpec, draw, draw_components,
-    mean_abs_biased_normal, noise_std_for_mav,
+    PAPER_MAV,
+    SIGNALS,
+    SensorSpec,
+    draw,
+    draw_components,
+    mean_abs_biased_normal,
+    noise_std_for_mav,
 )
+from tethered_uav.model.generated import generated_dir
 
 DEG = math.pi / 180.0
 N = 200_000

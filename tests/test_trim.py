@@ -9,9 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from formulas import R1, skin_friction_factor
 from scipy.linalg import expm
 
-from formulas import R1, skin_friction_factor
 from tethered_uav import cli
 from tethered_uav.model.parameters import parameters
 from tethered_uav.sim.trim import trim

@@ -1,5 +1,5 @@
 """Tethered UAV-buoy toolkit: the runtime (compiled dynamics, simulator, DSVCS controller)."""
-__version__ = "0.1.0"
+from .version import __version__
 
 __all__ = ["run", "load_scenario", "RunResult", "__version__"]
 

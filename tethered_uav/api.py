@@ -9,12 +9,11 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
+from .control.base import ControllerFactory
 from .io.results import RunResult
 from .scenarios import config
 from .scenarios import run as scenarios
-from .control.base import ControllerFactory
 from .sim.columns import table
-
 
 ENGINES = ("compiled", "stepped")
 

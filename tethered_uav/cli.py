@@ -13,12 +13,13 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 from . import api
 from .io import compare
 from .io.results import RunResult
 from .model.parameters import SYSTEMS, ParameterError
 from .scenarios import config, montecarlo
-from .scenarios import run as scenarios
 from .sim import trim
 
 ROOT = Path(__file__).resolve().parents[1]

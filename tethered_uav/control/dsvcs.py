@@ -103,6 +103,16 @@ class DSVCS:
                 "phi_u_cmd": R["cmd"][1], "theta_u_cmd": R["cmd"][2], "psi_u_cmd": ref["varphi_ref"],
                 "velocity_mode": ref["velocity_mode"]}
 
+    def logged(self, name: str) -> np.ndarray:
+        """A row entry (``ROW``: alpha_ref, cmd, T_hat, w) or an open-loop reference (``refs``) at
+        every period run from Python so far."""
+        n = len(self.rows)
+        if name in ROW.slices:
+            return np.reshape(np.array(self.rows), (n, ROW.size))[:, ROW.slices[name]].squeeze(axis=1) \
+                if ROW.slices[name].stop - ROW.slices[name].start == 1 else \
+                np.reshape(np.array(self.rows), (n, ROW.size))[:, ROW.slices[name]]
+        return np.asarray(self.refs[name][:min(n, len(self.errors))], float)
+
     def report(self, n: int) -> dict[str, np.ndarray]:
         """``columns`` of the first n periods run from Python."""
         return self.columns(np.reshape(np.array(self.rows[:n]), (-1, ROW.size)).T)

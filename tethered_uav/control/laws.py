@@ -7,8 +7,9 @@ nu = X_ref_dd - k_P e - k_I int(e) - k_D e_dot, M, Phi, H, b generated from the 
 (56)); the u_r row of (58) takes the buoy's acceleration unfiltered, the other rows low-passed
 (MODEL.md, "Buoy acceleration"). The spherical force U_S = [u_r, u_alpha, u_varphi] becomes thrust
 and tilt through (60), (62) (derived) with psi_u,c = varphi_bar (47), bounded by
-phi_m tanh(phi/phi_m) (Section 3.2.4); the attitude law (65) uses M_ur, H_ur, Phi_ur of (63). Built from the serialized SX functions so that
-the laws can be evaluated, differentiated or compiled with the rest of a closed loop.
+phi_m tanh(phi/phi_m) (Section 3.2.4); the attitude law (65) uses M_ur, H_ur, Phi_ur of (63).
+Built from the model's serialized SX functions (``Model.casadi``) so that the laws can be
+evaluated, differentiated or compiled with the rest of a closed loop.
 """
 from __future__ import annotations
 

@@ -10,6 +10,7 @@ T together: T is the constraint force of the slack model's radial equation at r 
 from __future__ import annotations
 
 import argparse
+import hashlib
 import json
 import re
 import shutil
@@ -21,10 +22,10 @@ import sympy as sp
 
 from . import symbols as S
 from . import terms, water
-from .terms import RED
 from .equations import write_equations
 from .model import build
 from .rotations import R1, R2, Rz, spherical_basis
+from .terms import RED
 from .to_casadi import to_casadi
 from .water import tangent_angles, zeta
 
@@ -425,24 +426,43 @@ def write(out: Path) -> None:
     write_equations(out / "equations.md")
 
 
-def drift(committed: Path) -> list[str]:
-    """Files of ``committed`` that a fresh regeneration does not reproduce byte for byte."""
-    with tempfile.TemporaryDirectory() as tmp:
-        write(Path(tmp))
-        fresh = {p.name: p.read_bytes() for p in Path(tmp).iterdir()}
+def sources_digest() -> str:
+    """A hash of the derivation's sources: a regeneration kept with it is reused while it holds."""
+    h = hashlib.sha256()
+    for path in sorted(Path(__file__).parent.glob("*.py")):
+        h.update(path.name.encode() + b"\0" + path.read_bytes())
+    return h.hexdigest()
+
+
+def regenerate(out: Path) -> Path:
+    """A fresh regeneration in ``out`` (kept: ``out/.sources`` records ``sources_digest``)."""
+    out.mkdir(parents=True, exist_ok=True)
+    write(out)
+    (out / ".sources").write_text(sources_digest())
+    return out
+
+
+def drift(committed: Path, fresh: Path | None = None) -> list[str]:
+    """Files of ``committed`` that a fresh regeneration (``fresh``, or one made now) does not
+    reproduce byte for byte."""
+    if fresh is None:
+        with tempfile.TemporaryDirectory() as tmp:
+            return drift(committed, regenerate(Path(tmp)))
+    made = {p.name: p.read_bytes() for p in fresh.iterdir() if p.name != ".sources"}
     have = {p.name: p.read_bytes() for p in committed.iterdir() if p.name != "ERRATA.md"}
-    return sorted(n for n in fresh.keys() | have.keys() if fresh.get(n) != have.get(n))
+    return sorted(n for n in made.keys() | have.keys() if made.get(n) != have.get(n))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description="Generate CasADi functions and C code from the derivation.")
     ap.add_argument("--out", type=Path, default=Path("generated"), help="folder to write")
     ap.add_argument("--check", type=Path, help="regenerate in a scratch folder and compare with this one")
+    ap.add_argument("--keep", type=Path, help="with --check: regenerate into this folder and keep it (the tests reuse it)")
     args = ap.parse_args()
     if args.check is None:
         write(args.out)
         return
-    bad = drift(args.check)
+    bad = drift(args.check, regenerate(args.keep) if args.keep else None)
     if bad:
         raise SystemExit(f"generate: {args.check} differs from a fresh regeneration in {bad}; run `make generate`")
     print(f"generate: {args.check} matches a fresh regeneration")

@@ -20,7 +20,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
-from .rotations import R1, R2, spherical_basis, skew
+from .rotations import R1, R2, skew, spherical_basis
 from .water import current, orbital_velocity, zeta
 
 P = S.P

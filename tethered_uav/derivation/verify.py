@@ -18,9 +18,8 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from . import paper
+from . import paper, terms, water
 from . import symbols as S
-from . import terms, water
 from .equations import dotted_names
 from .model import build
 from .rotations import R1, R2, Rz, spherical_basis

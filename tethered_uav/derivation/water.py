@@ -12,7 +12,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .symbols import A_w, omega_w, psi_w, sigma_w, U_1, psi_1, P, t
+from .symbols import U_1, A_w, P, omega_w, psi_1, psi_w, sigma_w, t
 
 g = P["g"]
 

@@ -1,4 +1,4 @@
-"""A run's results: named columns (``scenarios.COLUMNS``) and metadata, and their files.
+"""A run's results: named columns (``sim.columns.COLUMNS``) and metadata, and their files.
 
 ``NAME.csv`` has the columns, units and meanings of the authors' reference file in the paper's
 frame (z = 0 at mean sea level); ``NAME.json`` the scenario, parameters, seed, package version

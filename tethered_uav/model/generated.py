@@ -15,10 +15,10 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .compiled import FastFunction, load_group, require as _require
+from .compiled import FastFunction, load_group
+from .compiled import require as _require
 from .environment import Waves
 from .parameters import parameters
-
 
 PACKAGED = Path(__file__).resolve().parents[1] / "_generated"     # an installed wheel's copy
 SOURCE = Path(__file__).resolve().parents[2] / "generated"         # the source checkout's, the one written

@@ -33,13 +33,13 @@ from typing import Callable, Iterator, NamedTuple
 import casadi as ca
 import numpy as np
 
-from .. import __version__
 from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
 from ..io import compare
 from ..model.compiled import FastFunction
 from ..sim import closed_loop as cl
 from ..sim.plant import Plant
+from ..version import __version__
 from . import config
 from . import run as scenarios
 

@@ -12,7 +12,6 @@ from typing import Callable
 
 import numpy as np
 
-from .. import __version__
 from ..control.base import Controller, ControllerFactory
 from ..control.dsvcs import DSVCS
 from ..control.references import Schedule
@@ -20,6 +19,7 @@ from ..control.sensors import SensorSpec
 from ..io.results import RunResult
 from ..sim import closed_loop
 from ..sim.plant import Plant, Result
+from ..version import __version__
 from .config import ConfigError, ScenarioConfig, load
 
 # The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy

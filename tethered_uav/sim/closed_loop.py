@@ -187,6 +187,7 @@ def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.nda
     columns, from the inputs w, states zs and rows of its periods."""
     n, status = ending(plant, ctl, zs)
     R = layouts(plant, ctl).row.split(rows[:, :n])
+    R.update(ctl.row.split(R["ctl"]))
     aux = {k: R[k].T for k in AUX_KEYS}
     table = columns(plant, w[0, :n] * plant.dt, R["x"].T, aux, R["u"].T, R["T"][0], R["taut"][0],
                     ctl.columns(R["ctl"]))

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import casadi as ca
 
-
 from ..model.generated import Model
 
 VALID, NON_FINITE, LIFTED_CLEAR, UAV_IN_SEA = 0, 1, 2, 3

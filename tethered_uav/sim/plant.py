@@ -158,7 +158,7 @@ class Plant:
         """Why the state x at t leaves the model's validity (``hybrid.validity``), or None."""
         if self._validity is None:
             self._validity = FastFunction(hybrid.validity(self.model))
-        code = self._validity(x, t, self.p, self.env_at(t))[0]
+        code = int(self._validity(x, t, self.p, self.env_at(t))[0][0])
         return hybrid.reason(code, t, float(self.aux(x, t)["r_u"][2]) if code == hybrid.UAV_IN_SEA else 0.0)
 
     def period(self, n: int) -> FastFunction:
@@ -180,7 +180,9 @@ class Plant:
         f = self.period(n)
         z_in, taut_in, T_in, stop_in, t_stop_in, u_in, k0_in, p_in, env_in, act_in = f.inputs
         z_out, taut_out, T_out, stop_out, t_stop_out, events = f.outputs
+        events = events.reshape(len(hybrid.EVENTS), n, order="F")
         p_in[:], act_in[:] = self.p, self.act
+        env_in = env_in.reshape(len(self._env0), n, order="F")          # a view, also for n = 1
         env_in[:] = self._env0[:, None]
         T, u_c = 0.0, np.zeros(4)
         for k in range(hybrid.n_periods(t_end, n, self.dt)):

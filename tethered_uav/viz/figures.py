@@ -3,7 +3,7 @@ planar motion (Fig. 7) and an overlay of several runs' trajectories (Fig. 8).
 
 Each ``*_figure`` function builds and returns a ``matplotlib.figure.Figure`` without pyplot (no
 global state, nothing to close); the writers save it as ``<stem>.png`` and ``<stem>.pdf`` and
-return both paths. ``cols`` is a run's columns as named in ``scenarios.COLUMNS``.
+return both paths. ``cols`` is a run's columns as named in ``sim.columns.COLUMNS``.
 """
 from __future__ import annotations
 

@@ -1,0 +1,17 @@
+"""Shared fixtures: one fresh regeneration of generated/ per test session (or the one that
+``make check-generated`` kept in ``$TETHERED_UAV_FRESH``, while the derivation is unchanged)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def fresh_generated(tmp_path_factory) -> Path:
+    from tethered_uav.derivation.generate import regenerate, sources_digest
+    kept = os.environ.get("TETHERED_UAV_FRESH")
+    if kept and (Path(kept) / ".sources").is_file() and (Path(kept) / ".sources").read_text() == sources_digest():
+        return Path(kept)
+    return regenerate(tmp_path_factory.mktemp("fresh_generated"))

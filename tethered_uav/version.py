@@ -1,0 +1,2 @@
+"""The package version, recorded in every results file."""
+__version__ = "0.2.0"
