@@ -5,7 +5,6 @@ import json
 import multiprocessing
 import re
 import shutil
-import sys
 import warnings
 from pathlib import Path
 
@@ -13,11 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:  # also inherited by the spawned processes below
-    sys.path.insert(0, str(ROOT))
-
-from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group  # noqa: E402
+from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group
 
 GROUP = "toy"
 

@@ -7,21 +7,13 @@ never from the plant's own generated functions.
 """
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
+from formulas import R1, skin_friction_factor
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from formulas import R1, skin_friction_factor  # noqa: E402
-
-from tethered_uav.model.generated import Waves  # noqa: E402
-from tethered_uav.model.parameters import TABLE1, ParameterError  # noqa: E402
-from tethered_uav.sim.plant import Actuators, Environment, Plant  # noqa: E402
+from tethered_uav.model.generated import Waves
+from tethered_uav.model.parameters import TABLE1, ParameterError
+from tethered_uav.sim.plant import Actuators, Environment, Plant
 
 P = TABLE1
 G = P["g"]
@@ -122,9 +114,10 @@ def test_buoy_drifting_with_uniform_current_feels_no_force():
     x0 = pl.state(z_b=Z_EQ, alpha=0.8, r=4.0, x_b_d=-1.0, psi_b=1e-3)
     res = pl.run(x0, hold(HOVER), 10.0, u_a0=HOVER)
     assert res.status == "completed"
-    assert np.max(np.abs(res.state("x_b_d") + 1.0)) < 1e-2
-    assert np.max(np.abs(res.state("y_b_d"))) < 1e-2
-    assert np.max(np.abs(res.state("psi_b") - 1e-3)) < 1e-3
+    # exact in the arithmetic (measured: 0, 1.5e-20, 0): the water-relative velocity is zero
+    assert np.max(np.abs(res.state("x_b_d") + 1.0)) < 1e-12
+    assert np.max(np.abs(res.state("y_b_d"))) < 1e-12
+    assert np.max(np.abs(res.state("psi_b") - 1e-3)) < 1e-12
 
 
 # 4 ------------------------------------------------------------------------------------------

@@ -8,18 +8,13 @@ import os
 import subprocess
 import sys
 import textwrap
-from pathlib import Path
 
 import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from tethered_uav.derivation.to_casadi import UnsupportedExpression, to_casadi  # noqa: E402
+from tethered_uav.derivation.to_casadi import UnsupportedExpression, to_casadi
 
 x, y, z = sp.symbols("x y z", real=True)
 SYMS = (x, y, z)
@@ -173,8 +168,6 @@ def test_cse_shares_subexpressions():
 
 
 DETERMINISM_SCRIPT = textwrap.dedent("""
-    import sys
-    sys.path.insert(0, {root!r})
     import casadi as ca, sympy as sp
     from tethered_uav.derivation.to_casadi import to_casadi
     x, y, z = sp.symbols("x y z", real=True)
@@ -200,7 +193,7 @@ def _generate_here(script: str) -> str:
 
 
 def test_generated_c_is_deterministic():
-    script = DETERMINISM_SCRIPT.format(root=str(ROOT))
+    script = DETERMINISM_SCRIPT
     here = _generate_here(script)
     assert "casadi_real" in here and len(here) > 2000
     assert _generate_here(script) == here  # translated again in this process

@@ -13,9 +13,6 @@ from .control.base import ControllerFactory
 from .io.results import RunResult
 from .scenarios import config
 from .scenarios import run as scenarios
-from .sim.columns import table
-
-ENGINES = ("compiled", "stepped")
 
 
 def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None = None,
@@ -26,21 +23,12 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
     overrides (``"parameters.l=10"``); the result has named columns, metadata and writers.
 
     ``engine="compiled"`` (the default) runs the whole closed loop with the DSVCS as compiled C
-    (``closed_loop``); ``"stepped"`` steps the plant from Python and calls the controller every
-    control period (``scenarios.run.simulate``). Both give the same run. ``controller(plant, sc)``
-    builds a controller of your own (``control.base.Controller``); it runs stepped."""
+    (``sim.closed_loop``); ``"stepped"`` steps the plant from Python and calls the controller every
+    control period. Both give the same run. ``controller(plant, sc)`` builds a controller of your
+    own (``control.base.Controller``); it runs stepped."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else config.load(scenario, set)
-    engine = engine or ("stepped" if controller else "compiled")
-    if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
-    if engine == "compiled":
-        if controller is not None:
-            raise ValueError("a controller of your own runs with engine='stepped'")
-        r = scenarios.simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
-        return scenarios.result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
-    plant, ctl, res = scenarios.simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress,
-                                         controller=controller)
-    return scenarios.result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine)
+    return scenarios.run(sc, seed=seed, noise=noise, duration=duration, progress=progress, engine=engine,
+                         controller=controller)
 
 
 load_scenario = config.load

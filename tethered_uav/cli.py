@@ -19,7 +19,7 @@ from . import api
 from .io import compare
 from .io.results import RunResult
 from .model.parameters import SYSTEMS, ParameterError
-from .scenarios import config, montecarlo
+from .scenarios import config, montecarlo, sweep
 from .sim import trim
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -104,29 +104,21 @@ def _list(args) -> int:
     return 0
 
 
-SWEEP = ("E1", "E2", "E3", "E4", "E5", "E6", "E7")      # Section 4.4: S1 with E1-E5, S2 with E6-E7
-
-
-def _sweep_case(name: str, out: str, seed: int | None, duration: float | None) -> tuple[str, str]:
-    result = run_one(config.load(name), Path(out), seed, duration, quiet=True)
-    return name, result.status
-
-
 def _sweep(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
     out = Path(args.out)
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(_sweep_case, n, str(out), args.seed, args.duration) for n in SWEEP]
+        futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration) for n in sweep.CASES]
         status = {}
         for f in futures:
             name, st = f.result()
             status[name] = st
             if not args.quiet:
                 print(f"{name}: {st} ({time.perf_counter() - t0:.0f} s)")
-    drift = sweep_drift(out)
+    drift = sweep.added_drift(out)
     (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
-    paths = _draw(out, list(SWEEP), animate=False, quiet=True, overlay=True)
+    paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
               + ", ".join(f"{k} {v:.2f} m" for k, v in drift.items() if k != "t"))
@@ -134,27 +126,14 @@ def _sweep(args) -> int:
     return 0 if all(s == "completed" for s in status.values()) else STOPPED
 
 
-WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same current without waves
-
-
-def sweep_drift(folder: Path) -> dict[str, float]:
-    """Section 4.4: the distance between the buoy in each wave case and in its current-only case
-    (E3 - E2, E5 - E4, E7 - E6), at the last time all of them reach, in m; ``"t"`` is that time."""
-    import numpy as np
-    cols = {n: compare.load_csv(folder / f"{n}.csv") for n in {*WAVE_PAIRS, *WAVE_PAIRS.values()}}
-    t_c = min(c["t"][-1] for c in cols.values())
-    at = {n: np.array([np.interp(t_c, c["t"], c["x_b"]), np.interp(t_c, c["t"], c["y_b"])]) for n, c in cols.items()}
-    return {"t": float(t_c), **{k: float(np.linalg.norm(at[k] - at[v])) for k, v in WAVE_PAIRS.items()}}
-
-
 def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False,
           clip: tuple[float, float] | None = None, speedup: float = 5.0, fps: float = 10.0) -> list[Path]:
-    from . import figures
+    from .viz import figures
     paths = []
     for name in names:
         paths += figures.run_figures(folder, name)
         if animate:
-            from . import animation
+            from .viz import animation
             res = RunResult.load(folder, name)
             cols = res.columns
             if clip:
@@ -182,18 +161,19 @@ def _figures(args) -> int:
 
 
 def _compare(args) -> int:
+    from .viz import figures
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE)
     ours = compare.load_csv(Path(args.run) / f"{args.scenario}.csv")
     text = compare.table(compare.metrics(ours), compare.metrics(ref))
     print(text)
     fig = Path(args.run) / f"{args.scenario}_compare.png"
-    compare.figure(ours, ref, fig)
+    figures.compare_figure(ours, ref, fig)
     print(f"wrote {fig}")
     if args.write:
         meta = (Path(args.run) / f"{args.scenario}.json").read_text()
         fig = Path(args.write).parent / "docs" / fig.name
         fig.parent.mkdir(exist_ok=True)
-        compare.figure(ours, ref, fig)
+        figures.compare_figure(ours, ref, fig)
         Path(args.write).write_text(
             f"# Fidelity: {args.scenario}, ours beside the authors' run\n\nWritten by `tethered-uav compare "
             f"{args.scenario} --reference {args.reference} --run {args.run} --write {args.write}` from a real "

@@ -194,7 +194,8 @@ class ScheduleC1Params:
     z_u_hover: float = 2.5224       # m, z_u0 on [0, t_reposition)  (12.5224 in the file's frame)
     t_reposition: float = 1.0       # s
     r_approach: float = 6.7         # m, r_0 on [t_reposition, t_velocity)  (= l - 0.3)
-    z_u_pull: float = 5.01225       # m, z_u0 from t_reposition  (= z_b,eq 0.0625 + l sin 45 deg)
+    z_u_pull: float | None = 5.01225   # m, z_u0 from t_reposition, read off C1 (= draft + l sin 45 deg);
+                                       # None: scenarios.run.setup puts it 45 deg above the floating draft
     # velocity mode
     t_velocity: float = 10.0        # s, velocity_mode 0 -> 1 and u_b0 0 -> 5
     r_pull: float = 7.0             # m, r_0 from t_velocity (= tether length l)

@@ -51,30 +51,3 @@ def table(ours: dict[str, float], ref: dict[str, float]) -> str:
     lines = ["| metric | ours | reference |", "|---|---:|---:|"]
     lines += [f"| {k} | {ours[k]:.3f} | {ref[k]:.3f} |" for k in ours]
     return "\n".join(lines)
-
-
-def figure(ours: dict, ref: dict, path: Path) -> None:
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    panels = [("u_b", "u_b (m/s)"), ("alpha_deg", "alpha (deg)"), ("varphi_deg", "varphi (deg)"),
-              ("T", "T (N)"), ("z_u", "z_u (m)"), ("theta_u", "theta_u (rad)")]
-    fig, axes = plt.subplots(4, 2, figsize=(11, 10))
-    for ax, (k, label) in zip(axes.flat, panels):
-        ax.plot(ref["t"], ref[k], color="0.6", label="reference")
-        ax.plot(ours["t"], ours[k], color="C0", lw=1, label="ours")
-        ax.set_ylabel(label)
-    axes.flat[0].legend()
-    ax = axes.flat[6]
-    ax.plot(ref["x_b"], ref["y_b"], color="0.6")
-    ax.plot(ours["x_b"], ours["y_b"], color="C0", lw=1)
-    ax.set_xlabel("x_b (m)"); ax.set_ylabel("y_b (m)"); ax.set_aspect("equal")   # noqa: E702
-    ax = axes.flat[7]
-    ax.plot(ref["t"], ref["v_b"], color="0.6")
-    ax.plot(ours["t"], ours["v_b"], color="C0", lw=1)
-    ax.set_ylabel("v_b (m/s)")
-    for a in axes.flat[:6]:
-        a.set_xlabel("t (s)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)

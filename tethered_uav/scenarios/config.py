@@ -165,11 +165,11 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
 
 def _length_defaults(params: dict) -> dict:
     """Schedule distances that scale with the tether length l unless a file sets them (Sec. 4.2:
-    approach at l - 0.3 m, pull at r = l, mean elevation angle 45 deg above the buoy's draft)."""
+    approach at l - 0.3 m, pull at r = l). The pull altitude z_u_pull, 45 deg above the buoy's
+    floating draft, is left to ``scenarios.run.setup``, which knows the draft (None here)."""
     l = params.get("l", TABLE1["l"])
     base = ScheduleC1Params()
-    return {"r_approach": l - (TABLE1["l"] - base.r_approach), "r_pull": l,
-            "z_u_pull": base.z_u_pull + (l - TABLE1["l"]) * math.sin(math.pi / 4)}
+    return {"r_approach": l - (TABLE1["l"] - base.r_approach), "r_pull": l, "z_u_pull": None}
 
 
 def names() -> list[str]:

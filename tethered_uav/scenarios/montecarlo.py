@@ -293,13 +293,12 @@ class MonteCarlo:
 
     def figure(self, path: Path) -> Path:
         """u_b, alpha, varphi and T over time: median and 5-95 % band, references dashed."""
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
+        from matplotlib.figure import Figure
         panels = [("u_b", "u_b (m/s)", self.references["u_b_ref"]),
                   ("alpha_deg", "alpha (deg)", self.band("alpha_ref_deg")[1]),
                   ("varphi_deg", "varphi (deg)", self.references["varphi_ref_deg"]), ("T", "T (N)", None)]
-        fig, axes = plt.subplots(4, 1, figsize=(9, 10), sharex=True)
+        fig = Figure(figsize=(9, 10))
+        axes = fig.subplots(4, 1, sharex=True)
         for ax, (k, label, ref) in zip(axes, panels):
             lo, med, hi = self.band(k)
             ax.fill_between(self.t, lo, hi, color="C0", alpha=0.3, lw=0, label="5-95 %")
@@ -314,7 +313,6 @@ class MonteCarlo:
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         return Path(path)
 
 

@@ -7,6 +7,7 @@ version and how the run ended. The data computed before a validity stop are writ
 """
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Callable
 
@@ -18,6 +19,7 @@ from ..control.references import Schedule
 from ..control.sensors import SensorSpec
 from ..io.results import RunResult
 from ..sim import closed_loop
+from ..sim.columns import table
 from ..sim.plant import Plant, Result
 from ..version import __version__
 from .config import ConfigError, ScenarioConfig, load
@@ -45,7 +47,10 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
     sensors = SensorSpec(enabled=sc.noise if noise is None else noise)
-    ctl = DSVCS(plant, Schedule(sc.schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed)
+    schedule = sc.schedule
+    if schedule.z_u_pull is None:          # 45 deg above the floating buoy (Sec. 4.2)
+        schedule = dataclasses.replace(schedule, z_u_pull=x0[plant.names.index("z_b")] + plant.params["l"] * np.sin(np.pi / 4))
+    ctl = DSVCS(plant, Schedule(schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed)
     hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
     return plant, ctl, x0, hover, T_end
 
@@ -83,3 +88,23 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
     return RunResult(columns, meta)
+
+
+ENGINES = ("compiled", "stepped")
+
+
+def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, duration: float | None = None,
+        progress: Callable[[float], None] | None = None, engine: str | None = None,
+        controller: ControllerFactory | None = None) -> RunResult:
+    """A scenario's run and its metadata (``api.run``): compiled by default, stepped from Python
+    with a controller of your own."""
+    engine = engine or ("stepped" if controller else "compiled")
+    if engine not in ENGINES:
+        raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+    if engine == "compiled":
+        if controller is not None:
+            raise ValueError("a controller of your own runs with engine='stepped'")
+        r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
+        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
+    plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)
+    return result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine)

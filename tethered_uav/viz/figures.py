@@ -175,3 +175,31 @@ def run_figures(folder: Path | str, name: str) -> list[Path]:
     folder = Path(folder)
     cols = load_csv(folder / f"{name}.csv")
     return states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
+
+
+def compare_figure(ours: Mapping, ref: Mapping, path: Path) -> Path:
+    """Ours over the reference run: six signals over time, the buoy's path and its sway."""
+    panels = [("u_b", "u_b (m/s)"), ("alpha_deg", "alpha (deg)"), ("varphi_deg", "varphi (deg)"),
+              ("T", "T (N)"), ("z_u", "z_u (m)"), ("theta_u", "theta_u (rad)")]
+    fig = Figure(figsize=(11, 10))
+    axes = fig.subplots(4, 2)
+    for ax, (k, label) in zip(axes.flat, panels):
+        ax.plot(ref["t"], ref[k], color="0.6", label="reference")
+        ax.plot(ours["t"], ours[k], color="C0", lw=1, label="ours")
+        ax.set_ylabel(label)
+    axes.flat[0].legend()
+    ax = axes.flat[6]
+    ax.plot(ref["x_b"], ref["y_b"], color="0.6")
+    ax.plot(ours["x_b"], ours["y_b"], color="C0", lw=1)
+    ax.set_xlabel("x_b (m)")
+    ax.set_ylabel("y_b (m)")
+    ax.set_aspect("equal")
+    ax = axes.flat[7]
+    ax.plot(ref["t"], ref["v_b"], color="0.6")
+    ax.plot(ours["t"], ours["v_b"], color="C0", lw=1)
+    ax.set_ylabel("v_b (m/s)")
+    for a in axes.flat[:6]:
+        a.set_xlabel("t (s)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    return Path(path)
