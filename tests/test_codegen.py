@@ -66,6 +66,7 @@ def _sympy_residual(slack: bool):
     return sp.lambdify(args, R, "numpy")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("slack", [False, True])
 def test_compiled_solution_satisfies_the_sympy_equations(model, slack):
     """xdot (and T) from the C code make the SymPy residual vanish, to 1e-12 relative."""

@@ -5,11 +5,13 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from tethered_uav import cli
 from tethered_uav.io import compare
 
 
+@pytest.mark.slow
 def test_sweep_writes_every_case_and_reproduces_the_drift_ordering(tmp_path):
     # 90 s: the first 45 s couple and reach speed, then more than one turn of the 6 pi ramp
     assert cli.main(["sweep", "--out", str(tmp_path), "--duration", "90", "--quiet"]) == 0
