@@ -1,8 +1,9 @@
 """``tethered-uav``: list, run, sweep and compare the paper's scenarios, draw their figures,
 regenerate the model and run the benchmarks.
 
-Exit codes: 0 done; 2 usage or input error; 3 a run stopped by a validity violation (its reason
-printed, its data written).
+Exit codes: 0 done; 2 usage or input error (one line ``tethered-uav: ...`` naming the option,
+file or key; nothing simulated when it is found before the run); 3 a run stopped by a validity
+violation or a non-finite value (its reason printed, its data up to there written).
 """
 from __future__ import annotations
 
@@ -16,14 +17,17 @@ from pathlib import Path
 import numpy as np
 
 from . import api
+from .errors import TetheredUAVError
 from .io import compare
-from .io.results import RunResult
-from .model.parameters import SYSTEMS, ParameterError
+from .io.results import RunResult, check_file, check_folder, write_text
+from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, sweep
 from .sim import trim
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
+POSITIVE = config.Number(0.0, above=True)
+JOBS = config.Number(1, 256, integer=True)
 
 
 class Progress:
@@ -73,7 +77,10 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
     bar = Progress(sc.name, duration or sc.duration, not quiet)
     result = api.run(sc, seed=seed, noise=noise, duration=duration, progress=bar, engine=engine)
     bar.close()
+    previous = _previous(out, sc.name)
     path = result.save(out)
+    if previous and not quiet:
+        print(f"tethered-uav: replaced {previous}", file=sys.stderr)
     if not quiet:
         wall, t_end = time.perf_counter() - t0, result["t"][-1]
         print(f"{sc.name}: {result.status}; {t_end:.2f} s simulated in {wall:.1f} s "
@@ -81,8 +88,21 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
     return result
 
 
+def _previous(folder: Path, name: str) -> str | None:
+    """What a save of run ``name`` into folder replaces, in words (None: nothing)."""
+    path = folder / f"{name}.json"
+    if not path.is_file():
+        return None
+    try:
+        meta = RunResult.load(folder, name, required=()).meta
+        return f"{path} and its CSV ({meta['status']}, t_end {meta.get('t_end') or 'unknown'} s)"
+    except TetheredUAVError as err:
+        return f"{path} and its CSV, which did not load ({err})"
+
+
 def _run(args) -> int:
     sc = _config(args)
+    check_folder(args.out)
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
                      "stepped" if args.stepped else "compiled")
     if args.figures:
@@ -106,7 +126,7 @@ def _list(args) -> int:
 
 def _sweep(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
-    out = Path(args.out)
+    out = check_folder(args.out)
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration) for n in sweep.CASES]
@@ -117,7 +137,7 @@ def _sweep(args) -> int:
             if not args.quiet:
                 print(f"{name}: {st} ({time.perf_counter() - t0:.0f} s)")
     drift = sweep.added_drift(out)
-    (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
+    write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
     paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
@@ -131,10 +151,10 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     from .viz import figures
     paths = []
     for name in names:
-        paths += figures.run_figures(folder, name)
+        res = RunResult.load(folder, name)
+        paths += figures.run_figures(folder, name, res.columns)
         if animate:
             from .viz import animation
-            res = RunResult.load(folder, name)
             cols = res.columns
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
@@ -142,7 +162,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
             paths.append(animation.animate(cols, animation.plant_for_run(res.meta), folder / f"{name}.gif",
                                            fps=fps, speedup=speedup))
     if overlay:
-        runs = {n: compare.load_csv(folder / f"{n}.csv") for n in names}
+        runs = {n: RunResult.load(folder, n).columns for n in names}
         paths += figures.trajectories(runs, folder / "trajectories")
     if not quiet:
         for p in paths:
@@ -152,6 +172,11 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
 
 def _figures(args) -> int:
     folder = Path(args.run)
+    if args.clip and not args.clip[0] < args.clip[1]:
+        raise config.ConfigError(f"figures --clip {args.clip[0]:g} {args.clip[1]:g}: START must be below END")
+    if not folder.is_dir():
+        raise FileNotFoundError(f"{folder}: no such folder")
+    check_folder(folder)
     names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
     if not names:
         raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
@@ -162,19 +187,24 @@ def _figures(args) -> int:
 
 def _compare(args) -> int:
     from .viz import figures
+    check_folder(args.run)
+    if args.write:
+        check_file(args.write)
+        check_folder(Path(args.write).parent / "docs")
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE)
-    ours = compare.load_csv(Path(args.run) / f"{args.scenario}.csv")
+    run = RunResult.load(Path(args.run), args.scenario)
+    ours = run.columns
     text = compare.table(compare.metrics(ours), compare.metrics(ref))
     print(text)
     fig = Path(args.run) / f"{args.scenario}_compare.png"
     figures.compare_figure(ours, ref, fig)
     print(f"wrote {fig}")
     if args.write:
-        meta = (Path(args.run) / f"{args.scenario}.json").read_text()
+        meta = json.dumps(run.meta, indent=1) + "\n"
         fig = Path(args.write).parent / "docs" / fig.name
         fig.parent.mkdir(exist_ok=True)
         figures.compare_figure(ours, ref, fig)
-        Path(args.write).write_text(
+        write_text(args.write,
             f"# Fidelity: {args.scenario}, ours beside the authors' run\n\nWritten by `tethered-uav compare "
             f"{args.scenario} --reference {args.reference} --run {args.run} --write {args.write}` from a real "
             f"run; do not edit by hand. Windows: t in [30, 100] s (altitude error: [20, 100] s).\n\n{text}\n\n"
@@ -204,11 +234,12 @@ def _bench(args) -> int:
 def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """The ``trim`` subcommand (angles in degrees)."""
     t = sub.add_parser("trim", help="steady towing: trim, linearisation and modes")
-    t.add_argument("--u-b", type=float, required=True, help="buoy surge over the ground, m/s")
-    t.add_argument("--alpha", type=float, required=True, help="tether elevation, deg")
-    t.add_argument("--varphi", type=float, default=0.0, help="tether azimuth, deg (default 0)")
+    real = config.option(config.Number())
+    t.add_argument("--u-b", type=real, required=True, help="buoy surge over the ground, m/s")
+    t.add_argument("--alpha", type=real, required=True, help="tether elevation, deg")
+    t.add_argument("--varphi", type=real, default=0.0, help="tether azimuth, deg (default 0)")
     t.add_argument("--system", choices=list(SYSTEMS), default="table1", help="system variant (Section 4.4)")
-    t.add_argument("--current", nargs=2, type=float, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
+    t.add_argument("--current", nargs=2, type=real, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
                    help="current speed m/s and direction rad (16)")
     t.add_argument("--coupling", choices=("paper", "full"), default="paper")
     t.add_argument("--set", action="append", default=[], metavar="parameters.NAME=VALUE",
@@ -227,15 +258,23 @@ def _trim(args: argparse.Namespace) -> int:
     return 0
 
 
+class Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line (``tethered-uav run: argument --duration: ...``), exit 2."""
+
+    def error(self, message: str):
+        self.exit(2, f"{self.prog}: {message} (see {self.prog} --help)\n")
+
+
 def parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="tethered-uav", description=__doc__.split("\n\n")[0].replace("\n", " "))
+    ap = Parser(prog="tethered-uav", description=__doc__.split("\n\n")[0].replace("\n", " "))
     sub = ap.add_subparsers(dest="command", required=True)
     sub.add_parser("list", help="the scenarios and systems")
     r = sub.add_parser("run", help="simulate a scenario and write its results")
     r.add_argument("scenario", help="a scenario name (see `list`) or a scenario .toml file")
     r.add_argument("--system", choices=list(SYSTEMS), help="system variant (Section 4.4)")
-    r.add_argument("--seed", type=int, default=None, help="seed of the sensor errors (default: the scenario's)")
-    r.add_argument("--duration", type=float, default=None, help="simulated seconds")
+    r.add_argument("--seed", type=config.option(config.SEED), default=None,
+                   help="seed of the sensor errors (default: the scenario's)")
+    r.add_argument("--duration", type=config.option(config.DURATION), default=None, help="simulated seconds")
     r.add_argument("--out", default="out", help="results folder (default: out)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
                    help="override by dotted name, e.g. parameters.l=10 or schedule.u_b_setpoint=3")
@@ -247,17 +286,19 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true")
     s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes")
     s.add_argument("--out", default="out/sweep")
-    s.add_argument("--jobs", type=int, default=2)
-    s.add_argument("--seed", type=int, default=None)
-    s.add_argument("--duration", type=float, default=None)
+    s.add_argument("--jobs", type=config.option(JOBS), default=2)
+    s.add_argument("--seed", type=config.option(config.SEED), default=None)
+    s.add_argument("--duration", type=config.option(config.DURATION), default=None)
     s.add_argument("--quiet", action="store_true")
     f = sub.add_parser("figures", help="draw the figures of the runs in a folder")
     f.add_argument("run", help="folder with NAME.csv and NAME.json")
     f.add_argument("names", nargs="*", help="runs to draw (default: all in the folder)")
     f.add_argument("--animate", action="store_true", help="also write a 3D animation NAME.gif")
-    f.add_argument("--clip", nargs=2, type=float, metavar=("START", "END"), help="animate only t in [START, END] s")
-    f.add_argument("--speedup", type=float, default=5.0, help="simulated seconds per second of animation")
-    f.add_argument("--fps", type=float, default=10.0, help="frames per second of animation")
+    f.add_argument("--clip", nargs=2, type=config.option(config.Number(0.0)), metavar=("START", "END"),
+                   help="animate only t in [START, END] s")
+    f.add_argument("--speedup", type=config.option(POSITIVE), default=5.0, help="simulated seconds per second of animation")
+    f.add_argument("--fps", type=config.option(config.Number(0.0, 100.0, above=True)), default=10.0,
+                   help="frames per second of animation")
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
@@ -277,12 +318,29 @@ COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "c
             "montecarlo": montecarlo.command}
 
 
+def _os_error(err: OSError) -> str:
+    """``PATH: reason`` of an OS error (both paths of a rename)."""
+    paths = [str(p) for p in (err.filename, err.filename2) if p is not None]
+    return ": ".join([" -> ".join(paths)] if paths else []) + (": " if paths else "") + (err.strerror or str(err))
+
+
 def main(argv: list[str] | None = None) -> int:
+    """The command line: one line on stderr and exit 2 for any bad input or file, 3 for a stopped
+    run, 130 when interrupted; never a traceback for what a user gave."""
     args = parser().parse_args(argv)
     try:
-        return COMMANDS[args.command](args)
-    except (config.ConfigError, ParameterError, FileNotFoundError, ValueError) as err:
-        print(f"tethered-uav: {err}", file=sys.stderr)
+        with np.errstate(all="ignore"):       # non-finite values are checked in the results (exit 3)
+            return COMMANDS[args.command](args)
+    except UnicodeDecodeError as err:
+        print(f"tethered-uav: input is not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})",
+              file=sys.stderr)
+        return 2
+    except (TetheredUAVError, ValueError) as err:
+        print(f"tethered-uav: {str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__}",
+              file=sys.stderr)
+        return 2
+    except OSError as err:
+        print(f"tethered-uav: {_os_error(err)}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("tethered-uav: interrupted", file=sys.stderr)

@@ -1,20 +1,21 @@
 """Fidelity metrics of a C1/C2 run, ours beside the authors' reference, and an overlay figure."""
 from __future__ import annotations
 
-import csv
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
+from ..sim.columns import COLUMNS
+from .results import read_table
+
 Z_OFFSET_REFERENCE = 10.0   # the reference file's mean water level is at z = 10 m
 
 
-def load_csv(path: Path, z_offset: float = 0.0) -> dict[str, np.ndarray]:
-    with Path(path).open() as fh:
-        rows = list(csv.DictReader(fh))
-    if not rows:
-        raise ValueError(f"{path}: no data rows")
-    cols = {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+def load_csv(path: Path, z_offset: float = 0.0, required: Sequence[str] = COLUMNS) -> dict[str, np.ndarray]:
+    """A results or reference CSV (``results.read_table``: columns, row shapes and numbers
+    checked), its heights moved down by z_offset."""
+    cols = read_table(path, required)
     for k in ("z_b", "z_u", "z_u_ref", "zeta_at_buoy"):
         cols[k] = cols[k] - z_offset
     return cols

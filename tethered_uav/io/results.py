@@ -2,16 +2,133 @@
 
 ``NAME.csv`` has the columns, units and meanings of the authors' reference file in the paper's
 frame (z = 0 at mean sea level); ``NAME.json`` the scenario, parameters, seed, package version
-and how the run ended; ``to_npz`` writes both into one NumPy archive.
+and how the run ended, and (written by ``save``) the CSV's rows, last time and SHA-256, so that
+``load`` detects a CSV that is not the one its JSON describes. ``to_npz`` writes both into one
+NumPy archive.
+
+Every file is written atomically: into a temporary file beside it, then renamed over it, with
+SIGINT and SIGTERM held back meanwhile (they act once the files are in place). A full disk, an
+interruption or a kill therefore leaves either the previous complete result or the new one,
+never a cut file under the real name; ``save`` renames the CSV first and the JSON last.
 """
 from __future__ import annotations
 
+import contextlib
 import csv
+import hashlib
 import json
+import os
+import re
+import signal
+import tempfile
+import threading
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import IO
 
 import numpy as np
+
+from ..errors import OutputError, ResultsFileError
+from ..sim.columns import COLUMNS
+
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
+"""A name that becomes a file name: letters, digits, _ and -, starting with a letter or digit."""
+
+
+def check_name(name: object, where: str = "name") -> str:
+    """name if it is an identifier (``NAME``), else OutputError naming ``where``."""
+    if not (isinstance(name, str) and NAME.fullmatch(name)):
+        raise OutputError(f"{where}: expected an identifier (letters, digits, _ and -, starting with a letter or "
+                          f"digit, at most 64 characters: it names the results files), got {name!r}")
+    return name
+
+
+def check_folder(folder: str | Path) -> Path:
+    """folder, if it is (or can be made as) a writable folder; else one OutputError line naming it.
+    Nothing is created."""
+    folder = Path(folder)
+    probe = folder
+    while not probe.exists() and probe != probe.parent:
+        if probe.is_symlink():
+            raise OutputError(f"{probe}: a broken symbolic link, not a folder")
+        probe = probe.parent
+    if not probe.is_dir():
+        raise OutputError(f"{folder}: {probe} is a file, not a folder")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise OutputError(f"{folder}: {probe} is not writable")
+    return folder
+
+
+def check_file(path: str | Path) -> Path:
+    """path, if a file can be written there (``check_folder`` of its folder, not a folder itself)."""
+    path = Path(path)
+    if path.is_dir():
+        raise OutputError(f"{path}: is a folder, not a file")
+    if path.exists() and not os.access(path, os.W_OK):
+        raise OutputError(f"{path}: is not writable")
+    check_folder(path.parent)
+    return path
+
+
+@contextlib.contextmanager
+def _held_signals() -> Iterator[None]:
+    """SIGINT and SIGTERM held back (in the main thread) until the block ends."""
+    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    held = {signal.SIGINT, signal.SIGTERM}
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
+def _temporary(path: Path, write: Callable[[IO], None], binary: bool = False) -> Path:
+    """write(file) into a temporary file beside path, flushed to disk; its path. A failure (a full
+    disk) removes it and raises one OutputError line."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+    except OSError as err:
+        os.unlink(tmp)
+        raise OutputError(f"{path}: cannot write: {err.strerror or err}; any previous {path.name} is kept") from None
+    except BaseException:
+        os.unlink(tmp)
+        raise
+    return Path(tmp)
+
+
+def _commit(pairs: Sequence[tuple[Path, Path]]) -> None:
+    """Rename each temporary file over its path, in order."""
+    try:
+        for tmp, path in pairs:
+            os.replace(tmp, path)
+    finally:
+        for tmp, _ in pairs:
+            if tmp.exists():
+                tmp.unlink()
+
+
+def write_text(path: str | Path, text: str) -> Path:
+    """text into path, atomically (as every results file)."""
+    path = check_file(path)
+    with _held_signals():
+        _commit([(_temporary(path, lambda fh: fh.write(text)), path)])
+    return path
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
 
 
 @dataclass
@@ -35,42 +152,127 @@ class RunResult:
     def __getitem__(self, key: str) -> np.ndarray:
         return self.columns[key]
 
-    def to_csv(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
+    def _write_csv(self, fh: IO) -> None:
         keys = list(self.columns)
-        with path.open("w", newline="") as fh:
-            w = csv.writer(fh)
-            w.writerow(keys)
-            w.writerows(zip(*([f"{v:.6g}" for v in self.columns[k]] for k in keys)))
+        w = csv.writer(fh)
+        w.writerow(keys)
+        w.writerows(zip(*([f"{v:.6g}" for v in self.columns[k]] for k in keys)))
+
+    def _meta_text(self, meta: dict) -> str:
+        return json.dumps(meta, indent=1) + "\n"
+
+    def to_csv(self, path: str | Path) -> Path:
+        path = check_file(path)
+        with _held_signals():
+            _commit([(_temporary(path, self._write_csv), path)])
         return path
 
     def to_json(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        path.write_text(json.dumps(self.meta, indent=1) + "\n")
+        path = check_file(path)
+        with _held_signals():
+            _commit([(_temporary(path, lambda fh: fh.write(self._meta_text(self.meta))), path)])
         return path
 
     def to_npz(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        np.savez_compressed(path, meta=json.dumps(self.meta), **self.columns)
+        path = check_file(path)
+        write = lambda fh: np.savez_compressed(fh, meta=json.dumps(self.meta), **self.columns)   # noqa: E731
+        with _held_signals():
+            _commit([(_temporary(path, write, binary=True), path)])
         return path
 
     def save(self, folder: str | Path) -> Path:
-        """NAME.csv and NAME.json into ``folder``; returns the CSV path."""
-        folder = Path(folder)
-        self.to_json(folder / f"{self.name}.json")
-        return self.to_csv(folder / f"{self.name}.csv")
+        """NAME.csv, then NAME.json (with the CSV's ``rows``, ``t_end`` and ``csv_sha256``), into
+        ``folder``; returns the CSV path."""
+        folder = check_folder(folder)
+        name = check_name(self.name, "scenario name")
+        csv_path, json_path = folder / f"{name}.csv", folder / f"{name}.json"
+        t = self.columns.get("t", ())
+        with _held_signals():
+            tmp_csv = _temporary(csv_path, self._write_csv)
+            meta = {**self.meta, "rows": len(t), "t_end": float(f"{t[-1]:.6g}") if len(t) else None,
+                    "csv_sha256": _sha256(tmp_csv)}
+            try:
+                tmp_json = _temporary(json_path, lambda fh: fh.write(self._meta_text(meta)))
+            except BaseException:
+                tmp_csv.unlink()
+                raise
+            _commit([(tmp_csv, csv_path), (tmp_json, json_path)])
+        return csv_path
 
     @classmethod
-    def load(cls, folder: str | Path, name: str) -> "RunResult":
-        """A run written by ``save``."""
+    def load(cls, folder: str | Path, name: str, required: Sequence[str] = COLUMNS) -> "RunResult":
+        """A run written by ``save``, checked: the columns ``required``, every row's shape and
+        numbers, and the rows, last time and hash its JSON records."""
         folder = Path(folder)
-        with (folder / f"{name}.csv").open() as fh:
-            rows = list(csv.reader(fh))
-        if len(rows) < 2:
-            raise ValueError(f"{folder / name}.csv: no data rows")
-        data = np.array(rows[1:], float)
-        meta = json.loads((folder / f"{name}.json").read_text())
-        return cls({k: data[:, i] for i, k in enumerate(rows[0])}, meta)
+        csv_path, json_path = folder / f"{name}.csv", folder / f"{name}.json"
+        columns = read_table(csv_path, required)
+        try:
+            meta = json.loads(json_path.read_text(encoding="utf-8"))
+        except OSError as err:
+            raise ResultsFileError(f"{json_path}: cannot read: {err.strerror or err}") from None
+        except (UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise ResultsFileError(f"{json_path}: malformed JSON ({err})") from None
+        if not isinstance(meta, dict) or "status" not in meta or "scenario" not in meta:
+            raise ResultsFileError(f"{json_path}: not a run's metadata (no 'scenario' and 'status')")
+        rows, t = len(columns["t"]), columns["t"]
+        if "rows" in meta and meta["rows"] != rows:
+            raise ResultsFileError(f"{csv_path}: {rows} rows, but {json_path.name} records {meta['rows']}: "
+                                   "the CSV is not the one its JSON describes (cut or replaced)")
+        if meta.get("t_end") is not None and not np.isclose(t[-1], meta["t_end"], rtol=1e-6, atol=0):
+            raise ResultsFileError(f"{csv_path}: ends at t = {t[-1]:g} s, but {json_path.name} records "
+                                   f"t_end = {meta['t_end']:g} s")
+        if "csv_sha256" in meta and meta["csv_sha256"] != _sha256(csv_path):
+            raise ResultsFileError(f"{csv_path}: its content differs from the one {json_path.name} records "
+                                   "(csv_sha256): edited, cut or replaced")
+        return cls(columns, meta)
+
+
+def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, np.ndarray]:
+    """The numeric columns of a CSV file with a header, checked: the ``required`` columns are
+    there, every row has as many fields as the header, and each is a number. One
+    ResultsFileError line names the file, the line and the column otherwise."""
+    path = Path(path)
+    try:
+        with path.open(encoding="utf-8", newline="") as fh:
+            rows = [r for r in csv.reader(fh) if r]
+    except FileNotFoundError:
+        raise ResultsFileError(f"{path}: no such file") from None
+    except OSError as err:
+        raise ResultsFileError(f"{path}: cannot read: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise ResultsFileError(f"{path}: not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})"
+                               ) from None
+    except csv.Error as err:
+        raise ResultsFileError(f"{path}: malformed CSV ({err})") from None
+    if not rows:
+        raise ResultsFileError(f"{path}: empty (no header)")
+    header = [h.strip() for h in rows[0]]
+    twice = sorted({h for h in header if header.count(h) > 1})
+    if twice:
+        raise ResultsFileError(f"{path}: column(s) {', '.join(twice)} appear twice in the header")
+    missing = [c for c in required if c not in header]
+    if missing:
+        raise ResultsFileError(f"{path}: missing column(s) {', '.join(missing[:5])}"
+                               + (f" and {len(missing) - 5} more" if len(missing) > 5 else ""))
+    if len(rows) < 2:
+        raise ResultsFileError(f"{path}: no data rows")
+    data = np.empty((len(rows) - 1, len(header)))
+    for i, row in enumerate(rows[1:]):
+        if len(row) != len(header):
+            raise ResultsFileError(f"{path}: data row {i + 1} has {len(row)} fields, the header {len(header)} "
+                                   "(the file is cut or malformed)")
+        try:
+            data[i] = [float(v) for v in row]
+        except ValueError:
+            j = next(j for j, v in enumerate(row) if not _is_number(v))
+            raise ResultsFileError(f"{path}: data row {i + 1}, column {header[j]}: {row[j]!r} is not a number"
+                                   ) from None
+    return {k: data[:, j] for j, k in enumerate(header)}
+
+
+def _is_number(text: str) -> bool:
+    try:
+        float(text)
+    except ValueError:
+        return False
+    return True

@@ -3,6 +3,9 @@
 ``load_group`` compiles ``generated/NAME.c`` once into a content-keyed shared library in
 a cache directory (``$TETHERED_UAV_CACHE`` or ``~/.cache/tethered_uav``) and falls back to
 the serialized ``FUNCNAME.casadi`` files (CasADi virtual machine) when no C compiler works.
+Beside each library ``LIB.so.sha256`` holds its size and SHA-256: a library that does not match
+(cut, damaged, or written by a process that was killed) is rebuilt before it is loaded, and one
+that fails to load is rebuilt once, then reported (``CacheError``).
 ``FastFunction`` evaluates one function through preallocated numpy buffers.
 """
 from __future__ import annotations
@@ -21,6 +24,8 @@ from pathlib import Path
 
 import casadi
 import numpy as np
+
+from ..errors import CacheError
 
 # -freciprocal-math lets the compiler divide once by a repeated denominator and multiply
 # (CasADi writes every x * (1/y) back as x / y): results move by rounding only, and f_taut
@@ -49,8 +54,30 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tethered_uav"
 
 
-def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
-    """Return the cached shared library for ``source``, compiling it if needed.
+def _digest(path: Path) -> str:
+    """``SIZE SHA256`` of a file."""
+    h = hashlib.sha256()
+    with path.open("rb") as fh:
+        for block in iter(lambda: fh.read(1 << 20), b""):
+            h.update(block)
+    return f"{path.stat().st_size} {h.hexdigest()}"
+
+
+def _sidecar(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".sha256")
+
+
+def verified(lib: Path) -> bool:
+    """Whether lib exists and matches the size and hash recorded beside it."""
+    try:
+        return _sidecar(lib).read_text().strip() == _digest(lib)
+    except OSError:
+        return False
+
+
+def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = False) -> Path:
+    """Return the cached shared library for ``source``, compiling it if it is missing, does not
+    match the size and hash beside it, or ``rebuild``.
 
     Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
     """
@@ -61,21 +88,46 @@ def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
     for part in (*compiler, *CFLAGS, *LDLIBS, casadi.__version__):
         key.update(b"\0" + part.encode())
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
-    if lib.is_file():
+    if not rebuild and verified(lib):
         return lib
     cache_dir.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".so.tmp", dir=cache_dir)
-    os.close(fd)
+    tmps = []
+    for suffix in (".so.tmp", ".sha256.tmp"):
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=suffix, dir=cache_dir)
+        os.close(fd)
+        tmps.append(tmp)
+    tmp, tmp_sum = tmps
     try:
         cmd = [*compiler, *CFLAGS, str(source), "-o", tmp, *LDLIBS]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
-        os.replace(tmp, lib)  # atomic: concurrent loaders only ever see a complete file
+        Path(tmp_sum).write_text(_digest(Path(tmp)) + "\n")
+        # atomic renames: a loader sees a complete library, and a library without its matching
+        # hash (between the renames, or from a concurrent build) only makes it build again
+        os.replace(tmp, lib)
+        os.replace(tmp_sum, _sidecar(lib))
     finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+        for t in tmps:
+            if os.path.exists(t):
+                os.unlink(t)
     return lib
+
+
+def load_verified(build: Callable[[bool], Path], load: Callable[[Path], dict]) -> dict:
+    """load(build(False)); if that fails, load(build(True)) (rebuilt once); if that fails too,
+    one CacheError line naming the library."""
+    lib = build(False)
+    try:
+        return load(lib)
+    except RuntimeError:
+        lib = build(True)
+        try:
+            return load(lib)
+        except RuntimeError as err:
+            reason = str(err).strip().splitlines()[-1] if str(err).strip() else type(err).__name__
+            raise CacheError(f"{lib}: the compiled library does not load even after a rebuild ({reason}); "
+                             f"remove {lib.parent} or set TETHERED_UAV_CACHE to another folder") from None
 
 
 def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[str, casadi.Function]:
@@ -94,9 +146,14 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
             raise KeyError(f"group {name!r} is not in {manifest}; run `make generate`")
         source = require(gen_dir / f"{name}.c")
         saved = {f: require(gen_dir / f"{f}.casadi") for f in groups[name]}
+        cache = Path(cache_dir or default_cache_dir())
+        build = lambda rebuild: compile_library(source, name, cache, rebuild)    # noqa: E731
+
+        def load(lib: Path) -> dict[str, casadi.Function]:
+            importer = casadi.Importer(str(lib), "dll")
+            return {f: casadi.external(f, importer) for f in saved}
         try:
-            importer = casadi.Importer(str(compile_library(source, name, Path(cache_dir or default_cache_dir()))), "dll")
-            funcs = {f: casadi.external(f, importer) for f in saved}
+            funcs = load_verified(build, load)
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile {source}: {err}. Falling back to the CasADi "
                           "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
@@ -113,13 +170,14 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casad
         gen = casadi.CodeGenerator(source.name)
         gen.add(f)
         gen.generate(tmp + "/")
+        cache = Path(cache_dir or default_cache_dir())
         try:
-            lib = compile_library(source, f.name(), Path(cache_dir or default_cache_dir()))
+            return load_verified(lambda rebuild: compile_library(source, f.name(), cache, rebuild),
+                                 lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile {f.name()}: {err}. Falling back to the CasADi "
                           "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
             return f
-    return casadi.external(f.name(), str(lib))
 
 
 class FastFunction:

@@ -9,6 +9,8 @@ import numbers
 
 import numpy as np
 
+from ..errors import TetheredUAVError
+
 TABLE1: dict[str, float] = {
     "m_u": 5.0, "J_u_xx": 0.16, "J_u_yy": 0.16, "J_u_zz": 0.22,
     "m_b": 12.5, "J_b_xx": 0.07, "J_b_yy": 0.21, "J_b_zz": 0.21,
@@ -37,7 +39,7 @@ _NON_NEGATIVE = (tuple(f"a{i}{i}" for i in range(1, 7)) + tuple(f"b{i}{i}" for i
                  + ("C_u1", "C_u2", "C_u3", "A_u1", "A_u2", "A_u3", "D_u4", "D_u5", "D_u6"))
 
 
-class ParameterError(ValueError):
+class ParameterError(TetheredUAVError):
     """A parameter set that is unknown, mistyped or physically meaningless."""
 
 

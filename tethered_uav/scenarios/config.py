@@ -1,44 +1,88 @@
 """Scenarios as TOML files: loading, validation and ``--set`` overrides by dotted name.
 
 A scenario file (see ``scenario_files/*.toml``) has the top-level keys of ``SCHEMA``; every
-value is checked for its key and type, and a bad file gives one ``ConfigError`` line that
-names the file and the key. Parameters are validated by ``parameters.validate`` when the plant
-is built.
+value is checked for its key and declared kind (type, range, finiteness, an upper bound on the
+memory a run takes), and a bad file gives one ``ConfigError`` line that names the file and the
+key. The same kinds check the command line's options (``option``) and the API's arguments
+(``arguments``), so a key added to ``SCHEMA`` is checked everywhere. Parameters are validated by
+``parameters.validate`` when the plant is built.
 """
 from __future__ import annotations
 
+import argparse
 import copy
 import dataclasses
 import difflib
 import math
+import numbers
 import tomllib
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 from ..control.references import ScheduleC1Params
+from ..errors import TetheredUAVError
+from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
 from ..model.parameters import SYSTEMS, TABLE1
 
 FILES = Path(__file__).parent / "files"
 
+# A run keeps about 3 kB per 20 ms control step in memory (the rollout's states, rows and
+# events, the references and sensor errors, the columns): 10^4 s are about 1.5 GB.
+MAX_DURATION = 1.0e4
 
-class ConfigError(ValueError):
-    """A scenario file or override that is malformed, unknown or of the wrong type."""
+
+class ConfigError(TetheredUAVError):
+    """A scenario file, override, option or argument that is malformed, unknown or out of range."""
 
 
-_NUMBER = "number"
+@dataclass(frozen=True)
+class Number:
+    """A finite real number (an integer if ``integer``) in [lo, hi], lo excluded if ``above``."""
+    lo: float = -math.inf
+    hi: float = math.inf
+    above: bool = False
+    integer: bool = False
+    unit: str = ""
+
+    def describe(self) -> str:
+        what = "an integer" if self.integer else "a finite number" + (f" of {self.unit}" if self.unit else "")
+        lo, hi = (f"{int(b)}" if self.integer else f"{b:g}" for b in (self.lo, self.hi))
+        if self.lo > -math.inf and self.hi < math.inf:
+            return f"{what} in {'(' if self.above else '['}{lo}, {hi}]"
+        if self.lo > -math.inf:
+            return f"{what} {'>' if self.above else '>='} {lo}"
+        return what
+
+    def check(self, value: Any, where: str) -> float | int:
+        ok_type = isinstance(value, numbers.Integral if self.integer else numbers.Real) and not isinstance(value, bool)
+        if not ok_type or not math.isfinite(value):
+            raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
+        if not (value > self.lo if self.above else value >= self.lo) or value > self.hi:
+            raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
+        return int(value) if self.integer else float(value)
+
+
+_NUMBER = Number()
+DURATION = Number(0.0, MAX_DURATION, above=True, unit="seconds")
+SEED = Number(0, 2**64 - 1, integer=True)
+_POSITIVE = Number(0.0, above=True)
+_NON_NEGATIVE = Number(0.0)
+_ORDER = Number(1, 10, integer=True)
+NAME = "name"                         # an identifier: it becomes a file name
 _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
              for f in dataclasses.fields(ScheduleC1Params)}
 SCHEMA: dict[str, Any] = {
-    "name": str, "description": str, "duration": _NUMBER, "system": str, "coupling": str,
-    "seed": int, "noise": bool,
-    "environment": {"current_speed": _NUMBER, "current_heading": _NUMBER, "wind": "pair",
+    "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
+    "seed": SEED, "noise": bool,
+    "environment": {"current_speed": _NON_NEGATIVE, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1},
     "schedule": _SCHEDULE,
 }
-_WAVE = {"A": _NUMBER, "T": _NUMBER, "psi": _NUMBER, "sigma": _NUMBER}
+_WAVE = {"A": _NON_NEGATIVE, "T": _POSITIVE, "psi": _NUMBER, "sigma": _NUMBER}
 
 
 @dataclass(frozen=True)
@@ -63,8 +107,9 @@ def _suggest(key: str, known) -> str:
     return f" (did you mean {close[0]!r}?)" if close else f" (known: {', '.join(known)})"
 
 
-def _check(value: Any, kind: Any, where: str) -> Any:
-    """Check one value against its schema kind; returns it normalised (numbers as float)."""
+def check(value: Any, kind: Any, where: str) -> Any:
+    """Check one value against its schema kind; returns it normalised (numbers as float, integers
+    as int, filters as (order, omega_n, zeta or None))."""
     if isinstance(kind, dict):
         if not isinstance(value, dict):
             raise ConfigError(f"{where}: expected a table, got {type(value).__name__}")
@@ -72,35 +117,60 @@ def _check(value: Any, kind: Any, where: str) -> Any:
         for k, v in value.items():
             if k not in kind:
                 raise ConfigError(f"{where}.{k}: unknown key{_suggest(k, kind)}".lstrip("."))
-            out[k] = _check(v, kind[k], f"{where}.{k}".lstrip("."))
+            out[k] = check(v, kind[k], f"{where}.{k}".lstrip("."))
         return out
-    if kind is _NUMBER:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
-        return float(value)
-    if kind in (str, int, bool):
+    if isinstance(kind, Number):
+        return kind.check(value, where)
+    if kind is NAME:
+        if not (isinstance(value, str) and _NAME.fullmatch(value)):
+            raise ConfigError(f"{where}: expected an identifier (letters, digits, _ and -, starting with a letter "
+                              f"or digit, at most 64 characters: it names the results files), got {value!r}")
+        return value
+    if kind in (str, bool):
         if type(value) is not kind:
             raise ConfigError(f"{where}: expected {kind.__name__}, got {value!r}")
         return value
     if kind == "pair":
         if not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where}: expected two numbers [x, y], got {value!r}")
-        return [_check(v, _NUMBER, where) for v in value]
+        return [check(v, _NUMBER, where) for v in value]
     if kind == "filter":
-        if not (isinstance(value, list) and len(value) in (2, 3) and type(value[0]) is int):
+        if not (isinstance(value, (list, tuple)) and len(value) in (2, 3)):
             raise ConfigError(f"{where}: expected [order, omega_n] or [order, omega_n, zeta], got {value!r}")
-        omega, *zeta = (_check(v, _NUMBER, where) for v in value[1:])
-        return (value[0], omega, zeta[0] if zeta else None)        # None: critically damped
+        order = check(value[0], _ORDER, f"{where} order")
+        omega, *zeta = (check(v, _POSITIVE, f"{where} {n}") for v, n in zip(value[1:], ("omega_n", "zeta")))
+        return (order, omega, zeta[0] if zeta else None)        # None: critically damped
     if kind == "waves":
         if not isinstance(value, list):
             raise ConfigError(f"{where}: expected an array of wave tables, got {value!r}")
-        waves = [_check(w, _WAVE, f"{where}[{i}]") for i, w in enumerate(value)]
+        waves = [check(w, _WAVE, f"{where}[{i}]") for i, w in enumerate(value)]
         for i, w in enumerate(waves):
             missing = set(_WAVE) - set(w)
             if missing:
                 raise ConfigError(f"{where}[{i}]: missing {', '.join(sorted(missing))}")
         return waves
     raise AssertionError(kind)
+
+
+def arguments(**values: Any) -> dict[str, Any]:
+    """Keyword arguments of a run (``seed``, ``duration``, ``noise``, ...) checked by the kinds of
+    their ``SCHEMA`` keys (None: the scenario's own); one ConfigError line names the argument."""
+    return {k: None if v is None else check(v, SCHEMA[k], f"argument {k}") for k, v in values.items()}
+
+
+def option(kind: Any) -> Callable[[str], Any]:
+    """An argparse ``type``: the option's text parsed (an int or a float for a Number) and checked
+    by ``kind``; argparse names the option in its one-line error."""
+    def parse(text: str) -> Any:
+        try:
+            value = (int(text) if kind.integer else float(text)) if isinstance(kind, Number) else text
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {kind.describe()}, got {text!r}") from None
+        try:
+            return check(value, kind, "")
+        except ConfigError as err:
+            raise argparse.ArgumentTypeError(str(err).removeprefix(": ")) from None
+    return parse
 
 
 def _parse_value(text: str, where: str) -> Any:
@@ -112,6 +182,8 @@ def _parse_value(text: str, where: str) -> Any:
 
 def override(data: dict, assignments: list[str]) -> dict:
     """Apply ``key.sub=value`` assignments (TOML values) to a copy of the scenario data."""
+    if isinstance(assignments, str) or not all(isinstance(a, str) for a in assignments):
+        raise ConfigError(f"set: expected a list of 'KEY=VALUE' strings, got {assignments!r}")
     out = copy.deepcopy(data)
     for a in assignments:
         key, sep, text = a.partition("=")
@@ -137,14 +209,12 @@ def override(data: dict, assignments: list[str]) -> dict:
 def from_data(data: dict, source: str) -> ScenarioConfig:
     """Validate scenario data (as read from TOML) and build its configuration."""
     try:
-        d = _check(data, SCHEMA, "")
+        d = check(data, SCHEMA, "")
     except ConfigError as err:
         raise ConfigError(f"{source}: {err}") from None
     for key in ("name", "duration"):
         if key not in d:
             raise ConfigError(f"{source}: missing key {key!r}")
-    if d["duration"] <= 0:
-        raise ConfigError(f"{source}: duration must be positive, got {d['duration']}")
     system = d.get("system", "table1")
     if system not in SYSTEMS:
         raise ConfigError(f"{source}: system {system!r} is unknown (known: {', '.join(SYSTEMS)})")
@@ -181,16 +251,24 @@ def read(path: str | Path) -> dict:
     """The raw content of a TOML scenario file, with a one-line error if it does not parse."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text())
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such scenario file") from None
+    except OSError as err:
+        raise ConfigError(f"{path}: cannot read the scenario file: {err.strerror or err}") from None
+    except UnicodeDecodeError as err:
+        raise ConfigError(f"{path}: not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})") from None
     except tomllib.TOMLDecodeError as err:
         raise ConfigError(f"{path}: malformed TOML: {err}") from None
 
 
 def load(scenario: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
     """A shipped scenario by name (C1, C2, E1..E7) or a TOML file by path, with overrides."""
+    if not isinstance(scenario, (str, Path)):
+        raise ConfigError(f"scenario: expected a name or a path to a .toml file, got {scenario!r}")
     text = str(scenario)
+    if Path(text).is_dir():
+        raise ConfigError(f"{text}: is a folder, not a scenario file")
     if text.endswith(".toml") or Path(text).is_file():
         path = Path(text)
     elif (FILES / f"{text}.toml").is_file():

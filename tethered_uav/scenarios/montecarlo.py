@@ -35,21 +35,32 @@ import numpy as np
 
 from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
+from ..errors import TetheredUAVError
 from ..io import compare
+from ..io.results import check_folder, write_text
 from ..model.compiled import FastFunction
 from ..sim import closed_loop as cl
+from ..sim.columns import finite_rows
 from ..sim.plant import Plant
 from ..version import __version__
 from . import config
 from . import run as scenarios
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
+MEMORY = 2 * 1024**3         # bytes the runs' kept series may take (8 bytes per value)
+DASK_TIMEOUT = 5.0           # s to wait for a Dask scheduler to answer
 SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per run, for the figure
 KINDS = {"normal": "relative std", "uniform": "lo, hi"}
+RUNS = config.Number(1, 10**7, integer=True)
+WORKERS = config.Number(1, 256, integer=True)
 
 
 class DaskMissing(ImportError):
     """``dask=...`` without Dask installed."""
+
+
+class DaskUnavailable(TetheredUAVError):
+    """No Dask scheduler answered at the address within ``DASK_TIMEOUT``."""
 
 
 # ---- seeds and parameter spreads -------------------------------------------------------------
@@ -194,6 +205,9 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
 def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outcome:
     """A run's status, metrics and series from its states and rows, as ``closed_loop.simulate``."""
     n, status, _, table = cl.finish(run.plant, run.ctl, run.w, zs[:, :ctx.n], rows[:, :ctx.n])
+    finite, why = finite_rows(table)                 # completed only if every value is finite
+    if why and status == "completed":
+        n, status, table = finite, why, {k: v[:finite] for k, v in table.items()}
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
     return Outcome(status, compare.metrics(table), series)
 
@@ -225,7 +239,12 @@ def _dask(batches: list[Batch], address: str) -> Iterator[list[Outcome]]:
         from dask.distributed import Client
     except ImportError:
         raise DaskMissing("--dask needs Dask: pip install 'tethered-uav[dask]'") from None
-    with Client(address) as client:
+    try:
+        client = Client(address, timeout=DASK_TIMEOUT)
+    except (OSError, TimeoutError, ValueError) as err:
+        raise DaskUnavailable(f"--dask {address}: no Dask scheduler answered within {DASK_TIMEOUT:g} s "
+                              f"({str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__})") from None
+    with client:
         for future in client.map(run_batch, batches, pure=False):
             yield future.result()
 
@@ -287,8 +306,7 @@ class MonteCarlo:
         """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
-        path = out / "montecarlo.json"
-        path.write_text(json.dumps(self.to_json(), indent=1) + "\n")
+        path = write_text(out / "montecarlo.json", json.dumps(self.to_json(), indent=1) + "\n")
         return path, self.figure(out / "montecarlo.png")
 
     def figure(self, path: Path) -> Path:
@@ -334,6 +352,14 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
     called after every batch. The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
+    duration = config.arguments(duration=duration)["duration"]
+    runs, seed = (RUNS.check(runs, "argument runs"), config.SEED.check(seed, "argument seed"))
+    workers = WORKERS.check(workers, "argument workers")
+    periods = round((sc.duration if duration is None else duration) / DSVCS.dt)
+    if runs * periods * len(SERIES) * 8 > MEMORY:
+        raise config.ConfigError(f"argument runs: {runs} runs of {periods * DSVCS.dt:g} s keep "
+                                 f"{runs * periods * len(SERIES) * 8 / 1024**3:.1f} GiB of series (at most "
+                                 f"{MEMORY / 1024**3:g} GiB); use fewer runs or a shorter duration")
     key = (json.dumps(sc.data, sort_keys=True), sc.source, duration)
     ctx = _context(*key)
     spreads = check_spreads(spreads or {}, ctx.plant.params)
@@ -359,10 +385,10 @@ def add_parser(sub) -> None:
     """The ``montecarlo`` subcommand."""
     m = sub.add_parser("montecarlo", help="many runs of a scenario: seeds and parameter spreads, metrics' band")
     m.add_argument("scenario", help="a scenario name (see `list`) or a scenario .toml file")
-    m.add_argument("--runs", type=int, required=True, help="number of runs")
-    m.add_argument("--seed", type=int, default=0, help="base seed of the runs' seeds (default: 0)")
-    m.add_argument("--workers", type=int, default=1, help="local worker processes (default: 1)")
-    m.add_argument("--duration", type=float, default=None, help="simulated seconds per run")
+    m.add_argument("--runs", type=config.option(RUNS), required=True, help="number of runs")
+    m.add_argument("--seed", type=config.option(config.SEED), default=0, help="base seed of the runs' seeds (default: 0)")
+    m.add_argument("--workers", type=config.option(WORKERS), default=1, help="local worker processes (default: 1)")
+    m.add_argument("--duration", type=config.option(config.DURATION), default=None, help="simulated seconds per run")
     m.add_argument("--spread", action="append", default=[], metavar="NAME=KIND:ARGS",
                    help="a parameter spread: m_b=normal:0.05 (relative std) or l=uniform:6.8:7.2 (bounds)")
     m.add_argument("--dask", metavar="ADDRESS", help="run the batches on this Dask distributed scheduler")
@@ -373,6 +399,7 @@ def add_parser(sub) -> None:
 def command(args: argparse.Namespace) -> int:
     """``tethered-uav montecarlo``: run, write montecarlo.json and .png, print the aggregate."""
     spreads = dict(parse_spread(s) for s in args.spread)
+    check_folder(args.out)
     t0 = time.perf_counter()
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
@@ -392,4 +419,7 @@ def command(args: argparse.Namespace) -> int:
         for k, a in mc.aggregate.items():
             print(f"| {k} | {fmt(a['mean'])} | {fmt(a['p5'])} | {fmt(a['p95'])} |")
         print(f"wrote {paths[0]} and {paths[1]}")
+    if mc.stopped:
+        print(f"tethered-uav: {mc.stopped} of {mc.runs} runs stopped (montecarlo.json has each reason)", file=sys.stderr)
+        return 3
     return 0

@@ -19,10 +19,10 @@ from ..control.references import Schedule
 from ..control.sensors import SensorSpec
 from ..io.results import RunResult
 from ..sim import closed_loop
-from ..sim.columns import table
+from ..sim.columns import finite_rows, table
 from ..sim.plant import Plant, Result
 from ..version import __version__
-from .config import ConfigError, ScenarioConfig, load
+from .config import ConfigError, ScenarioConfig, arguments, load
 
 # The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
 # is fitted to the reference run: the skin-friction moment alone (MODEL.md) leaves a yaw mode of
@@ -79,7 +79,13 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
            switches: list[tuple[float, str]], engine: str) -> RunResult:
-    """A run's columns and metadata (what NAME.csv and NAME.json hold)."""
+    """A run's columns and metadata (what NAME.csv and NAME.json hold). A run is completed only if
+    every value is finite: else it stops at the first non-finite row (``finite_rows``)."""
+    n, why = finite_rows(columns)
+    if why and status == "completed":
+        t_bad = columns["t"][n]
+        columns, status = {k: v[:n] for k, v in columns.items()}, why
+        switches = [s for s in switches if s[0] < t_bad]
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
@@ -99,6 +105,8 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
     """A scenario's run and its metadata (``api.run``): compiled by default, stepped from Python
     with a controller of your own."""
     engine = engine or ("stepped" if controller else "compiled")
+    checked = arguments(seed=seed, duration=duration, noise=noise)
+    seed, duration, noise = checked["seed"], checked["duration"], checked["noise"]
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
     if engine == "compiled":

@@ -52,3 +52,17 @@ def table(plant: Plant, ctl, res: Result) -> dict[str, np.ndarray]:
     reported = ctl.report(n) if hasattr(ctl, "report") else {}
     return columns(plant, np.array(res.t[:n]), np.array(res.x[:n])[:, :len(plant.names)], aux,
                    np.array(res.u_c[:n]), np.array(res.T[:n]), np.array(res.taut[:n]), reported)
+
+
+def finite_rows(cols: dict[str, np.ndarray]) -> tuple[int, str | None]:
+    """How many leading rows of a run's columns hold finite values only, and why the next one
+    does not (None: all do). A column that is NaN throughout is one a controller does not report
+    (``columns``) and is left out."""
+    bad = [(int(np.argmax(~np.isfinite(v))), k) for k, v in cols.items()
+           if not np.all(np.isfinite(v)) and not np.all(np.isnan(v))]
+    if not bad:
+        return len(cols["t"]), None
+    i, key = min(bad, key=lambda b: b[0])
+    t = float(cols["t"][i]) if i < len(cols["t"]) and np.isfinite(cols["t"][i]) else float("nan")
+    return i, (f"non-finite {key} = {cols[key][i]} at t = {t:.3f} s (a reference or command that is not a "
+               "number; the rows before it are kept)")

@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ..io.compare import load_csv
+from ..io.results import RunResult
 
 Cols = Mapping[str, np.ndarray]
 SLACK_STYLE = {"color": "0.5", "alpha": 0.15, "lw": 0}
@@ -170,10 +170,11 @@ def trajectories(runs: Mapping[str, Cols], stem: Path | str, baseline: str | Non
     return save(trajectories_figure(runs, baseline), stem)
 
 
-def run_figures(folder: Path | str, name: str) -> list[Path]:
-    """Figs. 6 and 7 of ``folder/name.csv`` as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
+def run_figures(folder: Path | str, name: str, cols: Cols | None = None) -> list[Path]:
+    """Figs. 6 and 7 of the run ``name`` in folder (its columns ``cols``, else ``RunResult.load``,
+    which checks the files) as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
     folder = Path(folder)
-    cols = load_csv(folder / f"{name}.csv")
+    cols = RunResult.load(folder, name).columns if cols is None else cols
     return states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
 
 
