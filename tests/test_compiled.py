@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group
+from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group, verified
 
 GROUP = "toy"
 
@@ -136,7 +136,9 @@ def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:
         assert class_name == "External"
         np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-300)
     assert len(libraries(cache)) == 1
-    assert [p.name for p in cache.iterdir()] == [libraries(cache)[0].name]  # no temp leftovers
+    lib = libraries(cache)[0]
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256"]  # no temp leftovers
+    assert verified(lib)
 
 
 @pytest.mark.parametrize("compiler", ["/nonexistent/bin/cc", "false"])

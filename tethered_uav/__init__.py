@@ -1,7 +1,8 @@
 """Tethered UAV-buoy toolkit: the runtime (compiled dynamics, simulator, DSVCS controller)."""
+from .errors import TetheredUAVError
 from .version import __version__
 
-__all__ = ["run", "load_scenario", "RunResult", "__version__"]
+__all__ = ["run", "load_scenario", "RunResult", "TetheredUAVError", "__version__"]
 
 
 def __getattr__(name: str):

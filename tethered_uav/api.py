@@ -25,8 +25,14 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
     ``engine="compiled"`` (the default) runs the whole closed loop with the DSVCS as compiled C
     (``sim.closed_loop``); ``"stepped"`` steps the plant from Python and calls the controller every
     control period. Both give the same run. ``controller(plant, sc)`` builds a controller of your
-    own (``control.base.Controller``); it runs stepped."""
-    sc = scenario if isinstance(scenario, config.ScenarioConfig) else config.load(scenario, set)
+    own (``control.base.Controller``); it runs stepped.
+
+    Bad arguments, scenario files and overrides raise ``tethered_uav.TetheredUAVError`` (see
+    ``tethered_uav.errors``), one line naming the argument, file or key, before anything runs."""
+    if isinstance(scenario, config.ScenarioConfig):
+        sc = config.from_data(config.override(scenario.data, set), scenario.source) if set else scenario
+    else:
+        sc = config.load(scenario, set)
     return scenarios.run(sc, seed=seed, noise=noise, duration=duration, progress=progress, engine=engine,
                          controller=controller)
 

@@ -94,15 +94,15 @@ def _previous(folder: Path, name: str) -> str | None:
     if not path.is_file():
         return None
     try:
-        meta = RunResult.load(folder, name, required=()).meta
-        return f"{path} and its CSV ({meta['status']}, t_end {meta.get('t_end') or 'unknown'} s)"
+        res = RunResult.load(folder, name, required=())
+        return f"{path} and its CSV ({res.status}, t_end {res['t'][-1]:g} s)"
     except TetheredUAVError as err:
         return f"{path} and its CSV, which did not load ({err})"
 
 
 def _run(args) -> int:
     sc = _config(args)
-    check_folder(args.out)
+    check_folder(args.out, "--out")
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
                      "stepped" if args.stepped else "compiled")
     if args.figures:
@@ -126,7 +126,7 @@ def _list(args) -> int:
 
 def _sweep(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
-    out = check_folder(args.out)
+    out = check_folder(args.out, "--out")
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration) for n in sweep.CASES]
@@ -175,8 +175,8 @@ def _figures(args) -> int:
     if args.clip and not args.clip[0] < args.clip[1]:
         raise config.ConfigError(f"figures --clip {args.clip[0]:g} {args.clip[1]:g}: START must be below END")
     if not folder.is_dir():
-        raise FileNotFoundError(f"{folder}: no such folder")
-    check_folder(folder)
+        raise FileNotFoundError(f"{folder}: no runs (no such folder)")
+    check_folder(folder, "figures")
     names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
     if not names:
         raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
@@ -187,10 +187,10 @@ def _figures(args) -> int:
 
 def _compare(args) -> int:
     from .viz import figures
-    check_folder(args.run)
+    check_folder(args.run, "--run")
     if args.write:
-        check_file(args.write)
-        check_folder(Path(args.write).parent / "docs")
+        check_file(args.write, "--write")
+        check_folder(Path(args.write).parent / "docs", "--write")
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE)
     run = RunResult.load(Path(args.run), args.scenario)
     ours = run.columns

@@ -44,30 +44,35 @@ def check_name(name: object, where: str = "name") -> str:
     return name
 
 
-def check_folder(folder: str | Path) -> Path:
-    """folder, if it is (or can be made as) a writable folder; else one OutputError line naming it.
-    Nothing is created."""
+def check_folder(folder: str | Path, what: str = "") -> Path:
+    """folder, if it is (or can be made as) a writable folder; else one OutputError line naming it
+    (after ``what``, e.g. the option). Only a probe file is created (and removed) in it or in its
+    nearest existing parent."""
     folder = Path(folder)
+    where = f"{what} {folder}".strip()
     probe = folder
     while not probe.exists() and probe != probe.parent:
         if probe.is_symlink():
-            raise OutputError(f"{probe}: a broken symbolic link, not a folder")
+            raise OutputError(f"{where}: {probe} is a broken symbolic link, not a folder")
         probe = probe.parent
     if not probe.is_dir():
-        raise OutputError(f"{folder}: {probe} is a file, not a folder")
-    if not os.access(probe, os.W_OK | os.X_OK):
-        raise OutputError(f"{folder}: {probe} is not writable")
+        raise OutputError(f"{where}: {'it' if probe == folder else probe} is a file, not a folder")
+    try:
+        tempfile.TemporaryFile(dir=probe, prefix=".probe-").close()
+    except OSError as err:
+        raise OutputError(f"{where}: cannot write into {probe} ({err.strerror or err})") from None
     return folder
 
 
-def check_file(path: str | Path) -> Path:
+def check_file(path: str | Path, what: str = "") -> Path:
     """path, if a file can be written there (``check_folder`` of its folder, not a folder itself)."""
     path = Path(path)
+    where = f"{what} {path}".strip()
     if path.is_dir():
-        raise OutputError(f"{path}: is a folder, not a file")
+        raise OutputError(f"{where}: is a folder, not a file")
     if path.exists() and not os.access(path, os.W_OK):
-        raise OutputError(f"{path}: is not writable")
-    check_folder(path.parent)
+        raise OutputError(f"{where}: is not writable")
+    check_folder(path.parent, f"{where}: its folder")
     return path
 
 
@@ -129,6 +134,10 @@ def _sha256(path: Path) -> str:
         for block in iter(lambda: fh.read(1 << 20), b""):
             h.update(block)
     return h.hexdigest()
+
+
+FILE_KEYS = ("rows", "t_end", "csv_sha256")
+"""What ``save`` adds to NAME.json about its CSV (``load`` checks and drops them)."""
 
 
 @dataclass
@@ -224,7 +233,7 @@ class RunResult:
         if "csv_sha256" in meta and meta["csv_sha256"] != _sha256(csv_path):
             raise ResultsFileError(f"{csv_path}: its content differs from the one {json_path.name} records "
                                    "(csv_sha256): edited, cut or replaced")
-        return cls(columns, meta)
+        return cls(columns, {k: v for k, v in meta.items() if k not in FILE_KEYS})
 
 
 def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, np.ndarray]:
@@ -235,8 +244,6 @@ def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, 
     try:
         with path.open(encoding="utf-8", newline="") as fh:
             rows = [r for r in csv.reader(fh) if r]
-    except FileNotFoundError:
-        raise ResultsFileError(f"{path}: no such file") from None
     except OSError as err:
         raise ResultsFileError(f"{path}: cannot read: {err.strerror or err}") from None
     except UnicodeDecodeError as err:

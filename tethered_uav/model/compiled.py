@@ -103,6 +103,7 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
         Path(tmp_sum).write_text(_digest(Path(tmp)) + "\n")
+        os.chmod(tmp_sum, 0o644)
         # atomic renames: a loader sees a complete library, and a library without its matching
         # hash (between the renames, or from a concurrent build) only makes it build again
         os.replace(tmp, lib)

@@ -137,6 +137,8 @@ def check(value: Any, kind: Any, where: str) -> Any:
     if kind == "filter":
         if not (isinstance(value, (list, tuple)) and len(value) in (2, 3)):
             raise ConfigError(f"{where}: expected [order, omega_n] or [order, omega_n, zeta], got {value!r}")
+        if len(value) == 3 and value[2] is None:        # (order, omega_n, None) of validated data
+            value = value[:2]
         order = check(value[0], _ORDER, f"{where} order")
         omega, *zeta = (check(v, _POSITIVE, f"{where} {n}") for v, n in zip(value[1:], ("omega_n", "zeta")))
         return (order, omega, zeta[0] if zeta else None)        # None: critically damped

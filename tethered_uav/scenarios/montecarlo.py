@@ -399,7 +399,7 @@ def add_parser(sub) -> None:
 def command(args: argparse.Namespace) -> int:
     """``tethered-uav montecarlo``: run, write montecarlo.json and .png, print the aggregate."""
     spreads = dict(parse_spread(s) for s in args.spread)
-    check_folder(args.out)
+    check_folder(args.out, "--out")
     t0 = time.perf_counter()
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",

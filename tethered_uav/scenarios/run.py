@@ -108,10 +108,12 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
     checked = arguments(seed=seed, duration=duration, noise=noise)
     seed, duration, noise = checked["seed"], checked["duration"], checked["noise"]
     if engine not in ENGINES:
-        raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+        raise ConfigError(f"argument engine: unknown engine {engine!r}; known: {', '.join(ENGINES)}")
+    if controller is not None and not callable(controller):
+        raise ConfigError(f"argument controller: expected a callable controller(plant, sc), got {controller!r}")
     if engine == "compiled":
         if controller is not None:
-            raise ValueError("a controller of your own runs with engine='stepped'")
+            raise ConfigError("argument controller: a controller of your own runs with engine='stepped'")
         r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
         return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
     plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)

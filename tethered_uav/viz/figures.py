@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ..io.results import RunResult
+from ..io.compare import load_csv
 
 Cols = Mapping[str, np.ndarray]
 SLACK_STYLE = {"color": "0.5", "alpha": 0.15, "lw": 0}
@@ -171,10 +171,10 @@ def trajectories(runs: Mapping[str, Cols], stem: Path | str, baseline: str | Non
 
 
 def run_figures(folder: Path | str, name: str, cols: Cols | None = None) -> list[Path]:
-    """Figs. 6 and 7 of the run ``name`` in folder (its columns ``cols``, else ``RunResult.load``,
-    which checks the files) as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
+    """Figs. 6 and 7 of the run ``name`` in folder (its columns ``cols``, else those of
+    ``folder/name.csv``, checked by ``load_csv``) as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
     folder = Path(folder)
-    cols = RunResult.load(folder, name).columns if cols is None else cols
+    cols = load_csv(folder / f"{name}.csv") if cols is None else cols
     return states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
 
 

@@ -1,0 +1,364 @@
+"""Hostile but realistic input to the command line and the API (issue 17): every bad value, file
+or place gives exit 2 and one line naming the option, file or key; nothing is simulated or
+written when the input is found bad before the run; readers say what is wrong with a file;
+a run with a non-finite value and any stopped Monte Carlo run give exit 3."""
+from __future__ import annotations
+
+import csv
+import json
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tethered_uav as tu
+from tethered_uav import cli
+from tethered_uav.errors import OutputError, ResultsFileError, TetheredUAVError
+from tethered_uav.io.results import RunResult
+from tethered_uav.model.parameters import ParameterError
+from tethered_uav.scenarios import config, montecarlo
+
+REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
+UNWRITABLE = "/proc/tethered-uav-test"          # even root cannot create files in /proc
+
+
+def main(argv: list[str], capsys) -> tuple[int, list[str], str]:
+    """cli.main's exit code (argparse's too), stderr lines and stdout."""
+    try:
+        code = cli.main([str(a) for a in argv])
+    except SystemExit as exit_:
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.err.strip().splitlines(), captured.out
+
+
+def files(folder: Path) -> dict[str, bytes]:
+    """Every file under folder (hidden ones too) with its content; {} if there is no folder."""
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()} \
+        if folder.exists() else {}
+
+
+def assert_one_line(code: int, err: list[str], expected_code: int, *fragments: str) -> None:
+    assert code == expected_code, err
+    assert len(err) == 1, err
+    assert err[0].startswith("tethered-uav"), err
+    assert "Traceback" not in err[0]
+    for f in fragments:
+        assert f in err[0], (f, err[0])
+
+
+@pytest.fixture(scope="module")
+def c1_run(tmp_path_factory) -> Path:
+    """A folder with a real 1 s run of C1 (C1.csv, C1.json)."""
+    out = tmp_path_factory.mktemp("c1")
+    assert cli.main(["run", "C1", "--duration", "1", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+# ---- numbers that skip validation -----------------------------------------------------------------
+
+NUMBERS = [
+    (["run", "C1", "--duration", "-5"], "argument --duration"),
+    (["run", "C1", "--duration", "0"], "argument --duration"),
+    (["run", "C1", "--duration", "inf"], "argument --duration"),
+    (["run", "C1", "--duration", "nan"], "argument --duration"),
+    (["run", "C1", "--duration", "1e9"], "argument --duration"),        # 373 GiB
+    (["run", "C1", "--duration", "ten"], "argument --duration"),
+    (["run", "C1", "--seed", "-1"], "argument --seed"),
+    (["run", "C1", "--seed", "1.5"], "argument --seed"),
+    (["montecarlo", "C1", "--runs", "0"], "argument --runs"),
+    (["montecarlo", "C1", "--runs", "-3"], "argument --runs"),
+    (["montecarlo", "C1", "--runs", "2", "--workers", "0"], "argument --workers"),
+    (["montecarlo", "C1", "--runs", "2", "--workers", "-2"], "argument --workers"),
+    (["montecarlo", "C1", "--runs", "2", "--duration", "-1"], "argument --duration"),
+    (["montecarlo", "C1", "--runs", "1000000", "--duration", "10000"], "argument runs"),   # memory
+    (["montecarlo", "C1", "--runs", "2", "--spread", "m_b=normal"], "spread of 'm_b'"),
+    (["montecarlo", "C1", "--runs", "2", "--spread", "m_b=normal:x"], "--spread"),
+    (["sweep", "--jobs", "0"], "argument --jobs"),
+    (["sweep", "--duration", "inf"], "argument --duration"),
+    (["figures", "RUN", "--fps", "0"], "argument --fps"),
+    (["figures", "RUN", "--speedup", "-1"], "argument --speedup"),
+    (["figures", "RUN", "--clip", "50", "10"], "--clip"),
+    (["figures", "RUN", "--clip", "-5", "10"], "argument --clip"),
+    (["trim", "--u-b", "inf", "--alpha", "45"], "argument --u-b"),
+    (["trim", "--u-b", "3", "--alpha", "nan"], "argument --alpha"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", NUMBERS, ids=[" ".join(a) for a, _ in NUMBERS])
+def test_bad_numbers(argv, fragment, tmp_path, c1_run, capsys):
+    out = tmp_path / "out"
+    argv = [c1_run if a == "RUN" else a for a in argv]
+    if argv[0] in ("run", "montecarlo", "sweep"):
+        argv += ["--out", out]
+    before = files(c1_run)
+    code, err, stdout = main(argv, capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and files(c1_run) == before and stdout == ""
+
+
+SETS = [
+    ("duration=-1", "duration"), ("duration=1e9", "duration"), ("duration=inf", "duration"),
+    ("duration=nan", "duration"), ("duration=true", "duration"), ("seed=-1", "seed"), ("seed=1.5", "seed"),
+    ('noise="no"', "noise"), ("noise=1", "noise"),
+    ('name="../x"', "name"), ('name=""', "name"), ('name=".hidden"', "name"), ('name="a/b"', "name"),
+    ("name=3", "name"), ('name="x' + "y" * 80 + '"', "name"),
+    ("description=3", "description"), ("system=3", "system"), ("coupling=fast", "coupling"),
+    ("schedule.u_filter=[0,1]", "schedule.u_filter order"), ("schedule.u_filter=[3,-1]", "schedule.u_filter omega_n"),
+    ("schedule.u_filter=[3,1,0]", "schedule.u_filter zeta"), ("schedule.u_filter=[3.5,1]", "schedule.u_filter order"),
+    ("schedule.u_filter=[3]", "schedule.u_filter"), ("schedule.u_filter=[true,1]", "schedule.u_filter order"),
+    ("schedule.u_b_setpoint=inf", "schedule.u_b_setpoint"),
+    ("environment.waves=[{A=-1,T=5,psi=0,sigma=0}]", "environment.waves[0].A"),
+    ("environment.waves=[{A=1,T=0,psi=0,sigma=0}]", "environment.waves[0].T"),
+    ("environment.waves=[{A=1,T=5}]", "environment.waves[0]: missing psi, sigma"),
+    ("environment.waves=3", "environment.waves"),
+    ("environment.current_speed=-1", "environment.current_speed"), ("environment.wind=[1]", "environment.wind"),
+    ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"), ("parameters.l=-7", "parameter l"),
+    ("parameters=3", "parameters"), ("parameters.l", "--set 'parameters.l'"), ("=3", "--set '=3'"),
+]
+
+
+@pytest.mark.parametrize("assignment, fragment", SETS, ids=[s for s, _ in SETS])
+def test_bad_set_values(assignment, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, stdout = main(["run", "C1", "--duration", "1", "--out", out, "--set", assignment], capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and stdout == ""
+
+
+def test_set_errors_are_the_api_errors(capsys):
+    """The API raises TetheredUAVError with the very line the command line prints."""
+    for assignment in ("parameters.l=abc", 'name="../x"', "schedule.u_filter=[3,0]", "parameters.m_b=60"):
+        with pytest.raises(TetheredUAVError) as caught:
+            tu.run("C1", duration=1, set=[assignment])
+        code, err, _ = main(["run", "C1", "--duration", "1", "--set", assignment, "--out", "/nonexistent"], capsys)
+        assert code == 2 and err == [f"tethered-uav: {caught.value}"]
+
+
+# ---- files and places ------------------------------------------------------------------------------
+
+def test_bad_scenario_and_config_files(tmp_path, capsys):
+    folder, dir_toml = tmp_path / "folder", tmp_path / "dir.toml"
+    folder.mkdir()
+    dir_toml.mkdir()
+    latin1, empty, half = tmp_path / "latin1.toml", tmp_path / "empty.toml", tmp_path / "half.toml"
+    latin1.write_bytes('name = "C\xe9"\nduration = 1\n'.encode("latin-1"))
+    empty.write_text("")
+    half.write_text('name = "X"\n')
+    (tmp_path / "file").write_text("x")
+    out = tmp_path / "out"
+    cases = [
+        (["run", folder], f"{folder}: is a folder"),
+        (["run", dir_toml], f"{dir_toml}: is a folder"),
+        (["run", "C1", "--config", folder], f"{folder}: cannot read the scenario file"),
+        (["run", "C1", "--config", tmp_path / "file" / "x.toml"], "x.toml: cannot read the scenario file"),
+        (["run", latin1], f"{latin1}: not UTF-8 text (byte 0xe9"),
+        (["run", "C1", "--config", latin1], f"{latin1}: not UTF-8"),
+        (["run", empty], f"{empty}: missing key 'name'"),
+        (["run", half], f"{half}: missing key 'duration'"),
+        (["montecarlo", folder, "--runs", "2"], f"{folder}: is a folder"),
+    ]
+    for argv, fragment in cases:
+        code, err, _ = main([*argv, "--out", out], capsys)
+        assert_one_line(code, err, 2, fragment)
+    assert not out.exists()
+
+
+def test_bad_output_places_are_found_before_the_run(tmp_path, capsys):
+    a_file = tmp_path / "a_file"
+    a_file.write_text("keep me")
+    for out, fragment in [(a_file, f"--out {a_file}: it is a file"), (a_file / "sub", f"{a_file} is a file"),
+                          (UNWRITABLE, f"--out {UNWRITABLE}: cannot write")]:
+        t0 = time.perf_counter()
+        for argv in (["run", "C1", "--duration", "1000"], ["montecarlo", "C1", "--runs", "1000", "--duration", "100"],
+                     ["sweep"]):
+            code, err, _ = main([*argv, "--out", out], capsys)
+            assert_one_line(code, err, 2, fragment)
+        assert time.perf_counter() - t0 < 5.0          # found before simulating (1000 s would take seconds)
+    assert a_file.read_text() == "keep me"
+
+
+def test_compare_bad_places_and_files(tmp_path, c1_run, capsys):
+    before = files(c1_run)
+    docs = tmp_path / "docs"
+    cut, missing, word, header = (tmp_path / n for n in ("cut.csv", "missing.csv", "word.csv", "header.csv"))
+    text = REFERENCE.read_text()
+    cut.write_text(text[:len(text) // 2])                       # cut mid-row
+    with REFERENCE.open() as fh:
+        rows = list(csv.reader(fh))
+    with missing.open("w", newline="") as fh:
+        csv.writer(fh).writerows([r[:-3] for r in rows])       # the last three columns gone
+    with word.open("w", newline="") as fh:
+        csv.writer(fh).writerows([*rows[:5], [*rows[5][:3], "abc", *rows[5][4:]], *rows[6:]])
+    header.write_text(text.splitlines()[0] + "\n")
+    ref = ["--reference", REFERENCE]
+    cases = [
+        (["compare", "C1", *ref, "--run", c1_run, "--write", UNWRITABLE + "/FIDELITY.md"], "--write"),
+        (["compare", "C1", *ref, "--run", c1_run, "--write", tmp_path], f"--write {tmp_path}: is a folder"),
+        (["compare", "C1", *ref, "--run", UNWRITABLE], f"--run {UNWRITABLE}: cannot write"),
+        (["compare", "C1", "--reference", tmp_path, "--run", c1_run], f"{tmp_path}: cannot read: Is a directory"),
+        (["compare", "C1", "--reference", cut, "--run", c1_run], f"{cut}: data row"),
+        (["compare", "C1", "--reference", missing, "--run", c1_run], f"{missing}: missing column(s)"),
+        (["compare", "C1", "--reference", word, "--run", c1_run], f"{word}: data row 5, column z_b: 'abc' is not"),
+        (["compare", "C1", "--reference", header, "--run", c1_run], f"{header}: no data rows"),
+        (["compare", "C2", *ref, "--run", c1_run], "C2.csv: cannot read: No such file"),
+    ]
+    for argv, fragment in cases:
+        code, err, stdout = main(argv, capsys)
+        assert_one_line(code, err, 2, fragment)
+        assert stdout == ""                                  # nothing printed or drawn before the error
+    assert files(c1_run) == before and not docs.exists()
+
+
+def _broken_runs(c1_run: Path, tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    """Copies of a good run, each broken one way, and the fragment its error names."""
+    out = {}
+    csv_text, meta_text = (c1_run / "C1.csv").read_text(), (c1_run / "C1.json").read_text()
+    lines = csv_text.splitlines(keepends=True)
+    broken = {
+        "cut mid-row": (csv_text[:len(csv_text) - 40], meta_text, "data row 50 has"),
+        "cut at a row": ("".join(lines[:-5]), meta_text, "45 rows, but C1.json records 50"),
+        "edited value": (csv_text.replace(lines[10].split(",")[1], "1234.5", 1), meta_text, "csv_sha256"),
+        "not a number": (csv_text.replace(lines[10].split(",")[1], "abc", 1), meta_text, "is not a number"),
+        "column gone": ("\n".join(",".join(r.split(",")[:-1]) for r in csv_text.splitlines()) + "\n", meta_text,
+                        "missing column(s) velocity_mode"),
+        "JSON cut": (csv_text, meta_text[:100], "C1.json: malformed JSON"),
+        "JSON not a run": (csv_text, "[1, 2]\n", "C1.json: not a run's metadata"),
+        "CSV empty": ("", meta_text, "C1.csv: empty"),
+    }
+    for name, (c, j, fragment) in broken.items():
+        folder = tmp_path / name.replace(" ", "_")
+        folder.mkdir()
+        (folder / "C1.csv").write_text(c)
+        (folder / "C1.json").write_text(j)
+        out[name] = (folder, fragment)
+    return out
+
+
+def test_readers_say_what_is_wrong(tmp_path, c1_run, capsys):
+    for name, (folder, fragment) in _broken_runs(c1_run, tmp_path).items():
+        before = files(folder)
+        with pytest.raises(ResultsFileError, match=None) as caught:
+            RunResult.load(folder, "C1")
+        assert fragment in str(caught.value) and "\n" not in str(caught.value), name
+        for argv in (["figures", folder], ["figures", folder, "C1", "--animate"],
+                     ["compare", "C1", "--reference", REFERENCE, "--run", folder]):
+            code, err, _ = main(argv, capsys)
+            assert_one_line(code, err, 2, fragment)
+        assert files(folder) == before, name                 # no figure drawn from a broken run
+
+
+def test_figures_of_a_missing_run(tmp_path, capsys):
+    code, err, _ = main(["figures", tmp_path / "nowhere"], capsys)
+    assert_one_line(code, err, 2, "no runs")
+    code, err, _ = main(["figures", tmp_path, "C1"], capsys)
+    assert_one_line(code, err, 2, "C1.csv: cannot read: No such file")
+
+
+# ---- results: replacing, finiteness, stopped runs ---------------------------------------------------
+
+def test_second_run_says_what_it_replaces(tmp_path, capsys):
+    out = tmp_path / "out"
+    assert main(["run", "C1", "--duration", "1", "--out", out], capsys)[0] == 0
+    first = files(out)
+    assert sorted(first) == ["C1.csv", "C1.json"]
+    code, err, stdout = main(["run", "C1", "--duration", "2", "--out", out], capsys)
+    assert code == 0 and len(err) == 1 and f"replaced {out / 'C1.json'}" in err[0] and "completed, t_end 0.98 s" in err[0]
+    assert sorted(files(out)) == ["C1.csv", "C1.json"] and RunResult.load(out, "C1")["t"][-1] == pytest.approx(1.98)
+
+
+def test_non_finite_references_stop_the_run(tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", "--set", "schedule.u_filter=[3,1e9]"],
+                        capsys)
+    assert_one_line(code, err, 3, "run stopped: non-finite u_b_ref")
+    res = RunResult.load(out, "C1")                           # the rows before it are written, all finite
+    assert not res.completed and res.status.startswith("non-finite u_b_ref = nan at t = ")
+    assert len(res["t"]) >= 1 and all(np.all(np.isfinite(v)) for v in res.columns.values())
+    assert res["t"][-1] < float(res.status.split("t = ")[1].split(" s")[0])
+
+
+def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys):
+    scenario = tmp_path / "nan.toml"
+    scenario.write_text((config.FILES / "C1.toml").read_text().replace("[schedule]", "[schedule]\nu_filter = [3, 1e9]"))
+    assert config.read(scenario)["schedule"]["u_filter"] == [3, 1e9]
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", scenario, "--runs", "2", "--duration", "1", "--out", out, "--quiet"], capsys)
+    assert_one_line(code, err, 3, "2 of 2 runs stopped")
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["stopped"] == 2 and all(r["status"].startswith("non-finite") for r in summary["per_run"])
+
+
+def test_dask_without_a_scheduler_fails_fast(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("dask.distributed")
+    monkeypatch.setattr(montecarlo, "DASK_TIMEOUT", 1.0)
+    t0 = time.perf_counter()
+    code, err, _ = main(["montecarlo", "C1", "--runs", "2", "--duration", "1", "--dask", "tcp://127.0.0.1:1",
+                         "--out", tmp_path / "mc", "--quiet"], capsys)
+    assert time.perf_counter() - t0 < 15.0
+    assert_one_line(code, err, 2, "--dask tcp://127.0.0.1:1: no Dask scheduler answered within 1 s")
+    assert not (tmp_path / "mc").exists()
+
+
+# ---- the API ----------------------------------------------------------------------------------------
+
+API_BAD = [
+    ({"duration": "x"}, "argument duration"), ({"duration": True}, "argument duration"),
+    ({"duration": -1.0}, "argument duration"), ({"duration": float("nan")}, "argument duration"),
+    ({"duration": 1e9}, "argument duration"), ({"seed": -1}, "argument seed"), ({"seed": 1.5}, "argument seed"),
+    ({"seed": True}, "argument seed"), ({"seed": "3"}, "argument seed"), ({"noise": "no"}, "argument noise"),
+    ({"noise": 0}, "argument noise"), ({"set": "parameters.l=8"}, "set: expected a list"),
+    ({"set": [3]}, "set: expected a list"), ({"engine": "fast"}, "argument engine"),
+    ({"controller": 3, "engine": "stepped"}, "argument controller"),
+]
+
+
+@pytest.mark.parametrize("kwargs, fragment", API_BAD, ids=[repr(k) for k, _ in API_BAD])
+def test_api_bad_arguments(kwargs, fragment):
+    with pytest.raises(TetheredUAVError) as caught:
+        tu.run("C1", **kwargs)
+    assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_api_bad_scenarios(tmp_path):
+    for scenario, fragment in [(3, "scenario: expected a name"), (tmp_path, "is a folder"), ("C9", "unknown scenario")]:
+        with pytest.raises(TetheredUAVError, match=fragment):
+            tu.run(scenario)
+
+
+def test_api_numpy_seed_runs_and_saves(tmp_path):
+    res = tu.run("C1", duration=1, seed=np.int64(3), noise=np.bool_(True).item())
+    assert res.meta["seed"] == 3 and type(res.meta["seed"]) is int
+    res.save(tmp_path)
+    assert json.loads((tmp_path / "C1.json").read_text())["seed"] == 3
+
+
+def test_api_overrides_apply_to_a_loaded_scenario():
+    sc = tu.load_scenario("C1")
+    with pytest.raises(TetheredUAVError, match="parameters.l"):
+        tu.run(sc, set=["parameters.l=inf"])
+
+
+def test_results_names_are_identifiers(tmp_path, c1_run):
+    res = RunResult.load(c1_run, "C1")
+    for bad in ("../x", "", ".hidden", "a/b"):
+        res.meta["scenario"] = bad
+        with pytest.raises(OutputError, match="scenario name"):
+            res.save(tmp_path / "out")
+    assert files(tmp_path) == {}
+
+
+def test_one_documented_exception_type():
+    assert issubclass(config.ConfigError, TetheredUAVError) and issubclass(ParameterError, TetheredUAVError)
+    assert issubclass(ResultsFileError, TetheredUAVError) and issubclass(OutputError, TetheredUAVError)
+    assert tu.TetheredUAVError is TetheredUAVError and issubclass(TetheredUAVError, ValueError)
+
+
+def test_cli_copy_of_reference_compares(tmp_path, c1_run, capsys):
+    """A good reference copied elsewhere still compares (the checks reject only what is wrong)."""
+    ref = tmp_path / "ref.csv"
+    shutil.copy(REFERENCE, ref)
+    code, err, stdout = main(["compare", "C1", "--reference", ref, "--run", c1_run], capsys)
+    assert code == 0 and err == [] and "| first taut (s) |" in stdout
