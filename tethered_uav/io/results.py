@@ -7,7 +7,9 @@ and how the run ended, and (written by ``save``) the CSV's rows, last time and S
 NumPy archive.
 
 Every file is written atomically: into a temporary file beside it, then renamed over it, with
-SIGINT and SIGTERM held back meanwhile (they act once the files are in place). A full disk, an
+SIGINT and SIGTERM held back meanwhile (they act once the files are in place; SIGKILL cannot be
+held, and a kill between the two renames leaves a new CSV that its old JSON does not describe,
+which ``load`` reports). A full disk, an
 interruption or a kill therefore leaves either the previous complete result or the new one,
 never a cut file under the real name; ``save`` renames the CSV first and the JSON last.
 """
@@ -78,16 +80,21 @@ def check_file(path: str | Path, what: str = "") -> Path:
 
 @contextlib.contextmanager
 def _held_signals() -> Iterator[None]:
-    """SIGINT and SIGTERM held back (in the main thread) until the block ends."""
-    if not hasattr(signal, "pthread_sigmask") or threading.current_thread() is not threading.main_thread():
+    """SIGINT and SIGTERM recorded, not acted on, until the block ends; then the first one is
+    raised again with the previous handlers back (a SIGTERM ends the process, a SIGINT raises
+    KeyboardInterrupt). Only the main thread can hold them; elsewhere the block runs as it is."""
+    if threading.current_thread() is not threading.main_thread():
         yield
         return
-    held = {signal.SIGINT, signal.SIGTERM}
-    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    caught: list[int] = []
+    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+        for s, handler in old.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        if caught:
+            signal.raise_signal(caught[0])
 
 
 def _temporary(path: Path, write: Callable[[IO], None], binary: bool = False) -> Path:

@@ -1,0 +1,208 @@
+"""Fault injection (issue 17): a full disk, signals during the save, a damaged compile cache and
+two first runs at once. Nothing already written is lost, and nothing looks complete that is not."""
+from __future__ import annotations
+
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from tethered_uav import cli
+from tethered_uav.errors import CacheError, ResultsFileError
+from tethered_uav.io.results import RunResult
+from tethered_uav.model import compiled
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def files(folder: Path) -> dict[str, bytes]:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
+
+
+def tethered_uav(*argv: object, env: dict | None = None, preexec=None, script: str | None = None
+                 ) -> subprocess.CompletedProcess:
+    """The command line (or a script that ends in it) in a fresh Python process."""
+    code = script or "import sys; from tethered_uav import cli; sys.exit(cli.main(sys.argv[1:]))"
+    return subprocess.run([sys.executable, "-c", code, *map(str, argv)], capture_output=True, text=True, cwd=ROOT,
+                          env={**os.environ, **(env or {})}, preexec_fn=preexec, timeout=300)
+
+
+@pytest.fixture
+def previous(tmp_path) -> Path:
+    """A folder holding a complete 1 s run of C1."""
+    out = tmp_path / "out"
+    assert cli.main(["run", "C1", "--duration", "1", "--out", str(out), "--quiet"]) == 0
+    return out
+
+
+def test_full_disk_keeps_the_previous_result(previous):
+    """``ulimit -f``: the new CSV does not fit; the previous CSV and JSON stay as they were."""
+    before = files(previous)
+    limit = 400_000        # above the closed loop's C source (codegen writes it to hash it), below a 60 s CSV
+    proc = tethered_uav("run", "C1", "--duration", "60", "--out", previous, "--quiet",
+                        preexec=lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit)))
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode == 2 and len(err) == 1, proc.stderr
+    assert err[0] == (f"tethered-uav: {previous / 'C1.csv'}: cannot write: File too large; "
+                      "any previous C1.csv is kept")
+    assert files(previous) == before                       # nothing lost, no temporary file left
+    assert RunResult.load(previous, "C1")["t"][-1] == pytest.approx(0.98)
+
+
+KILL_AT_RENAME = """
+import os, signal, sys
+from tethered_uav import cli
+sig = getattr(signal, sys.argv.pop(1))
+real = os.replace
+def replace(src, dst):          # a signal between renaming the new CSV and the new JSON
+    real(src, dst)
+    if str(dst).endswith(".csv"):
+        os.kill(os.getpid(), sig)
+os.replace = replace
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("sig, code", [("SIGTERM", -signal.SIGTERM), ("SIGINT", 130)])
+def test_signal_during_the_save_leaves_a_complete_result(previous, sig, code):
+    """SIGTERM and SIGINT are held until both files are in place: the new result is complete."""
+    proc = tethered_uav(sig, "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME)
+    assert proc.returncode == code, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert sorted(files(previous)) == ["C1.csv", "C1.json"]            # no temporary files
+    res = RunResult.load(previous, "C1")
+    assert res.completed and res["t"][-1] == pytest.approx(1.98)
+
+
+def test_kill_during_the_save_is_detected(previous, capsys):
+    """SIGKILL cannot be held: the new CSV beside the previous JSON is recognised as a mismatch,
+    and ``figures`` refuses it in one line."""
+    proc = tethered_uav("SIGKILL", "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME)
+    assert proc.returncode == -signal.SIGKILL
+    with pytest.raises(ResultsFileError, match="100 rows, but C1.json records 50"):
+        RunResult.load(previous, "C1")
+    before = files(previous)
+    assert cli.main(["figures", str(previous)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the CSV is not the one its JSON describes" in err[0]
+    assert files(previous) == before                                 # nothing drawn
+
+
+# ---- the compile cache -------------------------------------------------------------------------------
+
+TINY = """
+import sys
+from pathlib import Path
+import casadi as ca
+from tethered_uav.model.compiled import compile_function
+x = ca.SX.sym("x")
+f = compile_function(ca.Function("hostile_tiny", [x], [2 * x + 1]), Path(sys.argv[1]))
+print(f.class_name(), float(f(3.0)))
+"""
+
+
+def _tiny(cache: Path) -> tuple[str, float]:
+    proc = tethered_uav(cache, script=TINY)            # a process of its own: a bad load could be a bus error
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    name, value = proc.stdout.split()
+    return name, float(value)
+
+
+def test_damaged_library_is_rebuilt(tmp_path):
+    cache = tmp_path / "cache"
+    assert _tiny(cache) == ("External", 7.0)
+    (lib,) = cache.glob("hostile_tiny-*.so")
+    good = lib.read_bytes()
+    assert compiled.verified(lib)
+    for damaged in (good[:len(good) // 2], good[:100], b""):         # cut (a bus error if loaded)
+        cut = tmp_path / "cut.so"
+        cut.write_bytes(damaged)
+        os.replace(cut, lib)
+        assert not compiled.verified(lib)
+        assert _tiny(cache) == ("External", 7.0)
+        assert compiled.verified(lib) and lib.stat().st_size == len(good)
+    lib.with_name(lib.name + ".sha256").unlink()                     # a library without its hash
+    assert _tiny(cache) == ("External", 7.0) and compiled.verified(lib)
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256"]
+
+
+def test_library_that_fails_to_load_is_rebuilt_once(tmp_path):
+    """A library whose hash matches but which does not load (not a shared object) is rebuilt once."""
+    cache = tmp_path / "cache"
+    _tiny(cache)
+    (lib,) = cache.glob("hostile_tiny-*.so")
+    lib.write_bytes(b"not a shared library\n")
+    lib.with_name(lib.name + ".sha256").write_text(compiled._digest(lib))
+    assert compiled.verified(lib)
+    assert _tiny(cache) == ("External", 7.0)
+    assert compiled.verified(lib) and lib.read_bytes()[:4] == b"\x7fELF"
+
+
+def test_library_that_never_loads_is_reported_in_one_line(tmp_path):
+    calls = []
+    lib = tmp_path / "x.so"
+
+    def build(rebuild: bool) -> Path:
+        calls.append(rebuild)
+        return lib
+
+    def load(path: Path):
+        raise RuntimeError("Error in Importer::Importer\n.../casadi.cpp:1: cannot open shared object")
+
+    with pytest.raises(CacheError) as caught:
+        compiled.load_verified(build, load)
+    assert calls == [False, True]
+    assert str(caught.value).startswith(f"{lib}: the compiled library does not load even after a rebuild")
+    assert "cannot open shared object" in str(caught.value) and "\n" not in str(caught.value)
+    assert compiled.load_verified(lambda rebuild: lib, lambda path: {"ok": path}) == {"ok": lib}
+
+
+def _closed_loop_cache(tmp_path: Path, leave_out: str | None = None) -> Path:
+    """A cache with the verified libraries of a C1 run (from the default cache, warmed by a run)
+    except those whose names start with leave_out."""
+    assert cli.main(["run", "C1", "--duration", "1", "--out", str(tmp_path / "warm"), "--quiet"]) == 0
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    for lib in compiled.default_cache_dir().glob("*.so"):
+        if compiled.verified(lib) and not (leave_out and lib.name.startswith(leave_out)):
+            for p in (lib, lib.with_name(lib.name + ".sha256")):
+                shutil.copy(p, cache / p.name)
+    return cache
+
+
+def test_truncated_library_in_a_run_is_rebuilt(tmp_path):
+    """A run whose cached library was cut: rebuilt, the run is the same as with a good cache."""
+    cache = _closed_loop_cache(tmp_path)
+    (lib,) = [p for p in cache.glob("environment-*.so") if compiled.verified(p)]
+    size = lib.stat().st_size
+    lib.write_bytes(lib.read_bytes()[:size // 3])
+    proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet",
+                        env={"TETHERED_UAV_CACHE": str(cache)})
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert compiled.verified(lib) and lib.stat().st_size == size
+    assert (tmp_path / "out" / "C1.csv").read_bytes() == (tmp_path / "warm" / "C1.csv").read_bytes()
+
+
+@pytest.mark.slow
+def test_two_first_runs_at_once(tmp_path):
+    """Two runs start together on a cache without the closed loop's library: both build it, both
+    give the same run as a warm cache, and the cache ends with one verified library, no leftovers."""
+    cache = _closed_loop_cache(tmp_path, leave_out="cl_rollout")
+    assert not list(cache.glob("cl_rollout-*"))
+    code = "import sys; from tethered_uav import cli; sys.exit(cli.main(sys.argv[1:]))"
+    procs = [subprocess.Popen([sys.executable, "-c", code, "run", "C1", "--duration", "1", "--quiet", "--out",
+                               str(tmp_path / f"out{i}")], cwd=ROOT, env={**os.environ, "TETHERED_UAV_CACHE": str(cache)},
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True) for i in range(2)]
+    for p in procs:
+        _, err = p.communicate(timeout=600)
+        assert p.returncode == 0 and err == "", err
+    warm = (tmp_path / "warm" / "C1.csv").read_bytes()
+    assert all((tmp_path / f"out{i}" / "C1.csv").read_bytes() == warm for i in range(2))
+    libs = list(cache.glob("cl_rollout-*.so"))
+    assert len(libs) == 1 and compiled.verified(libs[0])
+    assert not [p for p in cache.iterdir() if p.name.startswith(".")]
