@@ -114,6 +114,7 @@ SETS = [
     ("environment.waves=[{A=1,T=0,psi=0,sigma=0}]", "environment.waves[0].T"),
     ("environment.waves=[{A=1,T=5}]", "environment.waves[0]: missing psi, sigma"),
     ("environment.waves=3", "environment.waves"),
+    ("environment.waves=[" + ",".join(["{A=1,T=5,psi=0,sigma=0}"] * 9) + "]", "environment.waves: 9 waves"),
     ("environment.current_speed=-1", "environment.current_speed"), ("environment.wind=[1]", "environment.wind"),
     ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"), ("parameters.l=-7", "parameter l"),
     ("parameters=3", "parameters"), ("parameters.l", "--set 'parameters.l'"), ("=3", "--set '=3'"),
@@ -250,6 +251,19 @@ def test_readers_say_what_is_wrong(tmp_path, c1_run, capsys):
         assert files(folder) == before, name                 # no figure drawn from a broken run
 
 
+def test_figures_check_every_run_before_drawing(tmp_path, c1_run, capsys):
+    folder = tmp_path / "two"
+    shutil.copytree(c1_run, folder)
+    (folder / "C2.csv").write_text((folder / "C1.csv").read_text()[:-30])      # a second run, cut
+    (folder / "C2.json").write_text((folder / "C1.json").read_text())
+    before = files(folder)
+    code, err, _ = main(["figures", folder], capsys)
+    assert_one_line(code, err, 2, "C2.csv: data row 50")
+    code, err, _ = main(["figures", folder, "../C1"], capsys)
+    assert_one_line(code, err, 2, "run name: expected an identifier")
+    assert files(folder) == before                        # not even C1's figures
+
+
 def test_figures_of_a_missing_run(tmp_path, capsys):
     code, err, _ = main(["figures", tmp_path / "nowhere"], capsys)
     assert_one_line(code, err, 2, "no runs")
@@ -323,7 +337,8 @@ def test_api_bad_arguments(kwargs, fragment):
 
 
 def test_api_bad_scenarios(tmp_path):
-    for scenario, fragment in [(3, "scenario: expected a name"), (tmp_path, "is a folder"), ("C9", "unknown scenario")]:
+    for scenario, fragment in [(3, "scenario: expected a name"), ("", "scenario: expected a name"),
+                               (tmp_path, "is a folder"), ("C9", "unknown scenario")]:
         with pytest.raises(TetheredUAVError, match=fragment):
             tu.run(scenario)
 
@@ -353,6 +368,8 @@ def test_results_names_are_identifiers(tmp_path, c1_run):
 def test_one_documented_exception_type():
     assert issubclass(config.ConfigError, TetheredUAVError) and issubclass(ParameterError, TetheredUAVError)
     assert issubclass(ResultsFileError, TetheredUAVError) and issubclass(OutputError, TetheredUAVError)
+    with pytest.raises(TetheredUAVError, match="spread of 'm_b'"):
+        montecarlo.run("C1", 2, spreads={"m_b": ("normal", -1.0)}, duration=1)
     assert tu.TetheredUAVError is TetheredUAVError and issubclass(TetheredUAVError, ValueError)
 
 

@@ -19,7 +19,7 @@ import numpy as np
 from . import api
 from .errors import TetheredUAVError
 from .io import compare
-from .io.results import RunResult, check_file, check_folder, write_text
+from .io.results import RunResult, check_file, check_folder, check_name, write_text
 from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, sweep
 from .sim import trim
@@ -150,8 +150,8 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
           clip: tuple[float, float] | None = None, speedup: float = 5.0, fps: float = 10.0) -> list[Path]:
     from .viz import figures
     paths = []
-    for name in names:
-        res = RunResult.load(folder, name)
+    runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
+    for name, res in runs.items():
         paths += figures.run_figures(folder, name, res.columns)
         if animate:
             from .viz import animation
@@ -162,8 +162,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
             paths.append(animation.animate(cols, animation.plant_for_run(res.meta), folder / f"{name}.gif",
                                            fps=fps, speedup=speedup))
     if overlay:
-        runs = {n: RunResult.load(folder, n).columns for n in names}
-        paths += figures.trajectories(runs, folder / "trajectories")
+        paths += figures.trajectories({n: r.columns for n, r in runs.items()}, folder / "trajectories")
     if not quiet:
         for p in paths:
             print(f"wrote {p}")

@@ -13,6 +13,8 @@ import argparse
 import copy
 import dataclasses
 import difflib
+import functools
+import json
 import math
 import numbers
 import tomllib
@@ -25,6 +27,7 @@ from ..control.references import ScheduleC1Params
 from ..errors import TetheredUAVError
 from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
+from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
 
 FILES = Path(__file__).parent / "files"
@@ -145,6 +148,8 @@ def check(value: Any, kind: Any, where: str) -> Any:
     if kind == "waves":
         if not isinstance(value, list):
             raise ConfigError(f"{where}: expected an array of wave tables, got {value!r}")
+        if len(value) > _max_waves():
+            raise ConfigError(f"{where}: {len(value)} waves, the generated model holds at most {_max_waves()}")
         waves = [check(w, _WAVE, f"{where}[{i}]") for i, w in enumerate(value)]
         for i, w in enumerate(waves):
             missing = set(_WAVE) - set(w)
@@ -152,6 +157,12 @@ def check(value: Any, kind: Any, where: str) -> Any:
                 raise ConfigError(f"{where}[{i}]: missing {', '.join(sorted(missing))}")
         return waves
     raise AssertionError(kind)
+
+
+@functools.cache
+def _max_waves() -> int:
+    """The wave components the generated model holds (its manifest's ``n_waves``)."""
+    return int(json.loads((generated_dir() / "manifest.json").read_text())["n_waves"])
 
 
 def arguments(**values: Any) -> dict[str, Any]:
@@ -266,7 +277,7 @@ def read(path: str | Path) -> dict:
 
 def load(scenario: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
     """A shipped scenario by name (C1, C2, E1..E7) or a TOML file by path, with overrides."""
-    if not isinstance(scenario, (str, Path)):
+    if not isinstance(scenario, (str, Path)) or not str(scenario).strip():
         raise ConfigError(f"scenario: expected a name or a path to a .toml file, got {scenario!r}")
     text = str(scenario)
     if Path(text).is_dir():

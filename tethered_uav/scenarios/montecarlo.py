@@ -69,7 +69,7 @@ def run_seeds(seed: int, runs: int) -> list[int]:
     """The runs' seeds: the first ``runs`` 64-bit words of ``SeedSequence(seed)`` (so the first
     n runs of a larger Monte Carlo are those of a smaller one)."""
     if runs < 1:
-        raise ValueError(f"runs must be >= 1, got {runs}")
+        raise config.ConfigError(f"runs must be >= 1, got {runs}")
     return [int(s) for s in np.random.SeedSequence(seed).generate_state(runs, np.uint64)]
 
 
@@ -83,18 +83,18 @@ def _check_spread(name: str, spec, params: dict[str, float]) -> tuple:
     where = f"spread of {name!r}"
     if name not in params:
         close = difflib.get_close_matches(name, list(params), n=1)
-        raise ValueError(f"{where}: no such parameter" + (f" (did you mean {close[0]!r}?)" if close
+        raise config.ConfigError(f"{where}: no such parameter" + (f" (did you mean {close[0]!r}?)" if close
                                                            else f"; parameters: {', '.join(params)}"))
     kind, *args = spec if isinstance(spec, (tuple, list)) and spec else (spec,)
     if kind not in KINDS:
-        raise ValueError(f"{where}: unknown kind {kind!r} (known: normal, uniform)")
+        raise config.ConfigError(f"{where}: unknown kind {kind!r} (known: normal, uniform)")
     n = 1 if kind == "normal" else 2
     if len(args) != n or not all(isinstance(a, (int, float)) and np.isfinite(a) for a in args):
-        raise ValueError(f"{where}: {kind} takes {n} finite number{'s' * (n > 1)} ({KINDS[kind]}), got {list(args)}")
+        raise config.ConfigError(f"{where}: {kind} takes {n} finite number{'s' * (n > 1)} ({KINDS[kind]}), got {list(args)}")
     if kind == "normal" and args[0] < 0:
-        raise ValueError(f"{where}: the std must be >= 0")
+        raise config.ConfigError(f"{where}: the std must be >= 0")
     if kind == "uniform" and args[0] > args[1]:
-        raise ValueError(f"{where}: needs lo <= hi")
+        raise config.ConfigError(f"{where}: needs lo <= hi")
     return (kind, *map(float, args))
 
 
@@ -107,7 +107,7 @@ def parse_spread(text: str) -> tuple[str, tuple]:
             raise ValueError
         return name.strip(), (kind.strip(), *map(float, args))
     except ValueError:
-        raise ValueError(f"--spread {text!r}: expected NAME=normal:STD or NAME=uniform:LO:HI") from None
+        raise config.ConfigError(f"--spread {text!r}: expected NAME=normal:STD or NAME=uniform:LO:HI") from None
 
 
 def draw_params(spreads: dict[str, tuple], base: dict[str, float], seed: int) -> dict[str, float]:
