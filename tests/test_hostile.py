@@ -283,10 +283,11 @@ def test_second_run_says_what_it_replaces(tmp_path, capsys):
     assert sorted(files(out)) == ["C1.csv", "C1.json"] and RunResult.load(out, "C1")["t"][-1] == pytest.approx(1.98)
 
 
-def test_non_finite_references_stop_the_run(tmp_path, capsys):
+@pytest.mark.parametrize("engine", [[], ["--stepped"]])
+def test_non_finite_references_stop_the_run(engine, tmp_path, capsys):
     out = tmp_path / "out"
-    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", "--set", "schedule.u_filter=[3,1e9]"],
-                        capsys)
+    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", "--set", "schedule.u_filter=[3,1e9]",
+                         *engine], capsys)
     assert_one_line(code, err, 3, "run stopped: non-finite u_b_ref")
     res = RunResult.load(out, "C1")                           # the rows before it are written, all finite
     assert not res.completed and res.status.startswith("non-finite u_b_ref = nan at t = ")
