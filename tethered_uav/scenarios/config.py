@@ -52,7 +52,7 @@ class Number:
 
     def describe(self) -> str:
         what = "an integer" if self.integer else "a finite number" + (f" of {self.unit}" if self.unit else "")
-        lo, hi = (f"{int(b)}" if self.integer else f"{b:g}" for b in (self.lo, self.hi))
+        lo, hi = (f"{int(b)}" if self.integer and math.isfinite(b) else f"{b:g}" for b in (self.lo, self.hi))
         if self.lo > -math.inf and self.hi < math.inf:
             return f"{what} in {'(' if self.above else '['}{lo}, {hi}]"
         if self.lo > -math.inf:
@@ -122,6 +122,8 @@ def check(value: Any, kind: Any, where: str) -> Any:
                 raise ConfigError(f"{where}.{k}: unknown key{_suggest(k, kind)}".lstrip("."))
             out[k] = check(v, kind[k], f"{where}.{k}".lstrip("."))
         return out
+    if kind in (int, float):                          # plain types: any finite value of them
+        kind = Number(integer=kind is int)
     if isinstance(kind, Number):
         return kind.check(value, where)
     if kind is NAME:
