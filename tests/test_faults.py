@@ -206,3 +206,16 @@ def test_two_first_runs_at_once(tmp_path):
     libs = list(cache.glob("cl_rollout-*.so"))
     assert len(libs) == 1 and compiled.verified(libs[0])
     assert not [p for p in cache.iterdir() if p.name.startswith(".")]
+
+
+def test_unusable_cache_folder_is_one_warning(tmp_path):
+    """$TETHERED_UAV_CACHE a file: the run goes on in CasADi's virtual machine, with one line saying why."""
+    not_a_folder = tmp_path / "file"
+    not_a_folder.write_text("x")
+    proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet",
+                        env={"TETHERED_UAV_CACHE": str(not_a_folder)})
+    assert proc.returncode == 0
+    assert proc.stderr.splitlines() == [f"tethered-uav: warning: the compile cache {not_a_folder} cannot be used "
+                                        "(File exists; set TETHERED_UAV_CACHE to a writable folder): the CasADi "
+                                        "virtual machine is used instead (slower)"]
+    assert RunResult.load(tmp_path / "out", "C1").completed and not_a_folder.read_text() == "x"

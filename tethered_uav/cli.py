@@ -12,6 +12,7 @@ import json
 import subprocess
 import sys
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
@@ -323,12 +324,25 @@ def _os_error(err: OSError) -> str:
     return ": ".join([" -> ".join(paths)] if paths else []) + (": " if paths else "") + (err.strerror or str(err))
 
 
+def _one_line_warnings():
+    """A ``warnings.showwarning``: each warning once, as one line ``tethered-uav: warning: ...``."""
+    seen = set()
+
+    def show(message, category, filename, lineno, file=None, line=None) -> None:
+        text = str(message).strip().splitlines()[0]
+        if text not in seen:
+            seen.add(text)
+            print(f"tethered-uav: warning: {text}", file=sys.stderr)
+    return show
+
+
 def main(argv: list[str] | None = None) -> int:
     """The command line: one line on stderr and exit 2 for any bad input or file, 3 for a stopped
     run, 130 when interrupted; never a traceback for what a user gave."""
     args = parser().parse_args(argv)
     try:
-        with np.errstate(all="ignore"):       # non-finite values are checked in the results (exit 3)
+        with np.errstate(all="ignore"), warnings.catch_warnings():   # non-finite values: checked in the results
+            warnings.showwarning = _one_line_warnings()
             return COMMANDS[args.command](args)
     except UnicodeDecodeError as err:
         print(f"tethered-uav: input is not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})",

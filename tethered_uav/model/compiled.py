@@ -41,6 +41,18 @@ class CompilerMissingWarning(UserWarning):
     """No working C compiler: the slower CasADi virtual machine is used instead."""
 
 
+class CacheUnusable(OSError):
+    """The compile cache folder is not a folder or cannot be made."""
+
+
+def _fallback_message(what: str, err: Exception) -> str:
+    """The warning of a fall back to the virtual machine (the same text for every library when
+    the cache folder is the cause, so that it is shown once)."""
+    if isinstance(err, CacheUnusable):
+        return f"{err}: the CasADi virtual machine is used instead (slower)"
+    return f"could not compile {what}: {err}. Falling back to the CasADi virtual machine (slower)."
+
+
 def require(path: Path) -> Path:
     """path, or FileNotFoundError naming it and the command that writes it."""
     if not path.is_file():
@@ -90,7 +102,11 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
     if not rebuild and verified(lib):
         return lib
-    cache_dir.mkdir(parents=True, exist_ok=True)
+    try:
+        cache_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as err:
+        raise CacheUnusable(f"the compile cache {cache_dir} cannot be used ({err.strerror or err}; "
+                            "set TETHERED_UAV_CACHE to a writable folder)") from None
     tmps = []
     for suffix in (".so.tmp", ".sha256.tmp"):
         fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=suffix, dir=cache_dir)
@@ -156,8 +172,7 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
         try:
             funcs = load_verified(build, load)
         except (OSError, RuntimeError) as err:
-            warnings.warn(f"could not compile {source}: {err}. Falling back to the CasADi "
-                          "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
+            warnings.warn(_fallback_message(str(source), err), CompilerMissingWarning, stacklevel=2)
             funcs = {f: casadi.Function.load(str(path)) for f, path in saved.items()}
         _LOADED[gen_dir, name] = funcs
         return funcs
@@ -176,8 +191,7 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casad
             return load_verified(lambda rebuild: compile_library(source, f.name(), cache, rebuild),
                                  lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
-            warnings.warn(f"could not compile {f.name()}: {err}. Falling back to the CasADi "
-                          "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)
+            warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)
             return f
 
 
