@@ -32,8 +32,9 @@ from ..model.parameters import SYSTEMS, TABLE1
 
 FILES = Path(__file__).parent / "files"
 
-# A run keeps about 3 kB per 20 ms control step in memory (the rollout's states, rows and
-# events, the references and sensor errors, the columns): 10^4 s are about 1.5 GB.
+# A run keeps about 4 kB per 20 ms control step in memory (the rollout's states, rows and
+# events, the references and sensor errors, the columns; 2000 s of C1 peak at 474 MB against
+# 62 MB for 10 s): 10^4 s are about 2 GB.
 MAX_DURATION = 1.0e4
 
 
