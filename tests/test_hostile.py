@@ -326,7 +326,7 @@ API_BAD = [
     ({"seed": True}, "argument seed"), ({"seed": "3"}, "argument seed"), ({"noise": "no"}, "argument noise"),
     ({"noise": 0}, "argument noise"), ({"set": "parameters.l=8"}, "set: expected a list"),
     ({"set": [3]}, "set: expected a list"), ({"engine": "fast"}, "argument engine"),
-    ({"controller": 3, "engine": "stepped"}, "argument controller"),
+    ({"controller": 3, "engine": "stepped"}, "argument controller"), ({"progress": "bar"}, "argument progress"),
 ]
 
 

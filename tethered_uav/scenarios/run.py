@@ -109,8 +109,9 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
     seed, duration, noise = checked["seed"], checked["duration"], checked["noise"]
     if engine not in ENGINES:
         raise ConfigError(f"argument engine: unknown engine {engine!r}; known: {', '.join(ENGINES)}")
-    if controller is not None and not callable(controller):
-        raise ConfigError(f"argument controller: expected a callable controller(plant, sc), got {controller!r}")
+    for name, f, what in (("controller", controller, "controller(plant, sc)"), ("progress", progress, "progress(t)")):
+        if f is not None and not callable(f):
+            raise ConfigError(f"argument {name}: expected a callable {what}, got {f!r}")
     if engine == "compiled":
         if controller is not None:
             raise ConfigError("argument controller: a controller of your own runs with engine='stepped'")
