@@ -73,7 +73,8 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
                                                Z["t_stop"], u_c, W["k0"], Q["p"], ca.repmat(Q["env"], 1, n), Q["act"])
     nx = 2 * plant.n
     Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, T=T, stop=stop, t_stop=t_stop, c=c_next)
-    return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"])
+    return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"],
+                       {"cse": True})      # the aux call of the controller and of the row is made once
 
 
 def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
