@@ -213,3 +213,16 @@ def test_run_equals_the_plain_substep_loop(name, ts, substeps):
         assert np.max(np.abs(fast[k] - v)) <= 1e-12 * max(1.0, np.max(np.abs(v))), k
     for k in ("u_b0_filter_input", "r_0", "z_u0", "varphi_0"):
         assert np.array_equal(fast[k], [_raw_reference(s.p, t)[k] for t in ts]), k
+
+
+def test_wrap_agrees_for_casadi_and_numpy_and_keeps_the_divisors_sign():
+    import casadi as ca
+
+    from tethered_uav.control.filters import wrap
+    x = np.array([-7.0, -np.pi, -1.0, 0.0, np.pi - 1e-12, np.pi, 4.0, 13.0])
+    expected = np.array([(v + np.pi) % (2 * np.pi) - np.pi for v in x])      # Python's float modulo
+    assert np.array_equal(wrap(x), expected)
+    s = ca.SX.sym("s")
+    f = ca.Function("w", [s], [wrap(s)])
+    assert np.allclose([float(f(v)) for v in x], expected, rtol=0, atol=1e-15)
+    assert np.all((expected >= -np.pi) & (expected < np.pi))

@@ -7,9 +7,12 @@ import numpy as np
 
 
 def wrap(x):
-    """x wrapped to [-pi, pi): (x + pi) mod 2 pi - pi, the modulo taking the divisor's sign."""
-    m = ca.fmod(x + np.pi, 2 * np.pi)
-    return ca.if_else(m < 0, m + 2 * np.pi, m) - np.pi
+    """x wrapped to [-pi, pi): (x + pi) mod 2 pi - pi, the modulo taking the divisor's sign; a
+    CasADi expression or numbers (numpy arrays included)."""
+    if isinstance(x, (ca.SX, ca.MX, ca.DM)):
+        m = ca.fmod(x + np.pi, 2 * np.pi)
+        return ca.if_else(m < 0, m + 2 * np.pi, m) - np.pi
+    return np.mod(np.asarray(x, float) + np.pi, 2 * np.pi) - np.pi
 
 
 def lowpass(y, u, dt: float, tau):

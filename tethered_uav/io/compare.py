@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..control.filters import wrap
+
 Z_OFFSET_REFERENCE = 10.0   # the reference file's mean water level is at z = 10 m
 
 
@@ -30,13 +32,12 @@ def metrics(d: dict[str, np.ndarray]) -> dict[str, float]:
 
     rms = lambda e: stat(lambda v: np.sqrt(np.mean(v ** 2)), e)              # noqa: E731
     taut = np.flatnonzero(d["coupled"] > 0.5)
-    wrap = lambda a: (a + 180.0) % 360.0 - 180.0                             # noqa: E731
     path = np.sum(np.hypot(np.diff(d["x_b"]), np.diff(d["y_b"])))
     return {
         "first taut (s)": float(t[taut[0]]) if taut.size else float("nan"),
         "RMS u_b - u_b_ref (m/s)": rms(d["u_b"] - d["u_b_ref"]),
         "RMS alpha error (deg)": rms(d["alpha_deg"] - d["alpha_ref_deg"]),
-        "RMS azimuth error (deg)": rms(wrap(d["varphi_deg"] - d["varphi_ref_deg"])),
+        "RMS azimuth error (deg)": rms(np.degrees(wrap(np.radians(d["varphi_deg"] - d["varphi_ref_deg"])))),
         "tension mean (N)": stat(np.mean, d["T"]), "tension min (N)": stat(np.min, d["T"]),
         "tension max (N)": stat(np.max, d["T"]),
         "max altitude error (m)": stat(np.max, np.abs(d["z_u"] - d["z_u_ref"]), w20),
