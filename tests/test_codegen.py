@@ -103,6 +103,7 @@ def test_jacobians_match_central_differences(model, name):
             assert np.abs(J - fd).max() <= 1e-6 * max(1.0, np.abs(J).max())
 
 
+@pytest.mark.slow
 def test_terms_39_match_sympy(model):
     m = build(False)
     args = list(m.coords) + list(m.rates) + [S.u1, S.u2, S.u3, S.u4, S.T] + list(S.p) + [S.t] + list(S.ENV)
@@ -131,6 +132,7 @@ def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(
     assert drift(copy, fresh_generated) == ["equations.md", "f_taut.casadi"]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
 @pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms"])
 def test_generated_c_builds_with_strict_warnings(tmp_path, group):

@@ -13,6 +13,8 @@ from tethered_uav.derivation import verify
 from tethered_uav.derivation.model import build
 from tethered_uav.model.parameters import TABLE1
 
+pytestmark = pytest.mark.slow          # every test here builds the SymPy model (40-60 s for the first)
+
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = {S.P[k]: v for k, v in TABLE1.items()}
 STILL = {s: 0 for s in S.ENV}          # no waves, no current, no wind

@@ -118,6 +118,7 @@ def test_dask_missing_is_a_one_line_error(monkeypatch, tmp_path, capsys):
     assert capsys.readouterr().err.strip() == "tethered-uav: --dask needs Dask: pip install 'tethered-uav[dask]'"
 
 
+@pytest.mark.slow
 def test_a_local_dask_cluster_gives_the_same_results(base):
     distributed = pytest.importorskip("dask.distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:

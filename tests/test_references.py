@@ -207,7 +207,8 @@ def _run_reference(s: Schedule, ts: np.ndarray, substeps: int) -> dict:
 ])
 def test_run_equals_the_plain_substep_loop(name, ts, substeps):
     from tethered_uav.scenarios import config
-    s = Schedule(config.load(name).schedule)
+    from tethered_uav.scenarios.run import setup
+    s = setup(config.load(name), duration=1.0)[1].schedule        # z_u_pull resolved from the draft
     fast, plain = s.run(ts, substeps), _run_reference(s, ts, substeps)
     for k, v in plain.items():
         assert np.max(np.abs(fast[k] - v)) <= 1e-12 * max(1.0, np.max(np.abs(v))), k

@@ -168,6 +168,7 @@ def test_cse_shares_subexpressions():
 
 
 DETERMINISM_SCRIPT = textwrap.dedent("""
+    import sys
     import casadi as ca, sympy as sp
     from tethered_uav.derivation.to_casadi import to_casadi
     x, y, z = sp.symbols("x y z", real=True)

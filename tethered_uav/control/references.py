@@ -220,6 +220,9 @@ class Schedule:
 
     def __init__(self, params: ScheduleC1Params | None = None):
         self.p = params if params is not None else ScheduleC1Params()
+        if self.p.z_u_pull is None:
+            raise ValueError("schedule: z_u_pull is not set (scenarios.run.setup puts it 45 deg above the "
+                             "floating buoy; give it in [schedule] to fix it)")
 
     @classmethod
     def C1(cls) -> "Schedule":
