@@ -15,6 +15,7 @@ from functools import lru_cache
 
 import numpy as np
 
+from ..control.base import Controller
 from ..model.compiled import FastFunction, compile_function
 from ..model.environment import Actuators, Environment
 from ..model.generated import Model, load
@@ -47,9 +48,6 @@ class Result:
     def series(self, key: str) -> np.ndarray:
         """The time series of one reported quantity (``Upsilon_im``, ``r_u``, ``omega_e``, ...)."""
         return np.array([a[key] for a in self.aux])
-
-
-Controller = Callable[[float, np.ndarray, bool], np.ndarray]
 
 
 @lru_cache(maxsize=None)
