@@ -101,3 +101,18 @@ def test_the_checks_see_a_cycle_and_an_upward_import(tmp_path):
     assert graph["tethered_uav.sim.loop"] == {"tethered_uav.scenarios.run"}
     assert _layer("tethered_uav.scenarios.run") > _layer("tethered_uav.sim.loop")
     assert _cycles(graph) == [["tethered_uav.scenarios.run", "tethered_uav.sim.loop", "tethered_uav.scenarios.run"]]
+
+
+def test_the_dsvcs_is_both_kinds_of_controller_and_a_plain_function_is_neither_compiled():
+    from tethered_uav.control.base import CompiledController, Controller
+    from tethered_uav.scenarios import config
+    from tethered_uav.scenarios.run import setup
+    _, ctl, *_ = setup(config.load("C1"), duration=0.1)
+    assert isinstance(ctl, Controller) and isinstance(ctl, CompiledController)
+
+    class Hover:
+        dt = 0.02
+
+        def __call__(self, t, x, taut):
+            return [49.05, 0, 0, 0]
+    assert isinstance(Hover(), Controller) and not isinstance(Hover(), CompiledController)

@@ -1,4 +1,5 @@
-"""The closed loop -- a controller with a CasADi step (the DSVCS) and the hybrid plant -- as one
+"""The closed loop -- a controller with a CasADi step (``control.base.CompiledController``, e.g. the
+DSVCS) and the hybrid plant -- as one
 CasADi function per control period, rolled out with ``mapaccum`` in compiled C.
 
 ``build_step(plant, ctl)`` gives ``cl_step(z, w, q) -> (z_next, row, events)`` for one control
@@ -25,7 +26,7 @@ from typing import NamedTuple
 import casadi as ca
 import numpy as np
 
-from ..control.dsvcs import DSVCS
+from ..control.base import CompiledController
 from ..model.compiled import compile_function
 from ..model.layout import Layout
 from . import hybrid
@@ -44,7 +45,7 @@ class Layouts:
     row: Layout
 
 
-def layouts(plant: Plant, ctl: DSVCS) -> Layouts:
+def layouts(plant: Plant, ctl: CompiledController) -> Layouts:
     """The vectors of ``cl_step`` for one plant and controller."""
     nx = 2 * plant.n
     z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("T", 1), ("stop", 1), ("t_stop", 1), ("c", ctl.state.size))
@@ -55,7 +56,7 @@ def layouts(plant: Plant, ctl: DSVCS) -> Layouts:
     return Layouts(z, w, q, row)
 
 
-def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
+def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     """``cl_step(z, w, q) -> (z_next, row, events)``: one control period of the closed loop."""
     if plant.env.gust is not None:
         raise NotImplementedError("the compiled closed loop takes no gust(t)")
@@ -92,17 +93,17 @@ class Run(NamedTuple):
     switches: list[tuple[float, str]]
     rows: dict[str, np.ndarray]
     plant: Plant | None = None
-    ctl: DSVCS | None = None
+    ctl: CompiledController | None = None
 
 
-def periods(plant: Plant, ctl: DSVCS, t_end: float, chunk: int) -> tuple[int, np.ndarray]:
+def periods(plant: Plant, ctl: CompiledController, t_end: float, chunk: int) -> tuple[int, np.ndarray]:
     """N, the control periods of a run to t_end (as ``Plant.run``), and their indices padded to
     whole chunks of the rollout."""
     N = hybrid.n_periods(t_end, hybrid.n_sub(ctl.dt, plant.dt), plant.dt)
     return N, np.arange(-(-N // chunk) * chunk)
 
 
-def initial_state(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
+def initial_state(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray) -> np.ndarray:
     """z at t = 0: taut (r = l, r_d = 0) as ``Plant.run`` decides it, the controller at rest."""
     L = layouts(plant, ctl)
     z = np.zeros(L.z.size)
@@ -115,7 +116,7 @@ def initial_state(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray) ->
     return z
 
 
-def step_inputs(plant: Plant, ctl: DSVCS, k: np.ndarray, errors: np.ndarray | None = None) -> np.ndarray:
+def step_inputs(plant: Plant, ctl: CompiledController, k: np.ndarray, errors: np.ndarray | None = None) -> np.ndarray:
     """The inputs w of periods k (one column each): first substep, the controller's inputs (with
     the sensor errors ``errors``, default its own)."""
     return np.vstack([k * hybrid.n_sub(ctl.dt, plant.dt), ctl.inputs(k, errors)])
@@ -126,7 +127,7 @@ def constants(plant: Plant) -> np.ndarray:
     return np.concatenate([plant.p, plant.env_at(0.0), plant.act])
 
 
-def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray,
+def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray,
             t_end: float, progress: Callable[[float], None] | None = None
             ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """The N periods of ``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` by ``compile_rollout``'s chunks
@@ -149,7 +150,7 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: 
     return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
 
 
-def ending(plant: Plant, ctl: DSVCS, zs: np.ndarray) -> tuple[int, str]:
+def ending(plant: Plant, ctl: CompiledController, zs: np.ndarray) -> tuple[int, str]:
     """How many periods of the states zs to keep, and how the run ended: cut after the period of
     the first validity violation, with ``Plant.run``'s reason."""
     Z = layouts(plant, ctl).z.split(zs)
@@ -160,7 +161,7 @@ def ending(plant: Plant, ctl: DSVCS, zs: np.ndarray) -> tuple[int, str]:
     return i + 1, plant.invalid(Z["x"][:, i], t) or f"invalid state at t = {t:.3f} s"
 
 
-def switches(plant: Plant, ctl: DSVCS, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
+def switches(plant: Plant, ctl: CompiledController, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
     """``Result.switches`` of the first n periods."""
     n_sub, out = hybrid.n_sub(ctl.dt, plant.dt), []
     for i in range(n):
@@ -173,7 +174,7 @@ def switches(plant: Plant, ctl: DSVCS, w: np.ndarray, events: np.ndarray, n: int
     return out
 
 
-def simulate(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
+def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
              cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
     """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
     w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, u_a0, t_end,
@@ -182,7 +183,7 @@ def simulate(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray, t_end: 
     return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, plant, ctl)
 
 
-def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
+def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
            ) -> tuple[int, str, dict[str, np.ndarray], dict[str, np.ndarray]]:
     """A rollout's periods kept and its status (``ending``), its rows by name and its results
     columns, from the inputs w, states zs and rows of its periods."""
