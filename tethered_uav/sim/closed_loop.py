@@ -1,6 +1,6 @@
 """The closed loop -- a controller with a CasADi step (``control.base.CompiledController``, e.g. the
-DSVCS) and the hybrid plant -- as one
-CasADi function per control period, rolled out with ``mapaccum`` in compiled C.
+DSVCS) and the hybrid plant -- as one CasADi function per control period, rolled out with
+``mapaccum`` in compiled C.
 
 ``build_step(plant, ctl)`` gives ``cl_step(z, w, q) -> (z_next, row, events)`` for one control
 period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by ``layouts``:
