@@ -72,8 +72,8 @@ def section(opt: Options) -> Section:
     t_setup = repeat(lambda: scenarios.setup(sc, seed=0), opt.repeats)
     t_bstep = repeat(lambda: cl.build_step(plant, ctl), opt.repeats)
     t_warm = repeat(lambda: cl.compile_rollout(step), opt.repeats)
-    t_sim = repeat(lambda: cl.simulate_compiled("C1", seed=0), opt.repeats)
-    run = cl.simulate_compiled("C1", seed=0)
+    t_sim = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
+    run = scenarios.simulate_compiled("C1", seed=0)
     say(f"  simulate_compiled (warm cache): min {sec(min(t_sim))}, median {sec(stats(t_sim)[1])}; "
         f"status {run.status}, {len(run.switches)} mode switches")
     Xc = run.rows["x"]
