@@ -62,7 +62,7 @@ class Number:
 
     def check(self, value: Any, where: str) -> float | int:
         ok_type = isinstance(value, numbers.Integral if self.integer else numbers.Real) and not isinstance(value, bool)
-        if not ok_type or not math.isfinite(value):
+        if not ok_type or not (isinstance(value, numbers.Integral) or math.isfinite(value)):
             raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
         if not (value > self.lo if self.above else value >= self.lo) or value > self.hi:
             raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
