@@ -375,9 +375,17 @@ def test_one_documented_exception_type():
     assert tu.TetheredUAVError is TetheredUAVError and issubclass(TetheredUAVError, ValueError)
 
 
-def test_cli_copy_of_reference_compares(tmp_path, c1_run, capsys):
-    """A good reference copied elsewhere still compares (the checks reject only what is wrong)."""
+def test_good_files_from_other_editors_pass(tmp_path, c1_run, capsys):
+    """The checks reject only what is wrong: a reference with Windows line ends and a byte-order
+    mark compares as the original, and so runs a scenario file saved that way."""
     ref = tmp_path / "ref.csv"
-    shutil.copy(REFERENCE, ref)
-    code, err, stdout = main(["compare", "C1", "--reference", ref, "--run", c1_run], capsys)
-    assert code == 0 and err == [] and "| first taut (s) |" in stdout
+    ref.write_bytes(b"\xef\xbb\xbf" + REFERENCE.read_bytes().replace(b"\n", b"\r\n"))
+    outs = []
+    for reference in (REFERENCE, ref):
+        code, err, stdout = main(["compare", "C1", "--reference", reference, "--run", c1_run], capsys)
+        assert code == 0 and err == [] and "| first taut (s) | " in stdout
+        outs.append(stdout)
+    assert outs[0] == outs[1]
+    scenario = tmp_path / "c1.toml"
+    scenario.write_bytes(b"\xef\xbb\xbf" + (config.FILES / "C1.toml").read_bytes().replace(b"\n", b"\r\n"))
+    assert config.load(scenario).data == config.load("C1").data

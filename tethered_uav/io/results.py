@@ -249,7 +249,7 @@ def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, 
     ResultsFileError line names the file, the line and the column otherwise."""
     path = Path(path)
     try:
-        with path.open(encoding="utf-8", newline="") as fh:
+        with path.open(encoding="utf-8-sig", newline="") as fh:
             rows = [r for r in csv.reader(fh) if r]
     except OSError as err:
         raise ResultsFileError(f"{path}: cannot read: {err.strerror or err}") from None

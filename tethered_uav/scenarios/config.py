@@ -267,7 +267,7 @@ def read(path: str | Path) -> dict:
     """The raw content of a TOML scenario file, with a one-line error if it does not parse."""
     path = Path(path)
     try:
-        return tomllib.loads(path.read_text(encoding="utf-8"))
+        return tomllib.loads(path.read_text(encoding="utf-8-sig"))      # a BOM is fine
     except FileNotFoundError:
         raise ConfigError(f"{path}: no such scenario file") from None
     except OSError as err:
