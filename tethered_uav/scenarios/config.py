@@ -44,15 +44,18 @@ class ConfigError(TetheredUAVError):
 
 @dataclass(frozen=True)
 class Number:
-    """A finite real number (an integer if ``integer``) in [lo, hi], lo excluded if ``above``."""
+    """A finite real number (an integer if ``integer``; +-inf too if ``infinite``) in [lo, hi], lo
+    excluded if ``above``. NaN never passes."""
     lo: float = -math.inf
     hi: float = math.inf
     above: bool = False
     integer: bool = False
     unit: str = ""
+    infinite: bool = False
 
     def describe(self) -> str:
-        what = "an integer" if self.integer else "a finite number" + (f" of {self.unit}" if self.unit else "")
+        what = ("an integer" if self.integer else ("a number (or inf)" if self.infinite else "a finite number")
+                + (f" of {self.unit}" if self.unit else ""))
         lo, hi = (f"{int(b)}" if self.integer and math.isfinite(b) else f"{b:g}" for b in (self.lo, self.hi))
         if self.lo > -math.inf and self.hi < math.inf:
             return f"{what} in {'(' if self.above else '['}{lo}, {hi}]"
@@ -62,7 +65,8 @@ class Number:
 
     def check(self, value: Any, where: str) -> float | int:
         ok_type = isinstance(value, numbers.Integral if self.integer else numbers.Real) and not isinstance(value, bool)
-        if not ok_type or not (isinstance(value, numbers.Integral) or math.isfinite(value)):
+        if not ok_type or not (isinstance(value, numbers.Integral) or math.isfinite(value)
+                               or (self.infinite and not math.isnan(value))):
             raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
         if not (value > self.lo if self.above else value >= self.lo) or value > self.hi:
             raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
