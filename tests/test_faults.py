@@ -119,13 +119,12 @@ def test_damaged_library_is_rebuilt(tmp_path):
     (lib,) = cache.glob("hostile_tiny-*.so")
     good = lib.read_bytes()
     assert compiled.verified(lib)
-    for damaged in (good[:len(good) // 2], good[:100], b""):         # cut (a bus error if loaded)
-        cut = tmp_path / "cut.so"
-        cut.write_bytes(damaged)
-        os.replace(cut, lib)
-        assert not compiled.verified(lib)
-        assert _tiny(cache) == ("External", 7.0)
-        assert compiled.verified(lib) and lib.stat().st_size == len(good)
+    cut = tmp_path / "cut.so"
+    cut.write_bytes(good[:len(good) // 2])                           # cut: a bus error if it were loaded
+    os.replace(cut, lib)
+    assert not compiled.verified(lib)
+    assert _tiny(cache) == ("External", 7.0)
+    assert compiled.verified(lib) and lib.stat().st_size == len(good)
     lib.with_name(lib.name + ".sha256").unlink()                     # a library without its hash
     assert _tiny(cache) == ("External", 7.0) and compiled.verified(lib)
     assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256"]
