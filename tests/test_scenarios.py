@@ -54,8 +54,8 @@ def test_c1_c2_are_section_4_2():
 
 
 def test_varphi_ramp_has_the_constant_slope_of_the_file():
-    from tethered_uav.control.references import Schedule
-    s = Schedule(config.load("E1").schedule)
+    from tethered_uav.scenarios.run import setup
+    s = setup(config.load("E1"), duration=1.0)[1].schedule
     p = s.p
     t = np.array([p.t_azimuth - 1, p.t_azimuth + 10, p.t_azimuth + 50, p.t_azimuth + 200])
     phi = [s.raw(x)["varphi_0"] for x in t]
@@ -96,3 +96,13 @@ def test_compiled_and_stepped_engines_give_the_same_run():
         np.testing.assert_allclose(a[k], b[k], rtol=1e-9, atol=1e-9, err_msg=k)
     with pytest.raises(ValueError, match="unknown engine 'fast'"):
         tu.run("C1", duration=0.1, engine="fast")
+
+
+def test_pull_altitude_is_45_deg_above_each_systems_floating_draft():
+    """S1 floats at 0.045 m (m_b = 16 kg in l_b h_b = 0.2 m^2 of cross-section): z_u_pull = draft +
+    l sin 45 deg unless the file gives it; C1 keeps the authors' recorded 5.01225 m."""
+    from tethered_uav.scenarios.run import setup
+    s1 = setup(config.load("E3"), duration=1.0)[1].schedule.p
+    assert config.load("E3").schedule.z_u_pull is None
+    assert s1.z_u_pull == pytest.approx(0.25 / 2 - 16.0 / (1000 * 0.8 * 0.25) + 10 * np.sin(pi / 4), abs=1e-12)
+    assert setup(config.load("C1"), duration=1.0)[1].schedule.p.z_u_pull == 5.01225
