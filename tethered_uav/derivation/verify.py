@@ -64,8 +64,8 @@ JUDGEMENTS = {
              "differentiating s_varphi, c_varphi (the same slip as (D15), so it cancels in (45)).",
     "(D15)": "wrong symbol: alpha_dot where varphi_dot belongs (see (D14)).",
     "(D16)": "missing factor: tau_5 = l*c_alpha*u_varphi, printed l*u_varphi (see (44)).",
-    "(13)": "sign: with the Euler order of (1) the tangent pitch is theta_w = atan(-c_phi dzeta/dx); phi_w = atan(dzeta/dy) "
-            "is exact only where dzeta/dx = 0 (first order otherwise).",
+    "(13)": "sign and a missing c_phi: with the Euler order of (1) the tangent pitch is theta_w = atan(-c_phi dzeta/dx), "
+            "printed atan(dzeta/dx); the printed roll phi_w = atan(dzeta/dy) is exact (row 1 agrees).",
     "(23)": "inconsistent with (35): C_b eta_dot = 1/2 M_dot eta_dot is not the Coriolis/centrifugal term of the "
             "Euler-Lagrange equations, M_dot eta_dot - 1/2 d(eta_dot^T M eta_dot)/d eta.",
     "(62)": "misplaced parentheses: the quotients by u_z,c and u_1,c belong inside atan and arcsin.",

@@ -89,12 +89,17 @@ def surface_normal(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix
 def tangent_angles(x: sp.Expr, y: sp.Expr, psi: sp.Expr, n_waves: int = len(A_w)) -> tuple[sp.Expr, sp.Expr]:
     """Roll and pitch that put the body z-axis of R_1(phi, theta, psi) on the surface normal.
 
-    Assumption 2 / (67). The third column of R_1 is
-    R_z(psi) [sin(th), -sin(ph) cos(th), cos(ph) cos(th)], so with n' = R_z(psi)^T n:
-    sin(phi) = -n'_y / |n| and tan(theta) = cos(phi) n'_x / n'_z.
+    Assumption 2 / (67). With R_1 = R_z(psi) R_x(phi) R_y(theta) of (1), the third column
+    of R_1 is R_z(psi) [sin(th), -sin(ph) cos(th), cos(ph) cos(th)], so with the (not unit)
+    normal n and n' = R_z(psi)^T n (n'_z = 1 > 0):
+    tan(phi) = -n'_y / n'_z and sin(theta) = n'_x / |n|, i.e.
+    tan(theta) = n'_x / sqrt(n'_y^2 + n'_z^2) = cos(phi) n'_x / n'_z.
+
+    (Before issue 16 this took sin(phi) = -n'_y / |n|, which is sin(phi) cos(theta): the
+    z-axis was off the normal by a second-order angle, 0.008-0.03 deg at slopes 0.06-0.17.)
     """
     n = surface_normal(x, y, n_waves)
     nb = sp.Matrix([[sp.cos(psi), sp.sin(psi), 0], [-sp.sin(psi), sp.cos(psi), 0], [0, 0, 1]]) * n
-    phi = sp.asin(-nb[1] / sp.sqrt(n.dot(n)))
-    theta = sp.atan(sp.cos(phi) * nb[0] / nb[2])
+    phi = sp.atan(-nb[1] / nb[2])
+    theta = sp.atan(nb[0] / sp.sqrt(nb[1] ** 2 + nb[2] ** 2))
     return phi, theta
