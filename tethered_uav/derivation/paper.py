@@ -536,3 +536,186 @@ def get(key: str) -> Printed:
     except KeyError:
         raise KeyError(f"no printed equation {key!r}; known keys: "
                        f"{', '.join(PRINTED)}") from None
+
+
+# --------------------------------------------------------------------------
+# Errata: each printed term that differs from the derivation carries its correction,
+# an expression in this module's notation (printed + correction = derived term, proved by
+# ``derivation.verify``). Kinds: "modelling" (the mechanics is wrong), "typesetting" (a
+# symbol, sign, dot or bracket slipped in an otherwise right term). Notation slips that do
+# not change a value (a symbol used for two things, a term printed twice) are in NOTATION.
+# --------------------------------------------------------------------------
+@dataclass(frozen=True)
+class Part:
+    kind: str             # "modelling" | "typesetting"
+    what: str             # what is wrong, one phrase
+    delta: sp.Expr | sp.Matrix | object   # the correction (callable for (23): of M_b)
+
+
+@dataclass(frozen=True)
+class Erratum:
+    key: str
+    parts: tuple[Part, ...]
+    effect: str           # effect on the simulation
+
+    @property
+    def kinds(self) -> str:
+        return " + ".join(dict.fromkeys(p.kind for p in self.parts))
+
+    def delta(self, *args):
+        """The sum of the parts' corrections (callables are called with ``args``)."""
+        total = None
+        for p in self.parts:
+            d = p.delta(*args) if callable(p.delta) else p.delta
+            d = d if isinstance(d, sp.MatrixBase) else sp.Matrix([d])
+            total = d if total is None else total + d
+        return total
+
+
+def _at(shape, entries: dict) -> sp.Matrix:
+    """A matrix of ``shape`` with the given {(row, col): expr} entries (0-based), else 0."""
+    M = sp.zeros(*shape)
+    for (i, j), e in entries.items():
+        M[i, j] = e
+    return M
+
+
+def _sym_at(n, entries: dict) -> sp.Matrix:
+    M = sp.zeros(n, n)
+    for (i, j), e in entries.items():
+        M[i, j] = M[j, i] = e
+    return M
+
+
+def _euler_block(I4, I5, I6, phi, theta) -> sp.Matrix:
+    """R_2^T diag(I) R_2 with the printed (2): the Euler-rate inertia of 1/2 w^T I w."""
+    R = R2(phi, theta)
+    return R.T * sp.diag(I4, I5, I6) * R
+
+
+def _rot_block_fix(M_printed: sp.Matrix, I4, I5, I6, phi, theta) -> sp.Matrix:
+    out = sp.zeros(6, 6)
+    out[3:, 3:] = _euler_block(I4, I5, I6, phi, theta) - M_printed[3:, 3:]
+    return out
+
+
+def _buoy_23_fix(k1) -> sp.Matrix:
+    """M_b,23 (D_b,23): -k1 (c_phi s_theta)(...) as in M_b,13, printed +k1."""
+    cF, sF, cT, sT, cP, sP = (cos(phi_b), sin(phi_b), cos(theta_b), sin(theta_b), cos(psi_b), sin(psi_b))
+    return _sym_at(6, {(1, 2): -2 * k1 * (cF * sT) * (cT * sP + sF * sT * cP)})
+
+
+def M_b_translation(phi, theta, psi) -> sp.Matrix:
+    """R_1 M'_1,b R_1^T with the printed (1): the W-frame translational inertia of (23)."""
+    R = R1(phi, theta, psi)
+    return R * sp.diag(m_b + P["a11"], m_b + P["a22"], m_b + P["a33"]) * R.T
+
+
+def coriolis_23_correction(M: sp.Matrix, eta, eta_d) -> sp.Matrix:
+    """(23): C_b eta_dot must be M_dot eta_dot - 1/2 d(eta_dot^T M eta_dot)/d eta (Euler-Lagrange
+    of 1/2 eta_dot^T M eta_dot); the printed 1/2 M_dot eta_dot lacks 1/2 M_dot eta_dot - that gradient."""
+    ed = sp.Matrix(eta_d)
+    M_dot = sum((M.diff(e) * v for e, v in zip(eta, eta_d)), sp.zeros(*M.shape))
+    grad = sp.Matrix([(ed.T * M.diff(e) * ed)[0] for e in eta])
+    return sp.Rational(1, 2) * M_dot * ed - sp.Rational(1, 2) * grad
+
+
+_u_vp_fix = l * (ca - 1) * u_vp                       # l c_alpha u_varphi - l u_varphi
+_arg_13 = _arg13
+_zeta_x = -_A * _k * cos(_psw) * cos(_arg_13)          # d zeta / d x of (11), n = 1
+_phi_w = sp.atan(-_A * _k * sin(_psw) * cos(_arg_13))  # printed (13) row 1 (exact)
+_e_r = RS[:, 0]
+
+ERRATA: dict[str, Erratum] = {e.key: e for e in [
+    Erratum("(A1)", (
+        Part("typesetting", "M_b,23 printed with +a11 (sign)", _buoy_23_fix(P["a11"])),
+        Part("modelling", "rotational block is not R_2^T M'_2,b R_2 (the Euler-rate inertia)",
+             _rot_block_fix(_A1, P["J_b_xx"] + P["a44"], P["J_b_yy"] + P["a55"], P["J_b_zz"] + P["a66"],
+                            phi_b, theta_b)),
+    ), "none: the simulator uses the derived M_b; the buoy's roll/pitch are not integrated (67), and its yaw "
+       "row has the derived inertia"),
+    Erratum("(A2)", (
+        Part("typesetting", "D_b,23 printed with +b11 (sign)", _buoy_23_fix(P["b11"])),
+        Part("modelling", "rotational block is not R_2^T D'_2,b R_2",
+             _rot_block_fix(_A2, P["b44"], P["b55"], P["b66"], phi_b, theta_b)),
+    ), "none: the simulator uses the derived D_b"),
+    Erratum("(B3)", (
+        Part("modelling", "rotational block is not R_2^T J_u R_2 (the Euler-rate inertia)",
+             _rot_block_fix(_B3, P["J_u_xx"], P["J_u_yy"], P["J_u_zz"], phi_u, theta_u)),
+    ), "none: the simulator uses the derived M_u"),
+    Erratum("(C6)", (
+        Part("typesetting", "d e_varphi/dt: s_alpha alpha_dot on e_alpha, should be s_alpha varphi_dot",
+             _at((3, 3), {(2, 1): sa * (varphi_d - alpha_d)})),
+    ), "none (kinematics only)"),
+    Erratum("(C7c)", (
+        Part("typesetting", "e_varphi component: r varphi_dot c_alpha, should be r varphi_ddot c_alpha",
+             _at((3, 1), {(2, 0): r * ca * (varphi_dd - varphi_d)})),
+    ), "none (kinematics only)"),
+    Erratum("(41) with psi_b rates", (
+        Part("modelling", "unstated: drops the psi_b_dot terms of M_b_dot from the buoy's translational rows",
+             sp.Matrix.vstack(M_b_translation(phi_b, theta_b, psi_b).diff(psi_b) * psi_b_d
+                              * sp.Matrix([x_b_d, y_b_d, z_b_d]), sp.zeros(2, 1))),
+    ), "by choice: the 'paper' coupling (C1, C2) keeps this simplification; the 'full' coupling has the "
+       "terms (MODEL.md, 'Two couplings')"),
+    Erratum("(44)", (
+        Part("modelling", "tau_5 = l c_alpha u_varphi by virtual work, printed l u_varphi",
+             _at((5, 1), {(4, 0): _u_vp_fix})),
+    ), "none: the simulator uses the derived generalized forces"),
+    Erratum("(45e)", (
+        Part("modelling", "factor 2 missing on the alpha_dot varphi_dot term",
+             -m_u * l ** 2 * sa * ca * alpha_d * varphi_d),
+        Part("modelling", "spurious gravity term m_u g l c_alpha (G_5 = 0 by (43))", -m_u * g * l * ca),
+        Part("modelling", "input l u_varphi, should be l c_alpha u_varphi", -_u_vp_fix),
+    ), "none: the simulator uses the derived equations"),
+    Erratum("(50)", (
+        Part("modelling", "alpha and varphi rows need r u_alpha and r u_varphi",
+             _at((3, 1), {(1, 0): -(r - 1) * u_al, (2, 0): -(r - 1) * u_vp})),
+    ), "none: the controller uses the derived b_dc = diag(1, r, r) of (51)"),
+    Erratum("(D14)", (
+        Part("typesetting", "rows alpha, varphi: alpha_dot where varphi_dot belongs (from d s_varphi, c_varphi /dt)",
+             _at((5, 1), {(3, 0): m_u * l * sa * (varphi_d - alpha_d) * (sf * x_b_d - cf * y_b_d),
+                          (4, 0): m_u * l * ca * (alpha_d - varphi_d) * (cf * x_b_d + sf * y_b_d)})),
+    ), "none: cancels against (D15) in (45)"),
+    Erratum("(D15)", (
+        Part("typesetting", "alpha_dot where varphi_dot belongs (as in (D14))",
+             _at((2, 1), {(0, 0): m_u * l * sa * (varphi_d - alpha_d) * (sf * x_b_d - cf * y_b_d),
+                          (1, 0): m_u * l * ca * (alpha_d - varphi_d) * (cf * x_b_d + sf * y_b_d)})),
+    ), "none: cancels against (D14) in (45)"),
+    Erratum("(D16)", (
+        Part("modelling", "tau_5 = l c_alpha u_varphi, printed l u_varphi (as (44))",
+             _at((5, 1), {(4, 0): _u_vp_fix})),
+    ), "none: the simulator uses the derived generalized forces"),
+    Erratum("(13)", (
+        Part("modelling", "theta_w: sign and a factor c_phi, atan(-c_phi dzeta/dx) for the Euler order of (1)",
+             _at((2, 1), {(1, 0): sp.atan(-cos(_phi_w) * _zeta_x) - sp.atan(-_A * _k * cos(_psw) * cos(_arg13))})),
+    ), "none: the plant's tilt is derived (water.tangent_angles); its own bug, fixed in issue 16, moved C2's "
+       "phi_b by <= 1.5e-4 rad and no metric beyond 1e-3 (MODEL.md)"),
+    Erratum("(23)", (
+        Part("modelling", "C_b eta_dot = 1/2 M_dot eta_dot is not the Euler-Lagrange Coriolis term "
+             "M_dot eta_dot - 1/2 d(eta_dot^T M eta_dot)/d eta", coriolis_23_correction),
+    ), "by choice: the 'paper' coupling (C1, C2) drops M_b's angle dependence in the derivatives; the 'full' "
+       "coupling has the derived terms (MODEL.md)"),
+    Erratum("(62)", (
+        Part("typesetting", "quotients by u_z,c and u_1,c printed outside atan and arcsin",
+             PRINTED["(62) intended"].expr - PRINTED["(62)"].expr),
+    ), "none: the controller uses the derived inverse"),
+    Erratum("(66)", (
+        Part("modelling", "second case: UAV body-z balance gives T = (u_1 - m_u g c_phi c_theta - m_u dw_u)/(e_z,u . e_r); "
+             "the printed denominator vanishes at alpha = pi/2",
+             _at((2, 1), {(1, 0): (u1 - m_u * g * cos(phi_u) * cos(theta_u) - m_u * dw_u) / (R1u[:, 2].dot(_e_r))
+                          - PRINTED["(66)"].expr[1, 0]})),
+    ), "none: the controller's tension estimate is derived (generated/tension_estimate.casadi)"),
+]}
+
+# Notation slips: no value changes, listed apart from the errata above.
+NOTATION = [
+    ("(22)", "c_phi, s_phi without subscript stand for the tether azimuth varphi (phi is a roll angle elsewhere)"),
+    ("(19)", "D_P = [b_1,b, O; O, b_1,b]: b_1,b printed twice, the rotational block is b_2,b (defined in the same line)"),
+    ("(45c)", "the immersed volume printed as gamma_im instead of Upsilon_im"),
+    ("(A1)", "M_b,46 garbled in our copy (bracket unclosed, c_phi/c_phi); read as [(J_zz+a66)-(J_xx+a44)] s_theta c_theta / c_phi"),
+    ("(5)", "the text after (5) names R_varphi, R_alpha as (C4), (C5) in swapped order"),
+    ("(27)", "eta_dot_u written on the left where the Euler rates Xi_dot_u are meant"),
+    ("(56)", "Xddot'_1 with X'_1 = [u_b, alpha, varphi]: u_b is a velocity, its 'second derivative' is du_b"),
+    ("(62)", "psi_c stands for psi_u,c"),
+    ("(D16)", "refers to '(22) and (2.6)': (2.6) is the section of the UAV model, not an equation"),
+]

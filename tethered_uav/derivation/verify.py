@@ -39,40 +39,16 @@ class Check:
     derived: sp.Matrix
     where: str = ""          # conditions of the comparison
     judgement: str = ""      # one line, for a term that differs
+    sub: dict | None = None  # placeholder substitution applied to the printed term (and its correction)
+    args: tuple = ()         # arguments of a callable correction ((23): M_b, eta, eta_dot)
+    tf: object = None        # what was done to the printed term, done to its correction too
+    proof: str = ""          # how the correction was proved
 
 
-# One-line judgements of the terms that differ. verify() fails loudly if a term differs
-# without one, or if a judged term agrees: the table can only describe what it finds.
-JUDGEMENTS = {
-    "(A1)": "wrong symbol/sign: M_b,23 has +a11 where R_1 gives -a11 (cf. M_b,13); and the rotational "
-            "block is not the Euler-rate inertia R_2^T M'_2 R_2 of the kinetic energy (it matches "
-            "R_2^-1 M'_2 R_2^-T in entries 44, 55, 45, 46, 56 and neither in 66).",
-    "(A2)": "sign: D_b,23 has +b11 where R_1 gives -b11; the rotational block has the same error as (A1).",
-    "(B3)": "the rotational block is not R_2^T J_u R_2 (the congruence the kinetic energy requires); "
-            "entries 44, 55, 45, 46, 56 match R_2^-1 J_u R_2^-T, entry 66 neither.",
-    "(C6)": "wrong symbol: d(e_varphi)/dt has s_alpha*alpha_dot on e_alpha, the derivative gives s_alpha*varphi_dot.",
-    "(C7c)": "wrong symbol: the e_varphi component starts r*varphi_dot*c_alpha, the derivative gives r*varphi_ddot*c_alpha.",
-    "(41) with psi_b rates": "a modelling choice the paper did not state: (41) also drops the psi_b_dot terms of "
-            "M_b_dot (the paper only neglects phi_b_dot, theta_b_dot), which are large while the buoy turns.",
-    "(44)": "missing factor: the generalized force on varphi is l*c_alpha*u_varphi (virtual work), printed l*u_varphi; "
-            "inconsistent with (50), (55) and b_dc.",
-    "(45e)": "missing factor 2 on the alpha_dot*varphi_dot term, a spurious gravity term m_u*g*l*c_alpha "
-             "(G_5 = 0 by (43), (D18)), and the input l*u_varphi should be l*c_alpha*u_varphi.",
-    "(50)": "missing factor: the alpha and varphi equations need r*u_alpha and r*u_varphi (cf. b_dc = diag(1, r, r) "
-            "of (51) and (55)).",
-    "(D14)": "wrong symbol: rows alpha and varphi carry alpha_dot where varphi_dot belongs in the products from "
-             "differentiating s_varphi, c_varphi (the same slip as (D15), so it cancels in (45)).",
-    "(D15)": "wrong symbol: alpha_dot where varphi_dot belongs (see (D14)).",
-    "(D16)": "missing factor: tau_5 = l*c_alpha*u_varphi, printed l*u_varphi (see (44)).",
-    "(13)": "sign and a missing c_phi: with the Euler order of (1) the tangent pitch is theta_w = atan(-c_phi dzeta/dx), "
-            "printed atan(dzeta/dx); the printed roll phi_w = atan(dzeta/dy) is exact (row 1 agrees).",
-    "(23)": "inconsistent with (35): C_b eta_dot = 1/2 M_dot eta_dot is not the Coriolis/centrifugal term of the "
-            "Euler-Lagrange equations, M_dot eta_dot - 1/2 d(eta_dot^T M eta_dot)/d eta.",
-    "(62)": "misplaced parentheses: the quotients by u_z,c and u_1,c belong inside atan and arcsin.",
-    "(66)": "second case: wrong denominator and sign; the UAV's body-z balance gives "
-            "T = (u_1 - m_u g c_phi c_theta - m_u w_dot_u)/(e_z,u . e_r), regular at alpha = pi/2, while the printed "
-            "denominator c_alpha(...) vanishes exactly there.",
-}
+# Every term that differs carries its correction in paper.ERRATA (printed + correction =
+# derived, proved below); verify() fails loudly if a term differs without one, if a corrected
+# term agrees, or if a correction does not close the difference.
+JUDGEMENTS = {k: "; ".join(f"{p.kind}: {p.what}" for p in e.parts) for k, e in paper.ERRATA.items()}
 
 
 def _m(x) -> sp.Matrix:
@@ -137,7 +113,8 @@ def checks() -> list[Check]:
     phase = water.phase(0, paper.V * S.t * sp.cos(paper.psi_V), paper.V * S.t * sp.sin(paper.psi_V))
 
     C = Check
-    return [
+    tfs = {"(62)": lambda e: e.xreplace(rt_printed), "(66)": lambda e: e.subs(tilt0)}
+    out = [
         C("(1)", _pr("(1)"), Ru),
         C("(2)", _pr("(2)"), R2u),
         C("(3)", _pr("(3)"), Rz(S.psi_u)),
@@ -181,7 +158,8 @@ def checks() -> list[Check]:
         C("(D16)", _pr("(D16)", ph), m.tau("thrust", "buoyancy")[:5, :]),
         C("(D18)", _pr("(D18)"), m.G),
         C("(22)", _pr("(22)", ph), S.T * B[:, 0] + sp.Matrix([0, 0, P["rho_w"] * P["g"] * m.aux["Upsilon_im"]])),
-        C("(23)", sp.Rational(1, 2) * Mb_dot * eta_d, cor_b, "the printed definition applied to the derived M_b"),
+        C("(23)", sp.Rational(1, 2) * Mb_dot * eta_d, cor_b, "the printed definition applied to the derived M_b",
+          args=(Mb6, eta, tuple(eta_d))),
         C("(27) M_2u", _pr("(27) M_2u"), R2u.T.inv() * m.M[uav_rot, uav_rot], "R_2^-T times the Lagrange rows"),
         C("(27) C_2u", _pr("(27) C_2u"), R2u.T.inv() * (m.C * qd)[uav_rot, :], "R_2^-T times the Lagrange rows"),
         C("(28)", _pr("(28)"), -(R2u.T.inv() * slack_uav[uav_rot, :]).subs(
@@ -201,6 +179,9 @@ def checks() -> list[Check]:
           "buoy vertical balance with zero immersed volume"),
         C("(34)", _pr("(34)"), _m(phase.diff(S.t)), "phase rate seen from the moving buoy"),
     ]
+    for c in out:
+        c.tf = tfs.get(c.key, lambda e: e.xreplace(ph))
+    return out
 
 
 def _domain(s: sp.Symbol, rng: np.random.Generator) -> float:
@@ -243,6 +224,51 @@ def agrees(c: Check) -> bool:
     return max_relative_difference(_m(c.printed), _m(c.derived)) < mpmath.mpf(10) ** (-(DPS - 8))
 
 
+def correction(c: Check) -> sp.Matrix:
+    """The erratum's correction of a check, transformed as its printed term was."""
+    d = paper.ERRATA[c.key].delta(*c.args)
+    return _m(c.tf(d) if c.tf else d)
+
+
+SYMBOLIC_OPS = 400      # try a symbolic proof of entries up to this size (keeps verify < 2 min)
+
+
+def _symbolic_zero(e: sp.Expr) -> bool:
+    e = sp.expand(e)
+    if e == 0:
+        return True
+    if sp.count_ops(e) > SYMBOLIC_OPS:
+        return False
+    return sp.expand(sp.trigsimp(sp.expand_trig(e))) == 0 or sp.simplify(e) == 0
+
+
+def prove(c: Check, delta: sp.Matrix | None = None) -> tuple[bool, str]:
+    """printed + correction = derived: at N_POINTS random points (30 digits), and symbolically
+    entry by entry where SymPy manages. Returns (proved, how)."""
+    delta = correction(c) if delta is None else delta
+    a, b = _m(c.printed), _m(c.derived)
+    if delta.shape != a.shape:
+        return False, f"correction has shape {delta.shape}, printed {a.shape}"
+    fixed = a + delta
+    worst = max_relative_difference(fixed, b)
+    if not worst < mpmath.mpf(10) ** (-(DPS - 8)):
+        return False, f"printed + correction - derived up to {worst:.2g} (relative)"
+    sym = all(_symbolic_zero(x - y) for x, y in zip(fixed, b))
+    how = "symbolically and " if sym else ""
+    return True, f"{how}at {N_POINTS} random points to {worst:.0e} (30 digits)"
+
+
+def parts_are_live(c: Check) -> list[str]:
+    """Parts of an erratum whose correction vanishes (a judgement with nothing behind it)."""
+    dead = []
+    for p in paper.ERRATA[c.key].parts:
+        d = _m(p.delta(*c.args) if callable(p.delta) else p.delta)
+        d = _m(c.tf(d) if c.tf else d)
+        if max_relative_difference(d, sp.zeros(*d.shape)) < 1e-20:
+            dead.append(p.what)
+    return dead
+
+
 MAX_TEX = 1200
 
 
@@ -259,51 +285,94 @@ def _show(e: sp.Expr) -> sp.Expr:
     return sp.trigsimp(e) if sp.count_ops(e) < 150 and not hard else e
 
 
+def _entries(M: sp.Matrix):
+    for i in range(M.rows):
+        for j in range(M.cols):
+            yield (f"entry ({i + 1},{j + 1})" if M.cols > 1 else f"row {i + 1}"), i, j
+
+
 def erratum(c: Check) -> str:
-    """Markdown for one differing term: the differing entries, printed vs derived."""
+    """Markdown for one differing term: its correction (proved) and the differing entries."""
     a, b = _m(c.printed), _m(c.derived)
-    lines = [f"## {c.key}", "", f"- **Judgement:** {c.judgement}"]
+    e = paper.ERRATA[c.key]
+    lines = [f"## {c.key}", ""]
+    for p in e.parts:
+        lines.append(f"- **{p.kind.capitalize()}:** {p.what}")
+    lines.append(f"- **Effect on the simulation:** {e.effect}")
     if c.where:
         lines.append(f"- **Compared:** {c.where}")
-    for i in range(a.rows):
-        for j in range(a.cols):
-            if max_relative_difference(a[i:i + 1, j:j + 1], b[i:i + 1, j:j + 1]) < 1e-20:
-                continue
-            entry = f"entry ({i + 1},{j + 1})" if a.cols > 1 else f"row {i + 1}"
-            lines += [f"- {entry}: printed {_tex(_show(a[i, j]))}",
-                      f"  - derived {_tex(_show(b[i, j]))}",
-                      f"  - printed − derived {_tex(_show(a[i, j] - b[i, j]))}"]
+    lines.append(f"- **Correction proved:** printed + correction = derived, {c.proof}")
+    for p in e.parts:
+        if callable(p.delta):
+            lines.append(f"- correction ({p.kind}): `paper.{p.delta.__name__}` applied to the derived M_b")
+            continue
+        d = _m(c.tf(p.delta) if c.tf else p.delta)
+        for entry, i, j in _entries(d):
+            if d[i, j] != 0:
+                lines.append(f"- correction ({p.kind}), {entry}: {_tex(_show(d[i, j]))}")
+    for entry, i, j in _entries(a):
+        if max_relative_difference(a[i:i + 1, j:j + 1], b[i:i + 1, j:j + 1]) < 1e-20:
+            continue
+        lines += [f"- {entry}: printed {_tex(_show(a[i, j]))}",
+                  f"  - derived {_tex(_show(b[i, j]))}"]
     return "\n".join(lines) + "\n"
 
 
 HEADER = """# Errata of the paper's printed equations
 
-Written by `python -m derivation.verify` (`make verify`) from the derivation in
-`derivation/`; do not edit by hand. Each entry compares the printed term
-(transcribed in `derivation/paper.py`) with the term derived from the system's energies,
-and lists the entries that differ. Placeholder entries M_b,ij, D_b,ij, M_u,ij in the
-printed coupled equations are replaced by the derived ones, so each equation is judged
-on its own.
+Written by `python -m tethered_uav.derivation.verify` (`make verify`) from the derivation in
+`tethered_uav/derivation/`; do not edit by hand. Each printed term (transcribed in
+`tethered_uav/derivation/paper.py`) is compared with the term derived from the system's
+energies at random points with 30 digits. Each term that differs carries its correction in
+`paper.ERRATA`, in the paper's notation, and verify proves printed + correction = derived
+(at the same points, and symbolically where SymPy can). Placeholder entries M_b,ij, D_b,ij,
+M_u,ij in the printed coupled equations are replaced by the derived ones, so each equation is
+judged on its own. Kinds: *modelling* (the mechanics is wrong), *typesetting* (a sign, symbol,
+dot or bracket slipped in an otherwise right term); notation slips that change no value are
+listed apart.
 
 """
 
 
+def summary(bad: list[Check]) -> str:
+    rows = ["## Summary", "", "| equation | kind | what is wrong | effect on the simulation |", "|---|---|---|---|"]
+    for c in bad:
+        e = paper.ERRATA[c.key]
+        what = "; ".join(p.what for p in e.parts).replace("|", "/")
+        rows.append(f"| {c.key} | {e.kinds} | {what} | {e.effect} |")
+    rows += ["", "## Notation slips (no value changes)", "", "| equation | slip |", "|---|---|"]
+    rows += [f"| {k} | {t} |" for k, t in paper.NOTATION]
+    return "\n".join(rows) + "\n\n"
+
+
 def run(errata: Path | None = None, out=sys.stdout) -> tuple[list[Check], list[Check]]:
-    """Print one line per equation; write the errata file. Returns (agreeing, differing)."""
-    good, bad = [], []
+    """Print one line per equation; prove the corrections; write the errata file.
+
+    Returns (agreeing, differing)."""
+    good, bad, unproved, dead = [], [], [], []
     for c in checks():
         ok = agrees(c)
         c.judgement = JUDGEMENTS.get(c.key, "")
         (good if ok else bad).append(c)
-        print(f"{c.key:<24} {'agrees' if ok else 'DIFFERS'}  {c.where}", file=out)
+        note = c.where
+        if not ok and c.key in paper.ERRATA:
+            proved, c.proof = prove(c)
+            if not proved:
+                unproved.append(f"{c.key}: {c.proof}")
+            dead += [f"{c.key}: {w}" for w in parts_are_live(c)]
+            note = f"{c.where}; " if c.where else ""
+            note += f"correction {'proved ' + c.proof.split(' to ')[0] if proved else 'FAILS'}"
+        print(f"{c.key:<24} {'agrees' if ok else 'DIFFERS'}  {note}", file=out)
     unjudged = [c.key for c in bad if not c.judgement]
     stale = sorted(set(JUDGEMENTS) - {c.key for c in bad})
     if errata is not None:
         errata.parent.mkdir(parents=True, exist_ok=True)
-        errata.write_text(HEADER + "\n".join(erratum(c) for c in bad))
-    if unjudged or stale:
-        raise SystemExit(f"verify: differing without judgement: {unjudged}; judged but agreeing: {stale}")
-    print(f"{len(good)} agree, {len(bad)} differ", file=out)
+        errata.write_text(HEADER + summary([c for c in bad if c.key in paper.ERRATA])
+                          + "\n".join(erratum(c) for c in bad if c.key in paper.ERRATA))
+    if unjudged or stale or unproved or dead:
+        raise SystemExit(f"verify: differing without correction: {unjudged}; corrected but agreeing: {stale}; "
+                         f"correction not proved: {unproved}; parts that correct nothing: {dead}")
+    print(f"{len(good)} agree, {len(bad)} differ, {len(bad)} corrections proved", file=out)
     return good, bad
 
 
