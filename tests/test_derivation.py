@@ -22,7 +22,10 @@ AGREEING = ["(1)", "(2)", "(3)", "(5)", "(C4)-(C5)", "(7)", "(C7b)", "(C8)", "(C
             "(D13)", "(38)", "(40)", "(41)", "(42)", "(43)", "(45a)", "(45b)", "(45c)", "(45d)", "(55)",
             "(51) M_dc", "(51) b_dc", "(51) Phi_dc", "(51) H_dc1", "(56) M_cp", "(56) H_cp", "(56) b_cp",
             "(D18)", "(22)", "(27) M_2u", "(27) C_2u", "(28)", "(46)", "(62) intended", "(11)", "(12)",
-            "(15)", "(16)", "(31)", "(34)"]
+            "(15)", "(16)", "(31)", "(34)",
+            # issue 16: full-generality checks that agree, and the paper's simplifications of those that differ
+            "(45d) buoy angle rates", "(56) M_cp turning buoy", "(17)-(18) no rotational added mass", "(22) tau_2b",
+            "(D16) tau_6-11 as moments", "(9)", "(C9)", "(C7a)", "(10a)", "(C11)", "(10b)", "(24)", "(26)", "(D17)"]
 
 
 @pytest.fixture(scope="module")

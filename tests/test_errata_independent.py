@@ -783,3 +783,106 @@ def test_13_tilt_angles_vs_surface_normal():
             tilt_err = np.arccos(np.clip(R1(phi_w, theta_w, 0.0)[:, 2] @ n / np.linalg.norm(n),
                                          -1, 1))
             assert tilt_err > 1e-3
+
+
+# =====================================================================================
+# Issue 16: errata found by the new checks, each confirmed here by its own numpy path
+# =====================================================================================
+def _e_basis(a, f):
+    """[e_r, e_alpha, e_varphi] of Fig. 2 (columns), numpy."""
+    return np.array([[np.cos(a) * np.cos(f), -np.sin(a) * np.cos(f), -np.sin(f)],
+                     [np.cos(a) * np.sin(f), -np.sin(a) * np.sin(f), np.cos(f)],
+                     [np.sin(a), np.cos(a), 0.0]])
+
+
+def test_C6_C7c_third_rows_disagree_with_finite_differences():
+    """(C6) row 3 and (C7c) row 3 against central differences of e_varphi(t) and r(t) e_r(t)."""
+    rng = np.random.default_rng(SEED + 16)
+    miss6, miss7 = [], []
+    for _ in range(N_STATES):
+        a, f, r = rng.uniform(-1.2, 1.2), rng.uniform(-PI, PI), rng.uniform(1, 7)
+        ad, fd, rd, add, fdd, rdd = rng.uniform(-1, 1, 6)
+        path = lambda s: (a + ad * s + add * s * s / 2, f + fd * s + fdd * s * s / 2,  # noqa: E731
+                          r + rd * s + rdd * s * s / 2)
+        B = _e_basis(a, f)
+        de_vp = central(lambda s: _e_basis(*path(s)[:2])[:, 2], 1e-3)
+        acc = second(lambda s: path(s)[2] * _e_basis(*path(s)[:2])[:, 0], 1e-3)
+        v = dict(alpha=a, varphi=f, r=r, alpha_d=ad, varphi_d=fd, r_d=rd, alpha_dd=add, varphi_dd=fdd, r_dd=rdd)
+        c6 = printed("(C6)", {k: v[k] for k in _compiled("(C6)")[0]})
+        c7 = printed("(C7c)", {k: v[k] for k in _compiled("(C7c)")[0]})
+        truth6, truth7 = B.T @ de_vp, B.T @ acc
+        assert np.allclose(c6[2, [0, 2]], truth6[[0, 2]], atol=1e-7)      # the other entries agree
+        assert np.allclose(c7[:2], truth7[:2], atol=1e-6)
+        assert abs(np.sin(a) * fd - truth6[1]) < 1e-7                       # the corrected entry
+        assert abs(r * fdd * np.cos(a) + 2 * rd * fd * np.cos(a) - 2 * r * ad * fd * np.sin(a) - truth7[2]) < 1e-6
+        miss6.append(abs(c6[2, 1] - truth6[1]))
+        miss7.append(abs(c7[2] - truth7[2]))
+    assert np.mean(np.array(miss6) > DISAGREE_REL) >= MOST
+    assert np.mean(np.array(miss7) > DISAGREE_REL) >= MOST
+
+
+def _omega_body(Rfun, angles, rates, h=1e-6):
+    """Body angular velocity vee(R^T dR/dt) by central differences along angles + rates t."""
+    R = Rfun(*angles)
+    dR = (Rfun(*(angles + h * rates)) - Rfun(*(angles - h * rates))) / (2 * h)
+    return vee(R.T @ dR)
+
+
+def test_D16_tau_6_to_11_disagree_with_virtual_work():
+    """tau_6-8 = tau_2,u and tau_9-11 = tau_2,b (text after (D16)) are moments (in B_u, in W), not the
+    generalized forces on the Euler angles: those are the virtual powers Omega(e_k) . tau, with Omega from
+    R_1^T R_1_dot (no R_2 used)."""
+    rng = np.random.default_rng(SEED + 17)
+    names, _ = _compiled("(D16) tau_6-11")
+    bad = []
+    for _ in range(N_STATES):
+        v = {n: rng.uniform(-1, 1) for n in names}
+        v.update(alpha=rng.uniform(-1.2, 1.2), varphi=rng.uniform(-PI, PI), T=rng.uniform(1, 60),
+                 g=9.81, rho_w=1000.0, Upsilon_im=rng.uniform(0.01, 0.05),
+                 phi_u=rng.uniform(-0.6, 0.6), theta_u=rng.uniform(-0.6, 0.6), psi_u=rng.uniform(-PI, PI),
+                 phi_b=rng.uniform(-0.5, 0.5), theta_b=rng.uniform(-0.5, 0.5), psi_b=rng.uniform(-PI, PI))
+        tau = printed("(D16) tau_6-11", v)
+        ang_u = np.array([v["phi_u"], v["theta_u"], v["psi_u"]])
+        ang_b = np.array([v["phi_b"], v["theta_b"], v["psi_b"]])
+        Q = np.empty(6)
+        for k in range(3):
+            e = np.eye(3)[k]
+            Q[k] = _omega_body(R1, ang_u, e) @ tau[:3]                      # tau_2,u in B_u
+            Q[3 + k] = (R1(*ang_b) @ _omega_body(R1, ang_b, e)) @ tau[3:]   # tau_2,b in W
+        # the corrected form R_2^T tau_2,u, R_2^T R_1^T tau_2,b agrees
+        fixed = np.concatenate([R2(*ang_u[:2]).T @ tau[:3], R2(*ang_b[:2]).T @ R1(*ang_b).T @ tau[3:]])
+        assert np.allclose(fixed, Q, atol=1e-6 * max(1, np.abs(Q).max()))
+        bad.append(np.abs(tau - Q).max() > DISAGREE_REL * max(1, np.abs(Q).max()))
+    assert np.mean(bad) >= MOST
+
+
+def test_17_18_rotational_coriolis_lacks_added_inertia():
+    """(17) with (18) in B_b against the finite-difference Euler-Lagrange rows of the buoy's kinetic
+    energy (buoy angle rates on), mapped to B_b by [R_1^T; R_2^-T]: rows 1-3 agree, rows 4-6 miss
+    omega x (a_2 omega) (C'_2,b of (18) has J_b, not J_b + a_2,b)."""
+    rng = np.random.default_rng(SEED + 18)
+    names, _ = _compiled("(17)-(18)")
+    bad = []
+    for _ in range(N_STATES // 2):
+        prm, q12, qd12, qdd12, _ex = random_state(rng)
+        q, qd, qdd = q12[:11], qd12[:11].copy(), qdd12[:11]
+        qd[PHB:PSB + 1] = rng.uniform(-1, 1, 3)
+        L = lambda q, qd: K_buoy_trans(q, qd, prm) + K_buoy_rot(q, qd, prm)  # noqa: E731
+        EL, _M = euler_lagrange(L, q, qd, qdd)
+        Rb, R2b = R1(q[PHB], q[THB], q[PSB]), R2(q[PHB], q[THB])
+        truth = np.concatenate([Rb.T @ EL[0:3], np.linalg.solve(R2b.T, EL[PHB:PSB + 1])])
+
+        def nu_of(s):
+            qs, qds = q + qd * s + qdd * s * s / 2, qd + qdd * s
+            return np.concatenate([R1(qs[PHB], qs[THB], qs[PSB]).T @ qds[0:3], R2(qs[PHB], qs[THB]) @ qds[PHB:PSB + 1]])
+        nu, dnu = nu_of(0.0), central(nu_of, 1e-3)
+        v = {**prm, **dict(zip(("u_b", "v_b", "w_b", "p_b", "q_b", "rr_b"), nu)),
+             **dict(zip(("du_b", "dv_b", "dw_b", "dp_b", "dq_b", "drr_b"), dnu))}
+        pr = printed("(17)-(18)", {n: v[n] for n in names})
+        scale = max(1.0, np.abs(truth).max())
+        assert np.allclose(pr[:3], truth[:3], atol=1e-6 * scale)
+        a2 = np.array([prm["a44"], prm["a55"], prm["a66"]])
+        w = nu[3:]
+        assert np.allclose(pr[3:] + np.cross(w, a2 * w), truth[3:], atol=1e-6 * scale)
+        bad.append(np.abs(pr[3:] - truth[3:]).max() > 100 * 1e-6 * scale)   # 100 x the FD error above
+    assert np.mean(bad) >= MOST

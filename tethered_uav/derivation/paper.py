@@ -76,10 +76,21 @@ V, psi_V = _real("V"), _real("psi_V")     # buoy surface speed and its direction
 zbar_u, rbar = _real("zbar_u"), _real("rbar")        # setpoints of (46)
 u_xc, u_yc, u_zc, psi_c = (_real(n) for n in ("u_xc", "u_yc", "u_zc", "psi_c"))
 
+# body-frame velocities of the buoy in (17)-(18): nu_b = [u_b, v_b, w_b, p_b, q_b, r_b] and
+# their rates (the printed r_b of (18) is the yaw rate, named rr_b here: r_b is the position)
+v_b, w_b, p_b, q_b, rr_b = (_real(n) for n in ("v_b", "w_b", "p_b", "q_b", "rr_b"))
+dw_b, dp_b, dq_b, drr_b = (_real(n) for n in ("dw_b", "dp_b", "dq_b", "drr_b"))
+NU_B = (u_b, v_b, w_b, p_b, q_b, rr_b)
+# r_dot, r_ddot of (10a), (10b), (C11) on (e_r, e_alpha, e_varphi): placeholders for (C7b), (C7c)
+RD_W = tuple(_real(f"rd_W{i}") for i in (1, 2, 3))
+RDD_W = tuple(_real(f"rdd_W{i}") for i in (1, 2, 3))
+DNU_B = (du_b, dv_b, dw_b, dp_b, dq_b, drr_b)
+
 EXTRA_SYMBOLS = (
     tuple(dict.fromkeys(list(Mb.values()) + list(Db.values()) + list(Mu.values())))
     + (xt_b_d, yt_b_d, zt_b_d, Upsilon_im, u_b, du_b, dv_b, dw_u, Dp_b_11,
-       xw, yw, zw, V, psi_V, zbar_u, rbar, u_xc, u_yc, u_zc, psi_c)
+       xw, yw, zw, V, psi_V, zbar_u, rbar, u_xc, u_yc, u_zc, psi_c,
+       v_b, w_b, p_b, q_b, rr_b, dw_b, dp_b, dq_b, drr_b, *RD_W, *RDD_W)
 )
 
 m_u, m_b, l, g, rho_w = P["m_u"], P["m_b"], P["l"], P["g"], P["rho_w"]
@@ -384,6 +395,30 @@ _r_GH_u = sp.Matrix([P["x_GH_u"], P["y_GH_u"], P["z_GH_u"]])
 _tau_2u = sp.Matrix([u2, u3, u4]) + _r_GH_u.cross(R1u.T * RS * sp.Matrix([-T, 0, 0]))
 
 # --------------------------------------------------------------------------
+# Buoy: (17) with (18) (inertial and Coriolis part, in B_b), (22) tau_2,b, (D16) tau_6-11
+# --------------------------------------------------------------------------
+_M1pb = sp.diag(m_b + P["a11"], m_b + P["a22"], m_b + P["a33"])
+_M2pb = sp.diag(P["J_b_xx"] + P["a44"], P["J_b_yy"] + P["a55"], P["J_b_zz"] + P["a66"])
+_C12b = sp.Matrix([
+    [0, (m_b + P["a33"]) * w_b, -(m_b + P["a22"]) * v_b],
+    [-(m_b + P["a33"]) * w_b, 0, (m_b + P["a11"]) * u_b],
+    [(m_b + P["a22"]) * v_b, -(m_b + P["a11"]) * u_b, 0],
+])
+_C2b = sp.Matrix([
+    [0, P["J_b_zz"] * rr_b, -P["J_b_yy"] * q_b],
+    [-P["J_b_zz"] * rr_b, 0, P["J_b_xx"] * p_b],
+    [P["J_b_yy"] * q_b, -P["J_b_xx"] * p_b, 0],
+])
+_Mpb = sp.diag(_M1pb, _M2pb)
+_Cpb = sp.Matrix(sp.BlockMatrix([[sp.zeros(3, 3), _C12b], [_C12b, _C2b]]))
+_17 = _Mpb * sp.Matrix(DNU_B) + _Cpb * sp.Matrix(NU_B)
+R1b = R1(phi_b, theta_b, psi_b)
+_r_GH_b = sp.Matrix([P["x_GH_b"], P["y_GH_b"], P["z_GH_b"]])
+_r_GB = sp.Matrix([P["x_GB"], P["y_GB"], P["z_GB"]])
+_F_B = sp.Matrix([0, 0, rho_w * g * Upsilon_im])
+_tau_2b = _r_GB.cross(_F_B) + (R1b * _r_GH_b).cross(RS * sp.Matrix([T, 0, 0]))
+
+# --------------------------------------------------------------------------
 # Water model (11)-(16) for one component, n = 1
 # --------------------------------------------------------------------------
 _A, _w, _psw, _sig = A_w[0], omega_w[0], psi_w[0], sigma_w[0]
@@ -408,6 +443,17 @@ _ENTRIES = [
     ("(5)", RS, "The printed expanded matrix, not computed from (C4),(C5). The text "
      "after (5) says R_varphi, R_alpha are 'defined in C4 and C5' (order swapped)."),
     ("(7)", sp.Matrix([r * ca * cf, r * ca * sf, r * sa]), ""),
+    ("(9)", sp.Matrix([x_b, y_b, z_b]) + RS * sp.Matrix([r, 0, 0]), "r_u = r_b + R_S2C r, r = [r, 0, 0] in W'."),
+    ("(C9)", sp.Matrix([x_b, y_b, z_b]) + RS * sp.Matrix([l, 0, 0]), "r_u = r_b + R_S2C [l, 0, 0]."),
+    ("(C7a)", sp.Matrix([r, 0, 0]), "r = r e_r, on (e_r, e_alpha, e_varphi)."),
+    ("(10a)", sp.Matrix([x_b_d, y_b_d, z_b_d]) + RS * sp.Matrix(RD_W), "r_u_dot = r_b_dot + R_S2C r_dot; "
+     "r_dot on (e_r, e_alpha, e_varphi) is the placeholder RD_W (its entries are (C7b))."),
+    ("(C11)", sp.Matrix([x_b_d, y_b_d, z_b_d]) + RS * sp.Matrix(RD_W), "as (10a)."),
+    ("(10b)", sp.Matrix([x_b_dd, y_b_dd, z_b_dd]) + RS * sp.Matrix(RDD_W), "r_u_ddot = r_b_ddot + R_S2C r_ddot; "
+     "r_ddot on (e_r, e_alpha, e_varphi) is the placeholder RDD_W (its entries are (C7c))."),
+    ("(24)", R1u * sp.Matrix([0, 0, u1]), "f_u,C = R_1,u f_u, f_u = [0, 0, u_1]."),
+    ("(26)", RS.T * sp.Matrix([u_x, u_y, u_z]), "f_u,S = R_C2S f_u,C with R_C2S = R_S2C^T and (25)."),
+    ("(D17)", sp.zeros(11, 1), "d/dt dU/d eta_dot = 0."),
     ("(C6)", sp.Matrix([
         [0, alpha_d, ca * varphi_d],
         [-alpha_d, 0, -sa * varphi_d],
@@ -485,6 +531,13 @@ _ENTRIES = [
     ("(28)", _tau_2u, "tau_{2,u} = [u2,u3,u4] + r_GH,u x (R_{1,u}^T R_S2C [-T,0,0]), "
      "with the printed (1) and (5)."),
     ("(46)", sp.asin((zbar_u - z_b) / rbar), "alpha_bar."),
+    ("(17)-(18)", _17, "M'_b nu_dot_b + C'_b nu_b of (17) in B_b, with C'_b = [O, C'_12; C'_21, C'_2] of (18) "
+     "(C'_21 = C'_12 as printed) and M'_b = diag(m_b I + a_1, J_b + a_2); nu_b = [u_b, v_b, w_b, "
+     "p_b, q_b, r_b], the yaw rate r_b named rr_b. The damping, gravity and force terms of (17) are "
+     "(19)-(22)."),
+    ("(22) tau_2b", _tau_2b, "tau_{2,b} = r_GB x F_B + (R_{1,b} r_GH,b) x (R_S2C T'_b), a moment in W."),
+    ("(D16) tau_6-11", sp.Matrix.vstack(_tau_2u, _tau_2b), "tau_{6-8} = tau_{2,u} (28), tau_{9-11} = "
+     "tau_{2,b} (22), as the text after (D16) states."),
     ("(62)", sp.Matrix([
         _u1c,
         sp.atan(u_xc * sin(psi_c) - u_yc * cos(psi_c)) / u_zc,
@@ -626,7 +679,44 @@ _zeta_x = -_A * _k * cos(_psw) * cos(_arg_13)          # d zeta / d x of (11), n
 _phi_w = sp.atan(-_A * _k * sin(_psw) * cos(_arg_13))  # printed (13) row 1 (exact)
 _e_r = RS[:, 0]
 
+def _Mb_dot_rb(rates=(phi_b_d, theta_b_d, psi_b_d)) -> sp.Matrix:
+    """M_b_dot r_b_dot from the buoy-angle rates, M_b = R_1 M'_1,b R_1^T ((23), (A1) with M_b,23 fixed)."""
+    Mt = M_b_translation(phi_b, theta_b, psi_b)
+    Md = sum((Mt.diff(a) * w for a, w in zip((phi_b, theta_b, psi_b), rates)), sp.zeros(3, 3))
+    return Md * sp.Matrix([x_b_d, y_b_d, z_b_d])
+
+
+_MBD = _Mb_dot_rb()
+_RATES_TEXT = ("drops the buoy-angle-rate terms M_b_dot r_b_dot of the Euler-Lagrange rows (phi_b, theta_b "
+               "rates are neglected with (67); psi_b_dot is not)")
+_SKEW_A2 = sp.Matrix([[0, P["a66"] * rr_b, -P["a55"] * q_b], [-P["a66"] * rr_b, 0, P["a44"] * p_b],
+                      [P["a55"] * q_b, -P["a44"] * p_b, 0]])
+
 ERRATA: dict[str, Erratum] = {e.key: e for e in [
+    Erratum("(44) all forces", (
+        Part("typesetting", "tau_3 lacks the buoyancy rho_w g Upsilon_im that (D16) and (45c) carry",
+             _at((5, 1), {(2, 0): rho_w * g * Upsilon_im})),
+        Part("modelling", "tau_5 = l c_alpha u_varphi by virtual work, printed l u_varphi", _at((5, 1), {(4, 0): _u_vp_fix})),
+    ), "none: the simulator uses the derived generalized forces"),
+    *[Erratum(f"(45{c}) buoy angle rates", (Part("modelling", _RATES_TEXT, _MBD[i, 0]),),
+              "by choice: the 'paper' coupling (C1, C2) drops these terms as (41) does; the 'full' coupling keeps them")
+      for i, c in enumerate("abc")],
+    Erratum("(56) H_cp turning buoy", (
+        Part("modelling", "du_b, dv_b are the components of R_z^T r_b_ddot, not the rates of u_b, v_b: "
+             "psi_b_dot (-v_b, u_b) is dropped",
+             psi_b_d * u_b * _H_cp.diff(dv_b) + psi_b_d * v_b * _M_cp[:, 0]),
+    ), "the controller's generated terms_cp keep the paper's yaw-only form (its du_b is R_z^T r_b_ddot); "
+       "the plant is not affected"),
+    Erratum("(17)-(18)", (
+        Part("modelling", "C'_2,b of (18) has J_b only; with M'_2,b = J_b + a_2,b it needs the added inertia "
+             "a44, a55, a66 too", sp.Matrix.vstack(sp.zeros(3, 1), _SKEW_A2 * sp.Matrix([p_b, q_b, rr_b]))),
+    ), "none: the plant's buoy rotation comes from the kinetic energy with J_b + a_2,b"),
+    Erratum("(D16) tau_6-11", (
+        Part("modelling", "tau_2,u (a moment in B_u) and tau_2,b (in W) are not generalized forces on the Euler "
+             "angles; by virtual work they are R_2,u^T tau_2,u and R_2,b^T R_1,b^T tau_2,b",
+             sp.Matrix.vstack((R2u.T - sp.eye(3)) * _tau_2u,
+                              (R2(phi_b, theta_b).T * R1b.T - sp.eye(3)) * _tau_2b)),
+    ), "none: the simulator uses the derived generalized forces ((27), (21) are written for the moments)"),
     Erratum("(A1)", (
         Part("typesetting", "M_b,23 printed with +a11 (sign)", _buoy_23_fix(P["a11"])),
         Part("modelling", "rotational block is not R_2^T M'_2,b R_2 (the Euler-rate inertia)",
@@ -719,3 +809,4 @@ NOTATION = [
     ("(62)", "psi_c stands for psi_u,c"),
     ("(D16)", "refers to '(22) and (2.6)': (2.6) is the section of the UAV model, not an equation"),
 ]
+NOTATION.append(("(17)-(18)", "r_b is both the buoy's position (9) and its body yaw rate in nu_b (18)"))

@@ -51,6 +51,23 @@ class Check:
 JUDGEMENTS = {k: "; ".join(f"{p.kind}: {p.what}" for p in e.parts) for k, e in paper.ERRATA.items()}
 
 
+# Every numbered equation and appendix term of the paper (its equation tags), for the list of
+# what is not checked.
+PAPER_EQUATIONS = tuple(f"({n})" for n in (
+    *range(1, 10), "10a", "10b", *range(11, 45), "45a", "45b", "45c", "45d", "45e", *range(46, 52), 55,
+    *range(56, 68), "A1", "A2", "B3", "C4", "C5", "C6", "C7a", "C7b", "C7c", *(f"C{i}" for i in range(8, 13)),
+    *(f"D{i}" for i in range(13, 19))))
+
+
+def unchecked(keys) -> list[str]:
+    """Equations of PAPER_EQUATIONS that no check covers (a key "(C4)-(C5)" covers both)."""
+    covered = set()
+    for k in keys:
+        head = k.split(" ")[0]
+        covered.update(head.split("-") if head.count("(") > 1 else [head])
+    return [e for e in PAPER_EQUATIONS if e not in covered]
+
+
 def _m(x) -> sp.Matrix:
     return x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])
 
@@ -112,8 +129,35 @@ def checks() -> list[Check]:
     phw, thw = water.tangent_angles(xw, yw, 0, 1)
     phase = water.phase(0, paper.V * S.t * sp.cos(paper.psi_V), paper.V * S.t * sp.sin(paper.psi_V))
 
+    # (17)-(18): the buoy's Lagrange rows (Mb6 eta_dd + cor_b) in B_b: [R_1^T rows_r; R_2^-T rows_Xi]
+    R1b, R2b = R1(S.phi_b, S.theta_b, S.psi_b), R2(S.phi_b, S.theta_b)
+    ang, ang_d = (S.phi_b, S.theta_b, S.psi_b), (S.phi_b_d, S.theta_b_d, S.psi_b_d)
+    rb_d, Xi_d = sp.Matrix(terms.BUOY_RATES[:3]), sp.Matrix(ang_d)
+    nu = sp.Matrix.vstack(R1b.T * rb_d, R2b * Xi_d)
+    q6, q6d, q6dd = list(eta), list(terms.BUOY_RATES), [S.x_b_dd, S.y_b_dd, S.z_b_dd, S.phi_b_dd, S.theta_b_dd,
+                                                         S.psi_b_dd]
+    dnu = nu.jacobian(q6) * sp.Matrix(q6d) + nu.jacobian(q6d) * sp.Matrix(q6dd)
+    nu_sub = {**dict(zip(paper.NU_B, nu)), **dict(zip(paper.DNU_B, dnu))}
+    rows_b = Mb6 * sp.Matrix(q6dd) + cor_b
+    body_rows = sp.Matrix.vstack(R1b.T * rows_b[:3, :], R2b.T.inv() * rows_b[3:, :])
+    no_rot_added = {P["a44"]: 0, P["a55"]: 0, P["a66"]: 0}
+    # (D16) tau_6-11 and (22) tau_2,b: generalized forces on the Euler angles, and as moments
+    tau_rot = m.tau("torques", "buoyancy", "tether")[5:11, :]
+    as_moments = sp.Matrix.vstack(R2u.T.inv() * tau_rot[:3, :], R1b * R2b.T.inv() * tau_rot[3:, :])
+    # (56) for a turning buoy: du_b, dv_b the rates of [u_b, v_b] = R_z^T r_b_dot, so
+    # r_b_ddot = R_z [du_b - psi_b_dot v_b, dv_b + psi_b_dot u_b]
+    cps, sps = sp.cos(S.psi_b), sp.sin(S.psi_b)
+    ax, ay = terms.du_b - S.psi_b_d * paper.v_b, terms.dv_b + S.psi_b_d * paper.u_b
+    rows_t = terms.uav_relative_rows(True).subs({S.r_d: 0, S.r_dd: 0}).subs(
+        {S.x_b_dd: cps * ax - sps * ay, S.y_b_dd: sps * ax + cps * ay})
+    X_t, U_t = [terms.du_b, S.alpha_dd, S.varphi_dd], [terms.u_r, terms.u_alpha, terms.u_varphi]
+    M_t = rows_t.jacobian(X_t)
+    cp_turn = {"M": M_t, "H": M_t * sp.Matrix(X_t) + rows_t.jacobian([S.T]) * S.T
+               + rows_t.jacobian(U_t) * sp.Matrix(U_t) - rows_t}
+
     C = Check
-    tfs = {"(62)": lambda e: e.xreplace(rt_printed), "(66)": lambda e: e.subs(tilt0)}
+    tfs = {"(62)": lambda e: e.xreplace(rt_printed), "(66)": lambda e: e.subs(tilt0),
+           "(17)-(18)": lambda e: e.xreplace(nu_sub), "(56) H_cp turning buoy": lambda e: e.xreplace(ph)}
     out = [
         C("(1)", _pr("(1)"), Ru),
         C("(2)", _pr("(2)"), R2u),
@@ -121,6 +165,19 @@ def checks() -> list[Check]:
         C("(5)", _pr("(5)"), B),
         C("(C4)-(C5)", _m(paper.PRINTED["(C5)"].expr * paper.PRINTED["(C4)"].expr), B, "R_S2C = R_varphi R_alpha"),
         C("(7)", _pr("(7)"), S.r * B[:, 0]),
+        C("(9)", _pr("(9)"), sp.Matrix([S.x_b, S.y_b, S.z_b]) + S.r * B[:, 0]),
+        C("(C9)", _pr("(C9)"), m.aux["r_u"]),
+        C("(C7a)", _pr("(C7a)"), B.T * (S.r * B[:, 0])),
+        C("(10a)", _pr("(10a)").xreplace(dict(zip(paper.RD_W, sph["C7b"]))), ms.aux["v_u"],
+          "r_dot = (C7b) derived; the slack model's r_u_dot"),
+        C("(C11)", _pr("(C11)").xreplace(dict(zip(paper.RD_W, sph["C7b"]))), ms.aux["v_u"], "as (10a)"),
+        C("(10b)", _pr("(10b)").xreplace(dict(zip(paper.RDD_W, sph["C7c"]))),
+          ms.aux["v_u"].jacobian(ms.coords) * sp.Matrix(ms.rates) + ms.aux["v_u"].jacobian(ms.rates)
+          * sp.Matrix(ms.accels), "r_ddot = (C7c) derived; d/dt of the slack model's r_u_dot"),
+        C("(24)", _pr("(24)"), m.aux["f_c"]),
+        C("(26)", _pr("(26)"), B.T * m.aux["f_c"]),
+        C("(D17)", _pr("(D17)"), sp.Matrix([sum(m.U.diff(v).diff(c) * cd for c, cd in zip(m.coords, m.rates))
+                                            for v in m.rates])),
         C("(C6)", _pr("(C6)"), sph["C6"]),
         C("(C7b)", _pr("(C7b)"), sph["C7b"]),
         C("(C7c)", _pr("(C7c)"), sph["C7c"]),
@@ -140,9 +197,13 @@ def checks() -> list[Check]:
           "as C q_dot, phi_b_dot = theta_b_dot = 0, psi_b_dot free"),
         C("(42)", _pr("(42)", ph), m.D[:5, :5], "placeholders D_b derived"),
         C("(43)", _pr("(43)"), m.G[:5, :]),
-        C("(44)", _pr("(44)"), m.forces["thrust"][:5, :]),
+        C("(44)", _pr("(44)"), m.forces["thrust"][:5, :], "the thrust only (the paper's simplification)"),
+        C("(44) all forces", _pr("(44)", ph), m.tau("thrust", "buoyancy", "tether")[:5, :],
+          "every generalized force on rows 1-5 but the damping D q_tilde of (42)"),
         *[C(f"(45{c})", _pr(f"(45{c})", ph), _m(coupled_res[i]).subs(BUOY_ANGLE_RATES),
             "buoy angle rates zero, placeholders derived") for i, c in enumerate("abcde")],
+        *[C(f"(45{c}) buoy angle rates", _pr(f"(45{c})", ph), _m(coupled_res[i]),
+            "phi_b, theta_b, psi_b rates free, placeholders derived") for i, c in enumerate("abcd")],
         C("(50)", _pr("(50)"), slack_rows, "slack model rows r, alpha, varphi/c_alpha"),
         C("(55)", _pr("(55)"), slack_rows.subs({S.r_d: 0, S.r_dd: 0}), "slack rows with r_dot = r_ddot = 0"),
         C("(51) M_dc", _pr("(51) M_dc"), dc["M"]),
@@ -152,6 +213,19 @@ def checks() -> list[Check]:
         C("(56) M_cp", _pr("(56) M_cp"), cp["M"]),
         C("(56) H_cp", _pr("(56) H_cp"), cp["H"].xreplace(cp_sub)),
         C("(56) b_cp", _pr("(56) b_cp"), cp["b"]),
+        C("(56) H_cp turning buoy", _pr("(56) H_cp"), cp_turn["H"].xreplace(cp_sub),
+          "du_b, dv_b the rates of the yaw-frame velocity u_b, v_b (psi_b_dot free)"),
+        C("(56) M_cp turning buoy", _pr("(56) M_cp"), cp_turn["M"], "as above"),
+        C("(17)-(18)", _pr("(17)-(18)").xreplace(nu_sub), body_rows,
+          "Lagrange rows of the buoy's kinetic energy in B_b: [R_1^T rows_r; R_2^-T rows_Xi]"),
+        C("(17)-(18) no rotational added mass", _pr("(17)-(18)").xreplace(nu_sub).subs(no_rot_added),
+          body_rows.subs(no_rot_added), "as (17) with a44 = a55 = a66 = 0"),
+        C("(22) tau_2b", _pr("(22) tau_2b", ph), as_moments[3:, :],
+          "R_1,b R_2,b^-T times the Lagrange force rows: a moment in W, hinge offset r_GH,b"),
+        C("(D16) tau_6-11", _pr("(D16) tau_6-11", ph), tau_rot,
+          "generalized forces on phi_u..psi_u, phi_b..psi_b (hinge offsets r_GH,u, r_GH,b)"),
+        C("(D16) tau_6-11 as moments", _pr("(D16) tau_6-11", ph), as_moments,
+          "R_2,u^-T, R_1,b R_2,b^-T times the Lagrange rows: the moments (27), (21) use"),
         C("(D14)", _pr("(D14)", ph), ddt_p.subs(BUOY_ANGLE_RATES), "buoy angle rates zero"),
         C("(D15)", _pr("(D15)"), sp.Matrix([m.K.diff(S.alpha), m.K.diff(S.varphi)]).subs(BUOY_ANGLE_RATES),
           "buoy angle rates zero"),
@@ -234,6 +308,8 @@ SYMBOLIC_OPS = 400      # try a symbolic proof of entries up to this size (keeps
 
 
 def _symbolic_zero(e: sp.Expr) -> bool:
+    if sp.count_ops(e) > 8 * SYMBOLIC_OPS:      # too large to expand cheaply: random points only
+        return False
     e = sp.expand(e)
     if e == 0:
         return True
@@ -279,9 +355,12 @@ def _tex(e: sp.Expr) -> str:
 
 
 def _show(e: sp.Expr) -> sp.Expr:
-    """Expanded; trig-simplified when small and free of roots and inverse functions."""
+    """Expanded when small; trig-simplified when also free of roots, inverse functions and Min/Max."""
+    if sp.count_ops(e) > 300:
+        return e
     e = sp.expand(e)
-    hard = e.find(lambda a: isinstance(a, (sp.asin, sp.atan)) or (a.is_Pow and not a.exp.is_Integer))
+    hard = e.find(lambda a: isinstance(a, (sp.asin, sp.atan, sp.Min, sp.Max, sp.Abs))
+                  or (a.is_Pow and not a.exp.is_Integer))
     return sp.trigsimp(e) if sp.count_ops(e) < 150 and not hard else e
 
 
@@ -373,6 +452,9 @@ def run(errata: Path | None = None, out=sys.stdout) -> tuple[list[Check], list[C
         raise SystemExit(f"verify: differing without correction: {unjudged}; corrected but agreeing: {stale}; "
                          f"correction not proved: {unproved}; parts that correct nothing: {dead}")
     print(f"{len(good)} agree, {len(bad)} differ, {len(bad)} corrections proved", file=out)
+    missing = unchecked([c.key for c in good + bad])
+    print(f"not checked ({len(missing)} of {len(PAPER_EQUATIONS)} numbered equations): "
+          f"{', '.join(missing) if missing else 'none'}", file=out)
     return good, bad
 
 
