@@ -22,6 +22,7 @@ import sympy as sp
 
 from . import symbols as S
 from . import terms, water
+from .immersion import clearance
 from .equations import write_equations
 from .model import build
 from .rotations import R1, R2, Rz, spherical_basis
@@ -196,10 +197,15 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
     - ``impact``: the plastic impact when the tether snaps taut: the velocity jump
       dv = -M^-1 e (e.v)/(e.M^-1 e), e the r direction, removes r_dot and conserves the momenta
       of every motion the tether leaves free, so the kinetic energy cannot increase.
+    - ``slam``: the hull's entry into the water (airborne W = 0 -> wet W = 1, ``immersion``): the
+      velocity jump M_1 v+ = M_0 v- conserving the generalized momentum, M_W the mass matrix with
+      wetting W (with the tether taut, in the taut coordinates: r_dot stays 0). M_1 >= M_0, so
+      K+ = 1/2 v-' M_0 M_1^-1 M_0 v- <= K-: the entry cannot create energy.
     - ``energy``: K and U of the reduced model (still water makes it exact).
     - ``aux``: UAV position and velocity, water elevation under buoy and UAV, water velocity,
-      immersed volume (32), buoy roll/pitch (67), u_b and v_b, encounter frequencies (34), and
-      the no-hanging bound of (31), from the buoy's vertical balance at zero immersion.
+      immersed volume (32), the hull bottom's clearance above the surface, buoy roll/pitch (67),
+      u_b and v_b, encounter frequencies (34), and the no-hanging bound of (31), from the buoy's
+      vertical balance at zero immersion.
     """
     I = Inputs(True)
     ms = build(True)
@@ -242,6 +248,12 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
     xs = [I.x, I.p, I.t, I.env]
     xn = ["x", "p", "t", "env"]
     impact = ca.Function("impact", xs, [ca.vertcat(I.x[:n], v_plus)], xn, ["x_plus"])
+    iW, taut = list(S.PARAM_NAMES).index("wet"), ca.SX.sym("taut")
+    keep_r = ca.SX.eye(n) - ca.mtimes(e, e.T)
+    M_t = ca.if_else(taut, ca.mtimes([keep_r, M, keep_r]) + ca.mtimes(e, e.T), M)
+    M_w = [ca.substitute(M_t, I.p[iW], ca.SX(w)) for w in (0, 1)]
+    slam = ca.Function("slam", [*xs, taut], [ca.vertcat(I.x[:n], ca.solve(M_w[1], M_w[0] @ v))],
+                       [*xn, "taut"], ["x_plus"])
     energy = ca.Function("energy", xs, [0.5 * ca.dot(v, M @ v), I.cas(_reduced_sympy(ms.U))], xn, ["K", "U"])
 
     r_u = ms.aux["r_u"]
@@ -251,12 +263,13 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
     out = {
         "r_u": r_u, "v_u": ms.aux["v_u"], "zeta_b": zeta(S.x_b, S.y_b), "zeta_u": zeta(r_u[0], r_u[1]),
         "U_water": ms.aux["U_water"], "Upsilon_im": ms.aux["Upsilon_im"],
+        "clearance": clearance(zeta(S.x_b, S.y_b) - S.z_b),
         "tilt_b": sp.Matrix(tangent_angles(S.x_b, S.y_b, S.psi_b)), "uv_b": terms.yaw_frame_velocity(),
         "omega_e": sp.Matrix(omega_e),
         "T_hang": sp.solve(S.T * sp.sin(S.alpha) - S.P["m_b"] * S.P["g"], S.T)[0],   # (31): T < T_hang
     }
     aux = ca.Function("aux", xs, [I.cas(e_) for e_ in out.values()], xn, list(out))
-    return [*steps, impact, energy, aux]
+    return [*steps, impact, slam, energy, aux]
 
 
 def full_terms() -> list[ca.Function]:

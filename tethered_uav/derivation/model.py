@@ -20,6 +20,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
+from .immersion import added_mass, immersed_depth, radiation, wetted_area
 from .rotations import R1, R2, skew, spherical_basis
 from .water import current, orbital_velocity, zeta
 
@@ -101,7 +102,8 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     """D'_b of (19)-(20) in B_b: radiation b_1, b_2 plus skin friction.
 
     Skin friction (20) with the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2,
-    Re = |u_tilde| l_b / nu_w floored at Re_min; wetted area = bottom + immersed sides.
+    Re = |u_tilde| l_b / nu_w floored at Re_min; wetted area = bottom + immersed sides; the
+    bottom's share and b_1, b_2 follow the hull's wetting W (``immersion``).
     Rotational skin friction D_S,4-6, "the moments effect of D_S,1-3 over the buoy's surface":
     a rotation rate w moves the hull at station s with w s across the axis whose coefficient
     D_S,j acts there, spread evenly over the length L; the moment is
@@ -109,7 +111,7 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     beam h_b; pitch: heave over l_b; yaw: sway over l_b.
     """
     l_b, h_b = P["l_b"], P["h_b"]
-    A_wt = l_b * h_b + 2 * (l_b + h_b) * h_im
+    A_wt = wetted_area(h_im)
     Re = sp.Max(sp.Abs(nu_rel[0]) * l_b / P["nu_w"], P["Re_min"])
     C_S = sp.Rational(75, 1000) / (sp.log(Re, 10) - 2) ** 2
     half = sp.Rational(1, 2) * P["rho_w"] * C_S * A_wt
@@ -117,8 +119,8 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     s, L = sp.symbols("s L", positive=True)
     lever = sp.integrate(s ** 2, (s, -L / 2, L / 2)) / L           # = L^2 / 12
     D_S += [D_S[j] * lever.subs(L, Li) for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
-    D1 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (1, 2, 3)])
-    D2 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (4, 5, 6)])
+    D1 = sp.diag(*[radiation(i) + D_S[i - 1] for i in (1, 2, 3)])
+    D2 = sp.diag(*[radiation(i) + D_S[i - 1] for i in (4, 5, 6)])
     return D1, D2, {"C_S": C_S, "A_wt": A_wt, "Re": Re}
 
 
@@ -162,8 +164,9 @@ def _build(slack: bool, coupling: str) -> Model:
     rb_d = col(*S.qd[:3])
     nu_1 = R1b.T * rb_d
     J_ud = sp.diag(P["J_u_xx"], P["J_u_yy"], P["J_u_zz"])
-    M1p = sp.diag(m_b + P["a11"], m_b + P["a22"], m_b + P["a33"])          # M'_1,b
-    M2p = sp.diag(P["J_b_xx"] + P["a44"], P["J_b_yy"] + P["a55"], P["J_b_zz"] + P["a66"])
+    A1, A2 = added_mass()                                         # W a_1, W a_2 (immersion.py)
+    M1p = sp.diag(m_b, m_b, m_b) + A1                             # M'_1,b
+    M2p = sp.diag(P["J_b_xx"], P["J_b_yy"], P["J_b_zz"]) + A2
 
     half = sp.Rational(1, 2)
     K_parts = {
@@ -202,7 +205,7 @@ def _build(slack: bool, coupling: str) -> Model:
     # buoy: water (11)-(16), immersed volume, buoyancy, radiation and skin-friction damping
     U_water = orbital_velocity(x_b, y_b, z_b) + current(z_b)
     Dh = zeta(x_b, y_b) - z_b
-    h_im = sp.Min(sp.Max(P["h_b"] / 2 + Dh, 0), P["h_b"])
+    h_im = immersed_depth(Dh)
     Ups_im = P["l_b"] * P["h_b"] * h_im
     F_B = col(0, 0, P["rho_w"] * g * Ups_im)
     r_GB = col(P["x_GB"], P["y_GB"], P["z_GB"])
@@ -212,7 +215,7 @@ def _build(slack: bool, coupling: str) -> Model:
     # added mass in a current: the fluid's kinetic energy follows the velocity relative to the
     # (steady) current U_c, 1/2 nu_c^T A nu_c with nu_c = R_1,b^T (r_b_dot - U_c); its difference
     # from 1/2 nu_1^T A nu_1 (inside K) enters as the generalized force -(d/dt dK/dq_dot - dK/dq).
-    A_add = sp.diag(P["a11"], P["a22"], P["a33"])
+    A_add = A1
     nu_c = R1b.T * (rb_d - current(z_b))
     dK = half * ((nu_c.T * A_add * nu_c)[0] - (nu_1.T * A_add * nu_1)[0])
     p_dK = sp.Matrix([dK.diff(v) for v in qd])                  # no rate left: no q_dd term

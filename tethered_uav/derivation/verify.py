@@ -75,7 +75,8 @@ JUDGEMENTS = {
 
 
 def _m(x) -> sp.Matrix:
-    return x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])
+    """As a matrix, the hull wet (W = 1): the paper's buoy never leaves the water (32)."""
+    return (x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])).xreplace({P["wet"]: 1})
 
 
 @lru_cache(maxsize=None)

@@ -23,6 +23,7 @@ TABLE1: dict[str, float] = {
     "C_u1": 0.2, "C_u2": 0.2, "C_u3": 0.2, "A_u1": 0.08, "A_u2": 0.08, "A_u3": 0.1,
     "D_u4": 0.0, "D_u5": 0.0, "D_u6": 0.0,  # not in Table 1: UAV rotational damping
     "Re_min": 1.0e5,                        # not in Table 1: floor of the ITTC-1957 line
+    "wet": 1.0,                             # not physical: the hull's wetting W (1 wet, 0 airborne); the plant sets it
 }
 
 SYSTEMS: dict[str, dict[str, float]] = {
@@ -94,6 +95,8 @@ def validate(p: dict[str, float]) -> None:
     if not v["l"] > hinges:
         raise _violation("l", v["l"], f"l > |r_GH,b| + |r_GH,u| = {hinges:.6g}",
                          "the tether must be longer than the hinge offsets it spans")
+    if v["wet"] not in (0.0, 1.0):
+        raise _violation("wet", v["wet"], "wet = 0 or 1", "the hull is either wet or airborne")
     if not v["Re_min"] > 100:
         raise _violation("Re_min", v["Re_min"], "Re_min > 100",
                          "the ITTC line 0.075/(log10 Re - 2)^2 is singular at Re = 100")
