@@ -2,7 +2,8 @@
 regenerate the model and run the benchmarks.
 
 Exit codes: 0 done; 2 usage or input error; 3 a run stopped by a validity violation (its reason
-printed, its data written).
+printed, its data written): a non-finite state, the UAV in the sea, or with ``--strict`` the buoy
+leaving the water (otherwise its excursions out of the water are recorded and the run goes on).
 """
 from __future__ import annotations
 
@@ -20,7 +21,7 @@ from .io import compare
 from .io.results import RunResult
 from .model.parameters import SYSTEMS, ParameterError
 from .scenarios import config, montecarlo, sweep
-from .sim import trim
+from .sim import hybrid, trim
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
@@ -52,6 +53,8 @@ def _config(args) -> config.ScenarioConfig:
     sets = list(args.set or [])
     if args.system:
         sets.insert(0, f"system={args.system}")
+    if args.strict:
+        sets.append("strict=true")
     sc = config.load(args.scenario)
     data = sc.data
     if args.config:
@@ -76,7 +79,8 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
     path = result.save(out)
     if not quiet:
         wall, t_end = time.perf_counter() - t0, result["t"][-1]
-        print(f"{sc.name}: {result.status}; {t_end:.2f} s simulated in {wall:.1f} s "
+        print(f"{sc.name}: {result.status}; {hybrid.summary(result.meta['excursions'])}; "
+              f"{t_end:.2f} s simulated in {wall:.1f} s "
               f"({t_end / wall:.0f}x real time, {engine}); wrote {path} and {path.with_suffix('.json')}")
     return result
 
@@ -109,15 +113,17 @@ def _sweep(args) -> int:
     out = Path(args.out)
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max_workers=args.jobs) as pool:
-        futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration) for n in sweep.CASES]
-        status = {}
+        futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
+                   for n in sweep.CASES]
+        status, excursions = {}, {}
         for f in futures:
-            name, st = f.result()
-            status[name] = st
+            name, st, exc = f.result()
+            status[name], excursions[name] = st, exc
             if not args.quiet:
-                print(f"{name}: {st} ({time.perf_counter() - t0:.0f} s)")
+                print(f"{name}: {st}; {hybrid.summary(exc)} ({time.perf_counter() - t0:.0f} s)")
     drift = sweep.added_drift(out)
-    (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift}, indent=1) + "\n")
+    (out / "sweep.json").write_text(json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions},
+                                               indent=1) + "\n")
     paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
@@ -245,11 +251,13 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--stepped", action="store_true",
                    help="step the plant from Python (default: the whole loop compiled; same results)")
     r.add_argument("--quiet", action="store_true")
+    r.add_argument("--strict", action="store_true", help="stop when the buoy leaves the water (32), exit 3")
     s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes")
     s.add_argument("--out", default="out/sweep")
     s.add_argument("--jobs", type=int, default=2)
     s.add_argument("--seed", type=int, default=None)
     s.add_argument("--duration", type=float, default=None)
+    s.add_argument("--strict", action="store_true", help="stop each run when its buoy leaves the water (32)")
     s.add_argument("--quiet", action="store_true")
     f = sub.add_parser("figures", help="draw the figures of the runs in a folder")
     f.add_argument("run", help="folder with NAME.csv and NAME.json")

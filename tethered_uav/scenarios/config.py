@@ -19,6 +19,7 @@ from typing import Any
 from ..control.references import ScheduleC1Params
 from ..model.environment import Environment, Waves
 from ..model.parameters import SYSTEMS, TABLE1
+from ..sim.hybrid import IMMERSIONS
 
 FILES = Path(__file__).parent / "files"
 
@@ -32,7 +33,7 @@ _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
              for f in dataclasses.fields(ScheduleC1Params)}
 SCHEMA: dict[str, Any] = {
     "name": str, "description": str, "duration": _NUMBER, "system": str, "coupling": str,
-    "seed": int, "noise": bool,
+    "immersion": str, "strict": bool, "seed": int, "noise": bool,
     "environment": {"current_speed": _NUMBER, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1},
@@ -56,6 +57,8 @@ class ScenarioConfig:
     schedule: ScheduleC1Params
     source: str
     data: dict          # the validated TOML content (with overrides), for results files
+    immersion: str = "wetted"   # sim.hybrid.IMMERSIONS: the hull's hydrodynamics out of the water
+    strict: bool = False        # stop when the buoy leaves the water (32), as the paper's model
 
 
 def _suggest(key: str, known) -> str:
@@ -151,6 +154,9 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     coupling = d.get("coupling", "paper")
     if coupling not in ("paper", "full"):
         raise ConfigError(f"{source}: coupling {coupling!r} is unknown (known: paper, full)")
+    immersion = d.get("immersion", "wetted")
+    if immersion not in IMMERSIONS:
+        raise ConfigError(f"{source}: immersion {immersion!r} is unknown (known: {', '.join(IMMERSIONS)})")
     e = d.get("environment", {})
     waves = e.get("waves", [])
     env = Environment(Waves(tuple(w["A"] for w in waves), tuple(w["T"] for w in waves),
@@ -160,7 +166,8 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
-                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d)
+                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
+                          immersion, d.get("strict", False))
 
 
 def _length_defaults(params: dict) -> dict:

@@ -42,7 +42,8 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
     the water). Arguments given here override the scenario's own."""
     T_end = sc.duration if duration is None else duration
-    plant = Plant({**sc.params, **(params or {})}, env=sc.env, system=sc.system, coupling=sc.coupling)
+    plant = Plant({**sc.params, **(params or {})}, env=sc.env, system=sc.system, coupling=sc.coupling,
+                  immersion=sc.immersion, strict=sc.strict)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
@@ -78,12 +79,14 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
-           switches: list[tuple[float, str]], engine: str) -> RunResult:
-    """A run's columns and metadata (what NAME.csv and NAME.json hold)."""
+           switches: list[tuple[float, str]], engine: str, excursions: dict) -> RunResult:
+    """A run's columns and metadata (what NAME.csv and NAME.json hold), with the hull's excursions
+    out of the water (``sim.hybrid.excursions``)."""
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
-            "system": sc.system, "coupling": sc.coupling, "duration": getattr(ctl, "t_end", sc.duration),
+            "system": sc.system, "coupling": sc.coupling, "immersion": plant.immersion, "strict": plant.strict,
+            "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
@@ -105,6 +108,6 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         if controller is not None:
             raise ValueError("a controller of your own runs with engine='stepped'")
         r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
-        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
+        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine, r.excursions)
     plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)
-    return result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine)
+    return result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine, res.excursions)

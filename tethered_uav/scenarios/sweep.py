@@ -13,11 +13,13 @@ CASES = ("E1", "E2", "E3", "E4", "E5", "E6", "E7")
 WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same current without waves
 
 
-def run_case(name: str, out: str | Path, seed: int | None = None, duration: float | None = None) -> tuple[str, str]:
-    """Run one case and write NAME.csv and NAME.json into out; returns (name, status)."""
-    result = run(config.load(name), seed=seed, duration=duration)
+def run_case(name: str, out: str | Path, seed: int | None = None, duration: float | None = None,
+             strict: bool = False) -> tuple[str, str, dict]:
+    """Run one case (``strict``: stop when its buoy leaves the water) and write NAME.csv and
+    NAME.json into out; returns (name, status, excursions)."""
+    result = run(config.load(name, ["strict=true"] if strict else None), seed=seed, duration=duration)
     result.save(Path(out))
-    return name, result.status
+    return name, result.status, result.meta["excursions"]
 
 
 def added_drift(folder: Path) -> dict[str, float]:

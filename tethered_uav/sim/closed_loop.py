@@ -4,12 +4,12 @@ CasADi function per control period, rolled out with ``mapaccum`` in compiled C.
 ``build_step(plant, ctl)`` gives ``cl_step(z, w, q) -> (z_next, row, events)`` for one control
 period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by ``layouts``:
 
-* ``z``: the plant state and actuators, the mode (taut), the last tension, the stop code and
-  time (``hybrid.period``), then the controller's own state (``ctl.state``);
+* ``z``: the plant state and actuators, the modes (taut, wet), the last tension, the stop code
+  and time (``hybrid.period``), then the controller's own state (``ctl.state``);
 * ``w``: the period's first substep index, then the controller's inputs (``ctl.inputs``);
 * ``q``: parameters p, environment and actuators (no gust: it is a Python callable);
 * ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
-* ``events``: per substep the taut->slack and slack->taut flags and the slack->taut time.
+* ``events``: per substep ``hybrid.EVENTS`` (tether switches, the hull's exits and entries).
 
 ``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk for a
 run of any length. p, the environment and the inputs are arguments, so one library (compiled in
@@ -47,11 +47,12 @@ class Layouts:
 def layouts(plant: Plant, ctl: DSVCS) -> Layouts:
     """The vectors of ``cl_step`` for one plant and controller."""
     nx = 2 * plant.n
-    z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("T", 1), ("stop", 1), ("t_stop", 1), ("c", ctl.state.size))
+    z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
+               ("c", ctl.state.size))
     w = Layout(("k0", 1), ("ctl", ctl.inputs(np.zeros(1, int)).shape[0]))
     q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
     row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
-                 ("u", 4), ("T", 1), ("taut", 1), ("ctl", ctl.row.size))
+                 ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size))
     return Layouts(z, w, q, row)
 
 
@@ -67,12 +68,13 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     aux = plant.model.casadi("aux")
     a = dict(zip(aux.name_out(), aux(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **{k: a[k] for k in AUX_KEYS}, "u": u_c, "T": Z["T"], "taut": Z["taut"],
-                      "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n)
-    zp, taut, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["T"], Z["stop"],
-                                               Z["t_stop"], u_c, W["k0"], Q["p"], ca.repmat(Q["env"], 1, n), Q["act"])
+                      "wet": Z["wet"], "ctl": ctl_row})
+    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict)
+    zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
+                                                    Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
+                                                    ca.repmat(Q["env"], 1, n), Q["act"])
     nx = 2 * plant.n
-    Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, T=T, stop=stop, t_stop=t_stop, c=c_next)
+    Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
     return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"])
 
 
@@ -83,13 +85,14 @@ def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Func
 
 class Run(NamedTuple):
     """A compiled run: the results columns (``columns.COLUMNS``), how it ended (``Result.status``),
-    the mode switches (``Result.switches``) and the rows of ``cl_step`` by name, one per control
+    the mode switches (``Result.switches``), the hull's excursions (``hybrid.excursions``) and the rows of ``cl_step`` by name, one per control
     step (``rows["x"]`` the state at the control instants, shape (n, 20); ``rows["ctl"]`` the
     controller's row)."""
     table: dict[str, np.ndarray]
     status: str
     switches: list[tuple[float, str]]
     rows: dict[str, np.ndarray]
+    excursions: dict
     plant: Plant | None = None
     ctl: DSVCS | None = None
 
@@ -109,6 +112,7 @@ def initial_state(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray) ->
     Z["x"][:], Z["u_a"][:], Z["c"][:] = x0, u_a0, ctl.initial_state()
     ir, ird, l = plant.names.index("r"), plant.names.index("r_d"), plant.params["l"]
     Z["taut"][:] = float(x0[ir] >= l - 1e-9)
+    Z["wet"][:] = float(plant.wet(x0))
     if Z["taut"][0]:
         Z["x"][ir], Z["x"][ird] = l, 0.0
     return z
@@ -178,7 +182,8 @@ def simulate(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray, t_end: 
     w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, u_a0, t_end,
                                   progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
-    return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, plant, ctl)
+    exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
+    return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, exc, plant, ctl)
 
 
 def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
@@ -190,5 +195,5 @@ def finish(plant: Plant, ctl: DSVCS, w: np.ndarray, zs: np.ndarray, rows: np.nda
     R.update(ctl.row.split(R["ctl"]))
     aux = {k: R[k].T for k in AUX_KEYS}
     table = columns(plant, w[0, :n] * plant.dt, R["x"].T, aux, R["u"].T, R["T"][0], R["taut"][0],
-                    ctl.columns(R["ctl"]))
+                    ctl.columns(R["ctl"]), R["wet"][0])
     return n, status, R, table

@@ -9,7 +9,7 @@ from .plant import Plant, Result
 COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b_ref,u_b_setpoint,alpha_deg,"
            "varphi_deg,alpha_ref_deg,varphi_ref_deg,r,r_ref,z_u_ref,T,immersed_volume,zeta_at_buoy,phi_w,"
            "theta_w,phi_u,theta_u,psi_u,phi_u_cmd,theta_u_cmd,psi_u_cmd,phi_b,theta_b,psi_b,u1_cmd,u2_cmd,"
-           "u3_cmd,u4_cmd,coupled,velocity_mode").split(",")
+           "u3_cmd,u4_cmd,coupled,velocity_mode,airborne").split(",")
 #: what a controller may report (``Controller.columns``); NaN where it does not
 CONTROLLER_COLUMNS = ("u_b_ref", "u_b_setpoint", "alpha_ref_deg", "varphi_ref_deg", "r_ref", "z_u_ref",
                       "phi_u_cmd", "theta_u_cmd", "psi_u_cmd", "velocity_mode")
@@ -17,9 +17,11 @@ AUX_COLUMNS = ("r_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
 
 
 def columns(plant: Plant, t: np.ndarray, x: np.ndarray, aux: dict[str, np.ndarray], u: np.ndarray,
-            T: np.ndarray, taut: np.ndarray, reported: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+            T: np.ndarray, taut: np.ndarray, reported: dict[str, np.ndarray], wet: np.ndarray
+            ) -> dict[str, np.ndarray]:
     """The columns (COLUMNS) from per-step arrays (one row per control step): the state x, the
-    plant's aux outputs, the inputs u, the tension and mode, and the controller's ``reported`` columns."""
+    plant's aux outputs, the inputs u, the tension and modes (taut, wet; ``airborne`` is 1 while the
+    hull is out of the water), and the controller's ``reported`` columns."""
     n = len(t)
     unknown = set(reported) - set(CONTROLLER_COLUMNS)
     if unknown:
@@ -36,7 +38,7 @@ def columns(plant: Plant, t: np.ndarray, x: np.ndarray, aux: dict[str, np.ndarra
         "phi_u": st["phi_u"], "theta_u": st["theta_u"], "psi_u": st["psi_u"],
         "phi_b": aux["tilt_b"][:, 0], "theta_b": aux["tilt_b"][:, 1], "psi_b": st["psi_b"],
         "u1_cmd": u[:, 0], "u2_cmd": u[:, 1], "u3_cmd": u[:, 2], "u4_cmd": u[:, 3],
-        "coupled": np.asarray(taut, float),
+        "coupled": np.asarray(taut, float), "airborne": 1.0 - np.asarray(wet, float),
         **{k: np.full(n, np.nan) for k in CONTROLLER_COLUMNS},
         **{k: np.asarray(v, float)[:n] for k, v in reported.items()},
     }
@@ -51,4 +53,5 @@ def table(plant: Plant, ctl, res: Result) -> dict[str, np.ndarray]:
     aux = {k: res.series(k)[:n] for k in AUX_COLUMNS}
     reported = ctl.report(n) if hasattr(ctl, "report") else {}
     return columns(plant, np.array(res.t[:n]), np.array(res.x[:n])[:, :len(plant.names)], aux,
-                   np.array(res.u_c[:n]), np.array(res.T[:n]), np.array(res.taut[:n]), reported)
+                   np.array(res.u_c[:n]), np.array(res.T[:n]), np.array(res.taut[:n]), reported,
+                   np.array(res.wet[:n]))

@@ -1,12 +1,17 @@
-"""The hybrid taut/slack step of the plant, defined once in CasADi.
+"""The hybrid taut/slack, wet/airborne step of the plant, defined once in CasADi.
 
 ``substep`` is one plant step of dt with the mode switches of (30): the taut step, the switch to
 slack when its tension would turn negative, the slack step and, on r >= l, the crossing located
 linearly within the step, the generated plastic ``impact`` and the rest of the step taut
-(``Function.if_else``: only the branch taken is evaluated). ``validity`` codes the checks of the
-model's validity after each step: a non-finite state, the buoy lifted clear of the water (32),
-the UAV at or below the sea surface. ``period`` chains the substeps of one control period and
-freezes the plant from the first violation on, so that the stop's state and time are kept.
+(``Function.if_else``: only the branch taken is evaluated). ``after_step`` follows the hull's
+wetting (MODEL.md, "Leaving the water"): the hull leaves the water when its immersed volume
+reaches zero and re-enters when it is positive again; with the ``wetted`` immersion the plant's
+wetting W (the parameter ``wet``, 1 wet, 0 airborne) switches with it and the entry applies the
+generated ``slam``; with the ``authors`` immersion W stays 1 (their saturated immersion) and the
+excursions are only recorded. It also codes the model's validity: a non-finite state, the UAV at
+or below the sea surface, and, if ``strict``, the buoy lifted clear of the water (32). ``period``
+chains the substeps of one control period and freezes the plant from the first violation on, so
+that the stop's state and time are kept.
 
 The Python-stepped plant (``Plant.run``) and the compiled closed loop (``closed_loop``) both call
 ``period``; nothing of the step is written a second time.
@@ -14,11 +19,15 @@ The Python-stepped plant (``Plant.run``) and the compiled closed loop (``closed_
 from __future__ import annotations
 
 import casadi as ca
+import numpy as np
 
 from ..model.generated import Model
 
 VALID, NON_FINITE, LIFTED_CLEAR, UAV_IN_SEA = 0, 1, 2, 3
-EVENTS = ("to_slack", "to_taut", "t_taut")      # rows of period's events, one column per substep
+# rows of period's events, one column per substep: tether switches, and the hull's exits from and
+# entries into the water, airborne after the substep, the bottom's clearance above the surface
+EVENTS = ("to_slack", "to_taut", "t_taut", "exit", "entry", "airborne", "clearance")
+IMMERSIONS = ("wetted", "authors")    # W follows the hull; W = 1 always (the authors' saturated immersion)
 
 
 def n_sub(control_dt: float, dt: float) -> int:
@@ -77,16 +86,49 @@ def substep(model: Model, suffix: str, dt: float) -> ca.Function:
                        ["z_next", "T", "taut_next", "to_slack", "to_taut", "t_taut"])
 
 
-def validity(model: Model) -> ca.Function:
-    """(x, t, p, env) -> code: VALID, NON_FINITE, LIFTED_CLEAR (immersed volume 0, (32)) or UAV_IN_SEA."""
+def with_wetting(model: Model, p: ca.MX, wet: ca.MX) -> ca.MX:
+    """p with its entry ``wet`` (the hull's wetting W) set to wet."""
+    i = list(model.manifest["params"]).index("wet")
+    return ca.vertcat(p[:i], wet, p[i + 1:])
+
+
+def validity(model: Model, strict: bool = False) -> ca.Function:
+    """(x, t, p, env) -> code: VALID, NON_FINITE, UAV_IN_SEA or, if strict, LIFTED_CLEAR (immersed
+    volume 0, (32))."""
     aux = model.casadi("aux")
     x, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("t")
     p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
+    return ca.Function("validity", [x, t, p, env], [_code(x, a, strict)], ["x", "t", "p", "env"], ["code"])
+
+
+def _code(x: ca.MX, a: dict, strict: bool) -> ca.MX:
     finite = ca.mmin(ca.fabs(x) < ca.inf)
-    code = ca.if_else(ca.logic_not(finite), NON_FINITE, ca.if_else(a["Upsilon_im"] <= 0, LIFTED_CLEAR, ca.if_else(
-        a["r_u"][2] <= a["zeta_u"], UAV_IN_SEA, VALID)))
-    return ca.Function("validity", [x, t, p, env], [code], ["x", "t", "p", "env"], ["code"])
+    clear = ca.if_else(a["Upsilon_im"] <= 0, LIFTED_CLEAR, VALID) if strict else ca.MX(VALID)
+    return ca.if_else(ca.logic_not(finite), NON_FINITE, ca.if_else(a["r_u"][2] <= a["zeta_u"], UAV_IN_SEA, clear))
+
+
+def after_step(model: Model, immersion: str, strict: bool) -> ca.Function:
+    """(x, taut, wet, t, p, env) -> (x, wet_next, exit, entry, clearance, code): the hull's wetting
+    after a plant step that ends at t, the slam on entry (``wetted`` only) and the validity code."""
+    if immersion not in IMMERSIONS:
+        raise ValueError(f"immersion must be one of {IMMERSIONS}, not {immersion!r}")
+    aux, slam = model.casadi("aux"), model.casadi("slam")
+    x, taut, wet, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("taut"), ca.MX.sym("wet"), ca.MX.sym("t")
+    p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
+    a = dict(zip(aux.name_out(), aux(x, p, t, env)))
+    wet_next = a["Upsilon_im"] > 0
+    exit_, entry = wet * ca.logic_not(wet_next), ca.logic_not(wet) * wet_next
+    if immersion == "wetted":
+        args = [x, p, t, env, taut]
+        hit = ca.Function("hit", args, [slam(x, p, t, env, taut)])
+        miss = ca.Function("miss", args, [x])
+        x_next = ca.Function.if_else("slam_if", hit, miss)(entry, *args)
+    else:
+        x_next = x
+    code = _code(x_next, a, strict)
+    return ca.Function("after_step", [x, taut, wet, t, p, env], [x_next, wet_next, exit_, entry, a["clearance"], code],
+                       ["x", "taut", "wet", "t", "p", "env"], ["x_next", "wet_next", "exit", "entry", "clearance", "code"])
 
 
 def reason(code: int, t: float, z_u: float) -> str | None:
@@ -97,28 +139,54 @@ def reason(code: int, t: float, z_u: float) -> str | None:
             UAV_IN_SEA: f"UAV at or below the sea surface at t = {t:.3f} s (z_u = {z_u:.3f} m)"}[int(code)]
 
 
-def period(model: Model, suffix: str, dt: float, n: int) -> ca.Function:
-    """n substeps of dt from substep index k0, each followed by the validity check; the plant is
-    frozen from the first violation on. (z, taut, T, stop, t_stop, u_c, k0, p, envs, act) ->
-    (z, taut, T, stop, t_stop, events): envs has one environment column per substep (a gust varies
-    within the period), events one EVENTS column per substep (zero once stopped)."""
-    sub, check = substep(model, suffix, dt), validity(model)
+def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wetted", strict: bool = False
+           ) -> ca.Function:
+    """n substeps of dt from substep index k0, each followed by ``after_step``; the plant is frozen
+    from the first violation on. (z, taut, wet, T, stop, t_stop, u_c, k0, p, envs, act) ->
+    (z, taut, wet, T, stop, t_stop, events): envs has one environment column per substep (a gust
+    varies within the period), events one EVENTS column per substep (zero once stopped)."""
+    sub, after = substep(model, suffix, dt), after_step(model, immersion, strict)
     nx = len(model.manifest["state_slack"])
     z0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)
-    taut0, T0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "T", "stop", "t_stop", "k0"))
+    taut0, wet0, T0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "wet", "T", "stop", "t_stop", "k0"))
     p, act = ca.MX.sym("p", sub.size1_in(4)), ca.MX.sym("act", sub.size1_in(6))
     envs = ca.MX.sym("envs", sub.size1_in(5), n)
-    zp, taut, T, stop, t_stop, events = z0, taut0, T0, stop0, t_stop0, []
+    zp, taut, wet, T, stop, t_stop, events = z0, taut0, wet0, T0, stop0, t_stop0, []
     for j in range(n):
         env = envs[:, j]
-        z1, T1, taut1, to_slack, to_taut, t_taut = sub(zp, taut, u_c, (k0 + j) * dt, p, env, act)
+        pw = with_wetting(model, p, wet) if immersion == "wetted" else p
+        z1, T1, taut1, to_slack, to_taut, t_taut = sub(zp, taut, u_c, (k0 + j) * dt, pw, env, act)
         t1 = (k0 + j + 1) * dt
+        x1, wet1, exit_, entry, clear, code = after(z1[:nx], taut1, wet, t1, p, env)
+        z1 = ca.vertcat(x1, z1[nx:])
         live = stop == 0
-        code = check(z1[:nx], t1, p, env)
         zp, T, taut = ca.if_else(live, z1, zp), ca.if_else(live, T1, T), ca.if_else(live, taut1, taut)
+        wet = ca.if_else(live, wet1, wet)
         stop, t_stop = ca.if_else(live, code, stop), ca.if_else(live, t1, t_stop)
-        events.append(ca.vertcat(live * to_slack, live * to_taut, t_taut))
-    return ca.Function("plant_period", [z0, taut0, T0, stop0, t_stop0, u_c, k0, p, envs, act],
-                       [zp, taut, T, stop, t_stop, ca.horzcat(*events)],
-                       ["z", "taut", "T", "stop", "t_stop", "u_c", "k0", "p", "envs", "act"],
-                       ["z_next", "taut_next", "T_next", "stop_next", "t_stop_next", "events"])
+        events.append(ca.vertcat(live * to_slack, live * to_taut, t_taut, live * exit_, live * entry,
+                                 live * ca.logic_not(wet1), clear))
+    return ca.Function("plant_period", [z0, taut0, wet0, T0, stop0, t_stop0, u_c, k0, p, envs, act],
+                       [zp, taut, wet, T, stop, t_stop, ca.horzcat(*events)],
+                       ["z", "taut", "wet", "T", "stop", "t_stop", "u_c", "k0", "p", "envs", "act"],
+                       ["z_next", "taut_next", "wet_next", "T_next", "stop_next", "t_stop_next", "events"])
+
+
+def excursions(events: np.ndarray, dt: float) -> dict:
+    """The hull's excursions out of the water from period's events of consecutive substeps (column j
+    the substep ending at (j + 1) dt): exits, entries, their times, the total airborne time and
+    the highest clearance of the bottom above the surface while airborne."""
+    ev = dict(zip(EVENTS, np.asarray(events, float)))
+    air = ev["airborne"] > 0
+    times = (np.arange(air.size) + 1) * dt
+    return {"water_exits": int(np.sum(ev["exit"] > 0)), "water_entries": int(np.sum(ev["entry"] > 0)),
+            "exit_times_s": [round(float(t), 6) for t in times[ev["exit"] > 0]],
+            "airborne_time_s": float(np.sum(air) * dt),
+            "highest_clearance_m": float(np.max(ev["clearance"][air])) if air.any() else 0.0}
+
+
+def summary(exc: dict) -> str:
+    """One line naming a run's excursions out of the water."""
+    if not exc["water_exits"]:
+        return "buoy stayed in the water"
+    return (f"buoy left the water {exc['water_exits']} time(s), airborne {exc['airborne_time_s']:.2f} s in all, "
+            f"highest clearance {exc['highest_clearance_m']:.3f} m")

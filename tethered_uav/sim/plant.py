@@ -3,9 +3,10 @@
 Taut (30): the 11-DOF model with r = l; its tension T (the constraint force) is checked at
 every step and the tether goes slack when T would turn negative. Slack: r free, T = 0; when r
 reaches l moving outward, the crossing is located within the step and the plastic impact of
-the generated ``impact`` function makes the tether taut (one definition: ``hybrid``). Every step also checks the model's
-validity (32): a buoy lifted clear of the water, a UAV at or below the sea surface or a
-non-finite state stops the run with its reason; what was computed is kept.
+the generated ``impact`` function makes the tether taut (one definition: ``hybrid``). The hull's
+exits from and entries into the water are followed and recorded (``Result.excursions``). A UAV at
+or below the sea surface or a non-finite state stops the run with its reason, and so does a buoy
+lifted clear of the water (32) if the plant is ``strict``; what was computed is kept.
 """
 from __future__ import annotations
 
@@ -31,9 +32,11 @@ class Result:
     u_c: list[np.ndarray] = field(default_factory=list)
     T: list[float] = field(default_factory=list)
     taut: list[bool] = field(default_factory=list)
+    wet: list[bool] = field(default_factory=list)
     aux: list[dict[str, np.ndarray]] = field(default_factory=list)
     switches: list[tuple[float, str]] = field(default_factory=list)
     status: str = "running"
+    excursions: dict = field(default_factory=dict)      # ``hybrid.excursions``
 
     def state(self, name: str) -> np.ndarray:
         """The time series of one state by its name, e.g. ``"z_b"`` or ``"alpha_d"``."""
@@ -53,24 +56,30 @@ Controller = Callable[[float, np.ndarray, bool], np.ndarray]
 
 
 @lru_cache(maxsize=None)
-def _compiled_period(model: Model, suffix: str, dt: float, n: int) -> FastFunction:
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n)))
+def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool) -> FastFunction:
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict)))
 
 
 class Plant:
     """The plant with one parameter set and environment; ``run`` integrates it.
 
     ``coupling="paper"`` integrates the paper's reduced buoy coupling instead of the full
-    Lagrangian model (``derivation.model.build``; MODEL.md)."""
+    Lagrangian model (``derivation.model.build``; MODEL.md). ``immersion`` (``hybrid.IMMERSIONS``):
+    ``"wetted"`` switches the hull's added mass, radiation damping and bottom friction off in the
+    air, ``"authors"`` keeps them (their saturated immersion). ``strict`` stops a run when the buoy
+    leaves the water (32)."""
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
-                 system: str = "table1", coupling: str = "full"):
+                 system: str = "table1", coupling: str = "full", immersion: str = "wetted", strict: bool = False):
         self.model = model or load()
         if coupling not in ("full", "paper"):
             raise ValueError(f"coupling must be 'full' or 'paper', not {coupling!r}")
+        if immersion not in hybrid.IMMERSIONS:
+            raise ValueError(f"immersion must be one of {hybrid.IMMERSIONS}, not {immersion!r}")
         self.suffix = "" if coupling == "full" else "_paper"
-        self.p = self.model.param_vector(params, system)
+        self.immersion, self.strict = immersion, strict
+        self.p = self.model.param_vector({**(params or {}), "wet": 1.0}, system)   # W: set per step by hybrid
         self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
         self.env = env
         self.act = np.array([actuators.tau_m, actuators.u1_max])
@@ -114,9 +123,15 @@ class Plant:
         out = self._aux(x, self.p, t, self.env_at(t))
         return {k: np.asarray(v).ravel() for k, v in zip(self.model["aux"].name_out(), out)}
 
-    def energy(self, x: np.ndarray, t: float = 0.0) -> float:
-        """K + U of the reduced model (exact in still water)."""
-        K, U = self._energy(x, self.p, t, self.env_at(t))
+    def wet(self, x: np.ndarray, t: float = 0.0) -> bool:
+        """Whether the hull is in the water (immersed volume > 0), the plant's wetting at a start."""
+        return bool(self.aux(x, t)["Upsilon_im"][0] > 0)
+
+    def energy(self, x: np.ndarray, t: float = 0.0, wet: bool = True) -> float:
+        """K + U of the reduced model (exact in still water), K with the hull's wetting ``wet``."""
+        p = self.p.copy()
+        p[list(self.params).index("wet")] = float(wet or self.immersion == "authors")
+        K, U = self._energy(x, p, t, self.env_at(t))
         return float(K[0] + U[0])
 
     def rollout(self, x0: np.ndarray, u: np.ndarray, n_steps: int, taut: bool = True) -> np.ndarray:
@@ -157,13 +172,14 @@ class Plant:
     def invalid(self, x: np.ndarray, t: float) -> str | None:
         """Why the state x at t leaves the model's validity (``hybrid.validity``), or None."""
         if self._validity is None:
-            self._validity = FastFunction(hybrid.validity(self.model))
+            self._validity = FastFunction(hybrid.validity(self.model, self.strict))
         code = int(self._validity(x, t, self.p, self.env_at(t))[0][0])
         return hybrid.reason(code, t, float(self.aux(x, t)["r_u"][2]) if code == hybrid.UAV_IN_SEA else 0.0)
 
     def period(self, n: int) -> FastFunction:
-        """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n)."""
-        return _compiled_period(self.model, self.suffix, self.dt, n)
+        """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
+        immersion, strict)."""
+        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
@@ -175,11 +191,11 @@ class Plant:
         taut = bool(z[ir] >= l - 1e-9)
         if taut:
             z[ir], z[ird] = l, 0.0
-        res = Result(self.names)
+        res, wet, log = Result(self.names), self.wet(z[:nx]), []
         n = hybrid.n_sub(control_dt, self.dt)
         f = self.period(n)
-        z_in, taut_in, T_in, stop_in, t_stop_in, u_in, k0_in, p_in, env_in, act_in = f.inputs
-        z_out, taut_out, T_out, stop_out, t_stop_out, events = f.outputs
+        z_in, taut_in, wet_in, T_in, stop_in, t_stop_in, u_in, k0_in, p_in, env_in, act_in = f.inputs
+        z_out, taut_out, wet_out, T_out, stop_out, t_stop_out, events = f.outputs
         events = events.reshape(len(hybrid.EVENTS), n, order="F")
         p_in[:], act_in[:] = self.p, self.act
         env_in = env_in.reshape(len(self._env0), n, order="F")          # a view, also for n = 1
@@ -190,13 +206,15 @@ class Plant:
             u_c = np.asarray(controller(t, z[:nx], taut), float)
             if progress:
                 progress(t)
-            self._record(res, t, z, u_c, T, taut)
+            self._record(res, t, z, u_c, T, taut, wet)
             if self.env.gust is not None:
                 for j in range(n):
                     env_in[:, j] = self.env_at((k * n + j) * self.dt)
-            z_in[:], taut_in[0], T_in[0], stop_in[0], t_stop_in[0], u_in[:], k0_in[0] = z, taut, T, 0, 0, u_c, k * n
+            z_in[:], taut_in[0], wet_in[0], T_in[0], stop_in[0], t_stop_in[0], u_in[:], k0_in[0] = \
+                z, taut, wet, T, 0, 0, u_c, k * n
             f.eval()
-            z, taut, T = z_out.copy(), bool(taut_out[0]), float(T_out[0])
+            z, taut, wet, T = z_out.copy(), bool(taut_out[0]), bool(wet_out[0]), float(T_out[0])
+            log.append(events.copy())
             for j in range(n):
                 if events[0, j]:
                     res.switches.append(((k * n + j) * self.dt, "taut->slack"))
@@ -205,13 +223,15 @@ class Plant:
             if stop_out[0]:
                 t_stop = float(t_stop_out[0])
                 res.status = self.invalid(z[:nx], t_stop) or f"invalid state at t = {t_stop:.3f} s"
-                self._record(res, t_stop, z, u_c, T, taut)
+                self._record(res, t_stop, z, u_c, T, taut, wet)
+                res.excursions = hybrid.excursions(np.hstack(log), self.dt)
                 return res
-        self._record(res, hybrid.n_periods(t_end, n, self.dt) * n * self.dt, z, u_c, T, taut)
+        self._record(res, hybrid.n_periods(t_end, n, self.dt) * n * self.dt, z, u_c, T, taut, wet)
         res.status = "completed"
+        res.excursions = hybrid.excursions(np.hstack(log) if log else np.zeros((len(hybrid.EVENTS), 0)), self.dt)
         return res
 
-    def _record(self, res, t, z, u_c, T, taut):
+    def _record(self, res, t, z, u_c, T, taut, wet):
         n = 2 * self.n
         res.t.append(t)
         res.x.append(z[:n].copy())
@@ -219,4 +239,5 @@ class Plant:
         res.u_c.append(np.asarray(u_c, float).copy())
         res.T.append(T)
         res.taut.append(taut)
+        res.wet.append(wet)
         res.aux.append(self.aux(z[:n], t))
