@@ -71,6 +71,24 @@ int impact_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw,
 #define impact_SZ_RES 1
 #define impact_SZ_IW 0
 #define impact_SZ_W 0
+int slam(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int slam_checkout(void);
+void slam_release(int mem);
+void slam_incref(void);
+void slam_decref(void);
+casadi_int slam_n_in(void);
+casadi_int slam_n_out(void);
+casadi_real slam_default_in(casadi_int i);
+const char* slam_name_in(casadi_int i);
+const char* slam_name_out(casadi_int i);
+const casadi_int* slam_sparsity_in(casadi_int i);
+const casadi_int* slam_sparsity_out(casadi_int i);
+int slam_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int slam_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define slam_SZ_ARG 5
+#define slam_SZ_RES 1
+#define slam_SZ_IW 0
+#define slam_SZ_W 0
 int energy(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int energy_checkout(void);
 void energy_release(int mem);
@@ -104,7 +122,7 @@ const casadi_int* aux_sparsity_out(casadi_int i);
 int aux_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int aux_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define aux_SZ_ARG 4
-#define aux_SZ_RES 10
+#define aux_SZ_RES 11
 #define aux_SZ_IW 0
 #define aux_SZ_W 0
 void plant_casadi_version(int* major, int* minor, int* patch);
