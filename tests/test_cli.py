@@ -21,7 +21,7 @@ def test_run_writes_reference_columns_and_metadata(tmp_path, capsys):
     with (tmp_path / "C1.csv").open() as fh:
         header = next(csv.reader(fh))
     with REFERENCE.open() as fh:
-        assert header == next(csv.reader(fh)) == COLUMNS
+        assert header == next(csv.reader(fh)) + ["airborne"] == COLUMNS     # the reference's, then ours
     data = compare.load_csv(tmp_path / "C1.csv")
     assert np.allclose(np.diff(data["t"]), 0.02)                       # 50 Hz
     assert abs(data["z_b"][0] - 0.0625) < 1e-6                         # paper frame, floating draft
@@ -82,18 +82,32 @@ def test_reference_metrics_match_its_readme():
     assert abs(m["final x_b (m)"] - 149.2) < 0.1 and abs(m["final y_b (m)"] + 125.2) < 0.1
 
 
-def test_a_run_that_leaves_the_models_validity_exits_3_and_keeps_its_data(tmp_path, capsys):
+def test_a_strict_run_stops_at_the_first_exit_with_exit_3_and_keeps_its_data(tmp_path, capsys):
     """C2 with its wave doubled to 1.5 m: the slack buoy's 6 cm draft rides out of the water on
-    the first crest (fly-over, (32)). The scenario is a TOML file, with the C1 name kept."""
+    the first crest (fly-over, (32)). With --strict the run stops there (exit 3, one line, data
+    written); without, it goes on (to 8 s: in this sea the UAV meets a crest at 9.6 s) and records
+    that exit first among its excursions.
+    The scenario is a TOML file, with the C2 name kept."""
     from tethered_uav.scenarios.config import FILES
     big = tmp_path / "big.toml"
     big.write_text((FILES / "C2.toml").read_text().replace("A = 0.75", "A = 1.5"))
-    assert cli.main(["run", str(big), "--out", str(tmp_path), "--duration", "70", "--quiet"]) == 3
+    strict, free = tmp_path / "strict", tmp_path / "free"
+    assert cli.main(["run", str(big), "--out", str(strict), "--duration", "70", "--quiet", "--strict"]) == 3
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "buoy lifted clear of the water" in err[0]
-    data = compare.load_csv(tmp_path / "C2.csv")
-    assert 0.5 < data["t"][-1] < 70.0 and len(data["t"]) > 25
-    assert json.loads((tmp_path / "C2.json").read_text())["status"].startswith("buoy lifted clear")
+    data = compare.load_csv(strict / "C2.csv")
+    assert 0.5 < data["t"][-1] < 8.0 and len(data["t"]) > 25
+    meta = json.loads((strict / "C2.json").read_text())
+    assert meta["status"].startswith("buoy lifted clear") and meta["strict"] is True
+    assert cli.main(["run", str(big), "--out", str(free), "--duration", "8"]) == 0
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and "completed; buoy left the water" in out[0]
+    free_meta = json.loads((free / "C2.json").read_text())
+    exc = free_meta["excursions"]
+    assert free_meta["status"] == "completed" and exc["water_exits"] >= 1
+    t_stop = float(meta["status"].split("t = ")[1].split(" s")[0])
+    assert exc["exit_times_s"][0] == pytest.approx(t_stop, abs=1e-3)
+    assert compare.load_csv(free / "C2.csv")["airborne"].max() == 1.0
 
 
 def test_list_names_every_scenario_and_system(capsys):

@@ -1,5 +1,6 @@
-"""The results-file columns (those of the authors' reference file, in the paper's frame) of a run,
-one row per control step, from what the plant records and what the controller reports."""
+"""The results-file columns (those of the authors' reference file, in the paper's frame, then
+``airborne``: 1 while the buoy is out of the water) of a run, one row per control step, from what
+the plant records and what the controller reports."""
 from __future__ import annotations
 
 import numpy as np
