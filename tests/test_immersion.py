@@ -162,3 +162,18 @@ def test_strict_plant_stops_at_the_first_exit(lift):
     assert res.status.startswith("buoy lifted clear of the water")
     assert res.t[-1] == pytest.approx(lift.excursions["exit_times_s"][0], abs=1e-9)
     assert res.excursions["water_exits"] == 1
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_c1_c2_are_the_same_under_both_immersions_while_the_buoy_stays_wet(name):
+    """C1 and C2 never lift the buoy clear: the wetted immersion (the default) and the authors'
+    saturated one give the same run, column for column (the compiled loop, as every run)."""
+    import tethered_uav as tu
+    from tethered_uav.sim.columns import COLUMNS
+    ours, theirs = tu.run(name), tu.run(name, set=["immersion=authors"])
+    assert ours.meta["immersion"] == "wetted" and theirs.meta["immersion"] == "authors"
+    for r in (ours, theirs):
+        assert r.completed and r.meta["excursions"]["water_exits"] == 0 and r["airborne"].max() == 0
+    for c in COLUMNS:
+        np.testing.assert_array_equal(ours[c], theirs[c], err_msg=c)

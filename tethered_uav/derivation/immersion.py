@@ -2,14 +2,16 @@
 
 The immersed depth h_im = clamp(h_b/2 + zeta - z_b, 0, h_b) of (32) sets the buoyancy and the
 wetted sides, and reaches zero continuously when the hull leaves the water. The terms that a
-flat-bottomed box owes to its wetted *bottom* -- the added masses a_1, a_2 (17), the radiation
-damping b_1, b_2 (19) and the bottom's share l_b h_b of the skin-friction area (20) -- do not:
-the whole bottom is wet as long as any of the hull is under water, and dry once it is clear.
-They are multiplied by the hull's wetting W, a mode of the plant like taut/slack (1 wet,
-0 airborne; the parameter ``wet``), constant within a plant step, so that the Euler-Lagrange
-terms of each mode are those of a constant M_b. The plant switches W when h_im reaches zero
-(``sim.hybrid``): on exit the velocities are kept and the water keeps the kinetic energy of
-its added mass; on entry the generated ``slam`` conserves the generalized momentum M v (MODEL.md).
+flat-bottomed box owes to its wetted *bottom* -- the heave, roll and pitch added masses a33, a44,
+a55 (17), the radiation damping b_1, b_2 (19) and the bottom's share l_b h_b of the skin-friction
+area (20) -- do not: the whole bottom is wet as long as any of the hull is under water, and dry
+once it is clear. They are multiplied by the hull's wetting W, a mode of the plant like
+taut/slack (1 wet, 0 airborne; the parameter ``wet``), constant within a plant step, so that the
+Euler-Lagrange terms of each mode are those of a constant M_b. The plant switches W when h_im
+reaches zero (``sim.hybrid``): on exit the velocities are kept and the water keeps the kinetic
+energy of its added mass; on entry the generated ``slam`` conserves the generalized momentum M v.
+The surge, sway and yaw added masses a11, a22, a66 (the water beside the hull) are held through
+an excursion: a hull that skims out of the water and back is not stopped sideways (MODEL.md).
 """
 from __future__ import annotations
 
@@ -31,8 +33,8 @@ def clearance(dh: sp.Expr) -> sp.Expr:
 
 
 def added_mass() -> tuple[sp.Matrix, sp.Matrix]:
-    """(17): W diag(a11, a22, a33) and W diag(a44, a55, a66)."""
-    return (sp.diag(*[W * P[f"a{i}{i}"] for i in (1, 2, 3)]), sp.diag(*[W * P[f"a{i}{i}"] for i in (4, 5, 6)]))
+    """(17): diag(a11, a22, W a33) and diag(W a44, W a55, a66)."""
+    return (sp.diag(P["a11"], P["a22"], W * P["a33"]), sp.diag(W * P["a44"], W * P["a55"], P["a66"]))
 
 
 def radiation(i: int) -> sp.Expr:
