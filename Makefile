@@ -49,7 +49,7 @@ fidelity: $(STAMP)
 gallery: $(STAMP)
 	$(BIN)/tethered-uav run C2 --out out/C2 --figures
 	$(BIN)/tethered-uav figures out/C2 --animate --clip 50 70 --speedup 4 --fps 5
-	-$(BIN)/tethered-uav sweep --out out/sweep   # E3, E5 stop at 92 s (MODEL.md); keep their figures
+	$(BIN)/tethered-uav sweep --out out/sweep
 	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C2/C2_states.png out/C2/C2.gif out/sweep/trajectories.png docs/
 
 ## bench: the benchmarks of issues 3 and 7 in one run (C1 compiled / stepped / lambdify + solve_ivp, per-call cost,
