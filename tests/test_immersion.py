@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from tethered_uav.model.parameters import TABLE1
-from tethered_uav.sim.plant import Actuators, Plant
+from tethered_uav.sim.plant import Plant
 
 P = TABLE1
 G = P["g"]

@@ -22,8 +22,8 @@ import sympy as sp
 
 from . import symbols as S
 from . import terms, water
-from .immersion import clearance
 from .equations import write_equations
+from .immersion import clearance
 from .model import build
 from .rotations import R1, R2, Rz, spherical_basis
 from .terms import RED

@@ -85,9 +85,9 @@ def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Func
 
 class Run(NamedTuple):
     """A compiled run: the results columns (``columns.COLUMNS``), how it ended (``Result.status``),
-    the mode switches (``Result.switches``), the hull's excursions (``hybrid.excursions``) and the rows of ``cl_step`` by name, one per control
-    step (``rows["x"]`` the state at the control instants, shape (n, 20); ``rows["ctl"]`` the
-    controller's row)."""
+    the mode switches (``Result.switches``), the hull's excursions (``hybrid.excursions``) and the
+    rows of ``cl_step`` by name, one per control step (``rows["x"]`` the state at the control
+    instants, shape (n, 20); ``rows["ctl"]`` the controller's row)."""
     table: dict[str, np.ndarray]
     status: str
     switches: list[tuple[float, str]]
