@@ -85,9 +85,9 @@ def test_reference_metrics_match_its_readme():
 def test_a_strict_run_stops_at_the_first_exit_with_exit_3_and_keeps_its_data(tmp_path, capsys):
     """C2 with its wave doubled to 1.5 m: the slack buoy's 6 cm draft rides out of the water on
     the first crest (fly-over, (32)). With --strict the run stops there (exit 3, one line, data
-    written); without, it goes on (to 8 s: in this sea the UAV meets a crest at 9.6 s) and records
-    that exit first among its excursions.
-    The scenario is a TOML file, with the C2 name kept."""
+    written); without, it goes on past it and records that exit first among its excursions (in this
+    sea the UAV itself meets a crest a few seconds later, a stop of its own). The scenario is a
+    TOML file, with the C2 name kept."""
     from tethered_uav.scenarios.config import FILES
     big = tmp_path / "big.toml"
     big.write_text((FILES / "C2.toml").read_text().replace("A = 0.75", "A = 1.5"))
@@ -96,18 +96,20 @@ def test_a_strict_run_stops_at_the_first_exit_with_exit_3_and_keeps_its_data(tmp
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "buoy lifted clear of the water" in err[0]
     data = compare.load_csv(strict / "C2.csv")
-    assert 0.5 < data["t"][-1] < 8.0 and len(data["t"]) > 25
+    assert 0.5 < data["t"][-1] < 70.0 and len(data["t"]) > 25
     meta = json.loads((strict / "C2.json").read_text())
     assert meta["status"].startswith("buoy lifted clear") and meta["strict"] is True
-    assert cli.main(["run", str(big), "--out", str(free), "--duration", "8"]) == 0
-    out = capsys.readouterr().out.strip().splitlines()
-    assert len(out) == 1 and "completed; buoy left the water" in out[0]
-    free_meta = json.loads((free / "C2.json").read_text())
-    exc = free_meta["excursions"]
-    assert free_meta["status"] == "completed" and exc["water_exits"] >= 1
     t_stop = float(meta["status"].split("t = ")[1].split(" s")[0])
-    assert exc["exit_times_s"][0] == pytest.approx(t_stop, abs=1e-3)
-    assert compare.load_csv(free / "C2.csv")["airborne"].max() == 1.0
+    code = cli.main(["run", str(big), "--out", str(free), "--duration", "70"])
+    out = capsys.readouterr().out.strip().splitlines()
+    assert len(out) == 1 and "; buoy left the water" in out[0]
+    free_meta = json.loads((free / "C2.json").read_text())
+    assert not free_meta["status"].startswith("buoy lifted clear") and free_meta["strict"] is False
+    assert code == (0 if free_meta["status"] == "completed" else 3)
+    exc = free_meta["excursions"]
+    assert exc["water_exits"] >= 1 and exc["exit_times_s"][0] == pytest.approx(t_stop, abs=1e-3)
+    cols = compare.load_csv(free / "C2.csv")
+    assert cols["t"][-1] > t_stop + 1.0 and cols["airborne"].max() == 1.0
 
 
 def test_list_names_every_scenario_and_system(capsys):

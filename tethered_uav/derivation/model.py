@@ -172,7 +172,8 @@ def _build(slack: bool, coupling: str) -> Model:
     K_parts = {
         "uav_translation": half * m_u * v_u.dot(v_u),
         "uav_rotation": half * (Om_u.T * J_ud * Om_u)[0],
-        "buoy_translation": half * (nu_1.T * M1p * nu_1)[0],
+        # 1/2 nu_1' M'_1,b nu_1, its rigid part m_b written frame-free (|nu_1| = |r_b_dot|)
+        "buoy_translation": half * m_b * rb_d.dot(rb_d) + half * (nu_1.T * A1 * nu_1)[0],
         "buoy_rotation": half * (om_b.T * M2p * om_b)[0],
     }
     K = sum(K_parts.values())                                    # (37)
