@@ -150,7 +150,7 @@ def test_every_exit_is_recorded(plant, lift):
     exits = np.array(lift.t)[1:][wet[:-1] & ~wet[1:]]
     np.testing.assert_allclose(exc["exit_times_s"], exits, atol=1e-6)
     clear = lift.series("clearance")[:, 0]
-    assert exc["airborne_time_s"] == pytest.approx(plant.dt * np.sum(~wet[1:]), abs=1e-9)
+    assert exc["airborne_time_s"] == pytest.approx(plant.dt * np.sum(~wet[:-1]), abs=1e-9)   # steps begun in the air
     assert exc["highest_clearance_m"] == pytest.approx(clear[1:][~wet[1:]].max(), abs=1e-12)
     assert np.array_equal(np.array(lift.wet), wet)
 

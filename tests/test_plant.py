@@ -262,12 +262,18 @@ def test_uav_falls_into_sea_stops_and_keeps_data(plant):
     assert res.t[-1] < 5.0 and np.all(np.isfinite(np.array(res.x)))
 
 
-def test_buoy_lifted_clear_stops_and_keeps_data():
-    pl = Plant(actuators=Actuators(u1_max=1000.0))
+def test_buoy_lifted_clear_stops_a_strict_plant_and_keeps_data():
+    pl = Plant(actuators=Actuators(u1_max=1000.0), strict=True)
     res = pl.run(pl.state(z_b=Z_EQ, alpha=1.2), hold([800.0, 0, 0, 0]), 5.0, u_a0=HOVER)
     assert "buoy lifted clear" in res.status
     assert len(res.t) > 1 and res.taut[-1]
     assert res.series("Upsilon_im")[-1, 0] <= 0
+    # by default the lift is recorded and the run goes on (the buoy hangs below the climbing UAV)
+    free = Plant(actuators=Actuators(u1_max=1000.0)).run(pl.state(z_b=Z_EQ, alpha=1.2), hold([800.0, 0, 0, 0]), 5.0,
+                                                         u_a0=HOVER)
+    assert free.status == "completed" and free.excursions["water_exits"] == 1
+    assert free.excursions["exit_times_s"][0] == pytest.approx(res.t[-1], abs=1e-9)
+    assert free.excursions["airborne_time_s"] == pytest.approx(5.0 - res.t[-1], abs=1e-9)
 
 
 def test_environment_functions_agree_with_the_plant_at_the_buoy():

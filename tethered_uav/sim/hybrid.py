@@ -173,14 +173,15 @@ def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wette
 
 def excursions(events: np.ndarray, dt: float) -> dict:
     """The hull's excursions out of the water from period's events of consecutive substeps (column j
-    the substep ending at (j + 1) dt): exits, entries, their times, the total airborne time and
-    the highest clearance of the bottom above the surface while airborne."""
+    the substep ending at (j + 1) dt): exits, entries, their times, the total airborne time (the
+    substeps begun in the air: the sum of entry minus exit times) and the highest clearance of the
+    bottom above the surface at the end of a substep in the air."""
     ev = dict(zip(EVENTS, np.asarray(events, float)))
-    air = ev["airborne"] > 0
+    air, exit_, entry = ev["airborne"] > 0, ev["exit"] > 0, ev["entry"] > 0
     times = (np.arange(air.size) + 1) * dt
-    return {"water_exits": int(np.sum(ev["exit"] > 0)), "water_entries": int(np.sum(ev["entry"] > 0)),
-            "exit_times_s": [round(float(t), 6) for t in times[ev["exit"] > 0]],
-            "airborne_time_s": float(np.sum(air) * dt),
+    return {"water_exits": int(np.sum(exit_)), "water_entries": int(np.sum(entry)),
+            "exit_times_s": [round(float(t), 6) for t in times[exit_]],
+            "airborne_time_s": float(np.sum((air & ~exit_) | entry) * dt),
             "highest_clearance_m": float(np.max(ev["clearance"][air])) if air.any() else 0.0}
 
 
