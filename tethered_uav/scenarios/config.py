@@ -36,7 +36,7 @@ SCHEMA: dict[str, Any] = {
     "immersion": str, "strict": bool, "seed": int, "noise": bool,
     "environment": {"current_speed": _NUMBER, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
-    "parameters": {k: _NUMBER for k in TABLE1},
+    "parameters": {k: _NUMBER for k in TABLE1 if k != "wet"},     # the hull's wetting is the plant's mode
     "schedule": _SCHEDULE,
 }
 _WAVE = {"A": _NUMBER, "T": _NUMBER, "psi": _NUMBER, "sigma": _NUMBER}
