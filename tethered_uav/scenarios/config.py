@@ -29,6 +29,7 @@ from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
+from ..sim.hybrid import IMMERSIONS
 
 FILES = Path(__file__).parent / "files"
 
@@ -84,10 +85,10 @@ _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
              for f in dataclasses.fields(ScheduleC1Params)}
 SCHEMA: dict[str, Any] = {
     "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
-    "seed": SEED, "noise": bool,
+    "immersion": str, "strict": bool, "seed": SEED, "noise": bool,
     "environment": {"current_speed": _NON_NEGATIVE, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
-    "parameters": {k: _NUMBER for k in TABLE1},
+    "parameters": {k: _NUMBER for k in TABLE1 if k != "wet"},     # the hull's wetting is the plant's mode
     "schedule": _SCHEDULE,
 }
 _WAVE = {"A": _NON_NEGATIVE, "T": _POSITIVE, "psi": _NUMBER, "sigma": _NUMBER}
@@ -108,6 +109,8 @@ class ScenarioConfig:
     schedule: ScheduleC1Params
     source: str
     data: dict          # the validated TOML content (with overrides), for results files
+    immersion: str = "wetted"   # sim.hybrid.IMMERSIONS: the hull's hydrodynamics out of the water
+    strict: bool = False        # stop when the buoy leaves the water (32), as the paper's model
 
 
 def _suggest(key: str, known) -> str:
@@ -241,6 +244,9 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     coupling = d.get("coupling", "paper")
     if coupling not in ("paper", "full"):
         raise ConfigError(f"{source}: coupling {coupling!r} is unknown (known: paper, full)")
+    immersion = d.get("immersion", "wetted")
+    if immersion not in IMMERSIONS:
+        raise ConfigError(f"{source}: immersion {immersion!r} is unknown (known: {', '.join(IMMERSIONS)})")
     e = d.get("environment", {})
     waves = e.get("waves", [])
     env = Environment(Waves(tuple(w["A"] for w in waves), tuple(w["T"] for w in waves),
@@ -250,7 +256,8 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
-                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d)
+                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
+                          immersion, d.get("strict", False))
 
 
 def _length_defaults(params: dict) -> dict:
