@@ -18,15 +18,20 @@ from .scenarios import run as scenarios
 def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None = None,
         duration: float | None = None, noise: bool | None = None, set: list[str] | None = None,  # noqa: A002
         progress: Callable[[float], None] | None = None, engine: str | None = None,
-        controller: ControllerFactory | None = None) -> RunResult:
+        controller: ControllerFactory | None = None, preset: str | None = None) -> RunResult:
     """Simulate a scenario (a name, a TOML file or a loaded configuration) with ``--set``-style
     overrides (``"parameters.l=10"``); the result has named columns, metadata and writers.
 
     ``engine="compiled"`` (the default) runs the whole closed loop with the DSVCS as compiled C
     (``sim.closed_loop``); ``"stepped"`` steps the plant from Python and calls the controller every
     control period. Both give the same run. ``controller(plant, sc)`` builds a controller of your
-    own (``control.base.Controller``); it runs stepped."""
-    sc = scenario if isinstance(scenario, config.ScenarioConfig) else config.load(scenario, set)
+    own (``control.base.Controller``); it runs stepped. ``preset`` ("tuned", the default, "authors" or
+    "paper"; ``scenarios.presets``) selects the plant variant, controller settings and sensor model."""
+    sets = ([f"preset={preset!r}"] if preset else []) + list(set or [])
+    if isinstance(scenario, config.ScenarioConfig):
+        sc = config.from_data(config.override(scenario.data, sets), scenario.source) if sets else scenario
+    else:
+        sc = config.load(scenario, sets)
     return scenarios.run(sc, seed=seed, noise=noise, duration=duration, progress=progress, engine=engine,
                          controller=controller)
 

@@ -19,7 +19,7 @@ from . import api
 from .io import compare
 from .io.results import RunResult
 from .model.parameters import SYSTEMS, ParameterError
-from .scenarios import config, montecarlo, sweep
+from .scenarios import config, montecarlo, presets, sweep
 from .sim import trim
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -52,6 +52,8 @@ def _config(args) -> config.ScenarioConfig:
     sets = list(args.set or [])
     if args.system:
         sets.insert(0, f"system={args.system}")
+    if args.preset:
+        sets.insert(0, f"preset={args.preset!r}")
     sc = config.load(args.scenario)
     data = sc.data
     if args.config:
@@ -98,6 +100,9 @@ def _list(args) -> int:
     for name in config.names():
         sc = config.load(name)
         print(f"  {name:4s} {sc.description} [{sc.duration:g} s]")
+    print(f"presets (--preset NAME; default {presets.DEFAULT}):")
+    for name, pr in presets.PRESETS.items():
+        print(f"  {name:8s} {pr.description}" + (" [default]" if name == presets.DEFAULT else ""))
     print("systems:")
     for name, over in SYSTEMS.items():
         print(f"  {name:6s} " + (", ".join(f"{k} = {v:g}" for k, v in over.items()) or "Table 1 as printed"))
@@ -163,22 +168,35 @@ def _figures(args) -> int:
 def _compare(args) -> int:
     from .viz import figures
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE)
-    ours = compare.load_csv(Path(args.run) / f"{args.scenario}.csv")
-    text = compare.table(compare.metrics(ours), compare.metrics(ref))
+    folders = [Path(f) for f in (args.run or ["out"])]
+    runs = {f.name: compare.load_csv(f / f"{args.scenario}.csv") for f in folders}
+    if len(runs) == 1:
+        text = compare.table(compare.metrics(*runs.values()), compare.metrics(ref)) + "\n\n" + "\n".join(
+            ["| against the reference | ours |", "|---|---:|"]
+            + [f"| {k} | {v:.3f} |" for k, v in compare.trajectory(*runs.values(), ref).items()])
+    else:
+        text = compare.side_by_side(runs, ref)
     print(text)
-    fig = Path(args.run) / f"{args.scenario}_compare.png"
-    figures.compare_figure(ours, ref, fig)
-    print(f"wrote {fig}")
-    if args.write:
-        meta = (Path(args.run) / f"{args.scenario}.json").read_text()
-        fig = Path(args.write).parent / "docs" / fig.name
-        fig.parent.mkdir(exist_ok=True)
+    figs = []
+    for f, (label, ours) in zip(folders, runs.items()):
+        fig = f / f"{args.scenario}_compare.png"
         figures.compare_figure(ours, ref, fig)
+        print(f"wrote {fig}")
+        if args.write:
+            doc = Path(args.write).parent / "docs" / (f"{args.scenario}_compare.png" if len(runs) == 1
+                                                      else f"{args.scenario}_{label}_compare.png")
+            doc.parent.mkdir(exist_ok=True)
+            figures.compare_figure(ours, ref, doc)
+            figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
+    if args.write:
+        runs_arg = " ".join(f"--run {f}" for f in folders)
+        body = "\n\n".join(f"### {label}\n\n![overlay]({doc.relative_to(Path(args.write).parent).as_posix()})\n\n"
+                             f"<details><summary>run metadata</summary>\n\n```json\n{meta}```\n</details>"
+                             for label, doc, meta in figs)
         Path(args.write).write_text(
             f"# Fidelity: {args.scenario}, ours beside the authors' run\n\nWritten by `tethered-uav compare "
-            f"{args.scenario} --reference {args.reference} --run {args.run} --write {args.write}` from a real "
-            f"run; do not edit by hand. Windows: t in [30, 100] s (altitude error: [20, 100] s).\n\n{text}\n\n"
-            f"![overlay]({fig.as_posix()})\n\nRun metadata:\n\n```json\n{meta}```\n")
+            f"{args.scenario} --reference {args.reference} {runs_arg} --write {args.write}` from real runs; do not "
+            f"edit by hand. Windows: t in [30, 100] s (altitude error: [20, 100] s) unless named.\n\n{text}\n\n{body}\n")
     return 0
 
 
@@ -234,11 +252,14 @@ def parser() -> argparse.ArgumentParser:
     r = sub.add_parser("run", help="simulate a scenario and write its results")
     r.add_argument("scenario", help="a scenario name (see `list`) or a scenario .toml file")
     r.add_argument("--system", choices=list(SYSTEMS), help="system variant (Section 4.4)")
+    r.add_argument("--preset", choices=list(presets.PRESETS),
+                   help=f"plant, controller and sensor bundle (default {presets.DEFAULT}; see `list`)")
     r.add_argument("--seed", type=int, default=None, help="seed of the sensor errors (default: the scenario's)")
     r.add_argument("--duration", type=float, default=None, help="simulated seconds")
     r.add_argument("--out", default="out", help="results folder (default: out)")
     r.add_argument("--set", action="append", metavar="KEY=VALUE",
-                   help="override by dotted name, e.g. parameters.l=10 or schedule.u_b_setpoint=3")
+                   help="override by dotted name, e.g. parameters.l=10, schedule.u_b_setpoint=3, "
+                        "controller.rate_hz=500, sensors.model=authors_run or plant.yaw_pitch_coupling=1")
     r.add_argument("--config", help="a TOML file whose tables override the scenario's")
     r.add_argument("--no-noise", action="store_true", help="turn the sensor errors off")
     r.add_argument("--figures", action="store_true", help="also draw the run's figures")
@@ -262,7 +283,7 @@ def parser() -> argparse.ArgumentParser:
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
     c.add_argument("--reference", required=True, help="the authors' CSV (z offset +10 m)")
-    c.add_argument("--run", default="out", help="folder of our run (default: out)")
+    c.add_argument("--run", action="append", help="folder of our run (default: out); repeat to put runs side by side")
     c.add_argument("--write", help="also write the table as markdown to this file")
     g = sub.add_parser("generate", help="regenerate generated/ from the derivation (needs SymPy)")
     g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")

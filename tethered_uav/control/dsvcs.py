@@ -18,7 +18,7 @@ import numpy as np
 
 from ..model.layout import Layout
 from .filters import lowpass, wrap
-from .laws import TUNED, Gains, laws
+from .laws import TUNED, Clamps, Gains, laws
 from .references import Schedule, alpha_bar
 from .sensors import SIGNALS, SensorSpec, draw
 
@@ -30,6 +30,7 @@ STATE = Layout(("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 
                ("first", 1))
 INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1))
+TENSION_ESTIMATES = ("uav", "surge", "authors")
 
 
 def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
@@ -67,14 +68,29 @@ class DSVCS:
     tilt_ff: float = 0.7             # weight of the tilt-rate feedforward under the position law (53)
     tau_yaw: float = 0.15            # s, lag of the buoy's heading behind the tether azimuth
     tau_psi: float = 20.0            # s, averaging of the measured heading's rest (heading_filter)
+    # named options (off values in brackets; MODEL.md, "Presets"): the heading filter [False: the
+    # measured psi_b], the tension estimate ("uav": (66)'s UAV case, lag-modelled thrust, low-passed;
+    # "surge": (66)'s first case as printed; "authors": their D'_b,11(u_b_bar) |u_b_bar - u_b| / cos
+    # alpha_bar, at least T_min, zero while decoupled), the lag-free buoy acceleration in (58)'s u_r row
+    # [False], the authors' u_b gain schedule, clamps of the outer law and integrator bounds [off]
+    heading_filter: bool = True
+    tension_estimate: str = "uav"
+    radial_raw_accel: bool = True
+    gain_schedule: bool = False
+    clamps: bool = False
+    integrator_bounds: tuple | None = None    # (u_b or r, alpha, varphi, roll, pitch, yaw) bounds of I_dc/I_cp, I_att
+    T_min: float = 5.0               # N, floor of the authors' tension estimate while coupled
     rows: list = field(default_factory=list)
 
     state, row = STATE, ROW
 
     def __post_init__(self):
+        if self.tension_estimate not in TENSION_ESTIMATES:
+            raise ValueError(f"controller.tension_estimate {self.tension_estimate!r} is unknown "
+                             f"(known: {', '.join(TENSION_ESTIMATES)})")
         n = int(np.ceil(self.t_end / self.dt)) + 2
         self.refs = self.schedule.run(np.arange(n) * self.dt)
-        self.errors = draw(self.sensors, n, self.seed)
+        self.errors = draw(self.sensors, n, self.seed, self.dt)
         self.k = 0
         self._step = self.step().expand()
         self._c = self.initial_state()
@@ -137,14 +153,28 @@ class DSVCS:
         new["ramp"] = ramp
         return ramp * ramp * (3 - 2 * ramp)
 
-    def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p) -> None:
-        """The tension estimate: (66), second case, from the differenced INS velocity and the
-        lag-modelled thrust, low-passed (tau_T); zero while the velocity law is not engaged."""
+    def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p, u_b, du_b, ref) -> None:
+        """The tension estimate (``tension_estimate``). "uav": (66), second case, from the differenced
+        INS velocity and the lag-modelled thrust, low-passed (tau_T); zero while the velocity law is
+        not engaged. "surge": (66), first case, from the measured u_b and its rate. "authors": the
+        surge damping at the reference speed times the speed error over cos alpha_bar (their code)."""
         model, dt = self.plant.model, self.dt
+        te = model.casadi("tension_estimate")
+        if self.tension_estimate != "uav":
+            params = list(self.plant.params)
+            h_im = p[params.index("m_b")] / (p[params.index("rho_w")] * p[params.index("l_b")] * p[params.index("h_b")])
+            if self.tension_estimate == "surge":                                   # (66), first case
+                T = te(X1, psi_b, Xi, u_b, du_b, 0.0, 0.0, h_im, p)[0][0]
+            else:
+                D11 = te(X1, psi_b, Xi, ref["u_b_ref"], 0.0, 0.0, 0.0, h_im, p)[1]
+                T = ca.fmax(D11 * ca.fabs(ref["u_b_ref"] - u_b) / ca.cos(ref["alpha_bar"]), self.T_min)
+            new["v_prev"] = v_u
+            new["T_hat"] = ca.if_else(w > 0, T, 0.0)
+            return
         v_prev = ca.if_else(c["first"], v_u, c["v_prev"])
         dw_u = ca.dot(model.casadi("body_z_axis")(Xi), (v_u - v_prev) / dt)
         new["v_prev"] = v_u
-        T_uav = model.casadi("tension_estimate")(X1, psi_b, Xi, 0.0, 0.0, dw_u, c["u1_est"], 0.0, p)[0][1]
+        T_uav = te(X1, psi_b, Xi, 0.0, 0.0, dw_u, c["u1_est"], 0.0, p)[0][1]
         new["T_hat"] = lowpass(c["T_hat"], ca.if_else(w > 0, ca.fmax(T_uav, 0.0), 0.0), dt, self.tau_T)
 
     def step(self) -> ca.Function:
@@ -166,7 +196,10 @@ class DSVCS:
 
         X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
         X2 = true("r_d", "alpha_d", "varphi_d")
-        psi_b, new["heading"] = heading_filter(dt, self.tau_yaw, self.tau_psi)(c["heading"], meas("psi_b"), X1[2])
+        if self.heading_filter:
+            psi_b, new["heading"] = heading_filter(dt, self.tau_yaw, self.tau_psi)(c["heading"], meas("psi_b"), X1[2])
+        else:
+            psi_b = meas("psi_b")
         aux = model.casadi("aux")
         a = dict(zip(aux.name_out(), aux(x, p, t, env)))
         r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])
@@ -185,15 +218,22 @@ class DSVCS:
 
         wgt = self._weight(c, new, ref["velocity_mode"], X1[0], p[params.index("l")])
         Xi = ca.vertcat(meas("phi_u"), meas("theta_u"), meas("psi_u"))
-        self._estimate_tension(c, new, X1, psi_b, Xi, a["v_u"], wgt, p)
+        du_b = model.casadi("yaw_frame")(psi_b, a_raw)[0]                            # (3)
+        self._estimate_tension(c, new, X1, psi_b, Xi, a["v_u"], wgt, p, u_b, du_b, {**ref, "alpha_bar": a_bar[0]})
 
         # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
-        L = laws(model, self.gains)
-        cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw, R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]),
-                                     c["I_dc"], c["I_cp"], new["T_hat"], wgt, meas("psi_u"), p)[:3]
+        L = laws(model, self.gains, Clamps() if self.clamps else None)
+        k_v = ca.fmin(ca.fmax(ref["u_b_ref"], 1.0), 5.0) * (0.5 + 0.5 * wgt) if self.gain_schedule else 1.0
+        cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw if self.radial_raw_accel else a_b, R,
+                                     ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]), c["I_dc"], c["I_cp"], new["T_hat"],
+                                     wgt, meas("psi_u"), p, k_v)[:3]
         new["I_dc"] = c["I_dc"] + dt * e_dc * (1 - wgt)
-        e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > self.windup_band, 0.0, e_cp[0]), e_cp[1:])
+        if np.isfinite(self.windup_band):
+            e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > self.windup_band, 0.0, e_cp[0]), e_cp[1:])
         new["I_cp"] = c["I_cp"] + dt * e_cp * wgt
+        if self.integrator_bounds is not None:
+            b = ca.DM(self.integrator_bounds[:3])
+            new["I_dc"], new["I_cp"] = (ca.fmin(ca.fmax(new[k], -b), b) for k in ("I_dc", "I_cp"))
 
         # attitude (65) with psi_u,c = varphi_bar and the differenced tilt command (47), its rate
         # feedforward weighted by tilt_ff while the position law acts
@@ -204,6 +244,9 @@ class DSVCS:
         Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], 0), ca.horzcat(tilt_c[1], tilt_rate[1], 0), R[2, :])
         tq, e_a = L["attitude"](Xi, true("phi_u_d", "theta_u_d", "psi_u_d"), Xi_ref, c["I_att"], X1, new["T_hat"], p)
         new["I_att"] = c["I_att"] + dt * e_a
+        if self.integrator_bounds is not None:
+            b = ca.DM(self.integrator_bounds[3:])
+            new["I_att"] = ca.fmin(ca.fmax(new["I_att"], -b), b)
         u = ca.vertcat(cmd[0], tq)
         new["u1_est"] = lowpass(c["u1_est"], cmd[0], dt, act[0])                     # motor lag model
         new["first"] = 0

@@ -48,15 +48,48 @@ class Gains:
 # surge loop (k'_P of u_b 25 -> 20: with 25 the towing rings at about 1.1 Hz; k'_I 12 -> 5).
 TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(20.0, 9.6, 9.6), kI_v=(5.0, 5.6, 5.6), kD_v=(0.0, 4.8, 4.8),
               kP_att=(20.0, 20.0, 30.0), kD_att=(14.0, 14.0, 15.0))
+PAPER = Gains()       # Section 4.1 as printed
+# the printed alpha/varphi k_I and k_D exchanged (docs/erratum_gains.md): the authors' code and its 2-D predecessor
+PAPER_CORRECTED = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6, 1.6), kD_v=(0.0, 5.6, 5.6))
+# the authors' code (../shared/reference/authors-code.md): the corrected set with their roll/pitch loop 20/0.4/10
+AUTHORS = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6, 1.6), kD_v=(0.0, 5.6, 5.6),
+                kP_att=(20.0, 20.0, 30.0), kI_att=(0.4, 0.4, 0.6), kD_att=(10.0, 10.0, 15.0), du_max=np.inf)
+GAINS = {"tuned": TUNED, "paper": PAPER, "paper_corrected": PAPER_CORRECTED, "authors": AUTHORS}
+
+
+@dataclass(frozen=True)
+class Clamps:
+    """The bounds of the authors' outer law (authors-code.md, "clamps"); m_u g units where marked."""
+    e: tuple = (2.0, np.radians(30.0), np.radians(10.0))        # e_r m, e_alpha, e_varphi rad
+    e_dot: tuple = (100.0, 7.0, 7.0)                           # their rates, m/s and rad/s
+    u_z_min: float = 0.5                                       # m_u g
+    u_r_min: float = 5.0                                       # N, coupled
+    u_r_min_dc: float = 0.35                                   # m_u g, decoupled
+    u_alpha: tuple = (-2.0, 5.0)                               # m_u g
+    u_varphi: float = 0.2                                      # m_u g
 
 
 def _pid(e, e_i, e_d, ref_dd, kP, kI, kD):
-    return ref_dd - ca.diag(ca.DM(kP)) @ e - ca.diag(ca.DM(kI)) @ e_i - ca.diag(ca.DM(kD)) @ e_d
+    K = lambda k: ca.diag(k if isinstance(k, ca.SX) else ca.DM(k))           # noqa: E731
+    return ref_dd - K(kP) @ e - K(kI) @ e_i - K(kD) @ e_d
+
+
+def _bound(x, lo, hi):
+    return ca.fmin(ca.fmax(x, lo), hi)
+
+
+def _clamp_errors(e, e_d, clamps: Clamps | None):
+    if clamps is None:
+        return e, e_d
+    return (ca.vertcat(*(_bound(e[i], -clamps.e[i], clamps.e[i]) for i in range(3))),
+            ca.vertcat(*(_bound(e_d[i], -clamps.e_dot[i], clamps.e_dot[i]) for i in range(3))))
 
 
 @lru_cache(maxsize=None)
-def laws(model: Model, gains: Gains = Gains()) -> dict[str, ca.Function]:
-    """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs) of the model's terms."""
+def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None) -> dict[str, ca.Function]:
+    """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs) of the model's terms.
+    ``clamps`` (the authors' code; None: none, as printed) bounds the outer law's errors and
+    spherical force; the input ``k_v`` scales the u_b row's k'_P, k'_I (the authors' gain schedule; 1: none)."""
     _vm = model.casadi
     p = ca.SX.sym("p", _vm("terms_dc").size_in(3))
     X1, X2 = ca.SX.sym("X1", 3), ca.SX.sym("X2", 3)           # [r, alpha, varphi] and rates
@@ -66,29 +99,42 @@ def laws(model: Model, gains: Gains = Gains()) -> dict[str, ca.Function]:
     ref_u = ca.SX.sym("ref_u", 2)       # u_b_bar and its rate
     I_dc, I_cp, T_hat, w = ca.SX.sym("I_dc", 3), ca.SX.sym("I_cp", 3), ca.SX.sym("T_hat"), ca.SX.sym("w")
 
+    k_v = ca.SX.sym("k_v")              # gain schedule of the u_b row (authors' code), 1 without
     M, Phi, H, b = _vm("terms_dc")(X1, X2, a_b, p)                                # (51)
     e = X1 - ref[:, 0]
-    nu = _pid(e, I_dc, X2 - ref[:, 1], ref[:, 2], gains.kP, gains.kI, gains.kD)
+    e_c, e_d = _clamp_errors(e, X2 - ref[:, 1], clamps)
+    nu = _pid(e_c, I_dc, e_d, ref[:, 2], gains.kP, gains.kI, gains.kD)
     U_dc = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (53)
     M, Phi, H, b = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b, p)[:4]              # (56)
     radial = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b_raw, p)[:4]                # its u_r row, lag-free
     M[0, :], Phi[0], H[0], b[0, :] = radial[0][0, :], radial[1][0], radial[2][0], radial[3][0, :]
-    e_v = ca.vertcat(u_b - ref_u[0], e[1:])
-    nu = _pid(e_v, I_cp, ca.vertcat(0, X2[1:] - ref[1:, 1]), ca.vertcat(ref_u[1], ref[1:, 2]),
-              gains.kP_v, gains.kI_v, gains.kD_v)
-    nu[0] = ca.fmin(ca.fmax(nu[0], -gains.du_max), gains.du_max)                  # feasible surge accel.
+    e_v = ca.vertcat(u_b - ref_u[0], e_c[1:])
+    scale = ca.vertcat(k_v, 1, 1)
+    nu = _pid(e_v, I_cp, ca.vertcat(0, e_d[1:]), ca.vertcat(ref_u[1], ref[1:, 2]),
+              scale * ca.DM(gains.kP_v), scale * ca.DM(gains.kI_v), gains.kD_v)
+    if np.isfinite(gains.du_max):
+        nu[0] = ca.fmin(ca.fmax(nu[0], -gains.du_max), gains.du_max)              # feasible surge accel.
     U_cp = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (58)
     U_S = (1 - w) * U_dc + w * U_cp
+    params = model.manifest["params"]
+    mg = p[params.index("m_u")] * p[params.index("g")]
+    if clamps is not None:
+        u_r_min = clamps.u_r_min * w + clamps.u_r_min_dc * mg * (1 - w)
+        U_S = ca.vertcat(ca.fmax(U_S[0], u_r_min), _bound(U_S[1], clamps.u_alpha[0] * mg, clamps.u_alpha[1] * mg),
+                         _bound(U_S[2], -clamps.u_varphi * mg, clamps.u_varphi * mg))
     U_C = _vm("spherical_frame")(X1) @ U_S                                         # (60)
+    if clamps is not None:
+        U_C[2] = ca.fmax(U_C[2], clamps.u_z_min * mg)
     psi_u = ca.SX.sym("psi_u")
     u1_phi_theta = _vm("thrust_inverse")(U_C, psi_u)                               # (62)
     u1 = ca.fmin(u1_phi_theta[0], gains.u1_max)
     phi_c = gains.phi_max * ca.tanh(u1_phi_theta[1] / gains.phi_max)
     theta_c = gains.theta_max * ca.tanh(u1_phi_theta[2] / gains.theta_max)
     outer = ca.Function(
-        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p],
+        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p, k_v],
         [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S],
-        ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "a_b_raw", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p"],
+        ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "a_b_raw", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p",
+         "k_v"],
         ["u1_phi_theta", "e_dc", "e_cp", "U_S"])
 
     Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)

@@ -108,6 +108,7 @@ class SensorSpec:
     bias_fraction: float | tuple[float, ...] = tuple(0.0 if n == "psi_b" else 0.5 for n in SIGNALS)
     sample_rate_hz: float = 50.0
     enabled: bool = True
+    model: str = "paper"
     _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -121,6 +122,8 @@ class SensorSpec:
             raise ValueError("bias_fraction must lie in [0, 1)")
         if self.sample_rate_hz <= 0.0:
             raise ValueError("sample_rate_hz must be positive")
+        if self.model not in MODELS:
+            raise ValueError(f"sensors.model {self.model!r} is unknown (known: {', '.join(MODELS)})")
         object.__setattr__(self, "mav", mav)
         object.__setattr__(self, "_std", tuple(
             noise_std_for_mav(m, f * m) for m, f in zip(mav, bf)))
@@ -163,10 +166,50 @@ def draw_components(spec: SensorSpec, n_samples: int, seed: int) -> tuple[np.nda
     return bias, noise
 
 
-def draw(spec: SensorSpec, n_samples: int, seed: int) -> np.ndarray:
-    """Pre-drawn measurement errors, shape (n_samples, len(SIGNALS)); zeros if disabled.
-
-    measured = true + error, column order ``SIGNALS``; angles in rad, lengths in m.
-    """
+def draw(spec: SensorSpec, n_samples: int, seed: int, dt: float | None = None) -> np.ndarray:
+    """Pre-drawn measurement errors at every control period dt (default the spec's sample period),
+    shape (n_samples, len(SIGNALS)); zeros if disabled. measured = true + error, column order
+    ``SIGNALS``; angles in rad, lengths in m. ``spec.model`` "paper": Section 4.1's figures as above;
+    "authors_run": the errors the authors' own C1 run logged (``authors_run``)."""
+    if spec.model == "authors_run":
+        return authors_run(n_samples, spec.dt if dt is None else dt, seed, spec.enabled)
     bias, noise = draw_components(spec, n_samples, seed)
     return noise + bias
+
+
+# the authors' logged estimation errors of C1 (authors-code.md, "Sensors in their published run"):
+# (signals, sample rate Hz, low-pass corner rad/s and count, mean absolute error); one sequence is
+# shared by the signals of a group; psi_b reaches their controller without error
+AUTHORS_RUN = ((("phi_u", "theta_u", "psi_u"), 500.0, 60.0, 1, 0.11 * _DEG),
+               (("x_u", "y_u", "z_u"), 20.0, 15.0, 2, 0.004),
+               (("alpha", "varphi"), 100.0, 15.0, 1, 0.038 * _DEG),
+               (("r",), 100.0, 15.0, 1, 0.0065))
+MODELS = ("paper", "authors_run")
+
+
+def authors_run(n_samples: int, dt: float, seed: int, enabled: bool = True) -> np.ndarray:
+    """Errors like those of the authors' run: per group white noise sampled at its rate, held over
+    the control periods, through first-order low-passes, scaled to the logged mean absolute error."""
+    out = np.zeros((n_samples, len(SIGNALS)))
+    if not enabled or n_samples == 0:
+        return out
+    rng = np.random.default_rng(seed)
+    t = np.arange(n_samples) * dt
+    for names, rate, corner, order, mav in AUTHORS_RUN:
+        white = rng.standard_normal(int(np.ceil(t[-1] * rate)) + 1)[np.floor(t * rate + 1e-9).astype(int)]
+        e = white
+        for _ in range(order):
+            e = _lag(e, dt, 1.0 / corner)
+        e = e * mav / max(np.mean(np.abs(e)), 1e-300)
+        for nme in names:
+            out[:, SIGNALS.index(nme)] = e
+    return out
+
+
+def _lag(u: np.ndarray, dt: float, tau: float) -> np.ndarray:
+    """A first-order lag tau y' = u - y, backward Euler (as filters.lowpass), from rest at u[0]."""
+    y, k = np.empty_like(u), dt / (tau + dt)
+    y[0] = u[0]
+    for i in range(1, len(u)):
+        y[i] = y[i - 1] + k * (u[i] - y[i - 1])
+    return y

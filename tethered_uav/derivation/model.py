@@ -97,6 +97,19 @@ def _christoffel(M: sp.Matrix, coords, rates, frozen=()) -> sp.Matrix:
     return C
 
 
+def switch(name: str, on: sp.Expr, off: sp.Expr) -> sp.Expr:
+    """``on`` where the plant switch ``name`` (a parameter, symbols.SWITCHES) is set (> 1/2), else ``off``;
+    a Piecewise, so that with the switch off the generated code computes ``off`` exactly."""
+    return sp.Piecewise((on, P[name] > sp.Rational(1, 2)), (off, True))
+
+
+def ittc(u: sp.Expr) -> sp.Expr:
+    """(20)'s skin-friction coefficient, the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2 with
+    Re = |u| l_b / nu_w floored at Re_min."""
+    Re = sp.Max(sp.Abs(u) * P["l_b"] / P["nu_w"], P["Re_min"])
+    return sp.Rational(75, 1000) / (sp.log(Re, 10) - 2) ** 2
+
+
 def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matrix, sp.Matrix, dict]:
     """D'_b of (19)-(20) in B_b: radiation b_1, b_2 plus skin friction.
 
@@ -107,19 +120,41 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     D_S,j acts there, spread evenly over the length L; the moment is
     int_{-L/2}^{L/2} (D_S,j / L) (w s) s ds = D_S,j L^2 / 12 w. Roll: heave coefficient over the
     beam h_b; pitch: heave over l_b; yaw: sway over l_b.
+
+    Two switches of the authors' plant (MODEL.md): ``skin_friction_per_axis`` takes each axis's
+    C_S from that axis's own Reynolds number (the surge one otherwise), ``skin_friction_rotational``
+    = 0 drops D_S,4-6 (their model has no rotational skin friction).
     """
     l_b, h_b = P["l_b"], P["h_b"]
     A_wt = l_b * h_b + 2 * (l_b + h_b) * h_im
-    Re = sp.Max(sp.Abs(nu_rel[0]) * l_b / P["nu_w"], P["Re_min"])
-    C_S = sp.Rational(75, 1000) / (sp.log(Re, 10) - 2) ** 2
+    C_S = ittc(nu_rel[0])
     half = sp.Rational(1, 2) * P["rho_w"] * C_S * A_wt
-    D_S = [half * sp.Abs(nu_rel[i]) for i in range(3)]
+    per_axis = [sp.Rational(1, 2) * P["rho_w"] * ittc(nu_rel[i]) * A_wt for i in range(3)]
+    D_S = [switch("skin_friction_per_axis", per_axis[i], half) * sp.Abs(nu_rel[i]) for i in range(3)]
     s, L = sp.symbols("s L", positive=True)
     lever = sp.integrate(s ** 2, (s, -L / 2, L / 2)) / L           # = L^2 / 12
-    D_S += [D_S[j] * lever.subs(L, Li) for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
+    D_S += [switch("skin_friction_rotational", D_S[j] * lever.subs(L, Li), 0)
+            for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
     D1 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (1, 2, 3)])
     D2 = sp.diag(*[P[f"b{i}{i}"] + D_S[i - 1] for i in (4, 5, 6)])
-    return D1, D2, {"C_S": C_S, "A_wt": A_wt, "Re": Re}
+    return D1, D2, {"C_S": C_S, "A_wt": A_wt}
+
+
+def authors_yaw_row(m: "Model") -> sp.Expr:
+    """The buoy's yaw row as the authors' model integrates it (MODEL.md, "The authors' plant
+    variant"): omega_dot = J^-1 (m - omega x J omega), third component, with their J: the row
+    [J_b,xx, J_b,yy, J_b,zz] plus diag(a44, a55, a66) by implicit expansion, i.e. every row of J
+    carries the three inertias and one added mass on its diagonal. Its inverse feeds the body's
+    roll and pitch moments into yaw. Scaled by J_eff = 1 / [J^-1]_33 to a moment, as the Lagrange row:
+    J_eff (omega_dot_3 - [J^-1 (m - omega x J omega)]_3), omega = R_2 Xi_b_dot."""
+    Jr = [P["J_b_xx"], P["J_b_yy"], P["J_b_zz"]]
+    J = sp.Matrix(3, 3, lambda i, j: Jr[j]) + sp.diag(P["a44"], P["a55"], P["a66"])
+    row = J.adjugate()[2, :] / J.det()                          # [J^-1]_3,:
+    om = m.aux["omega_b"]
+    om_dot = sp.Matrix([sum(om[i].diff(v) * a for v, a in zip(m.rates, m.accels))
+                        + sum(om[i].diff(c) * v for c, v in zip(m.coords, m.rates)) for i in range(3)])
+    rhs = (row * (m.aux["m_b_body"] - om.cross(J * om)))[0]
+    return (om_dot[2] - rhs) / row[2]
 
 
 COUPLINGS = ("full", "paper")
@@ -241,7 +276,9 @@ def _build(slack: bool, coupling: str) -> Model:
     D[8:11, 8:11] = R2b.T * D2b * R2b
     q_tilde = col(*qd) - col(*U_water, *([0] * (n - 3)))
 
-    aux = {"r_u": r_u, "v_u": v_u, "R_S2C": R_s2c, "U_water": U_water, "Upsilon_im": Ups_im,
+    # the buoy's body-frame moment of buoyancy, water and tether (the authors' yaw row takes it)
+    m_body = (R1b.T * skew(r_GB) * F_B - D2b * om_b + skew(r_GHb) * (R1b.T * (S.T * e_r)))
+    aux = {"m_b_body": m_body, "r_u": r_u, "v_u": v_u, "R_S2C": R_s2c, "U_water": U_water, "Upsilon_im": Ups_im,
            "h_im": h_im, "nu_rel": nu_rel, "f_c": f_c, "D1b": D1b, "D2b": D2b, "D_u1": D_u1,
            "M1p": M1p, "M2p": M2p, "R1b": R1b, "R2b": R2b, "R1u": R1u, "R2u": R2u,
            "Omega_u": Om_u, "omega_b": om_b, "zeta": zeta(x_b, y_b), **hyd,

@@ -48,9 +48,14 @@ PARAM_NAMES = (
     "C_u1", "C_u2", "C_u3", "A_u1", "A_u2", "A_u3",  # UAV drag (29)
     "D_u4", "D_u5", "D_u6",                          # UAV rotational damping D'_2,u
     "Re_min",                                        # floor of the ITTC-1957 line
+    # switches of the authors' plant (0 off, 1 on; MODEL.md, "The authors' plant variant")
+    "yaw_pitch_coupling",                            # their yaw row, J's implicit expansion
+    "skin_friction_per_axis",                        # C_S of each body axis from its own Re
+    "skin_friction_rotational",                      # the moments D_S,4-6 (1: on, the default)
 )
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational")
 P = {n: sp.Symbol(n, positive=True) if n not in (
-    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB")
+    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", *SWITCHES)
     else sp.Symbol(n, real=True) for n in PARAM_NAMES}
 p = tuple(P[n] for n in PARAM_NAMES)
 

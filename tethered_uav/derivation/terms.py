@@ -11,7 +11,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
-from .model import build, hydro, tidy
+from .model import authors_yaw_row, build, hydro, switch, tidy
 from .rotations import R1, spherical_basis
 from .water import tangent_angles
 
@@ -34,11 +34,13 @@ def reduced_residual(slack: bool, coupling: str = "full") -> tuple[sp.Matrix, tu
     tangent to the water surface, their rates and accelerations zero (Section 2.8). The
     taut model adds the slack model's radial row at r = l, r_dot = r_ddot = 0, whose
     unknown is the tension T; the slack model has T = 0. Linear in the unknowns.
-    ``coupling`` selects the full or the paper's reduced coupling (``model.build``).
+    ``coupling`` selects the full or the paper's reduced coupling (``model.build``). The plant
+    switch ``yaw_pitch_coupling`` replaces the yaw row by the authors' (``model.authors_yaw_row``).
     """
     m = build(slack, coupling)
     names = RED + (("r",) if slack else ())
-    R = m.residual().extract([m.index(n) for n in names], [0])
+    R = sp.Matrix(m.residual().extract([m.index(n) for n in names], [0]))
+    R[names.index("psi_b")] = switch("yaw_pitch_coupling", authors_yaw_row(m), R[names.index("psi_b")])
     by = {s.name: s for s in m.accels}
     unknowns = [by[n + "_dd"] for n in names]
     if slack:

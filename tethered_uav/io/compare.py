@@ -37,7 +37,8 @@ def metrics(d: dict[str, np.ndarray]) -> dict[str, float]:
         "RMS u_b - u_b_ref (m/s)": rms(d["u_b"] - d["u_b_ref"]),
         "RMS alpha error (deg)": rms(d["alpha_deg"] - d["alpha_ref_deg"]),
         "RMS azimuth error (deg)": rms(wrap(d["varphi_deg"] - d["varphi_ref_deg"])),
-        "tension mean (N)": stat(np.mean, d["T"]), "tension min (N)": stat(np.min, d["T"]),
+        "tension mean (N)": stat(np.mean, d["T"]), "tension std (N)": stat(np.std, d["T"]),
+        "tension min (N)": stat(np.min, d["T"]),
         "tension max (N)": stat(np.max, d["T"]),
         "max altitude error (m)": stat(np.max, np.abs(d["z_u"] - d["z_u_ref"]), w20),
         "max |theta_u| (deg)": stat(lambda v: np.degrees(np.max(np.abs(v))), d["theta_u"]),
@@ -50,4 +51,46 @@ def metrics(d: dict[str, np.ndarray]) -> dict[str, float]:
 def table(ours: dict[str, float], ref: dict[str, float]) -> str:
     lines = ["| metric | ours | reference |", "|---|---:|---:|"]
     lines += [f"| {k} | {ours[k]:.3f} | {ref[k]:.3f} |" for k in ours]
+    return "\n".join(lines)
+
+
+def trajectory(ours: dict[str, np.ndarray], ref: dict[str, np.ndarray]) -> dict[str, float]:
+    """Trajectory-level differences from the reference, ours interpolated on its times: the
+    horizontal buoy-position error (RMS over [0, 100] s and at the end of the shorter run), the psi_b
+    and v_b RMS errors over [12, 100] s, the first-taut time difference (ours - theirs) and the
+    tension mean and standard deviation over [30, 100] s relative to the reference's."""
+    t = ref["t"][ref["t"] <= min(ours["t"][-1], ref["t"][-1]) + 1e-9]
+    at = {k: np.interp(t, ours["t"], ours[k]) for k in ("x_b", "y_b", "psi_b", "v_b", "T")}
+    R = {k: ref[k][:len(t)] for k in ("x_b", "y_b", "psi_b", "v_b", "T")}
+    pos = np.hypot(at["x_b"] - R["x_b"], at["y_b"] - R["y_b"])
+
+    def rms(e, lo, hi):
+        w = (t >= lo) & (t <= hi)
+        return float(np.sqrt(np.mean(e[w] ** 2))) if w.any() else float("nan")
+
+    dpsi = (at["psi_b"] - R["psi_b"] + np.pi) % (2 * np.pi) - np.pi
+    mo, mr = metrics(ours), metrics(ref)
+    return {
+        "position error RMS [0, 100] s (m)": rms(pos, 0, 100),
+        "position error at the end (m)": float(pos[-1]), "end time (s)": float(t[-1]),
+        "psi_b RMS error [12, 100] s (deg)": np.degrees(rms(dpsi, 12, 100)),
+        "v_b RMS error [12, 100] s (m/s)": rms(at["v_b"] - R["v_b"], 12, 100),
+        "first taut difference (s)": mo["first taut (s)"] - mr["first taut (s)"],
+        "tension mean / reference": mo["tension mean (N)"] / mr["tension mean (N)"],
+        "tension std / reference": mo["tension std (N)"] / mr["tension std (N)"],
+        "RMS u_b - u_b_ref / reference": mo["RMS u_b - u_b_ref (m/s)"] / mr["RMS u_b - u_b_ref (m/s)"],
+        "RMS alpha error / reference": mo["RMS alpha error (deg)"] / mr["RMS alpha error (deg)"],
+    }
+
+
+def side_by_side(runs: dict[str, dict[str, np.ndarray]], ref: dict[str, np.ndarray]) -> str:
+    """Markdown: the headline metrics of several runs beside the reference's, then their trajectory
+    differences from it (``trajectory``)."""
+    heads = {k: metrics(v) for k, v in runs.items()}
+    mr = metrics(ref)
+    lines = ["| metric | " + " | ".join(runs) + " | reference |", "|---|" + "---:|" * (len(runs) + 1)]
+    lines += [f"| {k} | " + " | ".join(f"{heads[n][k]:.3f}" for n in runs) + f" | {mr[k]:.3f} |" for k in mr]
+    traj = {k: trajectory(v, ref) for k, v in runs.items()}
+    lines += ["", "| against the reference | " + " | ".join(runs) + " |", "|---|" + "---:|" * len(runs)]
+    lines += [f"| {k} | " + " | ".join(f"{traj[n][k]:.3f}" for n in runs) + " |" for k in next(iter(traj.values()))]
     return "\n".join(lines)

@@ -23,7 +23,10 @@ TABLE1: dict[str, float] = {
     "C_u1": 0.2, "C_u2": 0.2, "C_u3": 0.2, "A_u1": 0.08, "A_u2": 0.08, "A_u3": 0.1,
     "D_u4": 0.0, "D_u5": 0.0, "D_u6": 0.0,  # not in Table 1: UAV rotational damping
     "Re_min": 1.0e5,                        # not in Table 1: floor of the ITTC-1957 line
+    # not in Table 1: switches of the authors' plant variant, 0 off / 1 on (MODEL.md)
+    "yaw_pitch_coupling": 0.0, "skin_friction_per_axis": 0.0, "skin_friction_rotational": 1.0,
 }
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational")
 
 SYSTEMS: dict[str, dict[str, float]] = {
     "table1": {},                          # Section 4: Table 1 as printed
@@ -86,6 +89,9 @@ def validate(p: dict[str, float]) -> None:
     for k in _NON_NEGATIVE:
         if not v[k] >= 0:
             raise _violation(k, v[k], f"{k} >= 0", "must be non-negative")
+    for k in SWITCHES:
+        if v[k] not in (0.0, 1.0):
+            raise _violation(k, v[k], f"{k} in {{0, 1}}", "a switch of the plant: 0 off, 1 on")
     displaced = v["rho_w"] * v["l_b"] * v["h_b"] * v["h_b"]
     if not v["m_b"] < displaced:
         raise _violation("m_b", v["m_b"], f"m_b < rho_w * l_b * h_b * h_b = {displaced:.6g}",

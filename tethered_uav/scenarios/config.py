@@ -19,6 +19,7 @@ from typing import Any
 from ..control.references import ScheduleC1Params
 from ..model.environment import Environment, Waves
 from ..model.parameters import SYSTEMS, TABLE1
+from . import presets
 
 FILES = Path(__file__).parent / "files"
 
@@ -30,9 +31,14 @@ class ConfigError(ValueError):
 _NUMBER = "number"
 _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
              for f in dataclasses.fields(ScheduleC1Params)}
+_EXTENDED = "number or inf"
+_KIND = lambda v: bool if isinstance(v, bool) else str if isinstance(v, str) else _EXTENDED   # noqa: E731
 SCHEMA: dict[str, Any] = {
     "name": str, "description": str, "duration": _NUMBER, "system": str, "coupling": str,
-    "seed": int, "noise": bool,
+    "seed": int, "noise": bool, "preset": str,
+    "plant": {k: _NUMBER for k in TABLE1},
+    "controller": {k: _KIND(v) for k, v in presets.CONTROLLER.items()},
+    "sensors": {k: _KIND(v) for k, v in presets.SENSORS.items()},
     "environment": {"current_speed": _NUMBER, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1},
@@ -56,6 +62,8 @@ class ScenarioConfig:
     schedule: ScheduleC1Params
     source: str
     data: dict          # the validated TOML content (with overrides), for results files
+    preset: str = presets.DEFAULT
+    settings: dict = dataclasses.field(default_factory=lambda: presets.resolve(presets.DEFAULT))  # presets.resolve
 
 
 def _suggest(key: str, known) -> str:
@@ -74,9 +82,10 @@ def _check(value: Any, kind: Any, where: str) -> Any:
                 raise ConfigError(f"{where}.{k}: unknown key{_suggest(k, kind)}".lstrip("."))
             out[k] = _check(v, kind[k], f"{where}.{k}".lstrip("."))
         return out
-    if kind is _NUMBER:
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-            raise ConfigError(f"{where}: expected a finite number, got {value!r}")
+    if kind is _NUMBER or kind is _EXTENDED:
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or math.isnan(value) \
+                or (kind is _NUMBER and not math.isfinite(value)):
+            raise ConfigError(f"{where}: expected a {'finite ' if kind is _NUMBER else ''}number, got {value!r}")
         return float(value)
     if kind in (str, int, bool):
         if type(value) is not kind:
@@ -159,8 +168,13 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
                       wind=tuple(e.get("wind", (0.0, 0.0))))
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
+    preset = d.get("preset", presets.DEFAULT)
+    try:
+        settings = presets.resolve(preset, d.get("plant"), d.get("controller"), d.get("sensors"))
+    except presets.PresetError as err:
+        raise ConfigError(f"{source}: {err}") from None
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
-                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d)
+                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d, preset, settings)
 
 
 def _length_defaults(params: dict) -> dict:

@@ -16,12 +16,12 @@ import numpy as np
 from ..control.base import Controller, ControllerFactory
 from ..control.dsvcs import DSVCS
 from ..control.references import Schedule
-from ..control.sensors import SensorSpec
 from ..io.results import RunResult
 from ..sim import closed_loop
 from ..sim.columns import table
 from ..sim.plant import Plant, Result
 from ..version import __version__
+from . import presets
 from .config import ConfigError, ScenarioConfig, load
 
 # The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
@@ -42,15 +42,18 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
     the water). Arguments given here override the scenario's own."""
     T_end = sc.duration if duration is None else duration
-    plant = Plant({**sc.params, **(params or {})}, env=sc.env, system=sc.system, coupling=sc.coupling)
+    plant = Plant({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
+                  coupling=sc.coupling)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
-    sensors = SensorSpec(enabled=sc.noise if noise is None else noise)
+    options = presets.controller_options(sc.settings)
+    sensors = presets.sensor_spec(sc.settings, sc.noise if noise is None else noise, 1.0 / options["dt"])
     schedule = sc.schedule
     if schedule.z_u_pull is None:          # 45 deg above the floating buoy (Sec. 4.2)
         schedule = dataclasses.replace(schedule, z_u_pull=x0[plant.names.index("z_b")] + plant.params["l"] * np.sin(np.pi / 4))
-    ctl = DSVCS(plant, Schedule(schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed)
+    ctl = DSVCS(plant, Schedule(schedule), t_end=T_end, sensors=sensors, seed=sc.seed if seed is None else seed,
+                **options)
     hover = np.array([plant.params["m_u"] * plant.params["g"], 0, 0, 0])
     return plant, ctl, x0, hover, T_end
 
@@ -79,18 +82,22 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
            switches: list[tuple[float, str]], engine: str) -> RunResult:
-    """A run's columns and metadata (what NAME.csv and NAME.json hold)."""
+    """A run's columns and metadata (what NAME.csv and NAME.json hold), one row per OUTPUT_DT (a
+    controller faster than 50 Hz is written at 50 Hz, as the reference)."""
+    stride = max(1, int(round(OUTPUT_DT / getattr(ctl, "dt", OUTPUT_DT))))
+    columns = {k: v[::stride] for k, v in columns.items()}
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
             "system": sc.system, "coupling": sc.coupling, "duration": getattr(ctl, "t_end", sc.duration),
-            "engine": engine,
+            "engine": engine, "preset": sc.preset, "settings": sc.settings,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
     return RunResult(columns, meta)
 
 
 ENGINES = ("compiled", "stepped")
+OUTPUT_DT = 0.02        # s, the results files' row spacing (the reference's 50 Hz)
 
 
 def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, duration: float | None = None,

@@ -1,0 +1,123 @@
+"""Presets: one word for a coherent bundle of plant variant, controller settings and sensor model.
+
+* ``tuned`` (the default): today's controller (``laws.TUNED`` and the DSVCS mechanisms of MODEL.md)
+  on the physical Table-1 plant;
+* ``authors``: the authors' model as coded (../shared/reference/authors-code.md): their plant
+  artefacts, gains, clamps, rate and tension estimate, and the sensor errors of their run;
+* ``paper``: Section 4.1 as printed, with no mechanism the paper does not name.
+
+Each preset sets values of three tables, ``plant`` (parameters and plant switches, MODEL.md),
+``controller`` (``DSVCS`` options) and ``sensors``; a scenario file's tables of the same names and
+``--set plant.KEY=...``, ``--set controller.KEY=...``, ``--set sensors.KEY=...`` override them one by
+one. ``resolve`` gives every value in force (written to the run's JSON).
+"""
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+
+from ..control.dsvcs import DSVCS, TENSION_ESTIMATES
+from ..control.laws import GAINS
+from ..control.sensors import MODELS, SIGNALS, SensorSpec
+from ..model.parameters import TABLE1
+
+DEFAULT = "tuned"
+
+# DSVCS options a preset or an override may set, with today's values (the tuned preset)
+_OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
+            "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
+            "gain_schedule", "clamps", "T_min")
+_FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
+CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
+                              "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
+INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
+SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5}
+CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "integrator_bounds": tuple(INTEGRATOR_BOUNDS),
+           "model": MODELS}
+
+
+@dataclasses.dataclass(frozen=True)
+class Preset:
+    description: str
+    plant: dict = dataclasses.field(default_factory=dict)
+    controller: dict = dataclasses.field(default_factory=dict)
+    sensors: dict = dataclasses.field(default_factory=dict)
+
+
+# the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
+# implicit-expansion inertia, added masses a22 = a44 = a55 = 0.625 and a66 = 12.5 (C1's fit), yaw damping
+# 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction
+AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
+                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "Re_min": 0.5e5}
+# the mechanisms of the tuned controller that neither the paper nor the authors' code has, at their off values
+_NO_MECHANISMS = {"heading_filter": False, "windup_band": float("inf"), "du_max": float("inf"),
+                  "tilt_ff": 1.0, "tau_a": 0.0, "tau_heave": 0.0, "radial_raw_accel": False}
+
+PRESETS: dict[str, Preset] = {
+    "tuned": Preset("today's controller (laws.TUNED and its mechanisms) on the Table-1 plant"),
+    "authors": Preset("the authors' model as coded: their plant artefacts, 500 Hz controller, gains, clamps, "
+                      "tension estimate and the sensor errors of their run",
+                      plant=AUTHORS_PLANT,
+                      controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
+                                  "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors"},
+                      sensors={"model": "authors_run", "bias_fraction": 0.0}),
+    "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
+                    controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"}),
+}
+
+
+class PresetError(ValueError):
+    """An unknown preset, option or option value."""
+
+
+def _check(table: str, key: str, value: Any, default: Any) -> Any:
+    where = f"{table}.{key}"
+    if key in CHOICES:
+        if value not in CHOICES[key]:
+            raise PresetError(f"{where} = {value!r} is unknown (known: {', '.join(map(str, CHOICES[key]))})")
+        return value
+    if isinstance(default, bool):
+        if not isinstance(value, bool):
+            raise PresetError(f"{where}: expected true or false, got {value!r}")
+        return value
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or np.isnan(value):
+        raise PresetError(f"{where}: expected a number, got {value!r}")
+    return float(value)
+
+
+def resolve(name: str, plant: dict | None = None, controller: dict | None = None,
+            sensors: dict | None = None) -> dict[str, dict]:
+    """Every value the preset ``name`` sets, with the overrides of the three tables applied and checked."""
+    if name not in PRESETS:
+        raise PresetError(f"unknown preset {name!r} (known: {', '.join(PRESETS)})")
+    pr = PRESETS[name]
+    out = {"plant": {**pr.plant}, "controller": {**CONTROLLER, **pr.controller}, "sensors": {**SENSORS, **pr.sensors}}
+    for table, over, defaults in (("controller", controller, CONTROLLER), ("sensors", sensors, SENSORS)):
+        for k, v in (over or {}).items():
+            if k not in defaults:
+                raise PresetError(f"{table}.{k}: unknown key (known: {', '.join(defaults)})")
+            out[table][k] = _check(table, k, v, defaults[k])
+    for k, v in (plant or {}).items():
+        if k not in TABLE1:
+            raise PresetError(f"plant.{k}: unknown parameter or switch")
+        out["plant"][k] = _check("plant", k, v, TABLE1[k])
+    if not out["controller"]["rate_hz"] > 0:
+        raise PresetError(f"controller.rate_hz = {out['controller']['rate_hz']!r} must be positive")
+    return out
+
+
+def controller_options(settings: dict) -> dict[str, Any]:
+    """The DSVCS keyword arguments of resolved settings (``resolve``)."""
+    c = dict(settings["controller"])
+    gains = dataclasses.replace(GAINS[c.pop("gains")], du_max=c.pop("du_max"))
+    bounds = INTEGRATOR_BOUNDS[c.pop("integrator_bounds")]
+    return {"dt": 1.0 / c.pop("rate_hz"), "gains": gains, "integrator_bounds": bounds, **c}
+
+
+def sensor_spec(settings: dict, enabled: bool, rate_hz: float) -> SensorSpec:
+    """The sensor model of resolved settings."""
+    s = settings["sensors"]
+    bias = tuple(0.0 if n == "psi_b" else s["bias_fraction"] for n in SIGNALS)      # no psi_b bias (MODEL.md)
+    return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"])
