@@ -27,10 +27,11 @@ REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot
 COLUMN_REFS = ("u_b_ref", "u_b0", "varphi_ref", "r_ref", "z_u_ref", "velocity_mode")
 STATE = Layout(("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
                ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("heading", 3),
-               ("first", 1))
+               ("first", 1), ("z_bar", 2))
 INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
+HEAVE_FILTERS = ("tuned", "authors")
 
 
 def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
@@ -80,11 +81,16 @@ class DSVCS:
     clamps: bool = False
     integrator_bounds: tuple | None = None    # (u_b or r, alpha, varphi, roll, pitch, yaw) bounds of I_dc/I_cp, I_att
     T_min: float = 5.0               # N, floor of the authors' tension estimate while coupled
+    heave_filter: str = "tuned"      # z_b in (46): "tuned" (its rate through tau_heave, the rest as measured) or
+                                     # "authors" (z_b through 1/(tau_z s + 1)^2 and the filter's rates)
+    tau_z: float = 0.05              # s, the authors' heave filter
     rows: list = field(default_factory=list)
 
     state, row = STATE, ROW
 
     def __post_init__(self):
+        if self.heave_filter not in HEAVE_FILTERS:
+            raise ValueError(f"controller.heave_filter {self.heave_filter!r} is unknown (known: {', '.join(HEAVE_FILTERS)})")
         if self.tension_estimate not in TENSION_ESTIMATES:
             raise ValueError(f"controller.tension_estimate {self.tension_estimate!r} is unknown "
                              f"(known: {', '.join(TENSION_ESTIMATES)})")
@@ -211,8 +217,14 @@ class DSVCS:
         new["a_b"], new["vb_prev"] = a_b, v_b
         new["vz_b"] = lowpass(c["vz_b"], v_b[2], dt, self.tau_heave)
         dv_b = model.casadi("yaw_frame")(psi_b, a_raw)[1]                            # (3)
-        a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], r_b[2], ref["r_ref"]), ca.vertcat(  # (46) and its rates
-            ref["z_u_dot"], new["vz_b"], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], a_b[2], ref["r_ddot"]))
+        z_b = (r_b[2], new["vz_b"], a_b[2])
+        if self.heave_filter == "authors":       # z_b through 1/(tau_z s + 1)^2, its rates from the filter's states
+            zf = ca.if_else(first, ca.repmat(r_b[2], 2, 1), c["z_bar"])
+            new["z_bar"] = ca.vertcat(lowpass(zf[0], r_b[2], dt, self.tau_z), lowpass(zf[1], zf[0], dt, self.tau_z))
+            rate = (new["z_bar"][0] - new["z_bar"][1]) / self.tau_z
+            z_b = (new["z_bar"][1], rate, ((r_b[2] - new["z_bar"][0]) / self.tau_z - rate) / self.tau_z)
+        a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], z_b[0], ref["r_ref"]), ca.vertcat(  # (46) and its rates
+            ref["z_u_dot"], z_b[1], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], z_b[2], ref["r_ddot"]))
         R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
                        ca.horzcat(ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]))
 

@@ -18,7 +18,7 @@ from typing import Any
 
 import numpy as np
 
-from ..control.dsvcs import DSVCS, TENSION_ESTIMATES
+from ..control.dsvcs import DSVCS, HEAVE_FILTERS, TENSION_ESTIMATES
 from ..control.laws import GAINS
 from ..control.sensors import MODELS, SIGNALS, SensorSpec
 from ..model.parameters import TABLE1
@@ -28,13 +28,13 @@ DEFAULT = "tuned"
 # DSVCS options a preset or an override may set, with today's values (the tuned preset)
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
-            "gain_schedule", "clamps", "T_min")
+            "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
 INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
 SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5}
-CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "integrator_bounds": tuple(INTEGRATOR_BOUNDS),
+CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS, "integrator_bounds": tuple(INTEGRATOR_BOUNDS),
            "model": MODELS}
 
 
@@ -61,7 +61,8 @@ PRESETS: dict[str, Preset] = {
                       "tension estimate and the sensor errors of their run",
                       plant=AUTHORS_PLANT,
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
-                                  "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors"},
+                                  "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
+                                  "heave_filter": "authors"},
                       sensors={"model": "authors_run", "bias_fraction": 0.0}),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"}),
