@@ -63,7 +63,7 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = ctl.step()(t, Z["x"], Z["c"], W["ctl"], q)
+    u_c, c_next, ctl_row = ctl.step().expand()(t, Z["x"], Z["c"], W["ctl"], q)
     aux = plant.model.casadi("aux")
     a = dict(zip(aux.name_out(), aux(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **{k: a[k] for k in AUX_KEYS}, "u": u_c, "T": Z["T"], "taut": Z["taut"],
@@ -76,9 +76,14 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"])
 
 
-def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
-    """``step.mapaccum(CHUNK)``, compiled (``compiled.compile_function``)."""
-    return compile_function(step.mapaccum("cl_rollout", CHUNK), cache_dir)
+def chunk(ctl: DSVCS) -> int:
+    """Control periods per call of the compiled rollout: CHUNK, or one second of a faster controller."""
+    return max(CHUNK, int(round(1.0 / ctl.dt)))
+
+
+def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:
+    """``step.mapaccum(periods)``, compiled (``compiled.compile_function``)."""
+    return compile_function(step.mapaccum("cl_rollout", periods), cache_dir)
 
 
 class Run(NamedTuple):
@@ -175,8 +180,8 @@ def switches(plant: Plant, ctl: DSVCS, w: np.ndarray, events: np.ndarray, n: int
 def simulate(plant: Plant, ctl: DSVCS, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
              cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
     """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
-    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, u_a0, t_end,
-                                  progress)
+    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl)), plant, ctl, x0,
+                                  u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, plant, ctl)
 
