@@ -34,8 +34,8 @@ CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", 
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
 INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
 SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5}
-CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS, "integrator_bounds": tuple(INTEGRATOR_BOUNDS),
-           "model": MODELS}
+CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
+           "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS}
 
 
 @dataclasses.dataclass(frozen=True)
