@@ -40,10 +40,19 @@ test-quick: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check .
 
-## fidelity: run C1 (sensor noise on, seed 0) and write FIDELITY.md beside the reference
+## fidelity: C1 and C2 (sensor noise on, seed 0) with the three presets (and the paper's with its erratum's gains),
+## C1 beside the reference, into FIDELITY.md (a run that stops is a result: its reason is listed)
+FID := out/fidelity
 fidelity: $(STAMP)
 	$(BIN)/tethered-uav run C1 --out out/C1 --figures
-	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run out/C1 --write FIDELITY.md
+	for s in C1 C2; do for p in tuned authors paper; do \
+		$(BIN)/tethered-uav run $$s --preset $$p --out $(FID)/$$s/$$p --quiet || test $$? = 3 || exit 1; done; \
+		$(BIN)/tethered-uav run $$s --preset paper --set controller.gains=paper_corrected \
+			--out $(FID)/$$s/paper_corrected --quiet || test $$? = 3 || exit 1; done
+	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run $(FID)/C1/tuned --run $(FID)/C1/authors \
+		--run $(FID)/C1/paper --run $(FID)/C1/paper_corrected --write FIDELITY.md
+	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/paper \
+		--run $(FID)/C2/paper_corrected --write FIDELITY.md --append
 
 ## gallery: the figures of the README (C1, C2 and the Section 4.4 sweep) from real runs, into docs/
 gallery: $(STAMP)

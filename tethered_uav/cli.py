@@ -167,18 +167,24 @@ def _figures(args) -> int:
 
 def _compare(args) -> int:
     from .viz import figures
-    ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE)
+    ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE) if args.reference else None
     folders = [Path(f) for f in (args.run or ["out"])]
     runs = {f.name: compare.load_csv(f / f"{args.scenario}.csv") for f in folders}
-    if len(runs) == 1:
+    status = {f.name: json.loads((f / f"{args.scenario}.json").read_text())["status"] for f in folders}
+    if ref is None:
+        text = compare.side_by_side(runs)
+    elif len(runs) == 1:
         text = compare.table(compare.metrics(*runs.values()), compare.metrics(ref)) + "\n\n" + "\n".join(
             ["| against the reference | ours |", "|---|---:|"]
             + [f"| {k} | {v:.3f} |" for k, v in compare.trajectory(*runs.values(), ref).items()])
     else:
         text = compare.side_by_side(runs, ref)
+    text = "\n".join(f"- {k}: {v}" for k, v in status.items()) + "\n\n" + text
     print(text)
     figs = []
     for f, (label, ours) in zip(folders, runs.items()):
+        if ref is None:
+            continue
         fig = f / f"{args.scenario}_compare.png"
         figures.compare_figure(ours, ref, fig)
         print(f"wrote {fig}")
@@ -189,14 +195,21 @@ def _compare(args) -> int:
             figures.compare_figure(ours, ref, doc)
             figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
     if args.write:
-        runs_arg = " ".join(f"--run {f}" for f in folders)
+        cmd = (f"`tethered-uav compare {args.scenario}" + (f" --reference {args.reference}" if ref else "")
+               + "".join(f" --run {f}" for f in folders) + f" --write {args.write}" + (" --append" if args.append else "")
+               + "`")
         body = "\n\n".join(f"### {label}\n\n![overlay]({doc.relative_to(Path(args.write).parent).as_posix()})\n\n"
                              f"<details><summary>run metadata</summary>\n\n```json\n{meta}```\n</details>"
                              for label, doc, meta in figs)
-        Path(args.write).write_text(
-            f"# Fidelity: {args.scenario}, ours beside the authors' run\n\nWritten by `tethered-uav compare "
-            f"{args.scenario} --reference {args.reference} {runs_arg} --write {args.write}` from real runs; do not "
-            f"edit by hand. Windows: t in [30, 100] s (altitude error: [20, 100] s) unless named.\n\n{text}\n\n{body}\n")
+        head = (f"# Fidelity: {args.scenario}, ours beside the authors' run\n\n" if not args.append
+                else f"\n## {args.scenario}\n\n")
+        out = (f"{head}Written by {cmd} from real runs; do not edit by hand. Windows: t in [30, 100] s (altitude "
+               f"error: [20, 100] s) unless named.\n\n{text}\n\n{body}\n")
+        if args.append:
+            with Path(args.write).open("a") as fh:
+                fh.write(out)
+        else:
+            Path(args.write).write_text(out)
     return 0
 
 
@@ -282,9 +295,10 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
-    c.add_argument("--reference", required=True, help="the authors' CSV (z offset +10 m)")
+    c.add_argument("--reference", help="the authors' CSV (z offset +10 m); without it, the runs side by side")
     c.add_argument("--run", action="append", help="folder of our run (default: out); repeat to put runs side by side")
     c.add_argument("--write", help="also write the table as markdown to this file")
+    c.add_argument("--append", action="store_true", help="with --write: append a section instead of a new file")
     g = sub.add_parser("generate", help="regenerate generated/ from the derivation (needs SymPy)")
     g.add_argument("--check", action="store_true", help="only check that generated/ is up to date")
     sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")

@@ -83,10 +83,14 @@ def trajectory(ours: dict[str, np.ndarray], ref: dict[str, np.ndarray]) -> dict[
     }
 
 
-def side_by_side(runs: dict[str, dict[str, np.ndarray]], ref: dict[str, np.ndarray]) -> str:
-    """Markdown: the headline metrics of several runs beside the reference's, then their trajectory
-    differences from it (``trajectory``)."""
+def side_by_side(runs: dict[str, dict[str, np.ndarray]], ref: dict[str, np.ndarray] | None = None) -> str:
+    """Markdown: the headline metrics of several runs (beside the reference's, if given), then their
+    trajectory differences from it (``trajectory``)."""
     heads = {k: metrics(v) for k, v in runs.items()}
+    first = next(iter(heads.values()))
+    if ref is None:
+        lines = ["| metric | " + " | ".join(runs) + " |", "|---|" + "---:|" * len(runs)]
+        return "\n".join(lines + [f"| {k} | " + " | ".join(f"{heads[n][k]:.3f}" for n in runs) + " |" for k in first])
     mr = metrics(ref)
     lines = ["| metric | " + " | ".join(runs) + " | reference |", "|---|" + "---:|" * (len(runs) + 1)]
     lines += [f"| {k} | " + " | ".join(f"{heads[n][k]:.3f}" for n in runs) + f" | {mr[k]:.3f} |" for k in mr]
