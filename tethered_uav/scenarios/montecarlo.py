@@ -365,6 +365,7 @@ def add_parser(sub) -> None:
     m.add_argument("--duration", type=float, default=None, help="simulated seconds per run")
     m.add_argument("--spread", action="append", default=[], metavar="NAME=KIND:ARGS",
                    help="a parameter spread: m_b=normal:0.05 (relative std) or l=uniform:6.8:7.2 (bounds)")
+    m.add_argument("--preset", help="plant, controller and sensor bundle (see `list`; default: the scenario's)")
     m.add_argument("--dask", metavar="ADDRESS", help="run the batches on this Dask distributed scheduler")
     m.add_argument("--out", default="out/montecarlo", help="results folder (default: out/montecarlo)")
     m.add_argument("--quiet", action="store_true")
@@ -378,7 +379,8 @@ def command(args: argparse.Namespace) -> int:
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
                                  file=sys.stderr, flush=True)) if show else None
     try:
-        mc = run(args.scenario, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
+        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset else [])
+        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
     except DaskMissing as err:
         print(f"tethered-uav: {err}", file=sys.stderr)
         return 2
