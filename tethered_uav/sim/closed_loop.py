@@ -64,10 +64,8 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
     u_c, c_next, ctl_row = ctl.step().expand()(t, Z["x"], Z["c"], W["ctl"], q)
-    aux = plant.model.casadi("aux")
-    a = dict(zip(aux.name_out(), aux(Z["x"], Q["p"], t, Q["env"])))
-    row = L.row.join({"x": Z["x"], **{k: a[k] for k in AUX_KEYS}, "u": u_c, "T": Z["T"], "taut": Z["taut"],
-                      "ctl": ctl_row})
+    a = dict(zip(AUX_KEYS, _row_aux(plant)(Z["x"], Q["p"], t, Q["env"])))
+    row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "ctl": ctl_row})
     period = hybrid.period(plant.model, plant.suffix, plant.dt, n)
     zp, taut, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["T"], Z["stop"],
                                                Z["t_stop"], u_c, W["k0"], Q["p"], ca.repmat(Q["env"], 1, n), Q["act"])
@@ -79,6 +77,14 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
 def chunk(ctl: DSVCS) -> int:
     """Control periods per call of the compiled rollout: CHUNK, or one second of a faster controller."""
     return max(CHUNK, int(round(1.0 / ctl.dt)))
+
+
+def _row_aux(plant: Plant) -> ca.Function:
+    """The generated ``aux`` with only the outputs of the row (AUX_KEYS), so that the rest is not computed."""
+    aux = plant.model.casadi("aux").expand()
+    ins = aux.sx_in()
+    out = dict(zip(aux.name_out(), aux.call(ins)))
+    return ca.Function("row_aux", ins, [out[k] for k in AUX_KEYS])
 
 
 def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:
