@@ -31,6 +31,7 @@ from .common import (
 FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
 FLOOR_RATIO = 50.0       # compiled vs the lambdify + solve_ivp baseline
+FLOOR_AUTHORS = 0.4      # s, C1 with the authors preset (500 Hz control) after compilation
 TOLERANCES = (("RK45", 1e-6, 1e-8), ("RK45", 1e-3, 1e-6))    # the second is solve_ivp's default
 
 
@@ -52,6 +53,17 @@ def _state_diff(a: np.ndarray, b: np.ndarray) -> float:
 def _cli() -> list[str]:
     exe = Path(sys.executable).with_name("tethered-uav")
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "tethered_uav.cli"]
+
+
+def authors_rollout(repeats: int) -> tuple[float, float]:
+    """Median and min wall time of C1's compiled rollout with the authors preset (after compilation)."""
+    sc = scenarios.scenario("C1", ["preset=authors"])
+    plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed=0)
+    chunk = cl.compile_rollout(cl.build_step(plant, ctl), None, cl.chunk(ctl))
+    cl.rollout(chunk, plant, ctl, x0, hover, T_end)
+    t = repeat(lambda: cl.rollout(chunk, plant, ctl, x0, hover, T_end), repeats)
+    say(f"  authors preset (500 Hz control): rollout min {sec(min(t))}, median {sec(stats(t)[1])}")
+    return stats(t)[1], min(t)
 
 
 def section(opt: Options) -> Section:
@@ -129,7 +141,12 @@ def section(opt: Options) -> Section:
     say(f"  `tethered-uav run C1` process: min {sec(min(t_proc))}, median {sec(stats(t_proc)[1])} "
         f"({opt.process_repeats} runs after one warm-up)")
 
-    return _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd)
+    out = _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd)
+    a_med, a_min = authors_rollout(opt.repeats)
+    out.floors.append(Floor("14", "C1 with `--preset authors` (500 Hz control) ≤ 0.4 s after compilation",
+                            f"{sec(a_med)} median, {sec(a_min)} min", a_med <= FLOOR_AUTHORS,
+                            f"`closed_loop.rollout` alone (50 000 control periods), median of {opt.repeats} calls"))
+    return out
 
 
 def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd) -> Section:
