@@ -63,7 +63,7 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = ctl.step().expand()(t, Z["x"], Z["c"], W["ctl"], q)
+    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["c"], W["ctl"], q)
     a = dict(zip(AUX_KEYS, _row_aux(plant)(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "ctl": ctl_row})
     period = hybrid.period(plant.model, plant.suffix, plant.dt, n)
@@ -77,6 +77,14 @@ def build_step(plant: Plant, ctl: DSVCS) -> ca.Function:
 def chunk(ctl: DSVCS) -> int:
     """Control periods per call of the compiled rollout: CHUNK, or one second of a faster controller."""
     return max(CHUNK, int(round(1.0 / ctl.dt)))
+
+
+def _inlined(f: ca.Function) -> ca.Function:
+    """f expanded to one SX graph with its common subexpressions shared (the generated functions it calls
+    inlined; the same values)."""
+    f = f.expand()
+    ins = f.sx_in()
+    return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
 
 
 def _row_aux(plant: Plant) -> ca.Function:
