@@ -7,7 +7,8 @@ anti-windup. ``c`` is the controller's own state (``DSVCS.state``), ``w`` the pe
 and open-loop references (``DSVCS.inputs``), ``q`` the plant's parameters, environment and
 actuator constants. The compiled closed loop inlines this function; ``DSVCS(t, x, taut)`` calls it
 from Python for ``Plant.run``. The rates and the UAV's velocity come from the GPS/INS without
-error (MODEL.md).
+error (MODEL.md). Every mechanism beyond the paper's text is a field with an off value; the presets
+(``scenarios.presets``) set them in bundles (MODEL.md, "Presets").
 """
 from __future__ import annotations
 
