@@ -49,9 +49,14 @@ PARAM_NAMES = (
     "D_u4", "D_u5", "D_u6",                          # UAV rotational damping D'_2,u
     "Re_min",                                        # floor of the ITTC-1957 line
     "wet",                                           # hull wetting W: 1 wet, 0 airborne (immersion.py)
+    # switches of the authors' plant (0 off, 1 on; MODEL.md, "The authors' plant variant")
+    "yaw_pitch_coupling",                            # their yaw row, J's implicit expansion
+    "skin_friction_per_axis",                        # C_S of each body axis from its own Re
+    "skin_friction_rotational",                      # the moments D_S,4-6 (1: on, the default)
 )
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational")
 P = {n: sp.Symbol(n, positive=True) if n not in (
-    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet")
+    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet", *SWITCHES)
     else sp.Symbol(n, real=True) for n in PARAM_NAMES}
 p = tuple(P[n] for n in PARAM_NAMES)
 

@@ -30,6 +30,7 @@ from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
 from ..sim.hybrid import IMMERSIONS
+from . import presets
 
 FILES = Path(__file__).parent / "files"
 
@@ -83,9 +84,14 @@ _ORDER = Number(1, 10, integer=True)
 NAME = "name"                         # an identifier: it becomes a file name
 _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
              for f in dataclasses.fields(ScheduleC1Params)}
+_EXTENDED = Number(infinite=True)
+_KIND = lambda v: bool if isinstance(v, bool) else str if isinstance(v, str) else _EXTENDED   # noqa: E731
 SCHEMA: dict[str, Any] = {
     "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
-    "immersion": str, "strict": bool, "seed": SEED, "noise": bool,
+    "immersion": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
+    "plant": {k: _NUMBER for k in TABLE1 if k != "wet"},
+    "controller": {k: _KIND(v) for k, v in presets.CONTROLLER.items()},
+    "sensors": {k: _KIND(v) for k, v in presets.SENSORS.items()},
     "environment": {"current_speed": _NON_NEGATIVE, "current_heading": _NUMBER, "wind": "pair",
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1 if k != "wet"},     # the hull's wetting is the plant's mode
@@ -111,6 +117,8 @@ class ScenarioConfig:
     data: dict          # the validated TOML content (with overrides), for results files
     immersion: str = "wetted"   # sim.hybrid.IMMERSIONS: the hull's hydrodynamics out of the water
     strict: bool = False        # stop when the buoy leaves the water (32), as the paper's model
+    preset: str = presets.DEFAULT
+    settings: dict = dataclasses.field(default_factory=lambda: presets.resolve(presets.DEFAULT))  # presets.resolve
 
 
 def _suggest(key: str, known) -> str:
@@ -255,9 +263,14 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
                       wind=tuple(e.get("wind", (0.0, 0.0))))
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
+    preset = d.get("preset", presets.DEFAULT)
+    try:
+        settings = presets.resolve(preset, d.get("plant"), d.get("controller"), d.get("sensors"))
+    except presets.PresetError as err:
+        raise ConfigError(f"{source}: {err}") from None
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
-                          immersion, d.get("strict", False))
+                          immersion, d.get("strict", False), preset, settings)
 
 
 def _length_defaults(params: dict) -> dict:

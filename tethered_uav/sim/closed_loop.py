@@ -65,11 +65,9 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = ctl.step()(t, Z["x"], Z["c"], W["ctl"], q)
-    aux = plant.model.casadi("aux")
-    a = dict(zip(aux.name_out(), aux(Z["x"], Q["p"], t, Q["env"])))
-    row = L.row.join({"x": Z["x"], **{k: a[k] for k in AUX_KEYS}, "u": u_c, "T": Z["T"], "taut": Z["taut"],
-                      "wet": Z["wet"], "ctl": ctl_row})
+    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["c"], W["ctl"], q)
+    a = dict(zip(AUX_KEYS, _row_aux(plant)(Z["x"], Q["p"], t, Q["env"])))
+    row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
     period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict)
     zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
                                                     Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
@@ -80,9 +78,30 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
                        {"cse": True})      # the aux call of the controller and of the row is made once
 
 
-def compile_rollout(step: ca.Function, cache_dir: Path | None = None) -> ca.Function:
-    """``step.mapaccum(CHUNK)``, compiled (``compiled.compile_function``)."""
-    return compile_function(step.mapaccum("cl_rollout", CHUNK), cache_dir)
+def chunk(ctl: CompiledController) -> int:
+    """Control periods per call of the compiled rollout: CHUNK, or one second of a faster controller."""
+    return max(CHUNK, int(round(1.0 / ctl.dt)))
+
+
+def _inlined(f: ca.Function) -> ca.Function:
+    """f expanded to one SX graph with its common subexpressions shared (the generated functions it calls
+    inlined; the same values)."""
+    f = f.expand()
+    ins = f.sx_in()
+    return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
+
+
+def _row_aux(plant: Plant) -> ca.Function:
+    """The generated ``aux`` with only the outputs of the row (AUX_KEYS), so that the rest is not computed."""
+    aux = plant.model.casadi("aux").expand()
+    ins = aux.sx_in()
+    out = dict(zip(aux.name_out(), aux.call(ins)))
+    return ca.Function("row_aux", ins, [out[k] for k in AUX_KEYS])
+
+
+def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:
+    """``step.mapaccum(periods)``, compiled (``compiled.compile_function``)."""
+    return compile_function(step.mapaccum("cl_rollout", periods), cache_dir)
 
 
 class Run(NamedTuple):
@@ -181,8 +200,8 @@ def switches(plant: Plant, ctl: CompiledController, w: np.ndarray, events: np.nd
 def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
              cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
     """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
-    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir), plant, ctl, x0, u_a0, t_end,
-                                  progress)
+    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl)), plant, ctl, x0,
+                                  u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
     return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, exc, plant, ctl)
