@@ -49,8 +49,9 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tethered_uav"
 
 
-def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
-    """Return the cached shared library for ``source``, compiling it if needed.
+def compile_library(source: Path, name: str, cache_dir: Path, opt: str = "-O3") -> Path:
+    """Return the cached shared library for ``source``, compiling it if needed (``opt``: the
+    optimisation flag in place of CFLAGS' -O3).
 
     Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
     """
@@ -58,7 +59,8 @@ def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
     if shutil.which(compiler[0]) is None:
         raise OSError(f"C compiler {compiler[0]!r} not found (set $CC)")
     key = hashlib.sha256(source.read_bytes())
-    for part in (*compiler, *CFLAGS, *LDLIBS, casadi.__version__):
+    flags = tuple(opt if f == "-O3" else f for f in CFLAGS)
+    for part in (*compiler, *flags, *LDLIBS, casadi.__version__):
         key.update(b"\0" + part.encode())
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
     if lib.is_file():
@@ -67,7 +69,7 @@ def compile_library(source: Path, name: str, cache_dir: Path) -> Path:
     fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".so.tmp", dir=cache_dir)
     os.close(fd)
     try:
-        cmd = [*compiler, *CFLAGS, str(source), "-o", tmp, *LDLIBS]
+        cmd = [*compiler, *flags, str(source), "-o", tmp, *LDLIBS]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
@@ -105,16 +107,17 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
         return funcs
 
 
-def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casadi.Function:
+def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str = "-O3") -> casadi.Function:
     """f as compiled C from the content-hash cache (code-generated and compiled on first use), or,
-    with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine."""
+    with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
+    -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{f.name()}.c"
         gen = casadi.CodeGenerator(source.name)
         gen.add(f)
         gen.generate(tmp + "/")
         try:
-            lib = compile_library(source, f.name(), Path(cache_dir or default_cache_dir()))
+            lib = compile_library(source, f.name(), Path(cache_dir or default_cache_dir()), opt)
         except (OSError, RuntimeError) as err:
             warnings.warn(f"could not compile {f.name()}: {err}. Falling back to the CasADi "
                           "virtual machine (slower).", CompilerMissingWarning, stacklevel=2)

@@ -1,0 +1,384 @@
+"""A nonlinear model-predictive controller for the taut towing phase (beyond the paper).
+
+The optimal control problem (``OCP``) is built on the generated model only: its prediction
+is the plant's own step (``step_taut``: RK4 of the generated ``f_taut`` with the motor lag of
+Section 4.1) taken ``substeps`` times per shooting interval, the tension T of (30) is
+``f_taut``'s second output and the immersed volume of (32) and the no-hanging bound of (31)
+come from the generated ``aux``. Multiple shooting on N intervals of the horizon; the state is
+the taut state (18) and the actuators (4), the decision per interval the commands u_c and the
+slacks of the soft constraints
+
+    T >= T_min (30),  T <= (1 - hang_margin) T_hang (31),  Upsilon_im >= immersion_min m_b / rho_w (32),
+
+with hard bounds on thrust (0 <= u1 <= u1_max), torques and tilt (|phi_u|, |theta_u| <= tilt_max).
+The cost is least squares on surge u_b and azimuth varphi tracking, UAV altitude, UAV yaw
+psi_u = varphi_bar (47), the rates, and the command's distance from the actuators' state; with a
+world-frame path, on the buoy's position too.
+
+Real-time iteration (``RTI``): one Gauss-Newton QP per control period, linearised at the
+previous solution shifted by one period, the measured state embedded as the initial value
+(Diehl's RTI, as acados does). The QP's matrices come from CasADi AD of the model, compiled to
+C; the QP solver is one that CasADi ships (``QP_SOLVERS``). ``reference_solve`` solves the same
+problem to convergence with IPOPT (exact Hessian), the reference for the RTI.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, fields
+
+import casadi as ca
+import numpy as np
+
+from ..model.compiled import FastFunction, compile_function
+
+QP_SOLVERS = ("qpoases", "daqp", "proxqp", "osqp", "qrqp")
+SLACKS = ("T_min", "T_hang", "immersion")
+#: stage residual rows of the least-squares cost, each with its weight in ``Weights``
+RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "rates", "tilt", "du", "torque")
+
+
+@dataclass(frozen=True)
+class Weights:
+    """Least-squares weights (1 / acceptable deviation) of ``RESIDUALS``."""
+    u_b: float = 10.0           # 1/(m/s)
+    varphi: float = 5.0         # 1/rad
+    z_u: float = 1.0            # 1/m
+    psi_u: float = 2.0          # 1/rad
+    position: float = 0.0       # 1/m, buoy position against a path's (path following only)
+    rates: float = 0.5          # 1/(rad/s) on alpha_d, varphi_d, the UAV's and the buoy's yaw rates
+    tilt: float = 0.5           # 1/rad on phi_u, theta_u
+    du: float = 0.05            # 1/N (or 1/(N m)) on u_c - u_a, the command's step from the actuators
+    torque: float = 0.05        # 1/(N m) on u2, u3, u4
+    terminal: float = 3.0       # factor on the last node's state residuals
+    slack: float = 100.0        # on each slack, linear and quadratic (an exact penalty)
+
+
+@dataclass(frozen=True)
+class Settings:
+    """The OCP and its solution; every field is recorded in the results JSON."""
+    horizon: float = 2.0            # s
+    N: int = 20                     # shooting intervals
+    substeps: int = 1               # plant RK4 steps (step_taut) per interval
+    qp_solver: str = "qpoases"
+    T_min: float = 5.0              # N, (30) with a margin
+    hang_margin: float = 0.1        # share of T_hang kept free, (31)
+    immersion_min: float = 0.2      # share of the floating volume m_b / rho_w, (32)
+    tilt_max: float = np.pi / 4     # rad, |phi_u|, |theta_u| (the DSVCS's phi_max)
+    torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
+    wave_preview: bool = False      # predict with the waves of the scenario (else calm water)
+    handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
+    weights: Weights = Weights()
+
+    def record(self) -> dict:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "weights"}
+        out["weights"] = {f.name: getattr(self.weights, f.name) for f in fields(self.weights)}
+        return {k: (list(v) if isinstance(v, tuple) else v) for k, v in out.items()}
+
+
+class OCP:
+    """The multiple-shooting problem for one plant: w = [x_0, v_0, ..., x_{N-1}, v_{N-1}, x_N],
+    v_k = [u_c, slacks]; parameters P = [x_hat, t0, refs (3 x (N+1)), q = [p, env, act]]."""
+
+    def __init__(self, plant, settings: Settings = Settings()):
+        self.plant, self.s = plant, settings
+        model = plant.model
+        self.names = list(model.manifest["state_taut"])
+        slack_names = list(model.manifest["state_slack"])
+        self.taut_idx = [slack_names.index(n) for n in self.names]
+        self.nx, self.nu, self.ns = len(self.names) + 4, 4, len(SLACKS)
+        self.nv = self.nu + self.ns
+        self.h = settings.horizon / settings.N
+        self._step = model.casadi("step_taut" + plant.suffix)
+        self._f = model.casadi("f_taut" + plant.suffix)
+        self._aux = model.casadi("aux")
+        self.nq = len(plant.p) + len(plant.env_at(0.0)) + len(plant.act)
+        self.stage = self._stage()
+        self._build()
+
+    # --- one shooting interval --------------------------------------------------------------
+    def _stage(self) -> ca.Function:
+        """(x, v, t, ref, q) -> (x_next, h, y): the interval's end state, the soft-constraint
+        residuals h (>= 0 when satisfied, slacks added) and the cost residual y."""
+        s, pl = self.s, self.plant
+        x, v, t = ca.SX.sym("x", self.nx), ca.SX.sym("v", self.nv), ca.SX.sym("t")
+        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
+        n_p, n_e = len(pl.p), len(pl.env_at(0.0))
+        p, env, act = q[:n_p], q[n_p:n_p + n_e], q[n_p + n_e:]
+        il = list(pl.model.manifest["params"]).index("l")
+        nxs = len(pl.model.manifest["state_slack"])
+        full = ca.SX.zeros(nxs)
+        full[self.taut_idx] = x[:-4]
+        full[pl.model.manifest["state_slack"].index("r")] = p[il]
+        z = ca.vertcat(full, x[-4:])
+        u, slack = v[:self.nu], v[self.nu:]
+        hs = self.h / s.substeps
+        for j in range(s.substeps):
+            z = self._step(z, u, p, t + j * hs, env, hs, act)[0]                  # RK4 of (45) + lag
+        x_next = ca.vertcat(z[:nxs][self.taut_idx], z[nxs:])
+        T = self._f(x[:-4], x[-4:], p, t, env)[1]                                  # (30)'s T
+        a = dict(zip(self._aux.name_out(), self._aux(full, p, t, env)))
+        im_min = s.immersion_min * p[pl.model.manifest["params"].index("m_b")] / p[
+            pl.model.manifest["params"].index("rho_w")]
+        h = ca.vertcat(T + slack[0] - s.T_min,                                     # (30)
+                       (1 - s.hang_margin) * a["T_hang"] - T + slack[1],           # (31)
+                       a["Upsilon_im"] + slack[2] - im_min)                        # (32)
+        st = dict(zip(self.names, ca.vertsplit(x[:-4])))
+        W = s.weights
+        y = ca.vertcat(W.u_b * (a["uv_b"][0] - ref[0]), W.varphi * (st["varphi"] - ref[1]),
+                       W.z_u * (a["r_u"][2] - ref[2]), W.psi_u * (st["psi_u"] - ref[1]),
+                       W.position * (st["x_b"] - ref[3]), W.position * (st["y_b"] - ref[4]),
+                       W.rates * ca.vertcat(st["alpha_d"], st["varphi_d"], st["phi_u_d"], st["theta_u_d"],
+                                            st["psi_u_d"], st["psi_b_d"]),
+                       W.tilt * ca.vertcat(st["phi_u"], st["theta_u"]),
+                       W.du * (u - x[-4:]), W.torque * u[1:])
+        return ca.Function("nmpc_stage", [x, v, t, ref, q], [x_next, h, y], ["x", "v", "t", "ref", "q"],
+                           ["x_next", "h", "y"])
+
+    # --- the whole problem ------------------------------------------------------------------
+    def _build(self) -> None:
+        s, nx, nv, N = self.s, self.nx, self.nv, self.s.N
+        self.nz = nx + nv
+        self.nw = N * self.nz + nx
+        self.ny = self.stage.size1_out(2)
+        self.ny_N = self.ny - (2 * self.nu - 1)                 # the state rows of y, at the last node
+        x, v, t = (ca.SX.sym(n, k) for n, k in (("x", nx), ("v", nv), ("t", 1)))
+        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
+        out = ca.vertcat(*self.stage(x, v, t, ref, q))
+        self.stage_jac = ca.Function("nmpc_stage_jac", [x, v, t, ref, q], [out, ca.densify(ca.jacobian(out, ca.vertcat(x, v)))],
+                                     ["x", "v", "t", "ref", "q"], ["out", "jac"])
+        # per stage: the continuity rows, then the soft inequalities h >= 0 (HPIPM's layout; the
+        # initial value x_0 = x_hat is a bound)
+        self.ng = N * (nx + self.ns)
+        self.lbg, self.ubg = np.zeros(self.ng), np.zeros(self.ng)
+        for k in range(N):
+            i = k * (nx + self.ns) + nx
+            self.ubg[i:i + self.ns] = np.inf
+        self.lbw, self.ubw = self._bounds()
+
+    def nlp(self) -> dict:
+        """The problem as CasADi expressions: {x: w, p: P, f, g} with g in [lbg, ubg]."""
+        s, nx, nv, N = self.s, self.nx, self.nv, self.s.N
+        w, P = ca.MX.sym("w", self.nw), ca.MX.sym("P", self.nP)
+        x_hat, t0 = P[:nx], P[nx]
+        refs = ca.reshape(P[nx + 1:nx + 1 + 5 * (N + 1)], 5, N + 1)
+        q = P[nx + 1 + 5 * (N + 1):]
+        X = [w[k * self.nz:k * self.nz + nx] for k in range(N + 1)]
+        V = [w[k * self.nz + nx:(k + 1) * self.nz] for k in range(N)]
+        g, f = [], 0
+        for k in range(N):
+            x_next, h, y = self.stage(X[k], V[k], t0 + k * self.h, refs[:, k], q)
+            g += [x_next - X[k + 1], h]
+            f = f + 0.5 * ca.sumsqr(y) + self._slack_cost(V[k][self.nu:])
+        y_N = self.stage(X[N], ca.DM.zeros(nv), t0 + N * self.h, refs[:, N], q)[2]
+        f = f + 0.5 * ca.sumsqr(s.weights.terminal * y_N[:self.ny_N])
+        return {"x": w, "p": P, "f": f, "g": ca.vertcat(*g)}
+
+    def fixed(self, x_hat: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The bounds on w with x_0 = x_hat (the initial-value embedding)."""
+        lb, ub = self.lbw.copy(), self.ubw.copy()
+        lb[:self.nx] = ub[:self.nx] = x_hat
+        return lb, ub
+
+    def _slack_cost(self, sl):
+        """An exact penalty on the slacks: linear and quadratic, both with weight ``slack``."""
+        return self.s.weights.slack * (ca.sum1(sl) + 0.5 * ca.sumsqr(sl))
+
+    @property
+    def nP(self) -> int:
+        return self.nx + 1 + 5 * (self.s.N + 1) + self.nq
+
+    def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        s, nx, nv = self.s, self.nx, self.nv
+        lb, ub = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
+        tilt = [self.names.index("phi_u"), self.names.index("theta_u")]
+        umax = np.array([self.plant.act[1], *s.torque_max])
+        umin = np.array([0.0, *(-np.asarray(s.torque_max))])
+        for k in range(s.N + 1):
+            o = k * (nx + nv)
+            if k > 0:
+                lb[o + np.array(tilt)], ub[o + np.array(tilt)] = -s.tilt_max, s.tilt_max
+            if k < s.N:
+                lb[o + nx:o + nx + self.nu], ub[o + nx:o + nx + self.nu] = umin, umax
+                lb[o + nx + self.nu:o + nx + nv] = 0.0
+        return lb, ub
+
+    def parameters(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray) -> np.ndarray:
+        return np.concatenate([x_hat, [t0], np.asarray(refs, float).ravel(order="F"), q])
+
+    def split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(X (N+1, nx), V (N, nv)) of a decision vector."""
+        nx, nv, N = self.nx, self.nv, self.s.N
+        body = w[:N * (nx + nv)].reshape(N, nx + nv)
+        return np.vstack([body[:, :nx], w[-nx:]]), body[:, nx:]
+
+    def join(self, X: np.ndarray, V: np.ndarray) -> np.ndarray:
+        return np.concatenate([np.hstack([X[:-1], V]).ravel(), X[-1]])
+
+    def rollout(self, x0: np.ndarray, u: np.ndarray, t0: float, q: np.ndarray) -> np.ndarray:
+        """A dynamically consistent guess: u held from x0 over the horizon (slacks zero)."""
+        X, V = np.zeros((self.s.N + 1, self.nx)), np.zeros((self.s.N, self.nv))
+        X[0], V[:, :self.nu] = x0, u
+        for k in range(self.s.N):
+            X[k + 1] = np.asarray(self.stage(X[k], V[k], t0 + k * self.h, np.zeros(5), q)[0]).ravel()
+        return self.join(X, V)
+
+    def nlp_solver(self, options: dict | None = None) -> ca.Function:
+        """IPOPT on the same problem (exact Hessian), the full-convergence reference."""
+        opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-10, "ipopt.max_iter": 500,
+                "ipopt.sb": "yes", **(options or {})}
+        return ca.nlpsol("nmpc_ipopt", "ipopt", self.nlp(), opts)
+
+
+@dataclass
+class Stats:
+    """Per-period solver statistics of an RTI controller."""
+    t: list = field(default_factory=list)
+    solve_ms: list = field(default_factory=list)        # QP matrices + QP solve, wall time
+    qp_ms: list = field(default_factory=list)           # the QP solver alone
+    iterations: list = field(default_factory=list)      # QP iterations (summed over a hand-over's)
+    success: list = field(default_factory=list)
+    active: list = field(default_factory=list)          # rows: SLACKS in use (> 1e-6), tilt, thrust, torque bounds
+
+
+class RTI:
+    """The real-time iteration on an ``OCP``: ``step(x_hat, t0, refs, q)`` -> u_c for one period.
+
+    The stage Jacobians come from one compiled function (``OCP.stage_jac``); the Gauss-Newton QP
+    is condensed onto the decisions dV (the states follow from the linearised continuity,
+    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints and the tilt
+    bounds of nodes 1..N. Dense, small (N (4 + 3) variables): solved by ``qp_solver``."""
+
+    def __init__(self, ocp: OCP, dt: float, cache_dir=None):
+        self.ocp, self.dt = ocp, dt
+        self.jac = FastFunction(compile_function(ocp.stage_jac, cache_dir, opt="-O1"))
+        N, nv, ns = ocp.s.N, ocp.nv, ocp.ns
+        self.n_rows = N * (ns + 2)
+        self.qp = ca.conic("nmpc_qp", ocp.s.qp_solver, {"h": ca.Sparsity.dense(N * nv, N * nv),
+                                                         "a": ca.Sparsity.dense(self.n_rows, N * nv)},
+                           QP_OPTIONS[ocp.s.qp_solver])
+        self.tilt = [ocp.names.index("phi_u"), ocp.names.index("theta_u")]
+        self.w: np.ndarray | None = None
+        self.stats = Stats()
+
+    def shift(self) -> None:
+        """The previous solution advanced by one control period (linear interpolation between
+        the nodes; the last node and control held)."""
+        X, V = self.ocp.split(self.w)
+        b = min(self.dt / self.ocp.h, 1.0)
+        X[:-1] += b * (X[1:] - X[:-1])
+        V[:-1] += b * (V[1:] - V[:-1])
+        self.w = self.ocp.join(X, V)
+
+    def linearise(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray):
+        """The condensed QP at self.w: (H, g, A, lba, uba, lbx, ubx) in dV, and (M, m) with
+        dx_k = M[k] dV + m[k]."""
+        o, N, nx, nv, ns = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv, self.ocp.ns
+        X, V = o.split(self.w)
+        n = N * nv
+        M, m = np.zeros((N + 1, nx, n)), np.zeros((N + 1, nx))
+        m[0] = x_hat - X[0]
+        H, g = np.zeros((n, n)), np.zeros(n)
+        A, lba, uba = np.zeros((self.n_rows, n)), np.zeros(self.n_rows), np.zeros(self.n_rows)
+        W, f = o.s.weights, self.jac
+        f.inputs[4][:] = q
+        for k in range(N + 1):
+            last = k == N
+            f.inputs[0][:], f.inputs[1][:] = X[k], (0.0 if last else V[k])
+            f.inputs[2][0], f.inputs[3][:] = t0 + k * o.h, refs[:, k]
+            f.eval()
+            out, J = f.outputs
+            y, Jy = out[nx + ns:], J[nx + ns:]
+            c = min(k + 1, N) * nv                      # dx_k depends on dV_0 .. dV_(k-1) only
+            Mk = M[k][:, :c]
+            if last:
+                Jx, y = W.terminal * Jy[:o.ny_N, :nx], W.terminal * y[:o.ny_N]
+                R, r = Jx @ Mk, y + Jx @ m[k]
+            else:
+                cols = slice(k * nv, c)
+                R, r = Jy[:, :nx] @ Mk, y + Jy[:, :nx] @ m[k]
+                R[:, cols] += Jy[:, nx:]
+                Jh = J[nx:nx + ns]
+                rows = slice(k * ns, (k + 1) * ns)
+                A[rows, :c] = Jh[:, :nx] @ Mk
+                A[rows, cols] += Jh[:, nx:]
+                lba[rows], uba[rows] = -out[nx:nx + ns] - Jh[:, :nx] @ m[k], np.inf
+                Fx, Fv = J[:nx, :nx], J[:nx, nx:]
+                M[k + 1][:, :c] = Fx @ Mk
+                M[k + 1][:, cols] += Fv
+                m[k + 1] = Fx @ m[k] + out[:nx] - X[k + 1]
+                rows = slice(N * ns + 2 * k, N * ns + 2 * k + 2)                  # tilt of node k + 1
+                A[rows, :c] = M[k + 1][self.tilt, :c]
+                lba[rows] = -o.s.tilt_max - X[k + 1, self.tilt] - m[k + 1, self.tilt]
+                uba[rows] = o.s.tilt_max - X[k + 1, self.tilt] - m[k + 1, self.tilt]
+            H[:c, :c] += R.T @ R
+            g[:c] += R.T @ r
+        si = (np.arange(N)[:, None] * nv + o.nu + np.arange(ns)).ravel()           # the slacks
+        H[si, si] += W.slack
+        g[si] += W.slack * (1.0 + V[:, o.nu:].ravel())
+        lbv = np.tile(o.lbw[nx:nx + nv], N) - V.ravel()
+        ubv = np.tile(o.ubw[nx:nx + nv], N) - V.ravel()
+        return (H, g, A, lba, uba, lbv, ubv), (M, m)
+
+    def iterate(self, x_hat, t0, refs, q) -> tuple[bool, int, float]:
+        """One Gauss-Newton QP at self.w and the full step; returns (success, QP iterations, QP ms)."""
+        o = self.ocp
+        (H, g, A, lba, uba, lbv, ubv), (M, m) = self.linearise(x_hat, t0, refs, q)
+        t_qp = time.perf_counter()
+        sol = self.qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbv, ubx=ubv)
+        ms = 1e3 * (time.perf_counter() - t_qp)
+        st = self.qp.stats()
+        dv = np.asarray(sol["x"]).ravel()
+        ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dv)))
+        if ok:
+            X, V = o.split(self.w)
+            X = X + M @ dv + m
+            V = np.minimum(np.maximum(V + dv.reshape(V.shape), o.lbw[o.nx:o.nz]), o.ubw[o.nx:o.nz])
+            self.w = o.join(X, V)
+        return ok, int(st.get("iter_count", st.get("n_iter", 0)) or 0), ms
+
+    def step(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray,
+             guess_u: np.ndarray | None = None) -> np.ndarray:
+        """u_c for the period starting at t0; a fresh start (``self.w`` None) rolls guess_u out
+        and iterates ``handover_iterations`` times, else one shifted RTI."""
+        o = self.ocp
+        t_start = time.perf_counter()
+        fresh = self.w is None
+        if fresh:
+            self.w = o.rollout(x_hat, guess_u, t0, q)
+        else:
+            self.shift()
+        total_iter, qp_ms, ok = 0, 0.0, True
+        for _ in range(o.s.handover_iterations if fresh else 1):
+            good, it, ms = self.iterate(x_hat, t0, refs, q)
+            ok, total_iter, qp_ms = ok and good, total_iter + it, qp_ms + ms
+        X, V = o.split(self.w)
+        s = self.stats
+        s.t.append(t0)
+        s.solve_ms.append(1e3 * (time.perf_counter() - t_start))
+        s.qp_ms.append(qp_ms)
+        s.iterations.append(total_iter)
+        s.success.append(ok)
+        s.active.append(self._activity(X, V))
+        return V[0, :o.nu].copy()
+
+    def _activity(self, X: np.ndarray, V: np.ndarray) -> list[bool]:
+        o = self.ocp
+        tilt = [o.names.index("phi_u"), o.names.index("theta_u")]
+        u = V[:, :o.nu]
+        lb, ub = o.lbw[o.nx:o.nx + o.nu], o.ubw[o.nx:o.nx + o.nu]
+        near = lambda a, b: np.abs(a - b) <= 1e-6 * np.maximum(1.0, np.abs(b))       # noqa: E731
+        return [*(bool(np.any(V[:, o.nu + i] > 1e-6)) for i in range(o.ns)),
+                bool(np.any(near(np.abs(X[1:, tilt]), o.s.tilt_max))),
+                bool(np.any(near(u[:, 0], lb[0]) | near(u[:, 0], ub[0]))),
+                bool(np.any(near(np.abs(u[:, 1:]), ub[1:])))]
+
+
+QP_OPTIONS = {
+    "qpoases": {"printLevel": "none", "error_on_fail": False},
+    "daqp": {"error_on_fail": False},
+    "proxqp": {"error_on_fail": False, "proxqp": {"eps_abs": 1e-9}},
+    "osqp": {"error_on_fail": False, "osqp": {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "polish": True,
+                                              "max_iter": 20000}},
+    "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
+}
+ACTIVITY = (*SLACKS, "tilt_bound", "thrust_bound", "torque_bound")
