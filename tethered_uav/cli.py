@@ -52,6 +52,8 @@ def _config(args) -> config.ScenarioConfig:
     sets = list(args.set or [])
     if args.system:
         sets.insert(0, f"system={args.system}")
+    if args.controller:
+        sets.insert(0, f"controller={args.controller!r}")
     sc = config.load(args.scenario)
     data = sc.data
     if args.config:
@@ -84,7 +86,7 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
 def _run(args) -> int:
     sc = _config(args)
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
-                     "stepped" if args.stepped else "compiled")
+                     "stepped" if args.stepped or sc.controller != "dsvcs" else "compiled")
     if args.figures:
         _draw(Path(args.out), [sc.name], animate=False, quiet=args.quiet)
     if not result.completed:
@@ -242,6 +244,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--config", help="a TOML file whose tables override the scenario's")
     r.add_argument("--no-noise", action="store_true", help="turn the sensor errors off")
     r.add_argument("--figures", action="store_true", help="also draw the run's figures")
+    r.add_argument("--controller", choices=config.CONTROLLERS,
+                   help="dsvcs (default) or nmpc: the DSVCS couples, the NMPC tows (runs stepped)")
     r.add_argument("--stepped", action="store_true",
                    help="step the plant from Python (default: the whole loop compiled; same results)")
     r.add_argument("--quiet", action="store_true")

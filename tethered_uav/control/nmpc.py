@@ -9,8 +9,9 @@ the taut state (18) and the actuators (4), the decision per interval the command
 slacks of the soft constraints
 
     T >= T_min (30),  T <= (1 - hang_margin) T_hang (31),  Upsilon_im >= immersion_min m_b / rho_w (32),
+    |phi_u|, |theta_u| <= tilt_max,
 
-with hard bounds on thrust (0 <= u1 <= u1_max), torques and tilt (|phi_u|, |theta_u| <= tilt_max).
+with hard bounds on thrust (0 <= u1 <= u1_max) and torques.
 The cost is least squares on surge u_b and azimuth varphi tracking, UAV altitude, UAV yaw
 psi_u = varphi_bar (47), the rates, and the command's distance from the actuators' state; with a
 world-frame path, on the buoy's position too.
@@ -32,7 +33,7 @@ import numpy as np
 from ..model.compiled import FastFunction, compile_function
 
 QP_SOLVERS = ("qpoases", "daqp", "proxqp", "osqp", "qrqp")
-SLACKS = ("T_min", "T_hang", "immersion")
+SLACKS = ("T_min", "T_hang", "immersion", "tilt_phi", "tilt_theta")
 #: stage residual rows of the least-squares cost, each with its weight in ``Weights``
 RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "rates", "tilt", "du", "torque")
 
@@ -65,9 +66,17 @@ class Settings:
     immersion_min: float = 0.2      # share of the floating volume m_b / rho_w, (32)
     tilt_max: float = np.pi / 4     # rad, |phi_u|, |theta_u| (the DSVCS's phi_max)
     torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
-    wave_preview: bool = False      # predict with the waves of the scenario (else calm water)
+    wave_preview: bool = True       # predict with the scenario's waves (False: calm water)
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
     weights: Weights = Weights()
+
+    def __post_init__(self):
+        if self.qp_solver not in QP_SOLVERS:
+            raise ValueError(f"nmpc.qp_solver {self.qp_solver!r} is unknown (known: {', '.join(QP_SOLVERS)})")
+        for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
+                         ("handover_iterations", self.handover_iterations >= 1)):
+            if not ok:
+                raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
 
     def record(self) -> dict:
         out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "weights"}
@@ -85,7 +94,7 @@ class OCP:
         self.names = list(model.manifest["state_taut"])
         slack_names = list(model.manifest["state_slack"])
         self.taut_idx = [slack_names.index(n) for n in self.names]
-        self.nx, self.nu, self.ns = len(self.names) + 4, 4, len(SLACKS)
+        self.nx, self.nu, self.ns, self.nh = len(self.names) + 4, 4, len(SLACKS), len(SLACKS) + 2
         self.nv = self.nu + self.ns
         self.h = settings.horizon / settings.N
         self._step = model.casadi("step_taut" + plant.suffix)
@@ -119,10 +128,12 @@ class OCP:
         a = dict(zip(self._aux.name_out(), self._aux(full, p, t, env)))
         im_min = s.immersion_min * p[pl.model.manifest["params"].index("m_b")] / p[
             pl.model.manifest["params"].index("rho_w")]
+        st = dict(zip(self.names, ca.vertsplit(x[:-4])))
         h = ca.vertcat(T + slack[0] - s.T_min,                                     # (30)
                        (1 - s.hang_margin) * a["T_hang"] - T + slack[1],           # (31)
-                       a["Upsilon_im"] + slack[2] - im_min)                        # (32)
-        st = dict(zip(self.names, ca.vertsplit(x[:-4])))
+                       a["Upsilon_im"] + slack[2] - im_min,                        # (32)
+                       s.tilt_max - st["phi_u"] + slack[3], s.tilt_max + st["phi_u"] + slack[3],
+                       s.tilt_max - st["theta_u"] + slack[4], s.tilt_max + st["theta_u"] + slack[4])
         W = s.weights
         y = ca.vertcat(W.u_b * (a["uv_b"][0] - ref[0]), W.varphi * (st["varphi"] - ref[1]),
                        W.z_u * (a["r_u"][2] - ref[2]), W.psi_u * (st["psi_u"] - ref[1]),
@@ -148,11 +159,11 @@ class OCP:
                                      ["x", "v", "t", "ref", "q"], ["out", "jac"])
         # per stage: the continuity rows, then the soft inequalities h >= 0 (HPIPM's layout; the
         # initial value x_0 = x_hat is a bound)
-        self.ng = N * (nx + self.ns)
+        self.ng = N * (nx + self.nh)
         self.lbg, self.ubg = np.zeros(self.ng), np.zeros(self.ng)
         for k in range(N):
-            i = k * (nx + self.ns) + nx
-            self.ubg[i:i + self.ns] = np.inf
+            i = k * (nx + self.nh) + nx
+            self.ubg[i:i + self.nh] = np.inf
         self.lbw, self.ubw = self._bounds()
 
     def nlp(self) -> dict:
@@ -190,13 +201,10 @@ class OCP:
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         s, nx, nv = self.s, self.nx, self.nv
         lb, ub = np.full(self.nw, -np.inf), np.full(self.nw, np.inf)
-        tilt = [self.names.index("phi_u"), self.names.index("theta_u")]
         umax = np.array([self.plant.act[1], *s.torque_max])
         umin = np.array([0.0, *(-np.asarray(s.torque_max))])
         for k in range(s.N + 1):
             o = k * (nx + nv)
-            if k > 0:
-                lb[o + np.array(tilt)], ub[o + np.array(tilt)] = -s.tilt_max, s.tilt_max
             if k < s.N:
                 lb[o + nx:o + nx + self.nu], ub[o + nx:o + nx + self.nu] = umin, umax
                 lb[o + nx + self.nu:o + nx + nv] = 0.0
@@ -214,12 +222,11 @@ class OCP:
     def join(self, X: np.ndarray, V: np.ndarray) -> np.ndarray:
         return np.concatenate([np.hstack([X[:-1], V]).ravel(), X[-1]])
 
-    def rollout(self, x0: np.ndarray, u: np.ndarray, t0: float, q: np.ndarray) -> np.ndarray:
-        """A dynamically consistent guess: u held from x0 over the horizon (slacks zero)."""
-        X, V = np.zeros((self.s.N + 1, self.nx)), np.zeros((self.s.N, self.nv))
-        X[0], V[:, :self.nu] = x0, u
-        for k in range(self.s.N):
-            X[k + 1] = np.asarray(self.stage(X[k], V[k], t0 + k * self.h, np.zeros(5), q)[0]).ravel()
+    def guess(self, x0: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """A cold start: every node at x0, every command u, the slacks zero (multiple shooting
+        closes the gaps in the first iterations)."""
+        X, V = np.tile(np.asarray(x0, float), (self.s.N + 1, 1)), np.zeros((self.s.N, self.nv))
+        V[:, :self.nu] = u
         return self.join(X, V)
 
     def nlp_solver(self, options: dict | None = None) -> ca.Function:
@@ -245,20 +252,23 @@ class RTI:
 
     The stage Jacobians come from one compiled function (``OCP.stage_jac``); the Gauss-Newton QP
     is condensed onto the decisions dV (the states follow from the linearised continuity,
-    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints and the tilt
-    bounds of nodes 1..N. Dense, small (N (4 + 3) variables): solved by ``qp_solver``."""
+    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints. Dense, small (N (4 + 3) variables): solved by ``qp_solver``."""
 
     def __init__(self, ocp: OCP, dt: float, cache_dir=None):
         self.ocp, self.dt = ocp, dt
         self.jac = FastFunction(compile_function(ocp.stage_jac, cache_dir, opt="-O1"))
-        N, nv, ns = ocp.s.N, ocp.nv, ocp.ns
-        self.n_rows = N * (ns + 2)
-        self.qp = ca.conic("nmpc_qp", ocp.s.qp_solver, {"h": ca.Sparsity.dense(N * nv, N * nv),
-                                                         "a": ca.Sparsity.dense(self.n_rows, N * nv)},
-                           QP_OPTIONS[ocp.s.qp_solver])
+        self.n_rows = ocp.s.N * ocp.nh
+        self._new_qp()
         self.tilt = [ocp.names.index("phi_u"), ocp.names.index("theta_u")]
         self.w: np.ndarray | None = None
         self.stats = Stats()
+
+    def _new_qp(self) -> None:
+        """A fresh QP solver (qpOASES keeps a failed QP's working set: it starts anew after one)."""
+        n = self.ocp.s.N * self.ocp.nv
+        self.qp = ca.conic("nmpc_qp", self.ocp.s.qp_solver, {"h": ca.Sparsity.dense(n, n),
+                                                              "a": ca.Sparsity.dense(self.n_rows, n)},
+                           QP_OPTIONS[self.ocp.s.qp_solver])
 
     def shift(self) -> None:
         """The previous solution advanced by one control period (linear interpolation between
@@ -272,7 +282,7 @@ class RTI:
     def linearise(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray):
         """The condensed QP at self.w: (H, g, A, lba, uba, lbx, ubx) in dV, and (M, m) with
         dx_k = M[k] dV + m[k]."""
-        o, N, nx, nv, ns = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv, self.ocp.ns
+        o, N, nx, nv, ns, nh = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv, self.ocp.ns, self.ocp.nh
         X, V = o.split(self.w)
         n = N * nv
         M, m = np.zeros((N + 1, nx, n)), np.zeros((N + 1, nx))
@@ -287,7 +297,7 @@ class RTI:
             f.inputs[2][0], f.inputs[3][:] = t0 + k * o.h, refs[:, k]
             f.eval()
             out, J = f.outputs
-            y, Jy = out[nx + ns:], J[nx + ns:]
+            y, Jy = out[nx + nh:], J[nx + nh:]
             c = min(k + 1, N) * nv                      # dx_k depends on dV_0 .. dV_(k-1) only
             Mk = M[k][:, :c]
             if last:
@@ -297,19 +307,15 @@ class RTI:
                 cols = slice(k * nv, c)
                 R, r = Jy[:, :nx] @ Mk, y + Jy[:, :nx] @ m[k]
                 R[:, cols] += Jy[:, nx:]
-                Jh = J[nx:nx + ns]
-                rows = slice(k * ns, (k + 1) * ns)
+                Jh = J[nx:nx + nh]
+                rows = slice(k * nh, (k + 1) * nh)
                 A[rows, :c] = Jh[:, :nx] @ Mk
                 A[rows, cols] += Jh[:, nx:]
-                lba[rows], uba[rows] = -out[nx:nx + ns] - Jh[:, :nx] @ m[k], np.inf
+                lba[rows], uba[rows] = -out[nx:nx + nh] - Jh[:, :nx] @ m[k], np.inf
                 Fx, Fv = J[:nx, :nx], J[:nx, nx:]
                 M[k + 1][:, :c] = Fx @ Mk
                 M[k + 1][:, cols] += Fv
                 m[k + 1] = Fx @ m[k] + out[:nx] - X[k + 1]
-                rows = slice(N * ns + 2 * k, N * ns + 2 * k + 2)                  # tilt of node k + 1
-                A[rows, :c] = M[k + 1][self.tilt, :c]
-                lba[rows] = -o.s.tilt_max - X[k + 1, self.tilt] - m[k + 1, self.tilt]
-                uba[rows] = o.s.tilt_max - X[k + 1, self.tilt] - m[k + 1, self.tilt]
             H[:c, :c] += R.T @ R
             g[:c] += R.T @ r
         si = (np.arange(N)[:, None] * nv + o.nu + np.arange(ns)).ravel()           # the slacks
@@ -323,12 +329,16 @@ class RTI:
         """One Gauss-Newton QP at self.w and the full step; returns (success, QP iterations, QP ms)."""
         o = self.ocp
         (H, g, A, lba, uba, lbv, ubv), (M, m) = self.linearise(x_hat, t0, refs, q)
+        if not all(np.all(np.isfinite(a)) for a in (H, g, A, m)):
+            return False, 0, 0.0
         t_qp = time.perf_counter()
         sol = self.qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbv, ubx=ubv)
         ms = 1e3 * (time.perf_counter() - t_qp)
         st = self.qp.stats()
         dv = np.asarray(sol["x"]).ravel()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dv)))
+        if not ok:
+            self._new_qp()
         if ok:
             X, V = o.split(self.w)
             X = X + M @ dv + m
@@ -337,20 +347,23 @@ class RTI:
         return ok, int(st.get("iter_count", st.get("n_iter", 0)) or 0), ms
 
     def step(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray,
-             guess_u: np.ndarray | None = None) -> np.ndarray:
-        """u_c for the period starting at t0; a fresh start (``self.w`` None) rolls guess_u out
-        and iterates ``handover_iterations`` times, else one shifted RTI."""
+             guess_u: np.ndarray | None = None) -> tuple[np.ndarray, bool]:
+        """(u_c, success) for the period starting at t0; a fresh start (``self.w`` None) begins
+        from ``OCP.guess`` with guess_u and iterates ``handover_iterations`` times, else one
+        shifted RTI. A failed QP leaves the solution as it was (the caller falls back)."""
         o = self.ocp
         t_start = time.perf_counter()
         fresh = self.w is None
         if fresh:
-            self.w = o.rollout(x_hat, guess_u, t0, q)
+            self.w = o.guess(x_hat, guess_u)
         else:
             self.shift()
         total_iter, qp_ms, ok = 0, 0.0, True
         for _ in range(o.s.handover_iterations if fresh else 1):
-            good, it, ms = self.iterate(x_hat, t0, refs, q)
-            ok, total_iter, qp_ms = ok and good, total_iter + it, qp_ms + ms
+            ok, it, ms = self.iterate(x_hat, t0, refs, q)
+            total_iter, qp_ms = total_iter + it, qp_ms + ms
+            if not ok:
+                break
         X, V = o.split(self.w)
         s = self.stats
         s.t.append(t0)
@@ -359,7 +372,10 @@ class RTI:
         s.iterations.append(total_iter)
         s.success.append(ok)
         s.active.append(self._activity(X, V))
-        return V[0, :o.nu].copy()
+        u = V[0, :o.nu].copy()
+        if not ok:
+            self.w = None               # start afresh next period
+        return u, ok
 
     def _activity(self, X: np.ndarray, V: np.ndarray) -> list[bool]:
         o = self.ocp
@@ -368,7 +384,7 @@ class RTI:
         lb, ub = o.lbw[o.nx:o.nx + o.nu], o.ubw[o.nx:o.nx + o.nu]
         near = lambda a, b: np.abs(a - b) <= 1e-6 * np.maximum(1.0, np.abs(b))       # noqa: E731
         return [*(bool(np.any(V[:, o.nu + i] > 1e-6)) for i in range(o.ns)),
-                bool(np.any(near(np.abs(X[1:, tilt]), o.s.tilt_max))),
+                bool(np.any(np.abs(X[1:, tilt]) >= o.s.tilt_max - 1e-6)),
                 bool(np.any(near(u[:, 0], lb[0]) | near(u[:, 0], ub[0]))),
                 bool(np.any(near(np.abs(u[:, 1:]), ub[1:])))]
 

@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..control.nmpc import Settings as NMPCSettings
 from ..control.references import ScheduleC1Params
 from ..model.environment import Environment, Waves
 from ..model.parameters import SYSTEMS, TABLE1
@@ -37,7 +38,11 @@ SCHEMA: dict[str, Any] = {
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1},
     "schedule": _SCHEDULE,
+    "controller": str,
+    "nmpc": {f.name: {bool: bool, str: str, int: int}.get(type(f.default), _NUMBER)
+             for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")},
 }
+CONTROLLERS = ("dsvcs", "nmpc")
 _WAVE = {"A": _NUMBER, "T": _NUMBER, "psi": _NUMBER, "sigma": _NUMBER}
 
 
@@ -56,6 +61,8 @@ class ScenarioConfig:
     schedule: ScheduleC1Params
     source: str
     data: dict          # the validated TOML content (with overrides), for results files
+    controller: str = "dsvcs"       # "nmpc": the DSVCS couples, control.handover's NMPC tows
+    nmpc: dict = dataclasses.field(default_factory=dict)    # control.nmpc.Settings overrides
 
 
 def _suggest(key: str, known) -> str:
@@ -157,10 +164,14 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
                             tuple(w["psi"] for w in waves), tuple(w["sigma"] for w in waves)),
                       U_1=e.get("current_speed", 0.0), psi_1=e.get("current_heading", 0.0),
                       wind=tuple(e.get("wind", (0.0, 0.0))))
+    controller = d.get("controller", "dsvcs")
+    if controller not in CONTROLLERS:
+        raise ConfigError(f"{source}: controller {controller!r} is unknown (known: {', '.join(CONTROLLERS)})")
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
-                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d)
+                          d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d, controller,
+                          d.get("nmpc", {}))
 
 
 def _length_defaults(params: dict) -> dict:

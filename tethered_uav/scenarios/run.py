@@ -15,6 +15,8 @@ import numpy as np
 
 from ..control.base import Controller, ControllerFactory
 from ..control.dsvcs import DSVCS
+from ..control.handover import NMPCController
+from ..control.nmpc import Settings as NMPCSettings
 from ..control.references import Schedule
 from ..control.sensors import SensorSpec
 from ..io.results import RunResult
@@ -65,6 +67,8 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
     if controller is not None:
         ctl = controller(plant, sc)
+    elif sc.controller == "nmpc":
+        ctl = NMPCController(ctl, NMPCSettings(**sc.nmpc), u_a0=hover)
     return plant, ctl, plant.run(x0, ctl, T_end, control_dt=ctl.dt, u_a0=hover, progress=progress)
 
 
@@ -86,6 +90,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "system": sc.system, "coupling": sc.coupling, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
+            **({"solver": ctl.solver_stats()} if hasattr(ctl, "solver_stats") else {}),
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
     return RunResult(columns, meta)
 
@@ -98,12 +103,13 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         controller: ControllerFactory | None = None) -> RunResult:
     """A scenario's run and its metadata (``api.run``): compiled by default, stepped from Python
     with a controller of your own."""
-    engine = engine or ("stepped" if controller else "compiled")
+    own = controller is not None or sc.controller != "dsvcs"
+    engine = engine or ("stepped" if own else "compiled")
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
     if engine == "compiled":
-        if controller is not None:
-            raise ValueError("a controller of your own runs with engine='stepped'")
+        if own:
+            raise ValueError("a controller of your own or the NMPC runs with engine='stepped'")
         r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
         return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine)
     plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)

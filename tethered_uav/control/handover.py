@@ -1,0 +1,110 @@
+"""The NMPC in the loop: the DSVCS approaches and couples, the NMPC tows, and back on slack.
+
+``NMPCController`` is a controller (``control.base``) that runs a DSVCS every period (its
+filters, coupling state machine and tension estimate stay current) and hands the UAV to the
+NMPC (``nmpc.RTI``) while the tether is taut and the DSVCS's velocity law is fully engaged
+(its blend weight w = 1, Section 3.2): the hand-over. When the tether goes slack the DSVCS
+takes the UAV back at once (it pulls the tether taut again, Section 3.2); the NMPC keeps its
+last solution and resumes from it, advanced by the periods it missed. The NMPC reads the plant
+state without sensor errors and the actuators' state from the commands it has sent through the
+motor lag of Section 4.1 (MODEL.md, "NMPC"). A period whose QP fails takes the DSVCS's command.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .dsvcs import DSVCS, ROW
+from .nmpc import ACTIVITY, OCP, RTI, Settings
+
+IN_CHARGE = ("dsvcs", "nmpc")
+
+
+@dataclass
+class NMPCController:
+    """DSVCS until coupled, the NMPC after (``Settings``); callable as ``controller(t, x, taut)``."""
+    dsvcs: DSVCS
+    settings: Settings = Settings()
+    u_a0: np.ndarray | None = None      # the actuators at t = 0 (default hover, m_u g)
+    path: object | None = None          # a guidance.Guidance: its (x, y) enter the position cost
+    in_charge: list = field(default_factory=list)
+    handovers: list = field(default_factory=list)
+
+    def __post_init__(self):
+        self.plant, self.dt = self.dsvcs.plant, self.dsvcs.dt
+        self.seed, self.sensors, self.t_end = self.dsvcs.seed, self.dsvcs.sensors, self.dsvcs.t_end
+        self.ocp = OCP(self.plant, self.settings)
+        self.rti = RTI(self.ocp, self.dt)
+        pl = self.plant
+        self.u_a = np.array([pl.params["m_u"] * pl.params["g"], 0, 0, 0]) if self.u_a0 is None else \
+            np.asarray(self.u_a0, float).copy()
+        self._lag = 1.0 - np.exp(-self.dt / pl.act[0])          # the lag's exact step for a held command
+        names = list(pl.model.manifest["state_slack"])
+        self._taut_idx = [names.index(n) for n in pl.model.manifest["state_taut"]]
+        self._w = ROW.slices["w"].start
+        self._missed = 0
+
+    def q(self, t: float) -> np.ndarray:
+        """[p, env, act] for the prediction: the environment at t held over the horizon, its wave
+        amplitudes zeroed unless ``wave_preview``."""
+        env = self.plant.env_at(t).copy()
+        if not self.settings.wave_preview:
+            env[:self.plant.model.n_waves] = 0.0
+        return np.concatenate([self.plant.p, env, self.plant.act])
+
+    def refs(self, t: float) -> np.ndarray:
+        """The references at the nodes: u_b_bar, varphi_bar, z_u_bar and the path's (x, y)."""
+        o = self.ocp
+        tk = t + o.h * np.arange(o.s.N + 1)
+        r = self.dsvcs.refs
+        k = np.minimum(np.round(tk / self.dt).astype(int), len(r["u_b_ref"]) - 1)
+        xy = self.path.position(tk) if self.path is not None else np.zeros((2, len(tk)))
+        return np.vstack([np.asarray(r["u_b_ref"])[k], np.asarray(r["varphi_ref"])[k], np.asarray(r["z_u_ref"])[k],
+                          xy])
+
+    def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
+        u = self.dsvcs(t, x, taut)
+        engaged = bool(taut) and self.dsvcs.rows[-1][self._w] >= 1.0 - 1e-12
+        if engaged:
+            if not self.in_charge or self.in_charge[-1] == 0:
+                self.handovers.append([float(t), "dsvcs->nmpc"])
+                for _ in range(self._missed):
+                    self.rti.shift()
+            x_hat = np.concatenate([np.asarray(x)[self._taut_idx], self.u_a])
+            u_n, ok = self.rti.step(x_hat, t, self.refs(t), self.q(t), guess_u=u if self.rti.w is None else None)
+            u = u_n if ok else u                                    # a failed QP: the DSVCS's command
+            self._missed = 0
+        else:
+            if self.in_charge and self.in_charge[-1] == 1:
+                self.handovers.append([float(t), "nmpc->dsvcs"])
+            self._missed += self.rti.w is not None
+        self.in_charge.append(int(engaged))
+        sat = np.array([min(max(u[0], 0.0), self.plant.act[1]), *u[1:]])
+        self.u_a = self.u_a + self._lag * (sat - self.u_a)      # Section 4.1's motor lag
+        return u
+
+    def report(self, n: int) -> dict[str, np.ndarray]:
+        """The DSVCS's columns (references; its tilt commands only while it is in charge)."""
+        cols = self.dsvcs.report(n)
+        mine = np.array(self.in_charge[:n], bool)
+        for k in ("phi_u_cmd", "theta_u_cmd"):
+            cols[k] = np.where(mine, np.nan, cols[k])
+        return cols
+
+    def solver_stats(self) -> dict:
+        """What the results JSON records: settings, hand-overs, and per NMPC period the solve time,
+        QP iterations, success and which constraints were active."""
+        s = self.rti.stats
+        ms = np.array(s.solve_ms)
+        act = np.array(s.active, bool).reshape(-1, len(ACTIVITY))
+        return {"settings": self.settings.record(), "handovers": self.handovers,
+                "periods": len(ms), "failed_qps": int(np.sum(~np.array(s.success, bool))),
+                "solve_ms_median": float(np.median(ms)) if len(ms) else None,
+                "solve_ms_p99": float(np.percentile(ms, 99)) if len(ms) else None,
+                "solve_ms_max": float(ms.max()) if len(ms) else None,
+                "active_share": {k: float(act[:, i].mean()) if len(act) else 0.0 for i, k in enumerate(ACTIVITY)},
+                "per_period": {"t": [round(v, 4) for v in s.t], "solve_ms": [round(v, 4) for v in s.solve_ms],
+                               "qp_ms": [round(v, 4) for v in s.qp_ms], "qp_iterations": s.iterations,
+                               "success": [int(v) for v in s.success],
+                               "active": {k: act[:, i].astype(int).tolist() for i, k in enumerate(ACTIVITY)}}}
