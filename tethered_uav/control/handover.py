@@ -99,7 +99,7 @@ class NMPCController:
         ms = np.array(s.solve_ms)
         act = np.array(s.active, bool).reshape(-1, len(ACTIVITY))
         return {"settings": self.settings.record(), "handovers": self.handovers,
-                "periods": len(ms), "failed_qps": int(np.sum(~np.array(s.success, bool))),
+                "periods": len(ms), "failed_qps": int(np.sum(~np.array(s.success, bool))), "failures": s.failures,
                 "solve_ms_median": float(np.median(ms)) if len(ms) else None,
                 "solve_ms_p99": float(np.percentile(ms, 99)) if len(ms) else None,
                 "solve_ms_max": float(ms.max()) if len(ms) else None,
@@ -108,3 +108,30 @@ class NMPCController:
                                "qp_ms": [round(v, 4) for v in s.qp_ms], "qp_iterations": s.iterations,
                                "success": [int(v) for v in s.success],
                                "active": {k: act[:, i].astype(int).tolist() for i, k in enumerate(ACTIVITY)}}}
+
+
+def violations(columns: dict[str, np.ndarray], meta: dict, u1_max: float) -> list[str]:
+    """What a run with the NMPC broke, from its results (columns and JSON): while the NMPC was in
+    charge, a thrust or torque command outside its bounds or a tilt beyond tilt_max; from the first
+    hand-over on, a slack tether (30) or a buoy out of the water (32). Empty if none."""
+    s = meta["solver"]
+    st = s["settings"]
+    t, tk = np.asarray(columns["t"]), np.asarray(s["per_period"]["t"])
+    mine = np.isin(np.round(t, 6), np.round(tk, 6))
+    out = []
+    if not len(tk):
+        return ["the NMPC never took over"]
+    u = np.column_stack([columns[f"u{i}_cmd"] for i in range(1, 5)])[mine]
+    tq = np.asarray(st["torque_max"])
+    checks = {"thrust below 0": u[:, 0] < 0, f"thrust above {u1_max:g} N": u[:, 0] > u1_max,
+              "torque beyond its bound": np.any(np.abs(u[:, 1:]) > tq, axis=1),
+              f"tilt beyond {np.degrees(st['tilt_max']):g} deg": (np.abs(columns["phi_u"][mine]) > st["tilt_max"])
+              | (np.abs(columns["theta_u"][mine]) > st["tilt_max"])}
+    after = t >= tk[0]
+    checks["slack tether after the hand-over (30)"] = (np.asarray(columns["coupled"]) < 1) & after
+    checks["buoy out of the water (32)"] = (np.asarray(columns["immersed_volume"]) <= 0) & after
+    for what, bad in checks.items():
+        if np.any(bad):
+            out.append(f"{what} at t = {t[mine][bad][0] if len(bad) == mine.sum() else t[bad][0]:.2f} s "
+                       f"({int(np.sum(bad))} samples)")
+    return out

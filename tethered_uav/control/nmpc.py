@@ -60,7 +60,7 @@ class Settings:
     horizon: float = 2.0            # s
     N: int = 20                     # shooting intervals
     substeps: int = 1               # plant RK4 steps (step_taut) per interval
-    qp_solver: str = "qpoases"
+    qp_solver: str = "daqp"
     T_min: float = 5.0              # N, (30) with a margin
     hang_margin: float = 0.1        # share of T_hang kept free, (31)
     immersion_min: float = 0.2      # share of the floating volume m_b / rho_w, (32)
@@ -68,6 +68,7 @@ class Settings:
     torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
     wave_preview: bool = True       # predict with the scenario's waves (False: calm water)
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
+    levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
     def __post_init__(self):
@@ -147,7 +148,7 @@ class OCP:
 
     # --- the whole problem ------------------------------------------------------------------
     def _build(self) -> None:
-        s, nx, nv, N = self.s, self.nx, self.nv, self.s.N
+        nx, nv, N = self.nx, self.nv, self.s.N
         self.nz = nx + nv
         self.nw = N * self.nz + nx
         self.ny = self.stage.size1_out(2)
@@ -170,7 +171,7 @@ class OCP:
         """The problem as CasADi expressions: {x: w, p: P, f, g} with g in [lbg, ubg]."""
         s, nx, nv, N = self.s, self.nx, self.nv, self.s.N
         w, P = ca.MX.sym("w", self.nw), ca.MX.sym("P", self.nP)
-        x_hat, t0 = P[:nx], P[nx]
+        t0 = P[nx]                      # P[:nx], x_hat, enters as the bounds of x_0 (``fixed``)
         refs = ca.reshape(P[nx + 1:nx + 1 + 5 * (N + 1)], 5, N + 1)
         q = P[nx + 1 + 5 * (N + 1):]
         X = [w[k * self.nz:k * self.nz + nx] for k in range(N + 1)]
@@ -245,6 +246,7 @@ class Stats:
     iterations: list = field(default_factory=list)      # QP iterations (summed over a hand-over's)
     success: list = field(default_factory=list)
     active: list = field(default_factory=list)          # rows: SLACKS in use (> 1e-6), tilt, thrust, torque bounds
+    failures: dict = field(default_factory=dict)        # why QPs failed: status -> count
 
 
 class RTI:
@@ -252,7 +254,8 @@ class RTI:
 
     The stage Jacobians come from one compiled function (``OCP.stage_jac``); the Gauss-Newton QP
     is condensed onto the decisions dV (the states follow from the linearised continuity,
-    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints. Dense, small (N (4 + 3) variables): solved by ``qp_solver``."""
+    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints. Dense and
+    small (N (4 + 5) variables): solved by ``qp_solver``."""
 
     def __init__(self, ocp: OCP, dt: float, cache_dir=None):
         self.ocp, self.dt = ocp, dt
@@ -320,6 +323,7 @@ class RTI:
             g[:c] += R.T @ r
         si = (np.arange(N)[:, None] * nv + o.nu + np.arange(ns)).ravel()           # the slacks
         H[si, si] += W.slack
+        H[np.diag_indices(n)] += o.s.levenberg
         g[si] += W.slack * (1.0 + V[:, o.nu:].ravel())
         lbv = np.tile(o.lbw[nx:nx + nv], N) - V.ravel()
         ubv = np.tile(o.ubw[nx:nx + nv], N) - V.ravel()
@@ -330,6 +334,7 @@ class RTI:
         o = self.ocp
         (H, g, A, lba, uba, lbv, ubv), (M, m) = self.linearise(x_hat, t0, refs, q)
         if not all(np.all(np.isfinite(a)) for a in (H, g, A, m)):
+            self.status = "non-finite linearisation"
             return False, 0, 0.0
         t_qp = time.perf_counter()
         sol = self.qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbv, ubx=ubv)
@@ -337,6 +342,7 @@ class RTI:
         st = self.qp.stats()
         dv = np.asarray(sol["x"]).ravel()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dv)))
+        self.status = st.get("return_status")
         if not ok:
             self._new_qp()
         if ok:
@@ -374,6 +380,7 @@ class RTI:
         s.active.append(self._activity(X, V))
         u = V[0, :o.nu].copy()
         if not ok:
+            s.failures[str(self.status)] = s.failures.get(str(self.status), 0) + 1
             self.w = None               # start afresh next period
         return u, ok
 

@@ -1,0 +1,153 @@
+"""The NMPC (control/nmpc.py, control/handover.py) against independent truths: IPOPT's
+full-convergence solution of the same problem, the constraints' own definitions evaluated on the
+solution, and the closed loop with a forced slack episode."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tethered_uav.control import handover, nmpc
+from tethered_uav.model.environment import Environment
+from tethered_uav.scenarios import config
+from tethered_uav.scenarios import run as scenarios
+from tethered_uav.sim.columns import table
+from tethered_uav.sim.trim import trim
+
+U_B, ALPHA, CURRENT = 3.0, np.radians(45.0), (1.0, np.pi)
+
+
+@pytest.fixture(scope="module")
+def problem():
+    """The OCP at a steady tow (Table 1, the paper's coupling, calm water with a current), the
+    references at the trim, and IPOPT's solution from the trim state."""
+    tr = trim(U_B, ALPHA, 0.0, "table1", current=CURRENT, coupling="paper")
+    plant = tr.plant
+    ocp = nmpc.OCP(plant, nmpc.Settings())
+    q = np.concatenate([plant.p, plant.model.env_vector(U_1=CURRENT[0], psi_1=CURRENT[1]), plant.act])
+    z_u = plant.aux(tr.plant_state(), 0.0)["r_u"][2]
+    refs = np.tile([[U_B], [0.0], [z_u], [0.0], [0.0]], (1, ocp.s.N + 1))
+    x_trim = np.concatenate([tr.x, tr.u])
+    solver = ocp.nlp_solver()
+    return tr, ocp, q, refs, x_trim, solver
+
+
+def _nlp(ocp, solver, x_hat, refs, q, w0):
+    lbw, ubw = ocp.fixed(x_hat)
+    sol = solver(x0=w0, p=ocp.parameters(x_hat, 0.0, refs, q), lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg)
+    assert solver.stats()["success"], solver.stats()["return_status"]
+    return np.asarray(sol["x"]).ravel()
+
+
+def _u0(ocp, w):
+    return ocp.split(w)[1][0, :ocp.nu]
+
+
+@pytest.mark.slow
+def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
+    """From the NLP's solution at the trim, one Gauss-Newton QP for a perturbed state gives the
+    perturbed NLP's first command up to second order in the perturbation; iterated, the QPs
+    converge to the NLP's solution (the Gauss-Newton fixed point is the NLP's KKT point)."""
+    tr, ocp, q, refs, x_trim, solver = problem
+    w_star = _nlp(ocp, solver, x_trim, refs, q, ocp.guess(x_trim, tr.u))
+    rti = nmpc.RTI(ocp, 0.02)
+    errors = []
+    for d in (0.01, 0.005):
+        x_hat = x_trim.copy()
+        x_hat[ocp.names.index("alpha")] += d
+        x_hat[ocp.names.index("varphi_d")] += d
+        w_nlp = _nlp(ocp, solver, x_hat, refs, q, w_star)
+        rti.w = w_star.copy()
+        assert rti.iterate(x_hat, 0.0, refs, q)[0]
+        step = np.linalg.norm(_u0(ocp, w_nlp) - _u0(ocp, w_star))
+        errors.append(np.linalg.norm(_u0(ocp, rti.w) - _u0(ocp, w_nlp)) / step)
+        for _ in range(15):
+            assert rti.iterate(x_hat, 0.0, refs, q)[0]
+        np.testing.assert_allclose(_u0(ocp, rti.w), _u0(ocp, w_nlp), rtol=0, atol=1e-6 * max(1.0, step))
+    assert errors[0] < 0.05 and errors[1] < 0.6 * errors[0], errors     # relative error O(d)
+
+
+@pytest.mark.slow
+def test_constraints_hold_at_the_limits(problem):
+    """A surge reference beyond what the UAV can pull within its limits, from the trim: the QP's
+    step puts the thrust on its bound, every bound holds exactly and the step satisfies each
+    linearised soft constraint (30)-(32) and tilt row, evaluated here from the QP's own data, with
+    its slack; the predicted states follow the linearised continuity."""
+    tr, ocp, q, refs, x_trim, solver = problem
+    fast = refs.copy()
+    fast[0] = 6.0
+    rti = nmpc.RTI(ocp, 0.02)
+    rti.w = ocp.guess(x_trim, tr.u)
+    w0 = rti.w.copy()
+    (H, g, A, lba, uba, lbv, ubv), (M, m) = rti.linearise(x_trim, 0.0, fast, q)
+    assert rti.iterate(x_trim, 0.0, fast, q)[0]
+    X0, V0 = ocp.split(w0)
+    X, V = ocp.split(rti.w)
+    dv = (V - V0).ravel()
+    u = V[:, :ocp.nu]
+    assert np.isclose(u[:, 0].max(), tr.plant.act[1], rtol=1e-9)          # on the thrust limit
+    assert np.all(u[:, 0] >= 0) and np.all(u[:, 0] <= tr.plant.act[1])
+    assert np.all(np.abs(u[:, 1:]) <= np.asarray(ocp.s.torque_max))
+    assert np.all(V[:, ocp.nu:] >= 0)
+    assert np.all(A @ dv >= lba - 1e-6)
+    np.testing.assert_allclose(X, X0 + M @ dv + m, atol=1e-9)
+    np.testing.assert_allclose(X[0], x_trim, atol=1e-12)                  # the initial value
+
+
+class Kick:
+    """The NMPC controller with the thrust cut for ``length`` s from ``at``: the tether goes slack."""
+
+    def __init__(self, inner, at: float, length: float):
+        self.inner, self.at, self.length, self.dt = inner, at, length, inner.dt
+
+    def __call__(self, t, x, taut):
+        u = self.inner(t, x, taut)
+        return np.array([0.0, *u[1:]]) if self.at <= t < self.at + self.length else u
+
+    def report(self, n):
+        return self.inner.report(n)
+
+
+@pytest.mark.slow
+def test_the_warm_start_survives_a_slack_episode():
+    """C1 without noise: the NMPC takes over, a thrust cut slackens the tether, the DSVCS takes
+    the UAV back and re-couples, and the NMPC resumes from its kept solution: every QP after the
+    resumption succeeds and the surge tracks its reference again."""
+    sc = config.load("C1", ["noise=false", "controller='nmpc'"])
+    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=19.0)
+    ctl = handover.NMPCController(dsvcs, nmpc.Settings(), u_a0=hover)
+    res = plant.run(x0, Kick(ctl, 13.5, 0.3), 19.0, u_a0=hover)
+    assert res.status == "completed"
+    kinds = [k for _, k in ctl.handovers]
+    assert kinds[:3] == ["dsvcs->nmpc", "nmpc->dsvcs", "dsvcs->nmpc"], ctl.handovers
+    assert any(kind == "taut->slack" and t > 13.5 for t, kind in res.switches)
+    back = ctl.handovers[2][0]
+    s = ctl.rti.stats
+    after = np.array(s.t) >= back
+    assert after.sum() > 50 and all(np.array(s.success)[after])
+    cols = table(plant, ctl, res)
+    late = cols["t"] > 18.0
+    assert np.max(np.abs(cols["u_b"][late] - cols["u_b_ref"][late])) < 0.05
+
+
+@pytest.mark.slow
+def test_a_run_never_violates_the_nmpc_constraints():
+    """C2 (waves, gust, sensor noise on the DSVCS) with the NMPC, checked on its results: the
+    checker finds nothing, and it does find a thrust command beyond the bound planted in a copy."""
+    sc = config.load("C2", ["controller='nmpc'"])
+    res = scenarios.run(sc, duration=20.0)
+    assert res.completed
+    u1_max = res.meta["parameters"] and 120.0
+    assert handover.violations(res.columns, res.meta, u1_max) == []
+    assert res.meta["solver"]["periods"] > 300 and res.meta["solver"]["failed_qps"] == 0
+    bad = dict(res.columns)
+    bad["u1_cmd"] = bad["u1_cmd"].copy()
+    bad["u1_cmd"][-1] = 130.0
+    assert handover.violations(bad, res.meta, u1_max)
+
+
+def test_settings_reject_bad_values():
+    with pytest.raises(ValueError, match="qp_solver"):
+        nmpc.Settings(qp_solver="nope")
+    with pytest.raises(ValueError, match="nmpc.N"):
+        nmpc.Settings(N=1)
+    assert Environment() is not None
