@@ -3,7 +3,8 @@
 ``NMPCController`` is a controller (``control.base``) that runs a DSVCS every period (its
 filters, coupling state machine and tension estimate stay current) and hands the UAV to the
 NMPC (``nmpc.RTI``) while the tether is taut and the DSVCS's velocity law is fully engaged
-(its blend weight w = 1, Section 3.2): the hand-over. When the tether goes slack the DSVCS
+(its blend weight w = 1, Section 3.2) for ``warmup`` seconds, the RTI iterating in the shadow
+meanwhile: the hand-over. When the tether goes slack the DSVCS
 takes the UAV back at once (it pulls the tether taut again, Section 3.2); the NMPC keeps its
 last solution and resumes from it, advanced by the periods it missed. The NMPC reads the plant
 state without sensor errors and the actuators' state from the commands it has sent through the
@@ -43,7 +44,7 @@ class NMPCController:
         names = list(pl.model.manifest["state_slack"])
         self._taut_idx = [names.index(n) for n in pl.model.manifest["state_taut"]]
         self._w = ROW.slices["w"].start
-        self._missed = 0
+        self._missed, self._since, self._applied = 0, 0.0, []
 
     def q(self, t: float) -> np.ndarray:
         """[p, env, act] for the prediction: the environment at t held over the horizon, its wave
@@ -66,20 +67,24 @@ class NMPCController:
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         u = self.dsvcs(t, x, taut)
         engaged = bool(taut) and self.dsvcs.rows[-1][self._w] >= 1.0 - 1e-12
+        self._since = (self._since + self.dt) if engaged else 0.0
+        mine = engaged and self._since > self.settings.warmup - 1e-9
         if engaged:
-            if not self.in_charge or self.in_charge[-1] == 0:
-                self.handovers.append([float(t), "dsvcs->nmpc"])
+            if self._missed:
                 for _ in range(self._missed):
                     self.rti.shift()
             x_hat = np.concatenate([np.asarray(x)[self._taut_idx], self.u_a])
             u_n, ok = self.rti.step(x_hat, t, self.refs(t), self.q(t), guess_u=u if self.rti.w is None else None)
-            u = u_n if ok else u                                    # a failed QP: the DSVCS's command
+            self._applied.append(int(mine))
+            if mine:
+                u = u_n if ok else u                                # a failed QP: the DSVCS's command
             self._missed = 0
-        else:
-            if self.in_charge and self.in_charge[-1] == 1:
-                self.handovers.append([float(t), "nmpc->dsvcs"])
-            self._missed += self.rti.w is not None
-        self.in_charge.append(int(engaged))
+        elif self.rti.w is not None:
+            self._missed += 1
+        last = self.in_charge[-1] if self.in_charge else 0
+        if mine != last:
+            self.handovers.append([float(t), "dsvcs->nmpc" if mine else "nmpc->dsvcs"])
+        self.in_charge.append(int(mine))
         sat = np.array([min(max(u[0], 0.0), self.plant.act[1]), *u[1:]])
         self.u_a = self.u_a + self._lag * (sat - self.u_a)      # Section 4.1's motor lag
         return u
@@ -104,7 +109,8 @@ class NMPCController:
                 "solve_ms_p99": float(np.percentile(ms, 99)) if len(ms) else None,
                 "solve_ms_max": float(ms.max()) if len(ms) else None,
                 "active_share": {k: float(act[:, i].mean()) if len(act) else 0.0 for i, k in enumerate(ACTIVITY)},
-                "per_period": {"t": [round(v, 4) for v in s.t], "solve_ms": [round(v, 4) for v in s.solve_ms],
+                "per_period": {"t": [round(v, 4) for v in s.t], "applied": self._applied,
+                               "solve_ms": [round(v, 4) for v in s.solve_ms],
                                "qp_ms": [round(v, 4) for v in s.qp_ms], "qp_iterations": s.iterations,
                                "success": [int(v) for v in s.success],
                                "active": {k: act[:, i].astype(int).tolist() for i, k in enumerate(ACTIVITY)}}}
@@ -116,8 +122,9 @@ def violations(columns: dict[str, np.ndarray], meta: dict, u1_max: float) -> lis
     hand-over on, a slack tether (30) or a buoy out of the water (32). Empty if none."""
     s = meta["solver"]
     st = s["settings"]
-    t, tk = np.asarray(columns["t"]), np.asarray(s["per_period"]["t"])
-    mine = np.isin(np.round(t, 6), np.round(tk, 6))
+    t, pp = np.asarray(columns["t"]), s["per_period"]
+    tk = np.asarray(pp["t"])[np.asarray(pp["applied"], bool)]
+    mine = np.isin(np.round(t, 4), np.round(tk, 4))
     out = []
     if not len(tk):
         return ["the NMPC never took over"]
@@ -132,6 +139,6 @@ def violations(columns: dict[str, np.ndarray], meta: dict, u1_max: float) -> lis
     checks["buoy out of the water (32)"] = (np.asarray(columns["immersed_volume"]) <= 0) & after
     for what, bad in checks.items():
         if np.any(bad):
-            out.append(f"{what} at t = {t[mine][bad][0] if len(bad) == mine.sum() else t[bad][0]:.2f} s "
-                       f"({int(np.sum(bad))} samples)")
+            at = t[mine][bad] if len(bad) == mine.sum() else t[bad]
+            out.append(f"{what} at t = {at[0]:.2f} s ({int(np.sum(bad))} samples)")
     return out

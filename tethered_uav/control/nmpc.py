@@ -33,7 +33,8 @@ import numpy as np
 from ..model.compiled import FastFunction, compile_function
 
 QP_SOLVERS = ("qpoases", "daqp", "proxqp", "osqp", "qrqp")
-SLACKS = ("T_min", "T_hang", "immersion", "tilt_phi", "tilt_theta")
+#: the soft constraints' rows h >= 0, all relaxed by the interval's one slack (an exact L1 penalty)
+SOFT = ("T_min", "T_hang", "immersion", "tilt", "tilt", "tilt", "tilt")
 #: stage residual rows of the least-squares cost, each with its weight in ``Weights``
 RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "rates", "tilt", "du", "torque")
 
@@ -68,6 +69,8 @@ class Settings:
     torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
     wave_preview: bool = True       # predict with the scenario's waves (False: calm water)
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
+    warmup: float = 2.0             # s of taut tether with the DSVCS's velocity law engaged, the RTI
+                                    # iterating in the shadow, before the hand-over
     levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
@@ -75,6 +78,7 @@ class Settings:
         if self.qp_solver not in QP_SOLVERS:
             raise ValueError(f"nmpc.qp_solver {self.qp_solver!r} is unknown (known: {', '.join(QP_SOLVERS)})")
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
+                         ("warmup", self.warmup >= 0),
                          ("handover_iterations", self.handover_iterations >= 1)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
@@ -95,7 +99,7 @@ class OCP:
         self.names = list(model.manifest["state_taut"])
         slack_names = list(model.manifest["state_slack"])
         self.taut_idx = [slack_names.index(n) for n in self.names]
-        self.nx, self.nu, self.ns, self.nh = len(self.names) + 4, 4, len(SLACKS), len(SLACKS) + 2
+        self.nx, self.nu, self.ns, self.nh = len(self.names) + 4, 4, 1, len(SOFT)
         self.nv = self.nu + self.ns
         self.h = settings.horizon / settings.N
         self._step = model.casadi("step_taut" + plant.suffix)
@@ -130,11 +134,11 @@ class OCP:
         im_min = s.immersion_min * p[pl.model.manifest["params"].index("m_b")] / p[
             pl.model.manifest["params"].index("rho_w")]
         st = dict(zip(self.names, ca.vertsplit(x[:-4])))
-        h = ca.vertcat(T + slack[0] - s.T_min,                                     # (30)
-                       (1 - s.hang_margin) * a["T_hang"] - T + slack[1],           # (31)
-                       a["Upsilon_im"] + slack[2] - im_min,                        # (32)
-                       s.tilt_max - st["phi_u"] + slack[3], s.tilt_max + st["phi_u"] + slack[3],
-                       s.tilt_max - st["theta_u"] + slack[4], s.tilt_max + st["theta_u"] + slack[4])
+        h = slack + ca.vertcat(T - s.T_min,                                        # (30)
+                               (1 - s.hang_margin) * a["T_hang"] - T,              # (31)
+                               a["Upsilon_im"] - im_min,                           # (32)
+                               s.tilt_max - st["phi_u"], s.tilt_max + st["phi_u"],
+                               s.tilt_max - st["theta_u"], s.tilt_max + st["theta_u"])
         W = s.weights
         y = ca.vertcat(W.u_b * (a["uv_b"][0] - ref[0]), W.varphi * (st["varphi"] - ref[1]),
                        W.z_u * (a["r_u"][2] - ref[2]), W.psi_u * (st["psi_u"] - ref[1]),
@@ -245,7 +249,7 @@ class Stats:
     qp_ms: list = field(default_factory=list)           # the QP solver alone
     iterations: list = field(default_factory=list)      # QP iterations (summed over a hand-over's)
     success: list = field(default_factory=list)
-    active: list = field(default_factory=list)          # rows: SLACKS in use (> 1e-6), tilt, thrust, torque bounds
+    active: list = field(default_factory=list)          # ACTIVITY: at or beyond the bound anywhere on the horizon
     failures: dict = field(default_factory=dict)        # why QPs failed: status -> count
 
 
@@ -255,7 +259,7 @@ class RTI:
     The stage Jacobians come from one compiled function (``OCP.stage_jac``); the Gauss-Newton QP
     is condensed onto the decisions dV (the states follow from the linearised continuity,
     gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints. Dense and
-    small (N (4 + 5) variables): solved by ``qp_solver``."""
+    small (N (4 + 1) variables): solved by ``qp_solver``."""
 
     def __init__(self, ocp: OCP, dt: float, cache_dir=None):
         self.ocp, self.dt = ocp, dt
@@ -290,8 +294,9 @@ class RTI:
         n = N * nv
         M, m = np.zeros((N + 1, nx, n)), np.zeros((N + 1, nx))
         m[0] = x_hat - X[0]
-        H, g = np.zeros((n, n)), np.zeros(n)
         A, lba, uba = np.zeros((self.n_rows, n)), np.zeros(self.n_rows), np.zeros(self.n_rows)
+        R_all, r_all = np.zeros((N * o.ny + o.ny_N, n)), np.zeros(N * o.ny + o.ny_N)
+        self.h_soft = np.zeros((N, nh))
         W, f = o.s.weights, self.jac
         f.inputs[4][:] = q
         for k in range(N + 1):
@@ -303,24 +308,25 @@ class RTI:
             y, Jy = out[nx + nh:], J[nx + nh:]
             c = min(k + 1, N) * nv                      # dx_k depends on dV_0 .. dV_(k-1) only
             Mk = M[k][:, :c]
+            rr = slice(k * o.ny, k * o.ny + (o.ny_N if last else o.ny))
             if last:
-                Jx, y = W.terminal * Jy[:o.ny_N, :nx], W.terminal * y[:o.ny_N]
-                R, r = Jx @ Mk, y + Jx @ m[k]
-            else:
-                cols = slice(k * nv, c)
-                R, r = Jy[:, :nx] @ Mk, y + Jy[:, :nx] @ m[k]
-                R[:, cols] += Jy[:, nx:]
-                Jh = J[nx:nx + nh]
-                rows = slice(k * nh, (k + 1) * nh)
-                A[rows, :c] = Jh[:, :nx] @ Mk
-                A[rows, cols] += Jh[:, nx:]
-                lba[rows], uba[rows] = -out[nx:nx + nh] - Jh[:, :nx] @ m[k], np.inf
-                Fx, Fv = J[:nx, :nx], J[:nx, nx:]
-                M[k + 1][:, :c] = Fx @ Mk
-                M[k + 1][:, cols] += Fv
-                m[k + 1] = Fx @ m[k] + out[:nx] - X[k + 1]
-            H[:c, :c] += R.T @ R
-            g[:c] += R.T @ r
+                Jx = W.terminal * Jy[:o.ny_N, :nx]
+                R_all[rr, :c], r_all[rr] = Jx @ Mk, W.terminal * y[:o.ny_N] + Jx @ m[k]
+                break
+            cols = slice(k * nv, c)
+            R_all[rr, :c], r_all[rr] = Jy[:, :nx] @ Mk, y + Jy[:, :nx] @ m[k]
+            R_all[rr, cols] += Jy[:, nx:]
+            Jh = J[nx:nx + nh]
+            rows = slice(k * nh, (k + 1) * nh)
+            A[rows, :c] = Jh[:, :nx] @ Mk
+            A[rows, cols] += Jh[:, nx:]
+            lba[rows], uba[rows] = -out[nx:nx + nh] - Jh[:, :nx] @ m[k], np.inf
+            self.h_soft[k] = out[nx:nx + nh] - V[k, o.nu:].sum()     # without the slack
+            Fx, Fv = J[:nx, :nx], J[:nx, nx:]
+            M[k + 1][:, :c] = Fx @ Mk
+            M[k + 1][:, cols] += Fv
+            m[k + 1] = Fx @ m[k] + out[:nx] - X[k + 1]
+        H, g = R_all.T @ R_all, R_all.T @ r_all
         si = (np.arange(N)[:, None] * nv + o.nu + np.arange(ns)).ravel()           # the slacks
         H[si, si] += W.slack
         H[np.diag_indices(n)] += o.s.levenberg
@@ -370,28 +376,27 @@ class RTI:
             total_iter, qp_ms = total_iter + it, qp_ms + ms
             if not ok:
                 break
-        X, V = o.split(self.w)
+        V = o.split(self.w)[1]
         s = self.stats
         s.t.append(t0)
         s.solve_ms.append(1e3 * (time.perf_counter() - t_start))
         s.qp_ms.append(qp_ms)
         s.iterations.append(total_iter)
         s.success.append(ok)
-        s.active.append(self._activity(X, V))
+        s.active.append(self._activity(V))
         u = V[0, :o.nu].copy()
         if not ok:
             s.failures[str(self.status)] = s.failures.get(str(self.status), 0) + 1
             self.w = None               # start afresh next period
         return u, ok
 
-    def _activity(self, X: np.ndarray, V: np.ndarray) -> list[bool]:
+    def _activity(self, V: np.ndarray) -> list[bool]:
         o = self.ocp
-        tilt = [o.names.index("phi_u"), o.names.index("theta_u")]
         u = V[:, :o.nu]
         lb, ub = o.lbw[o.nx:o.nx + o.nu], o.ubw[o.nx:o.nx + o.nu]
         near = lambda a, b: np.abs(a - b) <= 1e-6 * np.maximum(1.0, np.abs(b))       # noqa: E731
-        return [*(bool(np.any(V[:, o.nu + i] > 1e-6)) for i in range(o.ns)),
-                bool(np.any(np.abs(X[1:, tilt]) >= o.s.tilt_max - 1e-6)),
+        soft = np.array(SOFT)
+        return [*(bool(np.any(self.h_soft[:, soft == name] <= 1e-6)) for name in dict.fromkeys(SOFT)),
                 bool(np.any(near(u[:, 0], lb[0]) | near(u[:, 0], ub[0]))),
                 bool(np.any(near(np.abs(u[:, 1:]), ub[1:])))]
 
@@ -404,4 +409,4 @@ QP_OPTIONS = {
                                               "max_iter": 20000}},
     "qrqp": {"print_iter": False, "print_header": False, "error_on_fail": False},
 }
-ACTIVITY = (*SLACKS, "tilt_bound", "thrust_bound", "torque_bound")
+ACTIVITY = (*dict.fromkeys(SOFT), "thrust_bound", "torque_bound")
