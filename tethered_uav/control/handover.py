@@ -28,7 +28,7 @@ class NMPCController:
     dsvcs: DSVCS
     settings: Settings = Settings()
     u_a0: np.ndarray | None = None      # the actuators at t = 0 (default hover, m_u g)
-    path: object | None = None          # a guidance.Guidance: its (x, y) enter the position cost
+    path: object | None = None          # a guidance.Guidance (the DSVCS a guidance.Guided on it)
     in_charge: list = field(default_factory=list)
     handovers: list = field(default_factory=list)
 
@@ -55,14 +55,18 @@ class NMPCController:
         return np.concatenate([self.plant.p, env, self.plant.act])
 
     def refs(self, t: float) -> np.ndarray:
-        """The references at the nodes: u_b_bar, varphi_bar, z_u_bar and the path's (x, y)."""
+        """The references at the nodes: u_b_bar, varphi_bar, z_u_bar and the path's (x, y); on a
+        path, varphi_bar is the guidance's present (filtered) course, held over the horizon."""
         o = self.ocp
         tk = t + o.h * np.arange(o.s.N + 1)
         r = self.dsvcs.refs
         k = np.minimum(np.round(tk / self.dt).astype(int), len(r["u_b_ref"]) - 1)
-        xy = self.path.position(tk) if self.path is not None else np.zeros((2, len(tk)))
-        return np.vstack([np.asarray(r["u_b_ref"])[k], np.asarray(r["varphi_ref"])[k], np.asarray(r["z_u_ref"])[k],
-                          xy])
+        varphi = np.asarray(r["varphi_ref"])[k]
+        xy = np.zeros((2, len(tk)))
+        if self.path is not None and self.path.log["t"]:
+            varphi[:] = varphi[0]
+            xy = self.path.ahead(tk)
+        return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, np.asarray(r["z_u_ref"])[k], xy])
 
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         u = self.dsvcs(t, x, taut)

@@ -59,8 +59,8 @@ class Weights:
 class Settings:
     """The OCP and its solution; every field is recorded in the results JSON."""
     horizon: float = 2.0            # s
-    N: int = 20                     # shooting intervals
-    substeps: int = 1               # plant RK4 steps (step_taut) per interval
+    N: int = 10                     # shooting intervals
+    substeps: int = 2               # plant RK4 steps (step_taut) per interval
     qp_solver: str = "daqp"
     T_min: float = 5.0              # N, (30) with a margin
     hang_margin: float = 0.1        # share of T_hang kept free, (31)

@@ -42,6 +42,9 @@ SCHEMA: dict[str, Any] = {
     "nmpc": {f.name: {bool: bool, str: str, int: int}.get(type(f.default), _NUMBER)
              for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")},
 }
+SCHEMA["path"] = {"kind": str, "legs": int, "length": _NUMBER, "spacing": _NUMBER, "lead_in": _NUMBER,
+                  "start": "pair", "center": "pair", "radius": _NUMBER, "turns": _NUMBER, "points": "points",
+                  "speed": _NUMBER, "lookahead": _NUMBER, "k_i": _NUMBER}
 CONTROLLERS = ("dsvcs", "nmpc")
 _WAVE = {"A": _NUMBER, "T": _NUMBER, "psi": _NUMBER, "sigma": _NUMBER}
 
@@ -63,6 +66,7 @@ class ScenarioConfig:
     data: dict          # the validated TOML content (with overrides), for results files
     controller: str = "dsvcs"       # "nmpc": the DSVCS couples, control.handover's NMPC tows
     nmpc: dict = dataclasses.field(default_factory=dict)    # control.nmpc.Settings overrides
+    path: dict = dataclasses.field(default_factory=dict)    # a world-frame buoy path (control.guidance)
 
 
 def _suggest(key: str, known) -> str:
@@ -93,6 +97,10 @@ def _check(value: Any, kind: Any, where: str) -> Any:
         if not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where}: expected two numbers [x, y], got {value!r}")
         return [_check(v, _NUMBER, where) for v in value]
+    if kind == "points":
+        if not (isinstance(value, list) and len(value) >= 2):
+            raise ConfigError(f"{where}: expected at least two [x, y] points, got {value!r}")
+        return [_check(v, "pair", f"{where}[{i}]") for i, v in enumerate(value)]
     if kind == "filter":
         if not (isinstance(value, list) and len(value) in (2, 3) and type(value[0]) is int):
             raise ConfigError(f"{where}: expected [order, omega_n] or [order, omega_n, zeta], got {value!r}")
@@ -171,7 +179,7 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d, controller,
-                          d.get("nmpc", {}))
+                          d.get("nmpc", {}), d.get("path", {}))
 
 
 def _length_defaults(params: dict) -> dict:

@@ -13,10 +13,12 @@ from typing import Callable
 
 import numpy as np
 
+from ..control import guidance
 from ..control.base import Controller, ControllerFactory
 from ..control.dsvcs import DSVCS
 from ..control.handover import NMPCController
 from ..control.nmpc import Settings as NMPCSettings
+from ..control.nmpc import Weights
 from ..control.references import Schedule
 from ..control.sensors import SensorSpec
 from ..io.results import RunResult
@@ -31,6 +33,7 @@ from .config import ConfigError, ScenarioConfig, load
 # about 1.2 s period with a damping ratio near 0.05, absent from the authors' run; b66 = 2 N m s
 # removes it and brings the buoy's path within 1% of theirs.
 UnknownScenario = ConfigError
+PATH_WEIGHTS = Weights(position=1.0, varphi=1.0)
 
 
 def scenario(name: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
@@ -65,10 +68,16 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     or the controller that ``controller(plant, sc)`` builds."""
     sc = name if isinstance(name, ScenarioConfig) else scenario(name)
     plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
+    path = guidance.from_table(sc.path, ctl.dt) if sc.path else None
+    if path is not None:
+        ctl = guidance.Guided(ctl, path, ctl.schedule.p.t_couple)
     if controller is not None:
         ctl = controller(plant, sc)
     elif sc.controller == "nmpc":
-        ctl = NMPCController(ctl, NMPCSettings(**sc.nmpc), u_a0=hover)
+        settings = NMPCSettings(**sc.nmpc)
+        if path is not None:                  # on a path: the cross-track cost (MODEL.md, "Paths")
+            settings = dataclasses.replace(settings, weights=PATH_WEIGHTS)
+        ctl = NMPCController(ctl, settings, u_a0=hover, path=path)
     return plant, ctl, plant.run(x0, ctl, T_end, control_dt=ctl.dt, u_a0=hover, progress=progress)
 
 
@@ -91,8 +100,21 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "engine": engine,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             **({"solver": ctl.solver_stats()} if hasattr(ctl, "solver_stats") else {}),
+            **({"path": path_record(ctl)} if isinstance(getattr(ctl, "path", None) or getattr(ctl, "guidance", None),
+                                                       guidance.Guidance) else {}),
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
     return RunResult(columns, meta)
+
+
+def path_record(ctl) -> dict:
+    """The path and the guidance's log (cross-track error per period) for the results JSON."""
+    g = ctl.path if isinstance(getattr(ctl, "path", None), guidance.Guidance) else ctl.guidance
+    log = {k: [round(float(v), 4) for v in vals] for k, vals in g.log.items()}
+    e, leg = np.array(g.log["e"]), np.array(g.log["leg"], bool)
+    return {"points": g.path.points.round(4).tolist(), "legs": g.path.legs.astype(int).tolist(), "speed": g.speed,
+            "lookahead": g.lookahead, "k_i": g.k_i, "log": log,
+            "cross_track_rms_legs": float(np.sqrt(np.mean(e[leg] ** 2))) if leg.any() else None,
+            "cross_track_max_legs": float(np.max(np.abs(e[leg]))) if leg.any() else None}
 
 
 ENGINES = ("compiled", "stepped")
@@ -103,7 +125,7 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         controller: ControllerFactory | None = None) -> RunResult:
     """A scenario's run and its metadata (``api.run``): compiled by default, stepped from Python
     with a controller of your own."""
-    own = controller is not None or sc.controller != "dsvcs"
+    own = controller is not None or sc.controller != "dsvcs" or bool(sc.path)
     engine = engine or ("stepped" if own else "compiled")
     if engine not in ENGINES:
         raise ValueError(f"unknown engine {engine!r}; known: {', '.join(ENGINES)}")
