@@ -171,10 +171,68 @@ def trajectories(runs: Mapping[str, Cols], stem: Path | str, baseline: str | Non
 
 
 def run_figures(folder: Path | str, name: str) -> list[Path]:
-    """Figs. 6 and 7 of ``folder/name.csv`` as ``folder/name_states.*`` and ``folder/name_buoy.*``."""
+    """Figs. 6 and 7 of ``folder/name.csv`` as ``folder/name_states.*`` and ``folder/name_buoy.*``;
+    for a run on a world-frame path also ``folder/name_path.*`` (``path_figure``)."""
+    import json
     folder = Path(folder)
     cols = load_csv(folder / f"{name}.csv")
-    return states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
+    out = states_and_inputs(cols, folder / f"{name}_states") + buoy_motion(cols, folder / f"{name}_buoy")
+    meta_file = folder / f"{name}.json"
+    meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
+    if "path" in meta:
+        out += save(path_figure(cols, meta["path"]), folder / f"{name}_path")
+    return out
+
+
+def path_figure(cols: Cols, path: Mapping) -> Figure:
+    """A world-frame path (survey legs bold), the buoy's track and the guidance's cross-track error."""
+    fig = Figure(figsize=(11, 4.5))
+    ax, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1.3, 1]})
+    pts, legs = np.asarray(path["points"]), np.asarray(path["legs"], bool)
+    for i in range(len(legs)):
+        ax.plot(pts[i:i + 2, 0], pts[i:i + 2, 1], color="0.3" if legs[i] else "0.7", lw=2.5 if legs[i] else 1)
+    ax.plot(cols["x_b"], cols["y_b"], color="C0", lw=1, label="buoy")
+    ax.plot(cols["x_u"], cols["y_u"], color="C1", lw=0.6, alpha=0.6, label="UAV")
+    ax.set(xlabel=r"$x$ (m)", ylabel=r"$y$ (m)", aspect="equal")
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    log = path["log"]
+    t, e, leg = np.asarray(log["t"]), np.asarray(log["e"]), np.asarray(log["leg"], bool)
+    ax2.plot(t, e, color="0.6", lw=0.8, label="off the legs")
+    ax2.plot(t, np.where(leg, e, np.nan), color="C0", lw=1, label="on a leg")
+    rms = path.get("cross_track_rms_legs")
+    ax2.set(xlabel="t (s)", ylabel="cross-track error (m)",
+            title=f"RMS on the legs {rms:.2f} m" if rms is not None else "")
+    ax2.legend(fontsize=8)
+    ax2.grid(alpha=0.3)
+    fig.tight_layout()
+    return fig
+
+
+def nmpc_comparison(runs: Mapping, path: Path) -> Path:
+    """The NMPC against the DSVCS: u_b and its reference, the tension and the immersed volume, one
+    column per case; ``runs[(case, controller)]`` has ``columns``."""
+    cases = sorted({c for c, _ in runs})
+    fig = Figure(figsize=(5.5 * len(cases), 8))
+    axes = np.atleast_2d(fig.subplots(3, len(cases))).reshape(3, len(cases))
+    for j, case in enumerate(cases):
+        for ctl, color in (("dsvcs", "C1"), ("nmpc", "C0")):
+            c = runs[case, ctl].columns
+            axes[0, j].plot(c["t"], c["u_b"], color=color, lw=0.9, label=ctl)
+            axes[1, j].plot(c["t"], c["T"], color=color, lw=0.7)
+            axes[2, j].plot(c["t"], 1e3 * c["immersed_volume"], color=color, lw=0.7)
+        c = runs[case, "nmpc"].columns
+        axes[0, j].plot(c["t"], c["u_b_ref"], "k--", lw=0.8, label="u_b_ref")
+        axes[0, j].set(title=case, ylabel="u_b (m/s)")
+        axes[1, j].set(ylabel="T (N)")
+        axes[2, j].set(ylabel="immersed volume (l)", xlabel="t (s)")
+        axes[0, j].legend(fontsize=8)
+    for a in axes.flat:
+        a.grid(alpha=0.3)
+    fig.tight_layout()
+    Path(path).parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    return Path(path)
 
 
 def compare_figure(ours: Mapping, ref: Mapping, path: Path) -> Path:
