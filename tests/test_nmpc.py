@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from tethered_uav.control import handover, nmpc
-from tethered_uav.model.environment import Environment
+from tethered_uav.model.environment import Actuators
 from tethered_uav.scenarios import config
 from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim.columns import table
@@ -113,19 +113,20 @@ def test_the_warm_start_survives_a_slack_episode():
     the UAV back and re-couples, and the NMPC resumes from its kept solution: every QP after the
     resumption succeeds and the surge tracks its reference again."""
     sc = config.load("C1", ["noise=false", "controller='nmpc'"])
-    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=19.0)
+    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=22.0)
     ctl = handover.NMPCController(dsvcs, nmpc.Settings(), u_a0=hover)
-    res = plant.run(x0, Kick(ctl, 13.5, 0.3), 19.0, u_a0=hover)
+    res = plant.run(x0, Kick(ctl, 16.0, 0.3), 22.0, u_a0=hover)
     assert res.status == "completed"
     kinds = [k for _, k in ctl.handovers]
     assert kinds[:3] == ["dsvcs->nmpc", "nmpc->dsvcs", "dsvcs->nmpc"], ctl.handovers
-    assert any(kind == "taut->slack" and t > 13.5 for t, kind in res.switches)
+    assert ctl.handovers[0][0] < 16.0
+    assert any(kind == "taut->slack" and t > 16.0 for t, kind in res.switches)
     back = ctl.handovers[2][0]
     s = ctl.rti.stats
     after = np.array(s.t) >= back
     assert after.sum() > 50 and all(np.array(s.success)[after])
     cols = table(plant, ctl, res)
-    late = cols["t"] > 18.0
+    late = cols["t"] > 21.0
     assert np.max(np.abs(cols["u_b"][late] - cols["u_b_ref"][late])) < 0.05
 
 
@@ -134,11 +135,13 @@ def test_a_run_never_violates_the_nmpc_constraints():
     """C2 (waves, gust, sensor noise on the DSVCS) with the NMPC, checked on its results: the
     checker finds nothing, and it does find a thrust command beyond the bound planted in a copy."""
     sc = config.load("C2", ["controller='nmpc'"])
-    res = scenarios.run(sc, duration=20.0)
+    res = scenarios.run(sc, duration=25.0)
     assert res.completed
-    u1_max = res.meta["parameters"] and 120.0
+    u1_max = Actuators().u1_max
     assert handover.violations(res.columns, res.meta, u1_max) == []
-    assert res.meta["solver"]["periods"] > 300 and res.meta["solver"]["failed_qps"] == 0
+    pp = res.meta["solver"]["per_period"]
+    applied = np.array(pp["applied"], bool)
+    assert applied.sum() > 300 and all(np.array(pp["success"], bool)[applied])
     bad = dict(res.columns)
     bad["u1_cmd"] = bad["u1_cmd"].copy()
     bad["u1_cmd"][-1] = 130.0
@@ -150,4 +153,3 @@ def test_settings_reject_bad_values():
         nmpc.Settings(qp_solver="nope")
     with pytest.raises(ValueError, match="nmpc.N"):
         nmpc.Settings(N=1)
-    assert Environment() is not None

@@ -86,7 +86,7 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
 def _run(args) -> int:
     sc = _config(args)
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
-                     "stepped" if args.stepped or sc.controller != "dsvcs" else "compiled")
+                     "stepped" if args.stepped or sc.controller != "dsvcs" or sc.path else "compiled")
     if args.figures:
         _draw(Path(args.out), [sc.name], animate=False, quiet=args.quiet)
     if not result.completed:

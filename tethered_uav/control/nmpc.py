@@ -338,7 +338,8 @@ class RTI:
     def iterate(self, x_hat, t0, refs, q) -> tuple[bool, int, float]:
         """One Gauss-Newton QP at self.w and the full step; returns (success, QP iterations, QP ms)."""
         o = self.ocp
-        (H, g, A, lba, uba, lbv, ubv), (M, m) = self.linearise(x_hat, t0, refs, q)
+        with np.errstate(all="ignore"):                 # a diverged point: caught just below
+            (H, g, A, lba, uba, lbv, ubv), (M, m) = self.linearise(x_hat, t0, refs, q)
         if not all(np.all(np.isfinite(a)) for a in (H, g, A, m)):
             self.status = "non-finite linearisation"
             return False, 0, 0.0
