@@ -22,7 +22,9 @@ def test_projection_signs_and_distances():
     p = Path.lawnmower(2, 100.0, 20.0, lead_in=40.0)
     i, s, e, chi = p.project((90.0, 3.0))
     assert p.legs[i] and np.isclose(e, 3.0) and np.isclose(chi, 0.0) and np.isclose(s, 90.0)
-    i, s, e, chi = p.project((90.0, 23.0), i0=i)            # the second leg runs towards -x
+    i, s, e, chi = p.project((90.0, 23.0), i0=i)            # the next leg is beyond the window
+    assert i == 1 and np.isclose(e, 23.0)
+    i, s, e, chi = p.project((90.0, 23.0), i0=int(np.flatnonzero(p.legs)[1]))  # it runs towards -x
     assert p.legs[i] and np.isclose(e, -3.0) and np.isclose(abs(chi), np.pi)
     c = Path.circle((5.0, -2.0), 30.0, n=120)               # 3 deg chords: sagitta 0.01 m
     i, s, e, chi = c.project((5.0 + 32.0 / np.sqrt(2), -2.0 - 32.0 / np.sqrt(2)))

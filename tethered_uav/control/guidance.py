@@ -74,11 +74,13 @@ class Path:
         """Arc length at each point."""
         return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))])
 
-    def project(self, p, i0: int = 0, window: int = 40) -> tuple[int, float, float, float]:
+    def project(self, p, i0: int = 0, window: float = 30.0) -> tuple[int, float, float, float]:
         """(segment, arc length, signed cross-track error e, direction chi_p) of the point of the path
-        nearest to p among the segments i0 .. i0 + window (progress only forward)."""
+        nearest to p among the segments from i0 that start within ``window`` m of segment i0's end
+        (progress only forward, never across to a neighbouring leg)."""
         a, b = self.points[:-1], self.points[1:]
-        hi = min(i0 + window, len(a))
+        hi = max(i0 + 1, int(np.searchsorted(self.s, self.s[i0 + 1] + window, side="right")))
+        hi = min(hi, len(a))
         d = b[i0:hi] - a[i0:hi]
         L2 = np.einsum("ij,ij->i", d, d)
         lam = np.clip(np.einsum("ij,ij->i", np.asarray(p) - a[i0:hi], d) / L2, 0.0, 1.0)
