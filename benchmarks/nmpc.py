@@ -23,6 +23,7 @@ from tethered_uav.scenarios import run as scenarios
 from .common import fmt_load, loadavg, say
 
 CASES = ("C2", "E7")
+SURVEY = "S1_survey"
 
 
 def metrics(res: RunResult, t_from: float, u1_cap: float) -> dict[str, float]:
@@ -89,17 +90,18 @@ def main() -> None:
     args = ap.parse_args()
     out = Path(args.out)
     load0 = loadavg()
-    rows, runs, stats = [], {}, {}
-    for name in CASES:
+    rows, runs, stats, cpu = [], {}, {}, {}
+    for name in (*CASES, SURVEY):
         for ctl in ("dsvcs", "nmpc"):
             sc = config.load(name, [f"controller='{ctl}'"])
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = scenarios.run(sc, duration=args.duration)
             wall = time.perf_counter() - t0
+            cpu[name, ctl] = time.process_time() - c0
             res.save(out / ctl)
             runs[name, ctl] = (res, wall)
             say(f"{name} {ctl}: {res.status}, {res['t'][-1]:.1f} s in {wall:.1f} s")
-    lines = []
+    lines, floors = [], []
     for name in CASES:
         res_n, wall_n = runs[name, "nmpc"]
         s = res_n.meta["solver"]
@@ -112,10 +114,40 @@ def main() -> None:
                         f"{m['immersion_min'] * 1e3:.2f} | {m['slack_s']:.2f} | {m['thrust_sat_s']:.2f} | "
                         f"{res['t'][-1] / wall:.1f}x |")
         bad = handover.violations(res_n.columns, res_n.meta, 120.0)
-        lines.append(f"- {name}: NMPC from t = {t_from:.2f} s; {s['periods']} RTI periods, solve time per period "
-                     f"median {s['solve_ms_median']:.2f} ms, 99th percentile {s['solve_ms_p99']:.2f} ms, max "
-                     f"{s['solve_ms_max']:.1f} ms; failed QPs {s['failed_qps']} ({s['failures']}); constraint "
-                     f"violations on the results: {bad or 'none'}; active share {s['active_share']}")
+        pp = s["per_period"]
+        ap = np.asarray(pp["applied"], bool)
+        wall_ms, cpu_ms = np.asarray(pp["solve_ms"])[ap], np.asarray(pp["cpu_ms"])[ap]
+        fails = int(np.sum(~np.asarray(pp["success"], bool)[ap]))
+        q = lambda v, p: float(np.percentile(v, p)) if len(v) else float("nan")     # noqa: E731
+        lines.append(f"- {name}: {res_n.status}; NMPC in charge from t = {t_from:.2f} s for {ap.sum()} periods "
+                     f"({len(ap) - ap.sum()} more in the shadow, the warm-up); solve time per period in charge: "
+                     f"wall median {q(wall_ms, 50):.2f} ms, 99th percentile {q(wall_ms, 99):.2f} ms; CPU median "
+                     f"{q(cpu_ms, 50):.2f} ms, 99th percentile {q(cpu_ms, 99):.2f} ms; failed QPs in charge {fails} "
+                     f"(all periods: {s['failed_qps']}, {s['failures']}); constraint violations on the results: "
+                     f"{bad or 'none'}; share of periods with each constraint active on the horizon "
+                     + ", ".join(f"{k} {v:.3f}" for k, v in s["active_share"].items()))
+        rt_wall, rt_cpu = res_n["t"][-1] / wall_n, res_n["t"][-1] / cpu[name, "nmpc"]
+        floors += [f"| {name} | median solve time per period <= 5 ms | wall {q(wall_ms, 50):.2f} ms, CPU "
+                   f"{q(cpu_ms, 50):.2f} ms | {'met' if q(wall_ms, 50) <= 5 else 'not met'} |",
+                   f"| {name} | 99th percentile <= 15 ms | wall {q(wall_ms, 99):.2f} ms, CPU {q(cpu_ms, 99):.2f} ms | "
+                   f"{'met' if q(wall_ms, 99) <= 15 else 'not met'} |",
+                   f"| {name} | closed loop >= 5x real time | wall {rt_wall:.1f}x, CPU {rt_cpu:.1f}x | "
+                   f"{'met' if rt_wall >= 5 else 'not met'} |",
+                   f"| {name} | no constraint violated, taut after coupling | {bad or 'none'} ({res_n.status}) | "
+                   f"{'met' if not bad and res_n.completed else 'not met'} |"]
+    survey = []
+    for ctl in ("dsvcs", "nmpc"):
+        res, wall = runs[SURVEY, ctl]
+        p = res.meta["path"]
+        survey.append(f"| {ctl} | {res.status} | {p['cross_track_rms_legs']:.2f} | {p['cross_track_max_legs']:.2f} | "
+                      f"{res['t'][-1] / wall:.1f}x |")
+    rms = runs[SURVEY, "nmpc"][0].meta["path"]["cross_track_rms_legs"]
+    floors.append(f"| {SURVEY} | cross-track RMS on the legs <= 2 m with the NMPC | {rms:.2f} m | "
+                  f"{'met' if rms <= 2 and runs[SURVEY, 'nmpc'][0].completed else 'not met'} |")
+    from tethered_uav.viz.figures import path_figure, save
+    for ctl in ("dsvcs", "nmpc"):
+        res = runs[SURVEY, ctl][0]
+        save(path_figure(res.columns, res.meta["path"]), Path(args.write).parent / f"survey_{ctl}")
     say("QP solvers on the same QPs (C2):")
     solvers = qp_solvers(config.load("C2", ["controller='nmpc'"]), min(args.duration or 40.0, 40.0))
     load1 = loadavg()
@@ -135,12 +167,18 @@ def main() -> None:
         "convergence (exact Hessian) on the same problems:", "",
         "| solver | QPs | solved | median ms | 99th percentile ms |", "|---|---|---|---|---|",
         *(f"| {k} | {v['n']} | {v['ok']} | {v['median']:.2f} | {v['p99']:.2f} |" for k, v in solvers.items()), "",
+        "The issue's floors, measured here:", "", "| case | floor | measured | |", "|---|---|---|---|", *floors, "",
         "### NMPC against the tuned DSVCS", "",
         "From the NMPC's first hand-over on (same window for both): RMS(u_b - u_b_ref) m/s, tension min / peak N, "
         "lowest immersed volume (litres), slack time s, thrust-saturated time s (the DSVCS's cap 108 N, the NMPC's "
         "bound 120 N), real-time factor of the whole run (DSVCS compiled, NMPC stepped).", "",
         "| case | controller | status | RMS u_b | T min / peak | immersion min | slack | thrust sat. | real time |",
-        "|---|---|---|---|---|---|---|---|---|", *rows, "", f"![NMPC against the DSVCS]({fig.name})", ""]
+        "|---|---|---|---|---|---|---|---|---|", *rows, "", f"![NMPC against the DSVCS]({fig.name})", "",
+        f"### The lawn-mower survey ({SURVEY})", "",
+        "Four 100 m legs 20 m apart, an 80 m lead-in, current 1 m/s across the legs, system S1, 2 m/s along the "
+        "path; cross-track error of the guidance on the legs (m):", "",
+        "| controller | status | RMS | max | real time |", "|---|---|---|---|---|", *survey, "",
+        "![survey with the DSVCS](survey_dsvcs.png) ![survey with the NMPC](survey_nmpc.png)", ""]
     Path(args.write).write_text("\n".join(text))
     say(f"wrote {args.write} and {fig}")
 

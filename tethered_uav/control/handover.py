@@ -115,6 +115,7 @@ class NMPCController:
                 "active_share": {k: float(act[:, i].mean()) if len(act) else 0.0 for i, k in enumerate(ACTIVITY)},
                 "per_period": {"t": [round(v, 4) for v in s.t], "applied": self._applied,
                                "solve_ms": [round(v, 4) for v in s.solve_ms],
+                               "cpu_ms": [round(v, 4) for v in s.cpu_ms],
                                "qp_ms": [round(v, 4) for v in s.qp_ms], "qp_iterations": s.iterations,
                                "success": [int(v) for v in s.success],
                                "active": {k: act[:, i].astype(int).tolist() for i, k in enumerate(ACTIVITY)}}}

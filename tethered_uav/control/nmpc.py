@@ -246,6 +246,7 @@ class Stats:
     """Per-period solver statistics of an RTI controller."""
     t: list = field(default_factory=list)
     solve_ms: list = field(default_factory=list)        # QP matrices + QP solve, wall time
+    cpu_ms: list = field(default_factory=list)          # the same, this process's CPU time (less the load)
     qp_ms: list = field(default_factory=list)           # the QP solver alone
     iterations: list = field(default_factory=list)      # QP iterations (summed over a hand-over's)
     success: list = field(default_factory=list)
@@ -365,7 +366,7 @@ class RTI:
         from ``OCP.guess`` with guess_u and iterates ``handover_iterations`` times, else one
         shifted RTI. A failed QP leaves the solution as it was (the caller falls back)."""
         o = self.ocp
-        t_start = time.perf_counter()
+        t_start, c_start = time.perf_counter(), time.process_time()
         fresh = self.w is None
         if fresh:
             self.w = o.guess(x_hat, guess_u)
@@ -381,6 +382,7 @@ class RTI:
         s = self.stats
         s.t.append(t0)
         s.solve_ms.append(1e3 * (time.perf_counter() - t_start))
+        s.cpu_ms.append(1e3 * (time.process_time() - c_start))
         s.qp_ms.append(qp_ms)
         s.iterations.append(total_iter)
         s.success.append(ok)
