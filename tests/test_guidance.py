@@ -56,3 +56,14 @@ def test_bad_path_tables():
     with pytest.raises(config.ConfigError, match="path.points"):
         config.load("S1_survey", ["path.points=[[0, 0]]"])
     assert config.load("S1_survey").path["legs"] == 4
+
+
+def test_crab_angle_cancels_the_current_across_the_path():
+    """On the path (e = 0), with 1 m/s across at 2 m/s along: the pull turns into the current by
+    asin(1/2) = 30 deg, so that the buoy's ground velocity (2 m/s along its heading plus the current)
+    has no component across the path."""
+    g = Guidance(Path.waypoints([[0, 0], [100, 0]]), speed=2.0, current=(1.0, np.pi / 2))
+    chi = g.step(0.0, (10.0, 0.0))
+    assert np.isclose(chi, -np.pi / 6)
+    ground = 2.0 * np.array([np.cos(chi), np.sin(chi)]) + [0.0, 1.0]
+    assert np.isclose(ground[1], 0.0) and ground[0] > 0

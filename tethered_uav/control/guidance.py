@@ -8,8 +8,9 @@ of an integral line-of-sight law (MODEL.md, "Paths"):
     chi_d = chi_p - atan((e + k_i z) / Delta),   z_dot = Delta e / (Delta^2 + (e + k_i z)^2),
 
 chi_p the path's direction at the buoy's projection, e its signed cross-track error (left of
-the path positive), Delta the look-ahead distance; the integral z takes out the steady drift of
-a current across the path. The NMPC takes the same chi_d as its azimuth reference and the path
+the path positive), Delta the look-ahead distance; the integral z takes out what is left of the
+drift. The pull's direction is chi_d less the crab angle asin(v_c / u_b_bar) that cancels the
+known current's component v_c across chi_d (the buoy moves along its heading through the water). The NMPC takes the same chi_d as its azimuth reference and the path
 itself as a cross-track cost (``nmpc.Weights.position``).
 """
 from __future__ import annotations
@@ -109,6 +110,7 @@ class Guidance:
     lookahead: float = 10.0      # m, Delta
     k_i: float = 0.2             # integral gain of the cross-track error
     dt: float = 0.02
+    current: tuple = (0.0, 0.0)  # (U_1, psi_1) of (16), for the crab angle
     segment: int = 0
     z: float = 0.0
     chi_d: float | None = None
@@ -120,6 +122,8 @@ class Guidance:
         D, ez = self.lookahead, e + self.k_i * self.z
         chi_d = chi - np.arctan(ez / D)
         self.z += self.dt * D * e / (D * D + ez * ez)
+        v_c = self.current[0] * np.sin(self.current[1] - chi_d)          # the current across chi_d
+        chi_d -= np.arcsin(np.clip(v_c / self.speed, -0.9, 0.9))
         if self.chi_d is not None:
             chi_d = self.chi_d + (chi_d - self.chi_d + np.pi) % (2 * np.pi) - np.pi
         self.chi_d = float(chi_d)
@@ -164,8 +168,8 @@ class Guided:
         return self.dsvcs.report(n)
 
 
-def from_table(table: dict, dt: float) -> Guidance:
-    """A Guidance from a scenario's [path] table (config.SCHEMA["path"])."""
+def from_table(table: dict, dt: float, current: tuple = (0.0, 0.0)) -> Guidance:
+    """A Guidance from a scenario's [path] table (config.SCHEMA["path"]) in the current (U_1, psi_1)."""
     kind = table.get("kind", "waypoints")
     if kind == "lawnmower":
         path = Path.lawnmower(table.get("legs", 4), table.get("length", 100.0), table.get("spacing", 20.0),
@@ -178,4 +182,5 @@ def from_table(table: dict, dt: float) -> Guidance:
         raise ValueError(f"path.kind {kind!r} is unknown (known: waypoints, lawnmower, circle)")
     if table.get("speed", 2.0) <= 0:
         raise ValueError("path.speed must be positive")
-    return Guidance(path, table.get("speed", 2.0), table.get("lookahead", 10.0), table.get("k_i", 0.2), dt)
+    return Guidance(path, table.get("speed", 2.0), table.get("lookahead", 10.0), table.get("k_i", 0.2), dt,
+                    tuple(current))

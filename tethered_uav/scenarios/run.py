@@ -68,7 +68,7 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     or the controller that ``controller(plant, sc)`` builds."""
     sc = name if isinstance(name, ScenarioConfig) else scenario(name)
     plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
-    path = guidance.from_table(sc.path, ctl.dt) if sc.path else None
+    path = guidance.from_table(sc.path, ctl.dt, (sc.env.U_1, sc.env.psi_1)) if sc.path else None
     if path is not None:
         ctl = guidance.Guided(ctl, path, ctl.schedule.p.t_couple)
     if controller is not None:
@@ -112,7 +112,7 @@ def path_record(ctl) -> dict:
     log = {k: [round(float(v), 4) for v in vals] for k, vals in g.log.items()}
     e, leg = np.array(g.log["e"]), np.array(g.log["leg"], bool)
     return {"points": g.path.points.round(4).tolist(), "legs": g.path.legs.astype(int).tolist(), "speed": g.speed,
-            "lookahead": g.lookahead, "k_i": g.k_i, "log": log,
+            "lookahead": g.lookahead, "k_i": g.k_i, "current": list(g.current), "log": log,
             "cross_track_rms_legs": float(np.sqrt(np.mean(e[leg] ** 2))) if leg.any() else None,
             "cross_track_max_legs": float(np.max(np.abs(e[leg]))) if leg.any() else None}
 
