@@ -63,6 +63,8 @@ def _config(args) -> config.ScenarioConfig:
         sets.append("strict=true")
     if args.preset:
         sets.insert(0, f"preset={args.preset!r}")
+    if args.controller:
+        sets.insert(0, f"control={args.controller!r}")
     sc = config.load(args.scenario)
     data = sc.data
     if args.config:
@@ -112,7 +114,7 @@ def _run(args) -> int:
     sc = _config(args)
     check_folder(args.out, "--out")
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
-                     "stepped" if args.stepped else "compiled")
+                     "stepped" if args.stepped or sc.control != "dsvcs" or sc.path else "compiled")
     if args.figures:
         _draw(Path(args.out), [sc.name], animate=False, quiet=args.quiet)
     if not result.completed:
@@ -323,6 +325,8 @@ def parser() -> argparse.ArgumentParser:
     r.add_argument("--config", help="a TOML file whose tables override the scenario's")
     r.add_argument("--no-noise", action="store_true", help="turn the sensor errors off")
     r.add_argument("--figures", action="store_true", help="also draw the run's figures")
+    r.add_argument("--controller", choices=config.CONTROLLERS,
+                   help="dsvcs (default) or nmpc: the DSVCS couples, the NMPC tows (runs stepped)")
     r.add_argument("--stepped", action="store_true",
                    help="step the plant from Python (default: the whole loop compiled; same results)")
     r.add_argument("--quiet", action="store_true")

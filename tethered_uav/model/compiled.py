@@ -87,9 +87,10 @@ def verified(lib: Path) -> bool:
         return False
 
 
-def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = False) -> Path:
+def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = False, opt: str = "-O3") -> Path:
     """Return the cached shared library for ``source``, compiling it if it is missing, does not
-    match the size and hash beside it, or ``rebuild``.
+    match the size and hash beside it, or ``rebuild`` (``opt``: the optimisation flag in place of
+    CFLAGS' -O3).
 
     Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
     """
@@ -97,7 +98,8 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
     if shutil.which(compiler[0]) is None:
         raise OSError(f"C compiler {compiler[0]!r} not found (set $CC)")
     key = hashlib.sha256(source.read_bytes())
-    for part in (*compiler, *CFLAGS, *LDLIBS, casadi.__version__):
+    flags = tuple(opt if f == "-O3" else f for f in CFLAGS)
+    for part in (*compiler, *flags, *LDLIBS, casadi.__version__):
         key.update(b"\0" + part.encode())
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
     if not rebuild and verified(lib):
@@ -114,7 +116,7 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
         tmps.append(tmp)
     tmp, tmp_sum = tmps
     try:
-        cmd = [*compiler, *CFLAGS, str(source), "-o", tmp, *LDLIBS]
+        cmd = [*compiler, *flags, str(source), "-o", tmp, *LDLIBS]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
@@ -178,9 +180,10 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
         return funcs
 
 
-def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casadi.Function:
+def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str = "-O3") -> casadi.Function:
     """f as compiled C from the content-hash cache (code-generated and compiled on first use), or,
-    with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine."""
+    with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
+    -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{f.name()}.c"
         gen = casadi.CodeGenerator(source.name)
@@ -188,7 +191,7 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None) -> casad
         gen.generate(tmp + "/")
         cache = Path(cache_dir or default_cache_dir())
         try:
-            return load_verified(lambda rebuild: compile_library(source, f.name(), cache, rebuild),
+            return load_verified(lambda rebuild: compile_library(source, f.name(), cache, rebuild, opt),
                                  lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
             warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..control.nmpc import Settings as NMPCSettings
 from ..control.references import ScheduleC1Params
 from ..errors import TetheredUAVError
 from ..io.results import NAME as _NAME
@@ -96,7 +97,14 @@ SCHEMA: dict[str, Any] = {
                     "waves": "waves"},
     "parameters": {k: _NUMBER for k in TABLE1 if k != "wet"},     # the hull's wetting is the plant's mode
     "schedule": _SCHEDULE,
+    "control": str,                       # the towing controller: "dsvcs" or "nmpc" ([controller]: the DSVCS's options)
+    "nmpc": {f.name: {bool: bool, str: str, int: int}.get(type(f.default), _NUMBER)
+             for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")},
 }
+SCHEMA["path"] = {"kind": str, "legs": int, "length": _NUMBER, "spacing": _NUMBER, "lead_in": _NUMBER,
+                  "start": "pair", "center": "pair", "radius": _NUMBER, "turns": _NUMBER, "points": "points",
+                  "speed": _NUMBER, "lookahead": _NUMBER, "k_i": _NUMBER}
+CONTROLLERS = ("dsvcs", "nmpc")
 _WAVE = {"A": _NON_NEGATIVE, "T": _POSITIVE, "psi": _NUMBER, "sigma": _NUMBER}
 
 
@@ -119,6 +127,9 @@ class ScenarioConfig:
     strict: bool = False        # stop when the buoy leaves the water (32), as the paper's model
     preset: str = presets.DEFAULT
     settings: dict = dataclasses.field(default_factory=lambda: presets.resolve(presets.DEFAULT))  # presets.resolve
+    control: str = "dsvcs"          # "nmpc": the DSVCS couples, control.handover's NMPC tows
+    nmpc: dict = dataclasses.field(default_factory=dict)    # control.nmpc.Settings overrides
+    path: dict = dataclasses.field(default_factory=dict)    # a world-frame buoy path (control.guidance)
 
 
 def _suggest(key: str, known) -> str:
@@ -155,6 +166,10 @@ def check(value: Any, kind: Any, where: str) -> Any:
         if not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where}: expected two numbers [x, y], got {value!r}")
         return [check(v, _NUMBER, where) for v in value]
+    if kind == "points":
+        if not (isinstance(value, list) and len(value) >= 2):
+            raise ConfigError(f"{where}: expected at least two [x, y] points, got {value!r}")
+        return [check(v, "pair", f"{where}[{i}]") for i, v in enumerate(value)]
     if kind == "filter":
         if not (isinstance(value, (list, tuple)) and len(value) in (2, 3)):
             raise ConfigError(f"{where}: expected [order, omega_n] or [order, omega_n, zeta], got {value!r}")
@@ -261,6 +276,9 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
                             tuple(w["psi"] for w in waves), tuple(w["sigma"] for w in waves)),
                       U_1=e.get("current_speed", 0.0), psi_1=e.get("current_heading", 0.0),
                       wind=tuple(e.get("wind", (0.0, 0.0))))
+    control = d.get("control", "dsvcs")
+    if control not in CONTROLLERS:
+        raise ConfigError(f"{source}: control {control!r} is unknown (known: {', '.join(CONTROLLERS)})")
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     preset = d.get("preset", presets.DEFAULT)
@@ -270,7 +288,8 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
         raise ConfigError(f"{source}: {err}") from None
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
-                          immersion, d.get("strict", False), preset, settings)
+                          immersion, d.get("strict", False), preset, settings, control,
+                          d.get("nmpc", {}), d.get("path", {}))
 
 
 def _length_defaults(params: dict) -> dict:

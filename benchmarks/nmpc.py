@@ -1,0 +1,187 @@
+"""Issue 18: the NMPC's cost per control period and its comparison with the tuned DSVCS.
+
+``python -m benchmarks.nmpc --out out/nmpc --write docs/nmpc_benchmark.md`` runs C2 and E7 with
+the DSVCS (compiled) and with the NMPC (stepped, ``control = "nmpc"``), writes their results
+into ``--out``, and writes a markdown section (solve time per period, median and 99th
+percentile, the closed loop's real-time factor, the QP solvers on the same QPs, IPOPT on the
+same problems) plus the comparison table and figure (docs/nmpc_comparison.png). Every number
+is measured in this run; the load average is stated, the machine is shared.
+"""
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from tethered_uav.control import handover, nmpc
+from tethered_uav.io.results import RunResult
+from tethered_uav.scenarios import config
+from tethered_uav.scenarios import run as scenarios
+
+from .common import fmt_load, loadavg, say
+
+CASES = ("C2", "E7")
+SURVEY = "S1_survey"
+
+
+def metrics(res: RunResult, t_from: float, u1_cap: float) -> dict[str, float]:
+    """The comparison's columns over t >= t_from (the first hand-over of the NMPC run)."""
+    c = res.columns
+    m = c["t"] >= t_from
+    dt = float(np.median(np.diff(c["t"])))
+    return {"rms_u_b": float(np.sqrt(np.nanmean((c["u_b"][m] - c["u_b_ref"][m]) ** 2))),
+            "T_min": float(c["T"][m].min()), "T_max": float(c["T"][m].max()),
+            "immersion_min": float(c["immersed_volume"][m].min()),
+            "slack_s": float(np.sum(c["coupled"][m] < 1) * dt),
+            "thrust_sat_s": float(np.sum(c["u1_cmd"][m] >= u1_cap - 1e-9) * dt)}
+
+
+def qp_solvers(sc: config.ScenarioConfig, duration: float, every: int = 10) -> dict[str, dict]:
+    """Each QP solver on the same QPs: the linearisation points of an NMPC run (every ``every``-th
+    period), each QP solved once per solver from the same point."""
+    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=duration)
+    ctl = handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)
+    points = []
+    step = ctl.rti.step
+
+    def record(x_hat, t0, refs, q, guess_u=None):
+        if ctl.rti.w is not None and len(ctl.rti.stats.t) % every == 0:
+            points.append((ctl.rti.w.copy(), x_hat.copy(), t0, refs.copy(), q.copy()))
+        return step(x_hat, t0, refs, q, guess_u)
+
+    ctl.rti.step = record
+    plant.run(x0, ctl, duration, u_a0=hover)
+    out = {}
+    for name in nmpc.QP_SOLVERS:
+        rti = nmpc.RTI(nmpc.OCP(plant, nmpc.Settings(**{**sc.nmpc, "qp_solver": name})), ctl.dt)
+        ms, ok = [], 0
+        for w, x_hat, t0, refs, q in points:
+            rti.w = w.copy()
+            good, _, qp_ms = rti.iterate(x_hat, t0, refs, q)
+            ok += good
+            ms.append(qp_ms)
+        out[name] = {"n": len(points), "ok": ok, "median": float(np.median(ms)), "p99": float(np.percentile(ms, 99))}
+        say(f"  {name}: {out[name]}")
+    out["ipopt"] = ipopt(plant, points[:: max(1, len(points) // 5)], sc)
+    return out
+
+
+def ipopt(plant, points, sc) -> dict:
+    """IPOPT to convergence on the same problems, from the RTI's point."""
+    ocp = nmpc.OCP(plant, nmpc.Settings(**sc.nmpc))
+    solver = ocp.nlp_solver()
+    ms, ok = [], 0
+    for w, x_hat, t0, refs, q in points:
+        lbw, ubw = ocp.fixed(x_hat)
+        t = time.perf_counter()
+        solver(x0=w, p=ocp.parameters(x_hat, t0, refs, q), lbx=lbw, ubx=ubw, lbg=ocp.lbg, ubg=ocp.ubg)
+        ms.append(1e3 * (time.perf_counter() - t))
+        ok += bool(solver.stats()["success"])
+    return {"n": len(points), "ok": ok, "median": float(np.median(ms)), "p99": float(np.percentile(ms, 99))}
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--out", default="out/nmpc")
+    ap.add_argument("--write", default="docs/nmpc_benchmark.md")
+    ap.add_argument("--duration", type=float, default=None, help="shorter runs, for development")
+    args = ap.parse_args()
+    out = Path(args.out)
+    load0 = loadavg()
+    rows, runs, stats, cpu = [], {}, {}, {}
+    for name in (*CASES, SURVEY):
+        for ctl in ("dsvcs", "nmpc"):
+            sc = config.load(name, [f"control='{ctl}'"])
+            t0, c0 = time.perf_counter(), time.process_time()
+            res = scenarios.run(sc, duration=args.duration)
+            wall = time.perf_counter() - t0
+            cpu[name, ctl] = time.process_time() - c0
+            res.save(out / ctl)
+            runs[name, ctl] = (res, wall)
+            say(f"{name} {ctl}: {res.status}, {res['t'][-1]:.1f} s in {wall:.1f} s")
+    lines, floors = [], []
+    for name in CASES:
+        res_n, wall_n = runs[name, "nmpc"]
+        s = res_n.meta["solver"]
+        t_from = s["handovers"][0][0] if s["handovers"] else float(res_n["t"][-1])
+        stats[name] = s
+        for ctl, cap in (("dsvcs", 108.0), ("nmpc", 120.0)):
+            res, wall = runs[name, ctl]
+            m = metrics(res, t_from, cap)
+            rows.append(f"| {name} | {ctl} | {res.status} | {m['rms_u_b']:.3f} | {m['T_min']:.1f} / {m['T_max']:.1f} | "
+                        f"{m['immersion_min'] * 1e3:.2f} | {m['slack_s']:.2f} | {m['thrust_sat_s']:.2f} | "
+                        f"{res['t'][-1] / wall:.1f}x |")
+        bad = handover.violations(res_n.columns, res_n.meta, 120.0)
+        pp = s["per_period"]
+        ap = np.asarray(pp["applied"], bool)
+        wall_ms, cpu_ms = np.asarray(pp["solve_ms"])[ap], np.asarray(pp["cpu_ms"])[ap]
+        fails = int(np.sum(~np.asarray(pp["success"], bool)[ap]))
+        q = lambda v, p: float(np.percentile(v, p)) if len(v) else float("nan")     # noqa: E731
+        lines.append(f"- {name}: {res_n.status}; NMPC in charge from t = {t_from:.2f} s for {ap.sum()} periods "
+                     f"({len(ap) - ap.sum()} more in the shadow, the warm-up); solve time per period in charge: "
+                     f"wall median {q(wall_ms, 50):.2f} ms, 99th percentile {q(wall_ms, 99):.2f} ms; CPU median "
+                     f"{q(cpu_ms, 50):.2f} ms, 99th percentile {q(cpu_ms, 99):.2f} ms; failed QPs in charge {fails} "
+                     f"(all periods: {s['failed_qps']}, {s['failures']}); constraint violations on the results: "
+                     f"{bad or 'none'}; share of periods with each constraint active on the horizon "
+                     + ", ".join(f"{k} {v:.3f}" for k, v in s["active_share"].items()))
+        rt_wall, rt_cpu = res_n["t"][-1] / wall_n, res_n["t"][-1] / cpu[name, "nmpc"]
+        floors += [f"| {name} | median solve time per period <= 5 ms | wall {q(wall_ms, 50):.2f} ms, CPU "
+                   f"{q(cpu_ms, 50):.2f} ms | {'met' if q(wall_ms, 50) <= 5 else 'not met'} |",
+                   f"| {name} | 99th percentile <= 15 ms | wall {q(wall_ms, 99):.2f} ms, CPU {q(cpu_ms, 99):.2f} ms | "
+                   f"{'met' if q(wall_ms, 99) <= 15 else 'not met'} |",
+                   f"| {name} | closed loop >= 5x real time | wall {rt_wall:.1f}x, CPU {rt_cpu:.1f}x | "
+                   f"{'met' if rt_wall >= 5 else 'not met'} |",
+                   f"| {name} | no constraint violated, taut after coupling | {bad or 'none'} ({res_n.status}) | "
+                   f"{'met' if not bad and res_n.completed else 'not met'} |"]
+    survey = []
+    for ctl in ("dsvcs", "nmpc"):
+        res, wall = runs[SURVEY, ctl]
+        p = res.meta["path"]
+        survey.append(f"| {ctl} | {res.status} | {p['cross_track_rms_legs']:.2f} | {p['cross_track_max_legs']:.2f} | "
+                      f"{res['t'][-1] / wall:.1f}x |")
+    rms = runs[SURVEY, "nmpc"][0].meta["path"]["cross_track_rms_legs"]
+    floors.append(f"| {SURVEY} | cross-track RMS on the legs <= 2 m with the NMPC | {rms:.2f} m | "
+                  f"{'met' if rms <= 2 and runs[SURVEY, 'nmpc'][0].completed else 'not met'} |")
+    from tethered_uav.viz.figures import path_figure, save
+    for ctl in ("dsvcs", "nmpc"):
+        res = runs[SURVEY, ctl][0]
+        save(path_figure(res.columns, res.meta["path"]), Path(args.write).parent / f"survey_{ctl}")
+    say("QP solvers on the same QPs (C2):")
+    solvers = qp_solvers(config.load("C2", ["control='nmpc'"]), min(args.duration or 40.0, 40.0))
+    load1 = loadavg()
+    from tethered_uav.viz.figures import nmpc_comparison
+    fig = nmpc_comparison({k: v[0] for k, v in runs.items()}, Path(args.write).parent / "nmpc_comparison.png")
+    st = nmpc.Settings()
+    text = [
+        "## NMPC (issue 18)", "",
+        f"Written by `python -m benchmarks.nmpc --write {args.write}`; load average at the start "
+        f"{fmt_load(load0)}, at the end {fmt_load(load1)} (2 cores, shared with other sessions: the "
+        "times below are inflated by that load).", "",
+        f"Horizon {st.horizon:g} s, N = {st.N} shooting intervals of {st.horizon / st.N:g} s, {st.substeps} plant RK4 "
+        f"step (`step_taut`) per interval; 22 states, 4 commands and 1 slack per interval; Gauss-Newton RTI, one "
+        f"condensed QP ({st.N * 5} variables) per 20 ms period, solved by {st.qp_solver}.", "",
+        "Solve time per period (linearisation + QP, wall time) in the closed loops:", "", *lines, "",
+        "The QP solvers that CasADi ships, on the same QPs (every 10th period of a C2 run), and IPOPT to "
+        "convergence (exact Hessian) on the same problems:", "",
+        "| solver | QPs | solved | median ms | 99th percentile ms |", "|---|---|---|---|---|",
+        *(f"| {k} | {v['n']} | {v['ok']} | {v['median']:.2f} | {v['p99']:.2f} |" for k, v in solvers.items()), "",
+        "The issue's floors, measured here:", "", "| case | floor | measured | |", "|---|---|---|---|", *floors, "",
+        "### NMPC against the tuned DSVCS", "",
+        "From the NMPC's first hand-over on (same window for both): RMS(u_b - u_b_ref) m/s, tension min / peak N, "
+        "lowest immersed volume (litres), slack time s, thrust-saturated time s (the DSVCS's cap 108 N, the NMPC's "
+        "bound 120 N), real-time factor of the whole run (DSVCS compiled, NMPC stepped).", "",
+        "| case | controller | status | RMS u_b | T min / peak | immersion min | slack | thrust sat. | real time |",
+        "|---|---|---|---|---|---|---|---|---|", *rows, "", f"![NMPC against the DSVCS]({fig.name})", "",
+        f"### The lawn-mower survey ({SURVEY})", "",
+        "Four 100 m legs 20 m apart, an 80 m lead-in, current 1 m/s across the legs, system S1, 2 m/s along the "
+        "path; cross-track error of the guidance on the legs (m):", "",
+        "| controller | status | RMS | max | real time |", "|---|---|---|---|---|", *survey, "",
+        "![survey with the DSVCS](survey_dsvcs.png) ![survey with the NMPC](survey_nmpc.png)", ""]
+    Path(args.write).write_text("\n".join(text))
+    say(f"wrote {args.write} and {fig}")
+
+
+if __name__ == "__main__":
+    main()
