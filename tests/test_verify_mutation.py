@@ -18,7 +18,7 @@ def all_checks():
 
 
 def _flip_one_term(M: sp.Matrix) -> sp.Matrix | None:
-    """Flip the sign of one additive term of the first nonzero entry (None if all zero)."""
+    """Flip the sign of one additive term of the first nonzero entry; add a term if all are zero."""
     M = sp.Matrix(verify._m(M))
     for k, e in enumerate(M):
         if e == 0:
@@ -26,7 +26,8 @@ def _flip_one_term(M: sp.Matrix) -> sp.Matrix | None:
         e = sp.expand(e) if sp.count_ops(e) < 2000 else e
         M[k] = e - 2 * e.args[0] if isinstance(e, sp.Add) else -e
         return M
-    return None
+    M[0] = sp.Integer(1)     # a zero vector ((D17)): any added term must show
+    return M
 
 
 @pytest.mark.slow
@@ -37,7 +38,6 @@ def test_every_agreeing_check_fails_when_the_derived_term_changes(all_checks):
     for c in ok:
         assert verify.agrees(c), c.key
         mutated = _flip_one_term(c.derived)
-        assert mutated is not None, f"{c.key}: derived side is zero"
         if verify.agrees(verify.Check(c.key, c.printed, mutated)):
             survived.append(c.key)
     assert not survived, f"checks that cannot see a changed term: {survived}"
