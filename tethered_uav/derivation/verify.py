@@ -361,7 +361,7 @@ def _show(e: sp.Expr) -> sp.Expr:
     e = sp.expand(e)
     hard = e.find(lambda a: isinstance(a, (sp.asin, sp.atan, sp.Min, sp.Max, sp.Abs))
                   or (a.is_Pow and not a.exp.is_Integer))
-    return sp.trigsimp(e) if sp.count_ops(e) < 150 and not hard else e
+    return sp.trigsimp(e) if sp.count_ops(e) < 80 and not hard else e
 
 
 def _entries(M: sp.Matrix):
