@@ -35,20 +35,24 @@ def verification(tmp_path_factory):
     return {c.key for c in good}, {c.key for c in bad}, path.read_text()
 
 
+@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
 @pytest.mark.parametrize("key", AGREEING)
 def test_printed_term_agrees_with_derivation(verification, key):
     assert key in verification[0]
 
 
+@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
 @pytest.mark.parametrize("key", sorted(verify.JUDGEMENTS))
 def test_erratum_is_found(verification, key):
     assert key in verification[1]
 
 
+@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
 def test_every_check_is_classified(verification):
     assert verification[0] | verification[1] == set(AGREEING) | set(verify.JUDGEMENTS)
 
 
+@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
 def test_errata_file_is_what_verification_writes(verification):
     assert (ROOT / "generated" / "ERRATA.md").read_text() == verification[2]
 
