@@ -27,7 +27,6 @@ the printed equations that are right do agree.
 """
 from __future__ import annotations
 
-import sys
 from functools import lru_cache
 from pathlib import Path
 
@@ -35,11 +34,9 @@ import numpy as np
 import pytest
 import sympy as sp
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from tethered_uav.derivation.paper import PRINTED
 
-from tethered_uav.derivation.paper import PRINTED  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 PI = np.pi
 N_STATES = 24

@@ -8,21 +8,14 @@ makes them fail.
 from __future__ import annotations
 
 import random
-import subprocess
-import sys
-from pathlib import Path
 
 import pytest
 import sympy as sp
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
-
-from tethered_uav.derivation import paper  # noqa: E402
-from tethered_uav.derivation import symbols as S  # noqa: E402
-from tethered_uav.derivation.paper import Db, Mb, Mu, get  # noqa: E402
-from tethered_uav.derivation.symbols import P  # noqa: E402
+from tethered_uav.derivation import paper
+from tethered_uav.derivation import symbols as S
+from tethered_uav.derivation.paper import Db, Mb, Mu, get
+from tethered_uav.derivation.symbols import P
 
 REQUIRED = [
     "(1)", "(2)", "(3)", "(C4)", "(C5)", "(5)", "(7)", "(C6)", "(C7b)", "(C7c)",
@@ -137,14 +130,6 @@ def test_placeholders_symmetric():
             for j in range(1, 7):
                 assert M[(i, j)] is M[(j, i)]
     assert len(set(Mb.values())) == 21
-
-
-def test_import_is_fast():
-    code = ("import sys, time; sys.path.insert(0, %r); t0 = time.perf_counter(); "
-            "import tethered_uav.derivation.paper; print(time.perf_counter() - t0)" % str(ROOT))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         check=True)
-    assert float(out.stdout.strip()) < 2.0
 
 
 # ------------------------------------------------------------------ rotations

@@ -15,12 +15,12 @@ import casadi as ca
 import numpy as np
 import pytest
 import sympy as sp
-from tethered_uav.parameters import TABLE1
 
 from tethered_uav.derivation import symbols as S
 from tethered_uav.derivation import water
 from tethered_uav.derivation.paper import xw, yw
 from tethered_uav.derivation.terms import RED
+from tethered_uav.model.parameters import TABLE1
 
 ROOT = Path(__file__).resolve().parents[1]
 SLOPES = (0.0, 0.06, 0.17, 0.4, 0.7, 1.0)

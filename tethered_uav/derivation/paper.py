@@ -840,7 +840,8 @@ NOTATION = [
     ("(22)", "c_phi, s_phi without subscript stand for the tether azimuth varphi (phi is a roll angle elsewhere)"),
     ("(19)", "D_P = [b_1,b, O; O, b_1,b]: b_1,b printed twice, the rotational block is b_2,b (defined in the same line)"),
     ("(45c)", "the immersed volume printed as gamma_im instead of Upsilon_im"),
-    ("(A1)", "M_b,46 garbled in our copy (bracket unclosed, c_phi/c_phi); read as [(J_zz+a66)-(J_xx+a44)] s_theta c_theta / c_phi"),
+    ("(A1)", "M_b,46 garbled in our copy (bracket unclosed, c_phi/c_phi); "
+             "read as [(J_zz+a66)-(J_xx+a44)] s_theta c_theta / c_phi"),
     ("(5)", "the text after (5) names R_varphi, R_alpha as (C4), (C5) in swapped order"),
     ("(27)", "eta_dot_u written on the left where the Euler rates Xi_dot_u are meant"),
     ("(56)", "Xddot'_1 with X'_1 = [u_b, alpha, varphi]: u_b is a velocity, its 'second derivative' is du_b"),

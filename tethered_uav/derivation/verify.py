@@ -131,7 +131,7 @@ def checks() -> list[Check]:
 
     # (17)-(18): the buoy's Lagrange rows (Mb6 eta_dd + cor_b) in B_b: [R_1^T rows_r; R_2^-T rows_Xi]
     R1b, R2b = R1(S.phi_b, S.theta_b, S.psi_b), R2(S.phi_b, S.theta_b)
-    ang, ang_d = (S.phi_b, S.theta_b, S.psi_b), (S.phi_b_d, S.theta_b_d, S.psi_b_d)
+    ang_d = (S.phi_b_d, S.theta_b_d, S.psi_b_d)
     rb_d, Xi_d = sp.Matrix(terms.BUOY_RATES[:3]), sp.Matrix(ang_d)
     nu = sp.Matrix.vstack(R1b.T * rb_d, R2b * Xi_d)
     q6, q6d, q6dd = list(eta), list(terms.BUOY_RATES), [S.x_b_dd, S.y_b_dd, S.z_b_dd, S.phi_b_dd, S.theta_b_dd,
@@ -361,7 +361,7 @@ def _show(e: sp.Expr) -> sp.Expr:
     e = sp.expand(e)
     hard = e.find(lambda a: isinstance(a, (sp.asin, sp.atan, sp.Min, sp.Max, sp.Abs))
                   or (a.is_Pow and not a.exp.is_Integer))
-    return sp.trigsimp(e) if sp.count_ops(e) < 150 and not hard else e
+    return sp.trigsimp(e) if sp.count_ops(e) < 80 and not hard else e
 
 
 def _entries(M: sp.Matrix):
