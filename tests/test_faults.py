@@ -16,6 +16,7 @@ from tethered_uav import cli
 from tethered_uav.errors import CacheError, ResultsFileError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model import compiled
+from tethered_uav.model.generated import generated_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -177,7 +178,8 @@ def _closed_loop_cache(tmp_path: Path, leave_out: str | None = None) -> Path:
 def test_truncated_library_in_a_run_is_rebuilt(tmp_path):
     """A run whose cached library was cut: rebuilt, the run is the same as with a good cache."""
     cache = _closed_loop_cache(tmp_path)
-    (lib,) = [p for p in cache.glob("environment-*.so") if compiled.verified(p)]
+    lib = compiled.compile_library(generated_dir() / "environment.c", "environment", cache)   # the cached one
+    assert compiled.verified(lib)
     size = lib.stat().st_size
     lib.write_bytes(lib.read_bytes()[:size // 3])
     proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet",

@@ -30,6 +30,8 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
 
     Bad arguments, scenario files and overrides raise ``tethered_uav.TetheredUAVError`` (see
     ``tethered_uav.errors``), one line naming the argument, file or key, before anything runs."""
+    if set is not None and not isinstance(set, (list, tuple)):
+        raise config.ConfigError(f"argument set: expected a list of 'KEY=VALUE' strings, got {set!r}")
     sets = ([f"preset={preset!r}"] if preset else []) + list(set or [])
     if isinstance(scenario, config.ScenarioConfig):
         sc = config.from_data(config.override(scenario.data, sets), scenario.source) if sets else scenario

@@ -7,13 +7,13 @@ from pathlib import Path
 import numpy as np
 
 from ..control.filters import wrap
-from ..sim.columns import COLUMNS
+from ..sim.columns import REFERENCE_COLUMNS
 from .results import read_table
 
 Z_OFFSET_REFERENCE = 10.0   # the reference file's mean water level is at z = 10 m
 
 
-def load_csv(path: Path, z_offset: float = 0.0, required: Sequence[str] = COLUMNS) -> dict[str, np.ndarray]:
+def load_csv(path: Path, z_offset: float = 0.0, required: Sequence[str] = REFERENCE_COLUMNS) -> dict[str, np.ndarray]:
     """A results or reference CSV (``results.read_table``: columns, row shapes and numbers
     checked), its heights moved down by z_offset."""
     cols = read_table(path, required)

@@ -267,7 +267,8 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     coupling = d.get("coupling", "paper")
     if coupling not in ("paper", "full"):
         raise ConfigError(f"{source}: coupling {coupling!r} is unknown (known: paper, full)")
-    immersion = d.get("immersion", "wetted")
+    preset = d.get("preset", presets.DEFAULT)
+    immersion = d.get("immersion", presets.PRESETS[preset].immersion if preset in presets.PRESETS else "wetted")
     if immersion not in IMMERSIONS:
         raise ConfigError(f"{source}: immersion {immersion!r} is unknown (known: {', '.join(IMMERSIONS)})")
     e = d.get("environment", {})
@@ -281,7 +282,6 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
         raise ConfigError(f"{source}: control {control!r} is unknown (known: {', '.join(CONTROLLERS)})")
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
-    preset = d.get("preset", presets.DEFAULT)
     try:
         settings = presets.resolve(preset, d.get("plant"), d.get("controller"), d.get("sensors"))
     except presets.PresetError as err:

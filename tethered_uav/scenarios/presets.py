@@ -44,6 +44,7 @@ class Preset:
     plant: dict = dataclasses.field(default_factory=dict)
     controller: dict = dataclasses.field(default_factory=dict)
     sensors: dict = dataclasses.field(default_factory=dict)
+    immersion: str = "wetted"       # sim.hybrid.IMMERSIONS, unless the scenario sets ``immersion``
 
 
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
@@ -63,7 +64,7 @@ PRESETS: dict[str, Preset] = {
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
                                   "heave_filter": "authors"},
-                      sensors={"model": "authors_run", "bias_fraction": 0.0}),
+                      sensors={"model": "authors_run", "bias_fraction": 0.0}, immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"}),
 }

@@ -7,10 +7,12 @@ import numpy as np
 
 from .plant import Plant, Result
 
-COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b_ref,u_b_setpoint,alpha_deg,"
-           "varphi_deg,alpha_ref_deg,varphi_ref_deg,r,r_ref,z_u_ref,T,immersed_volume,zeta_at_buoy,phi_w,"
-           "theta_w,phi_u,theta_u,psi_u,phi_u_cmd,theta_u_cmd,psi_u_cmd,phi_b,theta_b,psi_b,u1_cmd,u2_cmd,"
-           "u3_cmd,u4_cmd,coupled,velocity_mode,airborne").split(",")
+#: the columns of the authors' reference file (../shared/reference/C1.csv), and ours: those and airborne
+REFERENCE_COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b_ref,u_b_setpoint,alpha_deg,"
+                     "varphi_deg,alpha_ref_deg,varphi_ref_deg,r,r_ref,z_u_ref,T,immersed_volume,zeta_at_buoy,phi_w,"
+                     "theta_w,phi_u,theta_u,psi_u,phi_u_cmd,theta_u_cmd,psi_u_cmd,phi_b,theta_b,psi_b,u1_cmd,u2_cmd,"
+                     "u3_cmd,u4_cmd,coupled,velocity_mode").split(",")
+COLUMNS = [*REFERENCE_COLUMNS, "airborne"]
 #: what a controller may report (``Controller.columns``); NaN where it does not
 CONTROLLER_COLUMNS = ("u_b_ref", "u_b_setpoint", "alpha_ref_deg", "varphi_ref_deg", "r_ref", "z_u_ref",
                       "phi_u_cmd", "theta_u_cmd", "psi_u_cmd", "velocity_mode")
