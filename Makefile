@@ -28,13 +28,14 @@ FRESH := .cache/fresh-generated
 check-generated: $(STAMP)
 	$(BIN)/python -m tethered_uav.derivation.generate --check generated --keep $(FRESH)
 
-## test: the whole test suite (reuses the regeneration of check-generated while the derivation is unchanged)
+## test: the whole test suite on both cores (pytest-xdist; the tests that share the verify checks on one),
+## reusing the regeneration of check-generated while the derivation is unchanged
 test: $(STAMP)
-	TETHERED_UAV_FRESH=$(FRESH) $(BIN)/python -m pytest -q
+	TETHERED_UAV_FRESH=$(FRESH) $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
 ## test-quick: the inner loop, without the tests marked slow
 test-quick: $(STAMP)
-	$(BIN)/python -m pytest -q -m "not slow"
+	$(BIN)/python -m pytest -q -n 2 -m "not slow"
 
 ## lint: ruff (pyproject.toml's [tool.ruff])
 lint: $(STAMP)

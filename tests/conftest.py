@@ -9,6 +9,13 @@ import pytest
 
 
 @pytest.fixture(scope="session")
+def verify_checks():
+    """``derivation.verify.checks()``, built once per session (about a minute) for every test that needs it."""
+    from tethered_uav.derivation import verify
+    return verify.checks()
+
+
+@pytest.fixture(scope="session")
 def fresh_generated(tmp_path_factory) -> Path:
     from tethered_uav.derivation.generate import regenerate, sources_digest
     kept = os.environ.get("TETHERED_UAV_FRESH")

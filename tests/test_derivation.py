@@ -13,7 +13,7 @@ from tethered_uav.derivation import verify
 from tethered_uav.derivation.model import build
 from tethered_uav.model.parameters import TABLE1
 
-pytestmark = pytest.mark.slow          # every test here builds the SymPy model (40-60 s for the first)
+pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("verify")]   # the SymPy model and the verify checks (shared, about 1 min)
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = {S.P[k]: v for k, v in TABLE1.items()}
@@ -31,9 +31,9 @@ AGREEING = ["(1)", "(2)", "(3)", "(5)", "(C4)-(C5)", "(7)", "(C7b)", "(C8)", "(C
 
 
 @pytest.fixture(scope="module")
-def verification(tmp_path_factory):
+def verification(tmp_path_factory, verify_checks):
     path = tmp_path_factory.mktemp("errata") / "ERRATA.md"
-    good, bad = verify.run(path, out=open("/dev/null", "w"))
+    good, bad = verify.run(path, out=open("/dev/null", "w"), built=verify_checks)
     return {c.key for c in good}, {c.key for c in bad}, path.read_text()
 
 

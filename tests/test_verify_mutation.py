@@ -12,9 +12,12 @@ import sympy as sp
 from tethered_uav.derivation import paper, verify
 
 
+pytestmark = pytest.mark.xdist_group("verify")     # with test_derivation: one build of the checks
+
+
 @pytest.fixture(scope="module")
-def all_checks():
-    return verify.checks()
+def all_checks(verify_checks):
+    return verify_checks
 
 
 def _flip_one_term(M: sp.Matrix) -> sp.Matrix | None:

@@ -424,12 +424,14 @@ def summary(bad: list[Check]) -> str:
     return "\n".join(rows) + "\n\n"
 
 
-def run(errata: Path | None = None, out=sys.stdout) -> tuple[list[Check], list[Check]]:
-    """Print one line per equation; prove the corrections; write the errata file.
+def run(errata: Path | None = None, out=sys.stdout, built: list[Check] | None = None
+        ) -> tuple[list[Check], list[Check]]:
+    """Print one line per equation; prove the corrections; write the errata file. ``built``: the
+    result of ``checks()`` if already made (the tests share one).
 
     Returns (agreeing, differing)."""
     good, bad, unproved, dead = [], [], [], []
-    for c in checks():
+    for c in (checks() if built is None else built):
         ok = agrees(c)
         c.judgement = JUDGEMENTS.get(c.key, "")
         (good if ok else bad).append(c)
