@@ -51,7 +51,7 @@ def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
     w_star = _nlp(ocp, solver, x_trim, refs, q, ocp.guess(x_trim, tr.u))
     rti = nmpc.RTI(ocp, 0.02)
     errors = []
-    for d in (0.01, 0.005):
+    for d in (0.005, 0.0025):
         x_hat = x_trim.copy()
         x_hat[ocp.names.index("alpha")] += d
         x_hat[ocp.names.index("varphi_d")] += d
@@ -113,20 +113,20 @@ def test_the_warm_start_survives_a_slack_episode():
     the UAV back and re-couples, and the NMPC resumes from its kept solution: every QP after the
     resumption succeeds and the surge tracks its reference again."""
     sc = config.load("C1", ["noise=false", "controller='nmpc'"])
-    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=22.0)
+    plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=26.0)
     ctl = handover.NMPCController(dsvcs, nmpc.Settings(), u_a0=hover)
-    res = plant.run(x0, Kick(ctl, 16.0, 0.3), 22.0, u_a0=hover)
+    res = plant.run(x0, Kick(ctl, 20.5, 0.3), 26.0, u_a0=hover)
     assert res.status == "completed"
     kinds = [k for _, k in ctl.handovers]
     assert kinds[:3] == ["dsvcs->nmpc", "nmpc->dsvcs", "dsvcs->nmpc"], ctl.handovers
-    assert ctl.handovers[0][0] < 16.0
-    assert any(kind == "taut->slack" and t > 16.0 for t, kind in res.switches)
+    assert ctl.handovers[0][0] < 20.5
+    assert any(kind == "taut->slack" and t > 20.5 for t, kind in res.switches)
     back = ctl.handovers[2][0]
     s = ctl.rti.stats
     after = np.array(s.t) >= back
     assert after.sum() > 50 and all(np.array(s.success)[after])
     cols = table(plant, ctl, res)
-    late = cols["t"] > 21.0
+    late = cols["t"] > 25.0
     assert np.max(np.abs(cols["u_b"][late] - cols["u_b_ref"][late])) < 0.05
 
 

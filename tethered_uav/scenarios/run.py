@@ -33,7 +33,7 @@ from .config import ConfigError, ScenarioConfig, load
 # about 1.2 s period with a damping ratio near 0.05, absent from the authors' run; b66 = 2 N m s
 # removes it and brings the buoy's path within 1% of theirs.
 UnknownScenario = ConfigError
-PATH_WEIGHTS = Weights(position=0.2, varphi=1.0)
+PATH_WEIGHTS = Weights(position=0.0, varphi=5.0)
 
 
 def scenario(name: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
