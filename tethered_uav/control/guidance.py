@@ -10,8 +10,9 @@ of an integral line-of-sight law (MODEL.md, "Paths"):
 chi_p the path's direction at the buoy's projection, e its signed cross-track error (left of
 the path positive), Delta the look-ahead distance; the integral z takes out what is left of the
 drift. The pull's direction is chi_d less the crab angle asin(v_c / u_b_bar) that cancels the
-known current's component v_c across chi_d (the buoy moves along its heading through the water). The NMPC takes the same chi_d as its azimuth reference and the path
-itself as a cross-track cost (``nmpc.Weights.position``).
+known current's component v_c across chi_d (the buoy moves along its heading through the water).
+The NMPC takes the same course as its azimuth reference, and the path itself as a position cost
+if ``nmpc.Weights.position`` > 0.
 """
 from __future__ import annotations
 

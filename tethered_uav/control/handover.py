@@ -8,7 +8,8 @@ meanwhile: the hand-over. When the tether goes slack the DSVCS
 takes the UAV back at once (it pulls the tether taut again, Section 3.2); the NMPC keeps its
 last solution and resumes from it, advanced by the periods it missed. The NMPC reads the plant
 state without sensor errors and the actuators' state from the commands it has sent through the
-motor lag of Section 4.1 (MODEL.md, "NMPC"). A period whose QP fails takes the DSVCS's command.
+motor lag of Section 4.1 (MODEL.md, "NMPC"). A period whose QP fails takes the DSVCS's command,
+clipped to the NMPC's thrust and torque bounds.
 """
 from __future__ import annotations
 
@@ -80,8 +81,9 @@ class NMPCController:
             x_hat = np.concatenate([np.asarray(x)[self._taut_idx], self.u_a])
             u_n, ok = self.rti.step(x_hat, t, self.refs(t), self.q(t), guess_u=u if self.rti.w is None else None)
             self._applied.append(int(mine))
-            if mine:
-                u = u_n if ok else u                                # a failed QP: the DSVCS's command
+            if mine:                                                # a failed QP: the DSVCS's command
+                u = u_n if ok else np.clip(u, self.ocp.lbw[self.ocp.nx:self.ocp.nx + 4],
+                                           self.ocp.ubw[self.ocp.nx:self.ocp.nx + 4])   # within the bounds
             self._missed = 0
         elif self.rti.w is not None:
             self._missed += 1

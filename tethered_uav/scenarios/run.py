@@ -18,7 +18,6 @@ from ..control.base import Controller, ControllerFactory
 from ..control.dsvcs import DSVCS
 from ..control.handover import NMPCController
 from ..control.nmpc import Settings as NMPCSettings
-from ..control.nmpc import Weights
 from ..control.references import Schedule
 from ..control.sensors import SensorSpec
 from ..io.results import RunResult
@@ -33,7 +32,6 @@ from .config import ConfigError, ScenarioConfig, load
 # about 1.2 s period with a damping ratio near 0.05, absent from the authors' run; b66 = 2 N m s
 # removes it and brings the buoy's path within 1% of theirs.
 UnknownScenario = ConfigError
-PATH_WEIGHTS = Weights(position=0.0, varphi=5.0)
 
 
 def scenario(name: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
@@ -74,10 +72,7 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     if controller is not None:
         ctl = controller(plant, sc)
     elif sc.controller == "nmpc":
-        settings = NMPCSettings(**sc.nmpc)
-        if path is not None:                  # on a path: the cross-track cost (MODEL.md, "Paths")
-            settings = dataclasses.replace(settings, weights=PATH_WEIGHTS)
-        ctl = NMPCController(ctl, settings, u_a0=hover, path=path)
+        ctl = NMPCController(ctl, NMPCSettings(**sc.nmpc), u_a0=hover, path=path)
     return plant, ctl, plant.run(x0, ctl, T_end, control_dt=ctl.dt, u_a0=hover, progress=progress)
 
 
