@@ -153,3 +153,17 @@ def test_settings_reject_bad_values():
         nmpc.Settings(qp_solver="nope")
     with pytest.raises(ValueError, match="nmpc.N"):
         nmpc.Settings(N=1)
+
+
+def test_controller_key_and_option(capsys):
+    from tethered_uav import cli
+    with pytest.raises(config.ConfigError, match="controller 'mpc' is unknown"):
+        config.load("C2", ["controller='mpc'"])
+    with pytest.raises(config.ConfigError, match="nmpc.horizn: unknown key"):
+        config.load("C2", ["nmpc.horizn=3"])
+    assert config.load("C2", ["controller='nmpc'", "nmpc.N=12"]).nmpc == {"N": 12}
+    with pytest.raises(SystemExit) as err:
+        cli.main(["run", "C2", "--controller", "mpc"])
+    assert err.value.code == 2
+    assert cli.main(["run", "C2", "--controller", "nmpc", "--set", "nmpc.qp_solver='nope'", "--quiet"]) == 2
+    assert "nmpc.qp_solver 'nope' is unknown" in capsys.readouterr().err
