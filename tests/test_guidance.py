@@ -67,3 +67,10 @@ def test_crab_angle_cancels_the_current_across_the_path():
     assert np.isclose(chi, -np.pi / 6)
     ground = 2.0 * np.array([np.cos(chi), np.sin(chi)]) + [0.0, 1.0]
     assert np.isclose(ground[1], 0.0) and ground[0] > 0
+
+
+def test_past_the_end_is_not_on_a_leg():
+    g = Guidance(Path.waypoints([[0, 0], [100, 0]]), speed=2.0)
+    g.step(0.0, (50.0, 1.0))
+    g.step(0.02, (120.0, 0.0))                                # beyond the last point
+    assert g.log["leg"] == [True, False]

@@ -128,7 +128,8 @@ class Guidance:
         if self.chi_d is not None:
             chi_d = self.chi_d + (chi_d - self.chi_d + np.pi) % (2 * np.pi) - np.pi
         self.chi_d = float(chi_d)
-        for k, v in (("t", t), ("s", s), ("e", e), ("chi_d", chi_d), ("leg", bool(self.path.legs[self.segment]))):
+        on_leg = bool(self.path.legs[self.segment]) and s < self.path.s[-1] - 1e-6     # not past the end
+        for k, v in (("t", t), ("s", s), ("e", e), ("chi_d", chi_d), ("leg", on_leg)):
             self.log[k].append(v)
         return self.chi_d
 
