@@ -139,11 +139,14 @@ def main() -> None:
     for ctl in ("dsvcs", "nmpc"):
         res, wall = runs[SURVEY, ctl]
         p = res.meta["path"]
-        survey.append(f"| {ctl} | {res.status} | {p['cross_track_rms_legs']:.2f} | {p['cross_track_max_legs']:.2f} | "
+        f = lambda v: "-" if v is None else f"{v:.2f}"                                  # noqa: E731
+        survey.append(f"| {ctl} | {res.status} | {f(p['cross_track_rms_legs'])} | {f(p['cross_track_max_legs'])} | "
                       f"{res['t'][-1] / wall:.1f}x |")
     rms = runs[SURVEY, "nmpc"][0].meta["path"]["cross_track_rms_legs"]
-    floors.append(f"| {SURVEY} | cross-track RMS on the legs <= 2 m with the NMPC | {rms:.2f} m | "
-                  f"{'met' if rms <= 2 and runs[SURVEY, 'nmpc'][0].completed else 'not met'} |")
+    ok = rms is not None and rms <= 2 and runs[SURVEY, "nmpc"][0].completed
+    floors.append(f"| {SURVEY} | cross-track RMS on the legs <= 2 m with the NMPC | "
+                  f"{'-' if rms is None else f'{rms:.2f} m'} ({runs[SURVEY, 'nmpc'][0].status}) | "
+                  f"{'met' if ok else 'not met'} |")
     from tethered_uav.viz.figures import path_figure, save
     for ctl in ("dsvcs", "nmpc"):
         res = runs[SURVEY, ctl][0]
