@@ -147,10 +147,10 @@ def main() -> None:
     floors.append(f"| {SURVEY} | cross-track RMS on the legs <= 2 m with the NMPC | "
                   f"{'-' if rms is None else f'{rms:.2f} m'} ({runs[SURVEY, 'nmpc'][0].status}) | "
                   f"{'met' if ok else 'not met'} |")
-    from tethered_uav.viz.figures import path_figure, save
+    from tethered_uav.viz.figures import path_figure
     for ctl in ("dsvcs", "nmpc"):
         res = runs[SURVEY, ctl][0]
-        save(path_figure(res.columns, res.meta["path"]), Path(args.write).parent / f"survey_{ctl}")
+        path_figure(res.columns, res.meta["path"]).savefig(Path(args.write).parent / f"survey_{ctl}.png", dpi=120)
     say("QP solvers on the same QPs (C2):")
     solvers = qp_solvers(config.load("C2", ["controller='nmpc'"]), min(args.duration or 40.0, 40.0))
     load1 = loadavg()
@@ -161,7 +161,7 @@ def main() -> None:
         "## NMPC (issue 18)", "",
         f"Written by `python -m benchmarks.nmpc --write {args.write}`; load average at the start "
         f"{fmt_load(load0)}, at the end {fmt_load(load1)} (2 cores, shared with other sessions: the "
-        "times below are inflated by that load).", "",
+        "a load above 0 inflates the times below).", "",
         f"Horizon {st.horizon:g} s, N = {st.N} shooting intervals of {st.horizon / st.N:g} s, {st.substeps} plant RK4 "
         f"step (`step_taut`) per interval; 22 states, 4 commands and 1 slack per interval; Gauss-Newton RTI, one "
         f"condensed QP ({st.N * 5} variables) per 20 ms period, solved by {st.qp_solver}.", "",
