@@ -11,7 +11,6 @@ import sympy as sp
 
 from tethered_uav.derivation import paper, verify
 
-
 pytestmark = pytest.mark.xdist_group("verify")     # with test_derivation: one build of the checks
 
 

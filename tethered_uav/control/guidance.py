@@ -11,8 +11,8 @@ chi_p the path's direction at the buoy's projection, e its signed cross-track er
 the path positive), Delta the look-ahead distance; the integral z takes out what is left of the
 drift. The pull's direction is chi_d less the crab angle asin(v_c / u_b_bar) that cancels the
 known current's component v_c across chi_d (the buoy moves along its heading through the water).
-The NMPC takes the same chi_d as its azimuth reference and the path
-itself as a cross-track cost (``nmpc.Weights.position``).
+The NMPC takes the same course as its azimuth reference, and the path itself as a position cost
+if ``nmpc.Weights.position`` > 0.
 """
 from __future__ import annotations
 
@@ -128,7 +128,8 @@ class Guidance:
         if self.chi_d is not None:
             chi_d = self.chi_d + (chi_d - self.chi_d + np.pi) % (2 * np.pi) - np.pi
         self.chi_d = float(chi_d)
-        for k, v in (("t", t), ("s", s), ("e", e), ("chi_d", chi_d), ("leg", bool(self.path.legs[self.segment]))):
+        on_leg = bool(self.path.legs[self.segment]) and s < self.path.s[-1] - 1e-6     # not past the end
+        for k, v in (("t", t), ("s", s), ("e", e), ("chi_d", chi_d), ("leg", on_leg)):
             self.log[k].append(v)
         return self.chi_d
 
