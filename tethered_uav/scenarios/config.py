@@ -288,7 +288,7 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
         raise ConfigError(f"{source}: {err}") from None
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
-                          immersion, d.get("strict", False), preset, settings, control,
+                          immersion, d.get("strict", presets.PRESETS[preset].strict), preset, settings, control,
                           d.get("nmpc", {}), d.get("path", {}))
 
 

@@ -45,6 +45,7 @@ class Preset:
     controller: dict = dataclasses.field(default_factory=dict)
     sensors: dict = dataclasses.field(default_factory=dict)
     immersion: str = "wetted"       # sim.hybrid.IMMERSIONS, unless the scenario sets ``immersion``
+    strict: bool = False            # stop when the buoy leaves the water (32), unless the scenario sets ``strict``
 
 
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
@@ -66,7 +67,8 @@ PRESETS: dict[str, Preset] = {
                                   "heave_filter": "authors"},
                       sensors={"model": "authors_run", "bias_fraction": 0.0}, immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
-                    controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"}),
+                    controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
+                    strict=True),      # the paper's model holds only with the buoy in the water, (32)
 }
 
 

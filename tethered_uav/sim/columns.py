@@ -60,12 +60,18 @@ def table(plant: Plant, ctl, res: Result) -> dict[str, np.ndarray]:
                    np.array(res.wet[:n]))
 
 
+#: tilt commands: NaN where the controller in charge commands the torques directly (the NMPC)
+TILT_COMMANDS = ("phi_u_cmd", "theta_u_cmd")
+
+
 def finite_rows(cols: dict[str, np.ndarray]) -> tuple[int, str | None]:
     """How many leading rows of a run's columns hold finite values only, and why the next one
     does not (None: all do). A column that is NaN throughout is one a controller does not report
-    (``columns``) and is left out."""
-    bad = [(int(np.argmax(~np.isfinite(v))), k) for k, v in cols.items()
-           if not np.all(np.isfinite(v)) and not np.all(np.isnan(v))]
+    (``columns``) and is left out; in TILT_COMMANDS a NaN is a period without a tilt command."""
+    def finite(k: str, v: np.ndarray) -> np.ndarray:
+        return ~np.isinf(v) if k in TILT_COMMANDS else np.isfinite(v)
+    bad = [(int(np.argmax(~finite(k, v))), k) for k, v in cols.items()
+           if not np.all(finite(k, v)) and not np.all(np.isnan(v))]
     if not bad:
         return len(cols["t"]), None
     i, key = min(bad, key=lambda b: b[0])
