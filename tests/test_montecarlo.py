@@ -132,3 +132,11 @@ def test_stopped_runs_are_counted_and_cut_as_simulate_compiled_cuts_them():
     n = len(ref.table["t"])
     assert np.array_equal(run.series["T"][0, :n], ref.table["T"]) and np.all(np.isnan(run.series["T"][0, n:]))
     assert run.to_json()["stopped"] == 2
+
+
+def test_a_scenario_it_cannot_run_is_refused_not_ignored():
+    """The NMPC and path scenarios run stepped; the Monte Carlo's compiled DSVCS loop would ignore them."""
+    with pytest.raises(config.ConfigError, match="control = 'nmpc' would be ignored"):
+        mc.run(config.load("C2", ["control='nmpc'"]), 2, duration=1.0)
+    with pytest.raises(config.ConfigError, match="and a \\[path\\] would be ignored"):
+        mc.run("S1_survey", 2, duration=1.0)

@@ -352,6 +352,9 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
     called after every batch. The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
+    if sc.control != "dsvcs" or sc.path:         # the compiled DSVCS loop is what runs here
+        raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
+                                 f"control = {sc.control!r}{' and a [path]' if sc.path else ''} would be ignored")
     duration = config.arguments(duration=duration)["duration"]
     runs, seed = (RUNS.check(runs, "argument runs"), config.SEED.check(seed, "argument seed"))
     workers = WORKERS.check(workers, "argument workers")
