@@ -129,16 +129,18 @@ class DSVCS:
     def logged(self, name: str) -> np.ndarray:
         """A row entry (``ROW``: alpha_ref, cmd, T_hat, w) or an open-loop reference (``refs``) at
         every period run from Python so far."""
-        n = len(self.rows)
         if name in ROW.slices:
-            return np.reshape(np.array(self.rows), (n, ROW.size))[:, ROW.slices[name]].squeeze(axis=1) \
-                if ROW.slices[name].stop - ROW.slices[name].start == 1 else \
-                np.reshape(np.array(self.rows), (n, ROW.size))[:, ROW.slices[name]]
-        return np.asarray(self.refs[name][:min(n, len(self.errors))], float)
+            v = ROW.split(self._rows())[name]
+            return v[0] if len(v) == 1 else v.T
+        return np.asarray(self.refs[name][:min(len(self.rows), len(self.errors))], float)
+
+    def _rows(self, n: int | None = None) -> np.ndarray:
+        """The rows of the first n periods run from Python, one column each (as a compiled run's)."""
+        return np.reshape(np.array(self.rows[:n]), (-1, ROW.size)).T
 
     def report(self, n: int) -> dict[str, np.ndarray]:
         """``columns`` of the first n periods run from Python."""
-        return self.columns(np.reshape(np.array(self.rows[:n]), (-1, ROW.size)).T)
+        return self.columns(self._rows(n))
 
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         """One control period from Python, the controller's state carried from call to call."""
