@@ -40,11 +40,13 @@ from .symbols import (
     omega_w,
     phi_b,
     phi_b_d,
+    phi_b_dd,
     phi_u,
     phi_u_d,
     psi_1,
     psi_b,
     psi_b_d,
+    psi_b_dd,
     psi_u,
     psi_u_d,
     psi_w,
@@ -55,6 +57,7 @@ from .symbols import (
     t,
     theta_b,
     theta_b_d,
+    theta_b_dd,
     theta_u,
     theta_u_d,
     u1,
@@ -470,6 +473,62 @@ _arg13 = _w * t - _k * xw * cos(_psw) - _k * yw * sin(_psw) + _sig
 _u1c = sp.sqrt(u_xc ** 2 + u_yc ** 2 + u_zc ** 2)
 
 # --------------------------------------------------------------------------
+# Kinematics (4), (6), (8); current (14); damping (19)-(20); buoy in W (21); UAV drag (29);
+# surface velocity (33); Euler-Lagrange (35)-(39); references (47)-(48); (49); control (57)-(65)
+# --------------------------------------------------------------------------
+RREL = tuple(_real(f"{c}_rel") for c in "xyz")          # r_rel = r_u - r_b of (4), (8)
+RUDD = tuple(_real(f"{c}dd_u") for c in "xyz")          # r_u_ddot of (49)
+_x, _y, _z = RREL
+_4 = sp.Matrix([sp.sqrt(_x ** 2 + _y ** 2 + _z ** 2), sp.atan(_z / sp.sqrt(_x ** 2 + _y ** 2)), sp.atan2(_y, _x)])
+
+# (19)-(20): D'_b = D_S + D_P with the skin friction D_S,i = C_S,i A_wt rho_w/2 |nu~_1,b,i| (i = 1-3);
+# C_S,i, A_wt, nu~ and D_S,4-6 (not given: "approximated by the moments of D_S,1-3") are placeholders
+C_S = tuple(_real(f"C_S{i}") for i in (1, 2, 3))
+A_wt = _real("A_wt")
+NUT = tuple(_real(f"nut_b{i}") for i in (1, 2, 3))
+D_S_ROT = tuple(_real(f"D_S{i}") for i in (4, 5, 6))
+_D_S = [C_S[i] * A_wt * rho_w / 2 * sp.Abs(NUT[i]) for i in range(3)] + list(D_S_ROT)
+_b = [P[f"b{i}{i}"] for i in range(1, 7)]
+_19_20 = sp.diag(*[_b[i] + _D_S[i] for i in range(6)])   # D_P's second block read as b_2,b (NOTATION)
+
+# (21): M_b eta_ddot + C_b eta_dot + D_b eta~ + G_b - tau_b, tau_b of (22); C_b eta_dot a placeholder
+CB_ETA = tuple(_real(f"Cb_eta{i}") for i in range(1, 7))
+_eta_dd = (x_b_dd, y_b_dd, z_b_dd, phi_b_dd, theta_b_dd, psi_b_dd)
+_eta_t = (xt_b_d, yt_b_d, zt_b_d, phi_b_d, theta_b_d, psi_b_d)
+
+# (29): D_u,i = C_u,i A_cs,i rho_a/2 |v~_u,i|, v~_u = R_1,u^T (r_u_dot - U_wd) with (C12) for r_u_dot
+u_wd, v_wd = _real("u_wd"), _real("v_wd")
+
+# (59): backstepping on one row; k_1 (0 for u_b), k_2, gamma; Z = -Phi' Theta^ - H'
+E1, EI, ED, XDD, ZH, K1, K2, GAM = (tuple(_real(f"{n}{i}") for i in (1, 2, 3))
+                                     for n in ("e", "eI", "ed", "Xdd", "Z", "k1_", "k2_", "gam"))
+
+# (60), (61): the thrust command; phi_c, theta_c the commanded tilt
+phi_c, theta_c, u1c = _real("phi_c"), _real("theta_c"), _real("u1c")
+u_rc, u_alc, u_vpc = _real("u_rc"), _real("u_alc"), _real("u_vpc")
+
+
+def euler_lagrange_35(L: sp.Expr, q, qd, qdd, Dq: sp.Matrix, tau: sp.Matrix) -> sp.Matrix:
+    """(35) as residual: d/dt dL/dq_dot - dL/dq + dP/dq_dot - tau, dP/dq_dot := D q~ of (36)."""
+    p = sp.Matrix([L.diff(v) for v in qd])
+    ddt = p.jacobian(list(q)) * sp.Matrix(qd) + p.jacobian(list(qd)) * sp.Matrix(qdd)
+    return ddt - sp.Matrix([L.diff(c) for c in q]) + Dq - tau
+
+
+def gains_section_4_1() -> dict[str, tuple]:
+    """Section 4.1's gains as printed: k_P, k_I, k_D of (53), k'_P, k'_I, k'_D of (58), k'' of (65)."""
+    return {"kP": (45, 9.6, 9.6), "kI": (9, 5.6, 5.6), "kD": (19.5, 1.6, 1.6),
+            "kP_v": (25, 9.6, 9.6), "kI_v": (12, 5.6, 5.6), "kD_v": (0, 1.6, 1.6),
+            "kP_att": (10, 10, 30), "kI_att": (0.2, 0.2, 0.6), "kD_att": (5, 5, 15)}
+
+
+# The authors' code (AUBVRL/3D-Tethered-UAV-buoy src/init_ML_UAV_3D_2.m, and the alpha loop of their
+# 2-D predecessor AUBVRL/Marine-Locomotive-UAV): alpha and varphi k_I 1.6, k_D 5.6 in both outer laws
+GAINS_CORRECTION = {"kI": (0, -4, -4), "kD": (0, 4, 4), "kI_v": (0, -4, -4), "kD_v": (0, 4, 4)}
+GAINS_AUTHORS_CODE = {"kI": (9, 1.6, 1.6), "kD": (19.5, 5.6, 5.6), "kI_v": (12, 1.6, 1.6), "kD_v": (0, 5.6, 5.6)}
+
+
+# --------------------------------------------------------------------------
 # The table
 # --------------------------------------------------------------------------
 _ENTRIES = [
@@ -614,6 +673,82 @@ _ENTRIES = [
     ("(34)", _w - _w ** 2 * V / g * cos(_psw - psi_V), "omega_e for one component (n = 1)."),
 ]
 
+_E = {k: e for k, e, _ in _ENTRIES}
+_Mb6 = sp.Matrix(6, 6, lambda i, j: Mb[(i + 1, j + 1)])
+_Db6 = sp.Matrix(6, 6, lambda i, j: Db[(i + 1, j + 1)])
+_at_buoy = {xw: x_b, yw: y_b, zw: z_b}
+_UC = _E["(15)"].col_join(sp.zeros(1, 1)) + _E["(16)"].col_join(sp.zeros(1, 1))        # (14) = (15) + (16)
+_v_u = R1u.T * (_E["(C12)"] - sp.Matrix([u_wd, v_wd, 0]))
+_eta_u_d = _E["(C12)"].col_join(sp.Matrix([phi_u_d, theta_u_d, psi_u_d]))
+_eta_b_d = sp.Matrix([x_b_d, y_b_d, z_b_d, phi_b_d, theta_b_d, psi_b_d])
+_Mu6 = sp.Matrix(6, 6, lambda i, j: Mu[(i + 1, j + 1)])
+_psi_V = sp.atan(v_b / u_b)
+# (57): b', Phi', H' = M_cp^-1 [b_cp, Phi_cp, H_cp] with the printed (56)
+_Mcp_inv = _M_cp.inv()
+_57 = sp.Matrix.hstack(_Mcp_inv * sp.diag(1, r, r), _Mcp_inv * sp.Matrix([-1, 0, 0]), _Mcp_inv * _H_cp)
+KP_V, KI_V, KD_V, KP_A, KI_A, KD_A = (tuple(_real(f"{n}{i}") for i in (1, 2, 3))
+                                      for n in ("kPv", "kIv", "kDv", "kPa", "kIa", "kDa"))
+T_hat = _real("T_hat")
+_nu = [-KP_V[i] * E1[i] - KI_V[i] * EI[i] - KD_V[i] * ED[i] + XDD[i] for i in range(3)]
+_58 = _57[:, :3].inv() * (sp.Matrix(_nu) - _57[:, 3] * T_hat - _57[:, 4])
+# (59): e'_2 = X'_1_dot - Upsilon', Upsilon' = X~'_1_dot - k'_1 e'_1 (the u_b row: e'_2,1 = u_b - u_b_bar),
+# delta^' = gamma' int e'_2 (zero at the start); the bracket of U' = b'^-1 [...]
+_e2 = [E1[0]] + [ED[i] + K1[i] * E1[i] for i in (1, 2)]
+_int_e2 = [EI[0]] + [E1[i] + K1[i] * EI[i] for i in (1, 2)]
+_Ups_d = [XDD[0]] + [XDD[i] - K1[i] * ED[i] for i in (1, 2)]
+_e_star = [0, E1[1], E1[2]]
+_59 = sp.Matrix([ZH[i] - GAM[i] * _int_e2[i] + _Ups_d[i] - _e_star[i] - K2[i] * _e2[i] for i in range(3)])
+# (63)-(65): M_ur = M_2,u (27), Phi_ur, H_ur = -C_2,u eta_dot - D_2,u eta~ with D_2,u = D'_2,u R_2,u
+_M_ur = _Ju * R2u
+_Phi_ur = _r_GH_u.cross(R1u.T * RS * sp.Matrix([-1, 0, 0]))
+_H_ur = -_C2u - sp.diag(P["D_u4"], P["D_u5"], P["D_u6"]) * R2u * _Xi_u_d
+_b_pp = _M_ur.inv()
+_nu_a = sp.Matrix([-KP_A[i] * E1[i] - KI_A[i] * EI[i] - KD_A[i] * ED[i] + XDD[i] for i in range(3)])
+_65 = _b_pp.inv() * (_nu_a - _b_pp * _Phi_ur * T_hat - _b_pp * _H_ur)
+varphi_bar = _real("varphi_bar")
+
+_ENTRIES += [
+    ("(4)", _4, "[r, alpha, varphi] from r_rel = [x_rel, y_rel, z_rel] (placeholders RREL)."),
+    ("(6)", RS * sp.Matrix([r, 0, 0]), "r_rel = R_S2C r, r = [r, 0, 0]."),
+    ("(8)", RS.T * sp.Matrix(RREL), "r = R_C2S r_rel with R_C2S = R_S2C^T; r_rel the placeholders RREL."),
+    ("(14)", _UC, "U_c = U_s + U_1 with the printed (15), (16), one wave component."),
+    ("(19)-(20)", _19_20, "D'_b = D_S + D_P (D_W dropped, as the text says) in B_b; D_S,1-3 of (20) with "
+     "placeholders C_S,i, A_wt, nu~_1,b (NUT); D_S,4-6 placeholders (the paper gives no formula). D_P's "
+     "rotational block printed b_1,b, read as b_2,b (notation slip)."),
+    ("(21)", _Mb6 * sp.Matrix(_eta_dd) + sp.Matrix(CB_ETA) + _Db6 * sp.Matrix(_eta_t)
+     + sp.Matrix([0, 0, m_b * g, 0, 0, 0]) - _E["(22)"].col_join(_tau_2b),
+     "Residual; C_b eta_dot the placeholder CB_ETA (its definition is (23)); tau_b = [tau_1,b; tau_2,b] "
+     "of (22); eta~ = [x~_b, y~_b, z~_b, Xi_b_dot]."),
+    ("(29)", sp.diag(*[P[f"C_u{i}"] * P[f"A_u{i}"] * P["rho_a"] / 2 * sp.Abs(_v_u[i - 1]) for i in (1, 2, 3)]),
+     "D'_1,u, v~_u = R_1,u^T (r_u_dot - U_wd) with r_u_dot of (C12), U_wd = [u_wd, v_wd, 0]."),
+    ("(33)", sp.Matrix([sp.sqrt(u_b ** 2 + v_b ** 2), _psi_V]), "[V, psi_V]."),
+    ("(36)", sp.Matrix([x_b_d, y_b_d, z_b_d, alpha_d, varphi_d, phi_u_d, theta_u_d, psi_u_d, phi_b_d,
+                        theta_b_d, psi_b_d]) - (_E["(12)"].xreplace(_at_buoy) + _UC.xreplace(_at_buoy)).col_join(
+        sp.zeros(8, 1)), "q~_dot with U_w of (12) and U_c of (14) at the buoy, one wave component."),
+    ("(37)", sp.Rational(1, 2) * ((_eta_u_d.T * _Mu6 * _eta_u_d)[0] + (_eta_b_d.T * _Mb6 * _eta_b_d)[0]),
+     "1/2 eta_u_dot^T M_u eta_u_dot + 1/2 eta_b_dot^T M_b eta_b_dot, r_u_dot of (C12); Mu, Mb placeholders."),
+    ("(47)", sp.Matrix([varphi_bar]), "psi_u_bar = varphi_bar."),
+    ("(48)", sp.Matrix([sp.cos(_psi_V - varphi), sp.sin(_psi_V - varphi)]),
+     "epsilon_psi = psi_V - varphi_bar with psi_V of (33), at the steady state varphi = varphi_bar; on the unit "
+     "circle."),
+    ("(49)", RS.T * (m_u * sp.Matrix(RUDD)) - m_u * (RS.T * sp.Matrix([x_b_dd, y_b_dd, z_b_dd])),
+     "m_u r_ddot on (e_r, e_alpha, e_varphi); r_u_ddot the placeholders RUDD."),
+    ("(57)", _57, "[b', Phi', H'] = M_cp^-1 [b_cp, Phi_cp, H_cp] with the printed (56)."),
+    ("(58)", _58, "U' = b'^-1 [nu - Phi' Theta^' - H'], nu = X_bar_ddot - k'_P e - k'_I e^I - k'_D e_dot; "
+     "the errors, gains and T_hat are symbols (E1, EI, ED, XDD, KP_V, ...)."),
+    ("(59)", _59, "The bracket of U' = b'^-1 [...], Z = -Phi' Theta^' - H'; rows u_b, alpha, varphi with "
+     "k'_1 = [0, k'_1,alpha, k'_1,varphi]."),
+    ("(60)", sp.Matrix([ca * cf * u_rc - sa * cf * u_alc - sf * u_vpc, ca * sf * u_rc - sa * sf * u_alc + cf * u_vpc,
+                        sa * u_rc + ca * u_alc]), "[u_x,c, u_y,c, u_z,c]."),
+    ("(61)", u1c * sp.Matrix([sin(theta_c) * cos(psi_c) + sin(phi_c) * cos(theta_c) * sin(psi_c),
+                              sin(theta_c) * sin(psi_c) - sin(phi_c) * cos(theta_c) * cos(psi_c),
+                              cos(phi_c) * cos(theta_c)]), "U_C,c = R_1,u [0, 0, u_1,c] at the commanded angles."),
+    ("(63)", sp.Matrix.hstack(_M_ur, _Phi_ur, _H_ur), "[M_ur, Phi_ur, H_ur] with M_2,u, C_2,u, D_2,u of (27)."),
+    ("(64)", _b_pp, "b'' = M_ur^-1 b_ur, b_ur = I."),
+    ("(65)", _65, "U'' = b''^-1 [nu'' - Phi'' Theta^'' - H''] with (63), (64); symbols as (58)."),
+    ("(67)", _E["(13)"].xreplace({xw: x_b, yw: y_b}), "[phi_b, theta_b] = [phi_w, theta_w] of (13) at the buoy."),
+]
+
 PRINTED: dict[str, Printed] = {}
 for _key, _expr, _note in _ENTRIES:
     PRINTED[_key] = Printed(_key.split(" ")[0], _expr, _note)
@@ -730,6 +865,10 @@ _RATES_TEXT = ("drops the buoy-angle-rate terms M_b_dot r_b_dot of the Euler-Lag
 _SKEW_A2 = sp.Matrix([[0, P["a66"] * rr_b, -P["a55"] * q_b], [-P["a66"] * rr_b, 0, P["a44"] * p_b],
                       [P["a55"] * q_b, -P["a44"] * p_b, 0]])
 
+_zx_b = _zeta_x.xreplace({xw: x_b, yw: y_b})                         # slopes of (11) at the buoy
+_zy_b = (-_A * _k * sin(_psw) * cos(_arg_13)).xreplace({xw: x_b, yw: y_b})
+_phi_67 = sp.atan(cos(psi_b) * _zy_b - sin(psi_b) * _zx_b)
+
 ERRATA: dict[str, Erratum] = {e.key: e for e in [
     Erratum("(44) all forces", (
         Part("typesetting", "tau_3 lacks the buoyancy rho_w g Upsilon_im that (D16) and (45c) carry",
@@ -827,6 +966,18 @@ ERRATA: dict[str, Erratum] = {e.key: e for e in [
         Part("typesetting", "quotients by u_z,c and u_1,c printed outside atan and arcsin",
              PRINTED["(62) intended"].expr - PRINTED["(62)"].expr),
     ), "none: the controller uses the derived inverse"),
+    Erratum("(21)", (
+        Part("modelling", "the rows of Xi_b take tau_2,b, a moment in W (22); as generalized forces on the Euler "
+             "angles they need R_2,b^T R_1,b^T tau_2,b (as (D16) tau_9-11)",
+             sp.zeros(3, 1).col_join(-(R2(phi_b, theta_b).T * R1b.T - sp.eye(3)) * _tau_2b)),
+    ), "none: the simulator uses the derived generalized forces"),
+    Erratum("(67)", (
+        Part("modelling", "(13) is the tilt of a hull heading along x, with theta_w's sign and c_phi wrong; at "
+             "heading psi_b the angles of (1) take the slopes along and across the hull: phi_b = "
+             "atan(c_psi_b zeta_y - s_psi_b zeta_x), theta_b = atan(-c_phi_b (c_psi_b zeta_x + s_psi_b zeta_y))",
+             sp.Matrix([_phi_67 - _phi_w.xreplace({xw: x_b, yw: y_b}),
+                        sp.atan(-cos(_phi_67) * (cos(psi_b) * _zx_b + sin(psi_b) * _zy_b)) - sp.atan(_zx_b)])),
+    ), "none: the plant's tilt is derived at the buoy's heading (water.tangent_angles, generated aux tilt_b)"),
     Erratum("(66)", (
         Part("modelling", "second case: UAV body-z balance gives T = (u_1 - m_u g c_phi c_theta - m_u dw_u)/(e_z,u . e_r); "
              "the printed denominator vanishes at alpha = pi/2",
@@ -847,5 +998,11 @@ NOTATION = [
     ("(56)", "Xddot'_1 with X'_1 = [u_b, alpha, varphi]: u_b is a velocity, its 'second derivative' is du_b"),
     ("(62)", "psi_c stands for psi_u,c"),
     ("(D16)", "refers to '(22) and (2.6)': (2.6) is the section of the UAV model, not an equation"),
+]
+NOTATION += [
+    ("(33)", "u_b, v_b here are the buoy's horizontal velocity in W (psi_V is a direction in W: (34), (48)); "
+             "elsewhere u_b is the surge velocity in B_b"),
+    ("(58)", "the gain map gives the u_b row k'_P = 0 and k'_D = k'_2 on e'_2,1 = u_b - u_b_bar (the proof's "
+             "reading of e'_1,1 dot); Section 4.1 writes that proportional gain as k'_P = 25, k'_D = 0"),
 ]
 NOTATION.append(("(17)-(18)", "r_b is both the buoy's position (9) and its body yaw rate in nu_b (18)"))

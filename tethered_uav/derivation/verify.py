@@ -18,10 +18,11 @@ import mpmath
 import numpy as np
 import sympy as sp
 
-from . import paper, terms, water
+from . import paper, terms, verify_runtime, water
 from . import symbols as S
 from .equations import dotted_names
-from .model import build
+from .immersion import radiation, wetted_area
+from .model import build, ittc
 from .rotations import R1, R2, Rz, spherical_basis
 
 N_POINTS = 20
@@ -155,6 +156,40 @@ def checks() -> list[Check]:
     cp_turn = {"M": M_t, "H": M_t * sp.Matrix(X_t) + rows_t.jacobian([S.T]) * S.T
                + rows_t.jacobian(U_t) * sp.Matrix(U_t) - rows_t}
 
+    # (4), (6), (8): the slack model's r_rel = r_u - r_b
+    r_rel = ms.aux["r_u"] - sp.Matrix([S.x_b, S.y_b, S.z_b])
+    rrel = dict(zip(paper.RREL, r_rel))
+    # (19)-(20): the hull's damping in B_b, each axis's C_S from its own Reynolds number (the switch on)
+    on = {P["skin_friction_per_axis"]: 1, P["skin_friction_rotational"]: 1}
+    nu_r, D1b, D2b = m.aux["nu_rel"], m.aux["D1b"].subs(on), m.aux["D2b"].subs(on)
+    sub_19 = {**dict(zip(paper.C_S, [ittc(nu_r[i]) for i in range(3)])), paper.A_wt: wetted_area(m.aux["h_im"]),
+              **dict(zip(paper.NUT, nu_r)),
+              **{paper.D_S_ROT[k]: D2b[k, k] - radiation(k + 4) for k in range(3)}}
+    # (21): the buoy's own Lagrange rows (Section 2.5's energies) and forces, in W
+    ib = [m.index(n) for n in ("x_b", "y_b", "z_b", "phi_b", "theta_b", "psi_b")]
+    f_b = (m.tau("hydro", "buoyancy")).extract(ib, [0]) + sp.Matrix.vstack(
+        S.T * B[:, 0], m.forces["tether"].extract(ib[3:], [0]))
+    sub_21 = {**ph, **dict(zip(paper.CB_ETA, cor_b))}
+    # (35)-(39): Euler-Lagrange of L = K - U with D q~ and every force but the added mass in a current
+    tau_35 = m.tau("thrust", "torques", "uav_drag", "buoyancy", "tether")
+    el_35 = paper.euler_lagrange_35(m.K - m.U, m.coords, m.rates, m.accels, m.D * m.q_tilde, tau_35)
+    one_wave = {s: 0 for s in S.A_w[1:]}
+    # (33), (48): the buoy's horizontal velocity in W as [u_b, v_b]
+    u_w, v_w = paper.u_b, paper.v_b
+    V = sp.sqrt(u_w ** 2 + v_w ** 2)
+    # (49): r_u_ddot of the slack model
+    a_u = ms.aux["v_u"].jacobian(ms.coords) * sp.Matrix(ms.rates) + ms.aux["v_u"].jacobian(ms.rates) \
+        * sp.Matrix(ms.accels)
+    # (59): the PID form of (58) with its gain map k'_P = 1 + k'_1 k'_2 + gamma', k'_I = gamma' k'_1,
+    # k'_D = k'_1 + k'_2 (the u_b row: k'_1 = 0, e'_1,1 dot read as e'_2,1 = u_b - u_b_bar, NOTATION)
+    k1, k2, gm = (0, paper.K1[1], paper.K1[2]), paper.K2, paper.GAM
+    kP = [0] + [1 + k1[i] * k2[i] + gm[i] for i in (1, 2)]
+    kI = [gm[0]] + [gm[i] * k1[i] for i in (1, 2)]
+    kD = [k1[i] + k2[i] for i in range(3)]
+    ed = [paper.E1[0], paper.ED[1], paper.ED[2]]
+    pid_58 = sp.Matrix([paper.ZH[i] + paper.XDD[i] - kP[i] * paper.E1[i] - kI[i] * paper.EI[i] - kD[i] * ed[i]
+                        for i in range(3)])
+
     C = Check
     tfs = {"(62)": lambda e: e.xreplace(rt_printed), "(66)": lambda e: e.subs(tilt0),
            "(17)-(18)": lambda e: e.xreplace(nu_sub), "(56) H_cp turning buoy": lambda e: e.xreplace(ph)}
@@ -252,6 +287,33 @@ def checks() -> list[Check]:
         C("(31)", _pr("(31)"), _m(sp.solve(S.T * sp.sin(S.alpha) - P["m_b"] * P["g"], S.T)[0]),
           "buoy vertical balance with zero immersed volume"),
         C("(34)", _pr("(34)"), _m(phase.diff(S.t)), "phase rate seen from the moving buoy"),
+        C("(4)", _pr("(4)").xreplace(rrel), sp.Matrix([S.r, S.alpha, S.varphi]),
+          "r_rel = r_u - r_b of the slack model (r > 0, |alpha| < pi/2)"),
+        C("(6)", _pr("(6)"), r_rel, "the slack model's r_u - r_b"),
+        C("(8)", _pr("(8)").xreplace(rrel), sp.Matrix([S.r, 0, 0]), "r_rel = r_u - r_b of the slack model"),
+        C("(14)", _pr("(14)"), water.current(zw, 1)),
+        C("(19)-(20)", _pr("(19)-(20)").xreplace(sub_19), sp.diag(D1b, D2b),
+          "C_S,i the ITTC line of axis i's Reynolds number (skin_friction_per_axis = 1; MODEL.md), A_wt, nu~ "
+          "and D_S,4-6 derived"),
+        C("(21)", _pr("(21)", sub_21), rows_b + sp.Matrix([0, 0, P["m_b"] * P["g"], 0, 0, 0]) - f_b,
+          "the buoy's Lagrange rows and forces; C_b eta_dot, M_b, D_b derived", sub=sub_21),
+        C("(29)", _pr("(29)"), m.aux["D_u1"], "r_u_dot of the taut model"),
+        C("(33)", _pr("(33)"), sp.Matrix([V, sp.atan2(v_w, u_w)]),
+          "u_b, v_b the W components of r_b_dot (NOTATION), u_b > 0 (arctan's branch)"),
+        C("(35)-(39)", el_35, m.residual("thrust", "torques", "uav_drag", "buoyancy", "tether") + m.D * m.q_tilde,
+          "(35) applied to the derived L = K - U, D q~ and tau vs (39)'s M, C, G of the model"),
+        C("(36)", _pr("(36)"), m.q_tilde.xreplace(one_wave), "one wave component"),
+        C("(37)", _pr("(37)", ph), _m(m.K), "placeholders M_u, M_b derived"),
+        C("(48)", _pr("(48)"), sp.Matrix([(sp.cos(S.varphi) * u_w + sp.sin(S.varphi) * v_w) / V,
+                                          (-sp.sin(S.varphi) * u_w + sp.cos(S.varphi) * v_w) / V]),
+          "direction of r_b_dot from the tether's azimuth; u_b, v_b as (33)"),
+        C("(49)", _pr("(49)").xreplace(dict(zip(paper.RUDD, a_u))), P["m_u"] * sph["C7c"],
+          "r_u_ddot of the slack model; r_ddot on (e_r, e_alpha, e_varphi) derived (C7c)"),
+        C("(59)", _pr("(59)"), pid_58, "(58)'s PID form with its gain map; zero initial errors"),
+        C("(60)", _pr("(60)"), B * sp.Matrix([paper.u_rc, paper.u_alc, paper.u_vpc])),
+        C("(61)", _pr("(61)"), terms.thrust_world(paper.u1c, paper.phi_c, paper.theta_c, paper.psi_c)),
+        C("(67)", _pr("(67)"), sp.Matrix(water.tangent_angles(S.x_b, S.y_b, S.psi_b, 1)),
+          "the plant's tilt: the body z-axis on the surface normal at heading psi_b"),
     ]
     for c in out:
         c.tf = tfs.get(c.key, lambda e: e.xreplace(ph))
@@ -281,8 +343,8 @@ def max_relative_difference(a: sp.Matrix, b: sp.Matrix, seed: int = 0) -> float:
     if a.shape != b.shape:
         return float("inf")
     syms = sorted((a.free_symbols | b.free_symbols), key=lambda s: s.name)
-    fa = sp.lambdify(syms, a, modules="mpmath")
-    fb = sp.lambdify(syms, b, modules="mpmath")
+    fa = sp.lambdify(syms, a, modules="mpmath", cse=True)
+    fb = sp.lambdify(syms, b, modules="mpmath", cse=True)
     rng = np.random.default_rng(seed)
     worst = 0.0
     with mpmath.workdps(DPS):
@@ -413,15 +475,93 @@ listed apart.
 """
 
 
-def summary(bad: list[Check]) -> str:
+def summary(bad: list[Check], gains: dict | None = None) -> str:
     rows = ["## Summary", "", "| equation | kind | what is wrong | effect on the simulation |", "|---|---|---|---|"]
     for c in bad:
         e = paper.ERRATA[c.key]
         what = "; ".join(p.what for p in e.parts).replace("|", "/")
         rows.append(f"| {c.key} | {e.kinds} | {what} | {e.effect} |")
+    if gains is not None:
+        rows.append(f"| {GAIN_KEY} | modelling (a parameter) | {GAIN_WHAT} | {gain_effect(gains)} |")
     rows += ["", "## Notation slips (no value changes)", "", "| equation | slip |", "|---|---|"]
     rows += [f"| {k} | {t} |" for k, t in paper.NOTATION]
     return "\n".join(rows) + "\n\n"
+
+
+# --------------------------------------------------------------------------
+# Section 4.1's gains: (57) driven by (58) leaves each angle error on the PID error equation
+# e_ddd + k_D e_dd + k_P e_d + k_I e = 0 (e_d = d/dt); its roots for the printed and the coded gains
+# --------------------------------------------------------------------------
+GAIN_KEY = "Section 4.1 gains"
+
+
+def closed_loop_58() -> sp.Matrix:
+    """(57) driven by (58), T_hat = T, no disturbance: X'_1 ddot - nu (zero: the law cancels the model)."""
+    e57 = paper.PRINTED["(57)"].expr
+    nu = sp.Matrix([-paper.KP_V[i] * paper.E1[i] - paper.KI_V[i] * paper.EI[i] - paper.KD_V[i] * paper.ED[i]
+                    + paper.XDD[i] for i in range(3)])
+    return e57[:, 3] * paper.T_hat + e57[:, 4] + e57[:, :3] * paper.PRINTED["(58)"].expr - nu
+
+
+def error_roots(kP: float, kI: float, kD: float) -> tuple[np.ndarray, float]:
+    """Roots of s^3 + k_D s^2 + k_P s + k_I and the damping ratio of its complex pair (1 if none)."""
+    roots = np.roots([1.0, kD, kP, kI])
+    cplx = roots[np.abs(roots.imag) > 1e-12]
+    zeta = float(-cplx[0].real / abs(cplx[0])) if len(cplx) else 1.0
+    return roots, zeta
+
+
+def gain_erratum() -> tuple[dict, str]:
+    """Prove printed + correction = the authors' coded gains; the error dynamics of both sets."""
+    pr, corr, coded = paper.gains_section_4_1(), paper.GAINS_CORRECTION, paper.GAINS_AUTHORS_CODE
+    fixed = {k: tuple(a + d for a, d in zip(pr[k], corr[k])) for k in corr}
+    if set(fixed) != set(coded) or any(not np.allclose(fixed[k], coded[k]) for k in coded):
+        raise SystemExit(f"verify: {GAIN_KEY}: printed + correction {fixed} is not the coded {coded}")
+    if not all(any(corr[k]) for k in corr):
+        raise SystemExit(f"verify: {GAIN_KEY}: a correction that corrects nothing")
+    loop = max_relative_difference(closed_loop_58(), sp.zeros(3, 1))
+    if not loop < 1e-20:
+        raise SystemExit(f"verify: {GAIN_KEY}: (57) with (58) does not close on the error equation ({loop:.2g})")
+    res = {}
+    for name, g in (("printed", pr), ("coded", {**pr, **coded})):
+        for law, (kp, ki, kd) in (("(53)", ("kP", "kI", "kD")), ("(58)", ("kP_v", "kI_v", "kD_v"))):
+            res[(name, law)] = ((g[kp][1], g[ki][1], g[kd][1]), *error_roots(g[kp][1], g[ki][1], g[kd][1]))
+    return res, f"(57) with (58) closes on the error equation at {N_POINTS} random points to {loop:.0e} (30 digits)"
+
+
+def _roots_text(roots: np.ndarray) -> str:
+    def one(z):
+        return f"{z.real:.2f}" + (f" {'+' if z.imag > 0 else '-'} {abs(z.imag):.2f} j" if abs(z.imag) > 1e-12 else "")
+    return ", ".join(one(z) for z in sorted(roots, key=lambda z: (z.real, z.imag)))
+
+
+GAIN_WHAT = ("alpha, varphi k_I and k_D exchanged: printed k_I 5.6, k_D 1.6 (k'_I 5.6, k'_D 1.6), coded k_I 1.6, "
+             "k_D 5.6 in both laws")
+
+
+def gain_effect(res: dict) -> str:
+    zp, zc = res[("printed", "(58)")][2], res[("coded", "(58)")][2]
+    return (f"the printed set's error pair is damped {zp:.2f} against {zc:.2f} coded; with every printed gain the "
+            "`paper` preset's C1 stops early (FIDELITY.md; `--set controller.gains=paper_corrected` runs the "
+            "corrected set, control.laws.PAPER_CORRECTED)")
+
+
+def gain_section(res: dict, proof: str) -> str:
+    corr = paper.GAINS_CORRECTION
+    lines = [f"## {GAIN_KEY}", "", f"- **Modelling (a parameter):** {GAIN_WHAT}",
+             f"- **Effect on the simulation:** {gain_effect(res)}",
+             "- **Evidence:** the authors' 3-D parameter file (AUBVRL/3D-Tethered-UAV-buoy, `src/init_ML_UAV_3D_2.m`) "
+             "sets the alpha and varphi gains k_P 9.6, k_D 5.6, k_I 1.6; their 2-D predecessor "
+             "(AUBVRL/Marine-Locomotive-UAV, `src/Marine_LocoMotive_UAV_est_git_parameters.m`) the same three for its "
+             "alpha loop. Every other outer-loop gain both print agrees (r: 45 / 9 / 19.5; u_b: 25 / 12).",
+             f"- **Correction proved:** printed + correction = coded ({', '.join(sorted(corr))}); {proof}",
+             "- correction: " + "; ".join(f"{k} {corr[k][1]:+g} on alpha, varphi" for k in sorted(corr)),
+             "- **Error dynamics** with the model cancelled by the law: e_ddd + k_D e_dd + k_P e_d + k_I e = 0 "
+             "(both Routh-stable: k_D k_P > k_I)", "",
+             "| gains | law | k_P, k_I, k_D | roots | damping ratio of the pair |", "|---|---|---|---|---:|"]
+    for (name, law), (k, roots, zeta) in res.items():
+        lines.append(f"| {name} | {law} | {k[0]:g}, {k[1]:g}, {k[2]:g} | {_roots_text(roots)} | {zeta:.2f} |")
+    return "\n".join(lines) + "\n"
 
 
 def run(errata: Path | None = None, out=sys.stdout, built: list[Check] | None = None
@@ -444,16 +584,29 @@ def run(errata: Path | None = None, out=sys.stdout, built: list[Check] | None = 
             note = f"{c.where}; " if c.where else ""
             note += f"correction {'proved ' + c.proof.split(' to ')[0] if proved else 'FAILS'}"
         print(f"{c.key:<24} {'agrees' if ok else 'DIFFERS'}  {note}", file=out)
+    failed = []
+    for c in verify_runtime.checks():
+        worst = verify_runtime.max_relative_difference(c)
+        ok = worst < verify_runtime.TOL
+        (good if ok else failed).append(c)
+        print(f"{c.key:<24} {'agrees' if ok else 'DIFFERS'}  {c.where} ({verify_runtime.N_POINTS} points, "
+              f"{worst:.0e})", file=out)
+    gains, gain_proof = gain_erratum()
+    print(f"{GAIN_KEY:<24} DIFFERS  correction proved: printed + correction = the authors' code; "
+          f"damping {gains[('printed', '(58)')][2]:.2f} printed, {gains[('coded', '(58)')][2]:.2f} coded", file=out)
     unjudged = [c.key for c in bad if not c.judgement]
     stale = sorted(set(JUDGEMENTS) - {c.key for c in bad})
     if errata is not None:
         errata.parent.mkdir(parents=True, exist_ok=True)
-        errata.write_text(HEADER + summary([c for c in bad if c.key in paper.ERRATA])
-                          + "\n".join(erratum(c) for c in bad if c.key in paper.ERRATA))
-    if unjudged or stale or unproved or dead:
+        errata.write_text(HEADER + summary([c for c in bad if c.key in paper.ERRATA], gains)
+                          + "\n".join(erratum(c) for c in bad if c.key in paper.ERRATA) + "\n"
+                          + gain_section(gains, gain_proof))
+    if unjudged or stale or unproved or dead or failed:
         raise SystemExit(f"verify: differing without correction: {unjudged}; corrected but agreeing: {stale}; "
-                         f"correction not proved: {unproved}; parts that correct nothing: {dead}")
-    print(f"{len(good)} agree, {len(bad)} differ, {len(bad)} corrections proved", file=out)
+                         f"correction not proved: {unproved}; parts that correct nothing: {dead}; "
+                         f"runtime differs from the printed term: {[c.key for c in failed]}")
+    print(f"{len(good)} agree, {len(bad) + 1} differ, {len(bad) + 1} corrections proved "
+          f"({len(bad)} equations and Section 4.1's gains)", file=out)
     missing = unchecked([c.key for c in good + bad])
     print(f"not checked ({len(missing)} of {len(PAPER_EQUATIONS)} numbered equations): "
           f"{', '.join(missing) if missing else 'none'}", file=out)
