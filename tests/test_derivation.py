@@ -27,7 +27,10 @@ AGREEING = ["(1)", "(2)", "(3)", "(5)", "(C4)-(C5)", "(7)", "(C7b)", "(C8)", "(C
             "(15)", "(16)", "(31)", "(34)",
             # issue 16: full-generality checks that agree, and the paper's simplifications of those that differ
             "(45d) buoy angle rates", "(56) M_cp turning buoy", "(17)-(18) no rotational added mass", "(22) tau_2b",
-            "(D16) tau_6-11 as moments", "(9)", "(C9)", "(C7a)", "(10a)", "(C11)", "(10b)", "(24)", "(26)", "(D17)"]
+            "(D16) tau_6-11 as moments", "(9)", "(C9)", "(C7a)", "(10a)", "(C11)", "(10b)", "(24)", "(26)", "(D17)",
+            # issue 16, every numbered equation: definitions, constraints, Euler-Lagrange, the control laws
+            "(4)", "(6)", "(8)", "(14)", "(19)-(20)", "(29)", "(33)", "(35)-(39)", "(36)", "(37)", "(48)", "(49)",
+            "(59)", "(60)", "(61)", "(30)", "(32)", "(47)", "(57)", "(58)", "(63)", "(64)", "(65)"]
 
 
 @pytest.fixture(scope="module")

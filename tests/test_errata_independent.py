@@ -883,3 +883,127 @@ def test_17_18_rotational_coriolis_lacks_added_inertia():
         assert np.allclose(pr[3:] + np.cross(w, a2 * w), truth[3:], atol=1e-6 * scale)
         bad.append(np.abs(pr[3:] - truth[3:]).max() > 100 * 1e-6 * scale)   # 100 x the FD error above
     assert np.mean(bad) >= MOST
+
+
+# =====================================================================================
+# Errata at the derivation's generality (buoy angle rates, every generalized force), issue 16
+# =====================================================================================
+def _state_with_buoy_rates(rng, which=(PHB, THB, PSB)):
+    """A random state whose buoy angle rates ``which`` are nonzero (the others zero)."""
+    prm, q12, qd12, qdd12, ex = random_state(rng)
+    for k in which:
+        qd12[k] = rng.uniform(0.3, 1.0) * rng.choice([-1, 1])
+    return Truth(prm, q12, qd12, qdd12, ex)
+
+
+def _Mb_dot_rb(t):
+    """M_b_dot r_b_dot with M_b = R_1 M'_1 R_1^T (numpy), differenced along the buoy angle rates."""
+    M = lambda s: M_b_numpy(t.q + s * t.qd, t.prm)   # noqa: E731
+    return central(M, 1e-3) @ t.qd[0:3]
+
+
+@lru_cache(maxsize=None)
+def truths_with_rates(which: tuple) -> tuple[Truth, ...]:
+    rng = np.random.default_rng(SEED + 100 + sum(which))
+    return tuple(_state_with_buoy_rates(rng, which) for _ in range(N_STATES // 3))
+
+
+def _force_scale(t):
+    return max(torque_scale(t), np.abs(_Mb_dot_rb(t)).max())
+
+
+def test_41_with_psi_b_rates_misses_the_yaw_rate_terms_of_M_b_dot():
+    """(40) q_ddot + (41) q_dot + (43) against the finite-difference Euler-Lagrange rows 1-5 with
+    psi_b_dot free: the rows x_b, y_b, z_b miss M_b_dot r_b_dot (M_b turning with the buoy's yaw)."""
+    P_, T_, S_ = [], [], []
+    for t in truths_with_rates((PSB,)):
+        v = t.values()
+        lhs = printed("(40)", v) @ t.qdd[0:5] + printed("(41)", v) @ t.qd[0:5] + printed("(43)", v)
+        miss = np.concatenate([_Mb_dot_rb(t), np.zeros(2)])
+        assert_agree(lhs + miss, t.EL[0:5], _force_scale(t))
+        P_.append(lhs[0:3]), T_.append(t.EL[0:3]), S_.append([_force_scale(t)] * 3)
+    frac, _ = frac_disagree(np.array(P_) - np.array(T_), np.array(S_))
+    assert frac >= MOST * 2 / 3      # the z row misses only through psi_b: at least x and y
+
+
+@pytest.mark.parametrize("row,key", [(XB, "(45a)"), (YB, "(45b)"), (ZB, "(45c)")])
+def test_45abc_with_buoy_angle_rates_miss_M_b_dot_r_b_dot(row, key):
+    """(45a)-(45c) against the finite-difference Lagrangian with phi_b, theta_b, psi_b rates free: the
+    miss is the row of M_b_dot r_b_dot, differenced numerically from R_1 M'_1 R_1^T."""
+    P_, T_, S_ = [], [], []
+    for t in truths_with_rates((PHB, THB, PSB)):
+        truth = t.EL[row] - (t.Q_thrust + t.Q_buoyancy + t.Q_damp)[row]
+        pr = printed(key, t.values())
+        assert_agree(pr + _Mb_dot_rb(t)[row], truth, _force_scale(t))
+        P_.append(pr), T_.append(truth), S_.append(_force_scale(t))
+    assert_disagree(P_, T_, S_)
+
+
+def test_23_half_M_dot_eta_dot_is_not_the_buoys_coriolis_term():
+    """(23)'s C_b eta_dot = 1/2 M_b_dot eta_dot, with M_b the FD Hessian of the buoy's kinetic energy,
+    against its Euler-Lagrange rows at eta_ddot = 0: M_b_dot eta_dot - 1/2 d(eta_dot^T M_b eta_dot)/d eta."""
+    buoy = [XB, YB, ZB, PHB, THB, PSB]
+    P_, T_, S_ = [], [], []
+    for t in truths_with_rates((PHB, THB, PSB)):
+        L = lambda q, qd: K_buoy_trans(q, qd, t.prm) + K_buoy_rot(q, qd, t.prm)   # noqa: E731
+        EL, _ = euler_lagrange(L, t.q, t.qd, np.zeros(11))
+        truth = EL[buoy]
+        Mb = lambda s: hess_qd(L, t.q + s * t.qd, t.qd)[np.ix_(buoy, buoy)]   # noqa: E731
+        Md = central(Mb, 1e-3)
+        pr = 0.5 * Md @ t.qd[buoy]
+        grad = 2 * grad_q(L, t.q, t.qd)[buoy]                      # d(eta_dot^T M_b eta_dot)/d eta = 2 dK/d eta
+        scale = max(1.0, np.abs(truth).max())
+        assert_agree(Md @ t.qd[buoy] - 0.5 * grad, truth, scale)
+        P_.append(pr), T_.append(truth), S_.append([scale] * 6)
+    frac, _ = frac_disagree(np.array(P_) - np.array(T_), np.array(S_))
+    assert frac >= MOST
+
+
+def test_44_against_every_generalized_force_on_rows_1_to_5():
+    """tau_1-5 of (44) against the virtual work of thrust, buoyancy and the tether (taut: the tether does no
+    work on rows 1-5): tau_3 lacks rho_w g Upsilon_im and tau_5 the factor c_alpha."""
+    miss3, miss5 = [], []
+    for t in truths():
+        er = e_r(t.q[AL], t.q[VP])
+        J_u = jac(lambda q: r_u_of(q, t.prm), t.q)
+        J_b = jac(lambda q: r_b_of(q, t.prm), t.q)
+        Q_tether = (J_b.T - J_u.T) @ (t.ex["T"] * er)
+        truth = (t.Q_thrust + t.Q_buoyancy + Q_tether)[0:5]
+        pr = printed("(44)", t.values())
+        buoy = t.prm["rho_w"] * t.prm["g"] * t.ex["Upsilon_im"]
+        fixed = pr + np.array([0, 0, buoy, 0, (ca_(t) - 1) * pr[VP]])
+        assert_agree(fixed, truth, torque_scale(t))
+        assert_agree(pr[0:2], truth[0:2], torque_scale(t))
+        miss3.append(abs(pr[2] - truth[2]) / buoy), miss5.append(abs(pr[4] - truth[4]) / (t.prm["l"] * abs(t.u_vp)))
+    assert min(miss3) > 0.99                                     # the whole buoyancy is missing
+    assert np.mean(np.array(miss5) > DISAGREE_REL) >= MOST
+
+
+def test_56_with_a_turning_buoy_du_b_is_not_the_rate_of_u_b():
+    """(56) against the finite-difference rows of the taut system ((55)'s rows, r = l) with psi_b_dot free:
+    with du_b, dv_b the components of R_z^T r_b_ddot it agrees; with the rates of u_b, v_b = R_z^T r_b_dot
+    (differenced along the motion) it misses psi_b_dot (-v_b, u_b)."""
+    P_, T_, S_ = [], [], []
+    for t in truths_with_rates((PSB,)):
+        v = t.values()
+        l, ps, psd = t.prm["l"], t.q[PSB], t.qd[PSB]
+        q, qd, qdd = t.q12.copy(), t.qd12.copy(), t.qdd12.copy()
+        q[RR], qd[RR], qdd[RR] = l, 0.0, 0.0
+        EL, _ = euler_lagrange(t.L, q, qd, qdd, h=HQ)
+        er = e_r(q[AL], q[VP])
+        Q_r = jac(lambda q: r_u_of(q, t.prm), q)[:, RR] @ (t.F - t.ex["T"] * er) \
+            + jac(lambda q: r_b_of(q, t.prm), q)[:, RR] @ (t.ex["T"] * er)
+        truth = np.array([EL[RR] - Q_r, t.EL[AL] - t.Q_thrust[AL], (t.EL[VP] - t.Q_thrust[VP]) / ca_(t)])
+        U = np.array([t.u_r, t.u_al, t.u_vp])
+
+        def residual(du, dv):
+            w = dict(v, du_b=du, dv_b=dv)
+            return (printed("(56) M_cp", w) @ np.array([du, t.qdd[AL], t.qdd[VP]]) + np.array([t.ex["T"], 0, 0])
+                    - printed("(56) H_cp", w) - printed("(56) b_cp", w) @ U)
+        a_yaw = Rz(ps).T @ t.qdd[0:3]                                       # R_z^T r_b_ddot
+        uv = lambda s: (Rz(ps + s * psd).T @ (t.qd[0:3] + s * t.qdd[0:3]))[0:2]   # noqa: E731
+        rate = central(uv, 1e-3)                                            # d/dt [u_b, v_b]
+        assert_agree(residual(a_yaw[0], a_yaw[1]), truth, torque_scale(t))
+        P_.append(residual(rate[0], rate[1])), T_.append(truth), S_.append([torque_scale(t)] * 3)
+    frac, _ = frac_disagree(np.array(P_) - np.array(T_), np.array(S_))
+    assert frac >= MOST * 2 / 3

@@ -6,6 +6,7 @@
 """
 from __future__ import annotations
 
+import numpy as np
 import pytest
 import sympy as sp
 
@@ -72,3 +73,63 @@ def test_a_wrong_judgement_cannot_pass():
     assert verify.prove(c, good)[0]
     wrong_row = sp.Matrix([good[1], 0])           # the same correction put on the roll
     assert not verify.prove(c, wrong_row)[0]
+
+
+@pytest.mark.slow
+def test_every_numbered_equation_is_checked(all_checks):
+    from tethered_uav.derivation import verify_runtime
+    keys = [c.key for c in all_checks] + [c.key for c in verify_runtime.checks()]
+    assert verify.unchecked(keys) == []
+
+
+def test_every_runtime_check_agrees_and_fails_when_the_printed_term_changes():
+    """The checks against the runtime (controller terms and laws, the plant's mode switches): each agrees, and
+    fails once one term of its printed side is changed."""
+    from tethered_uav.derivation import verify_runtime
+    survived = []
+    for c in verify_runtime.checks():
+        assert verify_runtime.agrees(c), c.key
+        if verify_runtime.agrees(c, _flip_one_term(c.printed)):
+            survived.append(c.key)
+    assert not survived, f"runtime checks that cannot see a changed term: {survived}"
+
+
+def test_an_inequality_check_needs_both_outcomes():
+    """(30) compared only where the tether stays taut would prove nothing: such a check fails."""
+    from dataclasses import replace
+
+    from tethered_uav.derivation import verify_runtime
+    c = next(c for c in verify_runtime.checks() if c.key == "(30)")
+
+    def only_taut(v):
+        c.runtime(v)
+        v["T"] = abs(v["T"]) + 1.0
+        return np.array([1.0])
+    assert verify_runtime.max_relative_difference(replace(c, both=False, runtime=only_taut)) == 0.0
+    assert verify_runtime.max_relative_difference(replace(c, runtime=only_taut)) == float("inf")
+
+
+def test_gain_erratum_is_proved_and_every_part_is_needed(monkeypatch):
+    """printed + correction = the authors' coded gains; a scaled or a dropped correction fails; the error
+    dynamics give the damping ratios of the authors-code facts (0.16 printed, 0.92 coded)."""
+    res, proof = verify.gain_erratum()
+    assert round(res[("printed", "(58)")][2], 2) == 0.16 and round(res[("coded", "(58)")][2], 2) == 0.92
+    for law in ("(53)", "(58)"):
+        roots = res[("printed", law)][1]
+        kP, kI, kD = res[("printed", law)][0]
+        assert np.allclose(np.polyval([1, kD, kP, kI], roots), 0, atol=1e-9)
+    good = dict(paper.GAINS_CORRECTION)
+    for bad in ({**good, "kI": (0, -4.004, -4.004)}, {k: v for k, v in good.items() if k != "kD_v"},
+                {**good, "kD": (0, 0, 0)}):
+        monkeypatch.setattr(paper, "GAINS_CORRECTION", bad)
+        with pytest.raises(SystemExit):
+            verify.gain_erratum()
+
+
+def test_the_runtime_gain_presets_are_the_printed_and_the_corrected_sets():
+    from tethered_uav.control.laws import PAPER, PAPER_CORRECTED
+    printed = paper.gains_section_4_1()
+    for k, v in printed.items():
+        assert np.allclose(getattr(PAPER, k), v), k
+        fixed = np.add(v, paper.GAINS_CORRECTION.get(k, (0, 0, 0)))
+        assert np.allclose(getattr(PAPER_CORRECTED, k), fixed), k

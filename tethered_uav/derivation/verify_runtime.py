@@ -227,22 +227,19 @@ def checks() -> list[NumCheck]:
     ]
 
 
-def _evaluate(expr: sp.Matrix, v: dict) -> np.ndarray:
+def max_relative_difference(c: NumCheck, printed: sp.Matrix | None = None, n: int = N_POINTS) -> float:
+    """max over n random points of |printed - runtime| / max(1, |printed|, |runtime|); inf if the shapes
+    differ, or if an inequality's points reach only one of its outcomes."""
+    expr = c.printed if printed is None else printed
     syms = sorted(expr.free_symbols, key=lambda s: s.name)
     f = sp.lambdify(syms, expr, modules="numpy", cse=True)
-    return np.array(f(*[v[s.name] for s in syms]), float).reshape(-1)
-
-
-def max_relative_difference(c: NumCheck, printed: sp.Matrix | None = None, n: int = N_POINTS) -> float:
-    """max over n random points of |printed - runtime| / max(1, |printed|, |runtime|)."""
-    expr = c.printed if printed is None else printed
     rng = np.random.default_rng(SEED)
     worst, seen = 0.0, set()
     for _ in range(n):
         v = c.sample(rng)
         got = np.asarray(c.runtime(v), float).reshape(-1)
         seen.update(got.tolist())
-        want = _evaluate(expr, v).reshape(-1)
+        want = np.array(f(*[v[s.name] for s in syms]), float).reshape(-1)
         if got.shape != want.shape:
             return float("inf")
         worst = max(worst, float(np.max(np.abs(want - got) / np.maximum(1, np.maximum(abs(want), abs(got))))))
