@@ -1007,3 +1007,80 @@ def test_56_with_a_turning_buoy_du_b_is_not_the_rate_of_u_b():
         P_.append(residual(rate[0], rate[1])), T_.append(truth), S_.append([torque_scale(t)] * 3)
     frac, _ = frac_disagree(np.array(P_) - np.array(T_), np.array(S_))
     assert frac >= MOST * 2 / 3
+
+
+def _normal_angle(phi, theta, psi, n):
+    """Angle between the body z-axis of R_1(phi, theta, psi) and the surface normal n (both upward)."""
+    return np.arcsin(min(1.0, np.linalg.norm(np.cross(R1(phi, theta, psi)[:, 2], n)) / np.linalg.norm(n)))
+
+
+def test_67_tilt_at_the_buoys_heading_vs_surface_normal():
+    """(67) phi_b, theta_b = (13) at the buoy: with heading psi_b the body z-axis of R_1(phi_b, theta_b, psi_b)
+    is off the surface normal (gradient of (11) by finite differences); the erratum's angles, built from the
+    slopes along and across the hull, put it on the normal."""
+    rng = np.random.default_rng(SEED + 67)
+    off = []
+    for _ in range(N_STATES):
+        A, w, psw, sig = rng.uniform(0.1, 1.0), rng.uniform(0.6, 1.6), rng.uniform(-PI, PI), rng.uniform(-PI, PI)
+        g, tt, x, y, psb = 9.81, rng.uniform(0, 20), rng.uniform(-20, 20), rng.uniform(-20, 20), rng.uniform(-PI, PI)
+        k = w ** 2 / g
+        zeta = lambda x, y: A * np.sin(-k * x * np.cos(psw) - k * y * np.sin(psw) + w * tt + sig)  # noqa: E731
+        zx, zy = central(lambda s: zeta(x + s, y), 1e-3), central(lambda s: zeta(x, y + s), 1e-3)
+        n = np.array([-zx, -zy, 1.0])
+        v = dict(A_1=A, omega_1=w, psi_w1=psw, sigma_1=sig, g=g, t=tt, x_b=x, y_b=y)
+        phi_p, theta_p = printed("(67)", v)
+        along, across = np.cos(psb) * zx + np.sin(psb) * zy, np.cos(psb) * zy - np.sin(psb) * zx
+        phi_f = np.arctan(across)
+        theta_f = np.arctan(-np.cos(phi_f) * along)
+        assert _normal_angle(phi_f, theta_f, psb, n) < 1e-9
+        off.append(_normal_angle(phi_p, theta_p, psb, n) > 1e-3 * np.arctan(np.hypot(zx, zy)))
+    assert np.mean(off) >= MOST
+
+
+def test_21_rotational_rows_take_a_moment_where_a_generalized_force_belongs():
+    """(21) with its placeholders fed numpy values (M_b: FD Hessian of the buoy's kinetic energy, C_b eta_dot:
+    its Euler-Lagrange rows at eta_ddot = 0, D_b: R_1 b_1 R_1^T and R_2^T b_2 R_2) against the buoy's rows by
+    virtual work (tether at the hinge, buoyancy, damping): rows 1-3 agree; rows 4-6 take tau_2,b where the
+    virtual powers Omega(e_k) . tau_2,b (Omega from R_1^T R_1_dot) belong."""
+    rng = np.random.default_rng(SEED + 21)
+    names, _ = _compiled("(21)")
+    buoy = [XB, YB, ZB, PHB, THB, PSB]
+    bad = []
+    for _ in range(N_STATES // 3):
+        prm, q12, qd12, qdd12, ex = random_state(rng)
+        q, qd, qdd = q12[:11], qd12[:11].copy(), qdd12[:11]
+        qd[PHB:PSB + 1] = rng.uniform(-1, 1, 3)
+        prm = dict(prm, x_GB=rng.uniform(-0.1, 0.1), y_GB=rng.uniform(-0.1, 0.1), z_GB=rng.uniform(0.0, 0.1),
+                   x_GH_b=rng.uniform(0.2, 0.5), y_GH_b=rng.uniform(-0.1, 0.1), z_GH_b=rng.uniform(-0.1, 0.1))
+        L = lambda q, qd: K_buoy_trans(q, qd, prm) + K_buoy_rot(q, qd, prm)  # noqa: E731
+        EL, H = euler_lagrange(L, q, qd, qdd)
+        Cb, _ = euler_lagrange(L, q, qd, np.zeros(11))
+        ang = q[PHB:PSB + 1]
+        R, R2b = R1(*ang), R2(ang[0], ang[1])
+        Db = np.zeros((6, 6))
+        Db[:3, :3] = D_b_numpy(q, prm)
+        Db[3:, 3:] = R2b.T @ np.diag([prm["b44"], prm["b55"], prm["b66"]]) @ R2b
+        Mb = H[np.ix_(buoy, buoy)]
+        er, T, Ups = e_r(q[AL], q[VP]), ex["T"], ex["Upsilon_im"]
+        F_B = np.array([0, 0, prm["rho_w"] * prm["g"] * Ups])
+        r_GB = np.array([prm["x_GB"], prm["y_GB"], prm["z_GB"]])
+        r_GH = R @ np.array([prm["x_GH_b"], prm["y_GH_b"], prm["z_GH_b"]])
+        tau2 = np.cross(r_GB, F_B) + np.cross(r_GH, T * er)            # the moment in W of (22)
+        eta_t = np.concatenate([ex["xt"], qd[PHB:PSB + 1]])
+        Q_rot = np.array([(R @ _omega_body(R1, ang, np.eye(3)[k])) @ tau2 for k in range(3)])
+        truth = EL[buoy] + Db @ eta_t + np.array([0, 0, prm["m_b"] * prm["g"], 0, 0, 0]) \
+            - np.concatenate([T * er + F_B, Q_rot])
+        v = {**prm, "T": T, "Upsilon_im": Ups, "alpha": q[AL], "varphi": q[VP],
+             **{f"{n}_dd": qdd[i] for n, i in zip(("x_b", "y_b", "z_b", "phi_b", "theta_b", "psi_b"), buoy)},
+             **{f"{n}_d": qd[i] for n, i in zip(("phi_b", "theta_b", "psi_b"), buoy[3:])},
+             **dict(zip(("phi_b", "theta_b", "psi_b"), ang)), **dict(zip(("xt_b_d", "yt_b_d", "zt_b_d"), ex["xt"])),
+             **{f"Cb_eta{i + 1}": Cb[k] for i, k in enumerate(buoy)}}
+        for i in range(6):
+            for j in range(i, 6):
+                v[f"M_b_{i + 1}{j + 1}"], v[f"D_b_{i + 1}{j + 1}"] = Mb[i, j], Db[i, j]
+        pr = printed("(21)", {n: v[n] for n in names})
+        scale = max(1.0, np.abs(truth).max())
+        assert np.allclose(pr[:3], truth[:3], atol=1e-6 * scale)
+        assert np.allclose(pr[3:] + tau2 - Q_rot, truth[3:], atol=1e-6 * scale)
+        bad.append(np.abs(pr[3:] - truth[3:]).max() > 100 * 1e-6 * scale)
+    assert np.mean(bad) >= MOST

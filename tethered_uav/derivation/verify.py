@@ -338,22 +338,28 @@ def _domain(s: sp.Symbol, rng: np.random.Generator) -> float:
     return rng.uniform(-1.0, 1.0)
 
 
-def max_relative_difference(a: sp.Matrix, b: sp.Matrix, seed: int = 0) -> float:
-    """max over N_POINTS random points of |a - b| / max(1, |a|, |b|), 30 digits."""
+def entry_differences(a: sp.Matrix, b: sp.Matrix, seed: int = 0) -> list[float] | None:
+    """Per entry, max over N_POINTS random points of |a - b| / max(1, |a|, |b|), 30 digits (None: shapes differ)."""
     if a.shape != b.shape:
-        return float("inf")
+        return None
     syms = sorted((a.free_symbols | b.free_symbols), key=lambda s: s.name)
     fa = sp.lambdify(syms, a, modules="mpmath", cse=True)
     fb = sp.lambdify(syms, b, modules="mpmath", cse=True)
     rng = np.random.default_rng(seed)
-    worst = 0.0
+    worst = [0.0] * len(a)
     with mpmath.workdps(DPS):
         for _ in range(N_POINTS):
             vals = [mpmath.mpf(_domain(s, rng)) for s in syms]
             A, Bv = mpmath.matrix(fa(*vals)), mpmath.matrix(fb(*vals))
-            for x, y in zip(A, Bv):
-                worst = max(worst, float(abs(x - y) / max(1, abs(x), abs(y))))
+            for k, (x, y) in enumerate(zip(A, Bv)):
+                worst[k] = max(worst[k], float(abs(x - y) / max(1, abs(x), abs(y))))
     return worst
+
+
+def max_relative_difference(a: sp.Matrix, b: sp.Matrix, seed: int = 0) -> float:
+    """max over N_POINTS random points of |a - b| / max(1, |a|, |b|), 30 digits."""
+    d = entry_differences(a, b, seed)
+    return float("inf") if d is None else max(d, default=0.0)
 
 
 def agrees(c: Check) -> bool:
@@ -451,8 +457,9 @@ def erratum(c: Check) -> str:
         for entry, i, j in _entries(d):
             if d[i, j] != 0:
                 lines.append(f"- correction ({p.kind}), {entry}: {_tex(_show(d[i, j]))}")
+    diff = entry_differences(a, b)
     for entry, i, j in _entries(a):
-        if max_relative_difference(a[i:i + 1, j:j + 1], b[i:i + 1, j:j + 1]) < 1e-20:
+        if diff[i * a.cols + j] < 1e-20:
             continue
         lines += [f"- {entry}: printed {_tex(_show(a[i, j]))}",
                   f"  - derived {_tex(_show(b[i, j]))}"]
@@ -542,8 +549,9 @@ GAIN_WHAT = ("alpha, varphi k_I and k_D exchanged: printed k_I 5.6, k_D 1.6 (k'_
 def gain_effect(res: dict) -> str:
     zp, zc = res[("printed", "(58)")][2], res[("coded", "(58)")][2]
     return (f"the printed set's error pair is damped {zp:.2f} against {zc:.2f} coded; with every printed gain the "
-            "`paper` preset's C1 stops early (FIDELITY.md; `--set controller.gains=paper_corrected` runs the "
-            "corrected set, control.laws.PAPER_CORRECTED)")
+            "`paper` preset's C1 stops at 11.5 s, the UAV at the sea surface (FIDELITY.md, from a run); "
+            "`--set controller.gains=paper_corrected` runs the corrected set (control.laws.PAPER_CORRECTED; "
+            "closed-loop runs of both sets: docs/erratum_gains.md)")
 
 
 def gain_section(res: dict, proof: str) -> str:
