@@ -338,19 +338,29 @@ def _domain(s: sp.Symbol, rng: np.random.Generator) -> float:
     return rng.uniform(-1.0, 1.0)
 
 
-def entry_differences(a: sp.Matrix, b: sp.Matrix, seed: int = 0) -> list[float] | None:
-    """Per entry, max over N_POINTS random points of |a - b| / max(1, |a|, |b|), 30 digits (None: shapes differ)."""
-    if a.shape != b.shape:
+@lru_cache(maxsize=512)
+def _compiled(M: sp.ImmutableMatrix) -> tuple[tuple[sp.Symbol, ...], object]:
+    """A matrix as an mpmath function of its free symbols (sorted by name); each term is compiled once."""
+    syms = tuple(sorted(M.free_symbols, key=lambda s: s.name))
+    return syms, sp.lambdify(syms, M, modules="mpmath", cse=True)
+
+
+def entry_differences(a: sp.Matrix, b: sp.Matrix, seed: int = 0, add: sp.Matrix | None = None) -> list[float] | None:
+    """Per entry, max over N_POINTS random points of |a (+ add) - b| / max(1, |a (+ add)|, |b|), 30 digits
+    (None: shapes differ)."""
+    mats = [a, b] + ([add] if add is not None else [])
+    if any(m.shape != a.shape for m in mats):
         return None
-    syms = sorted((a.free_symbols | b.free_symbols), key=lambda s: s.name)
-    fa = sp.lambdify(syms, a, modules="mpmath", cse=True)
-    fb = sp.lambdify(syms, b, modules="mpmath", cse=True)
+    syms = sorted(set().union(*(m.free_symbols for m in mats)), key=lambda s: s.name)
+    fs = [_compiled(sp.ImmutableMatrix(m)) for m in mats]
     rng = np.random.default_rng(seed)
     worst = [0.0] * len(a)
     with mpmath.workdps(DPS):
         for _ in range(N_POINTS):
-            vals = [mpmath.mpf(_domain(s, rng)) for s in syms]
-            A, Bv = mpmath.matrix(fa(*vals)), mpmath.matrix(fb(*vals))
+            point = {s: mpmath.mpf(_domain(s, rng)) for s in syms}
+            A, Bv, *D = (mpmath.matrix(f(*[point[s] for s in ss])) for ss, f in fs)
+            if D:
+                A = A + D[0]
             for k, (x, y) in enumerate(zip(A, Bv)):
                 worst[k] = max(worst[k], float(abs(x - y) / max(1, abs(x), abs(y))))
     return worst
@@ -393,11 +403,10 @@ def prove(c: Check, delta: sp.Matrix | None = None) -> tuple[bool, str]:
     a, b = _m(c.printed), _m(c.derived)
     if delta.shape != a.shape:
         return False, f"correction has shape {delta.shape}, printed {a.shape}"
-    fixed = a + delta
-    worst = max_relative_difference(fixed, b)
+    worst = max(entry_differences(a, b, add=delta), default=0.0)
     if not worst < mpmath.mpf(10) ** (-(DPS - 8)):
         return False, f"printed + correction - derived up to {worst:.2g} (relative)"
-    sym = all(_symbolic_zero(x - y) for x, y in zip(fixed, b))
+    sym = all(_symbolic_zero(x + d - y) for x, d, y in zip(a, delta, b))
     how = "symbolically and " if sym else ""
     return True, f"{how}at {N_POINTS} random points to {worst:.0e} (30 digits)"
 
