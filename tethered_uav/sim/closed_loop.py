@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import CompiledController
-from ..model.compiled import compile_function
+from ..model.compiled import FastFunction, compile_function
 from ..model.layout import Layout
 from . import hybrid
 from .columns import columns
@@ -160,17 +160,27 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.nd
     L, n_sub, K = layouts(plant, ctl), hybrid.n_sub(ctl.dt, plant.dt), chunk.size2_in(1)
     N, k = periods(plant, ctl, t_end, K)
     w = step_inputs(plant, ctl, k)
-    q = np.tile(constants(plant)[:, None], (1, K))
-    z, out = initial_state(plant, ctl, x0, u_a0), []
+    # zero-copy buffers: converting the chunks' arguments and results to and from casadi.DM cost
+    # more than the C (C1 authors: 7 ms per chunk against 1.7 ms)
+    f = FastFunction(chunk)
+    z_in, w_in, q_in = f.inputs
+    z_out, rows_out, ev_out = f.outputs
+    q_in[...] = constants(plant)[:, None]
+    z_in[...] = initial_state(plant, ctl, x0, u_a0)
+    zs, rows, events = (np.empty((o.shape[0], len(k) * o.shape[1] // K)) for o in f.outputs)
+    c = 0
     for c in range(0, len(k), K):
-        out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
-        z = out[-1][0][:, -1]
+        w_in[...] = w[:, c:c + K]
+        f.eval()
+        e = c * n_sub
+        zs[:, c:c + K], rows[:, c:c + K], events[:, e:e + K * n_sub] = z_out, rows_out, ev_out
+        z_in[...] = z_out[:, -1]
         if progress:
             progress(min(c + K, N) * n_sub * plant.dt)
-        if L.z.split(z)["stop"][0]:
+        if L.z.split(z_in)["stop"][0]:
             break
-    zs, rows, events = (np.hstack(o) for o in zip(*out))
-    return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
+    n = min(N, c + K)
+    return w[:, :N], zs[:, :n], rows[:, :n], events[:, :n * n_sub]
 
 
 def ending(plant: Plant, ctl: CompiledController, zs: np.ndarray) -> tuple[int, str]:
