@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping, Sequence
 from functools import cached_property, lru_cache
 from pathlib import Path
 
@@ -44,6 +45,7 @@ class Model:
         self.manifest = json.loads(manifest.read_text())
         self.functions: dict[str, ca.Function] = {}
         self._graphs: dict[str, ca.Function] = {}
+        self._specialized: dict[tuple, ca.Function] = {}
         for group in self.manifest["groups"]:
             self.functions.update(load_group(self.dir, group))
 
@@ -56,6 +58,28 @@ class Model:
         if name not in self._graphs:
             self._graphs[name] = ca.Function.load(str(_require(self.dir / f"{name}.casadi")))
         return self._graphs[name]
+
+    def specialized(self, name: str, fixed: Mapping[str, float] | None = None,
+                    outputs: Sequence[str] | None = None) -> ca.Function:
+        """``casadi(name)`` as one SX graph with the parameters ``fixed`` (name -> value) taken as
+        constants and only the ``outputs`` named (default all), for building the plant of one
+        parameter set. A plant switch's Piecewise folds to the branch taken, and what no output needs
+        is not computed; every value is the generated function's at these parameters. The inputs are
+        unchanged: the fixed entries of p are not read."""
+        key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()))
+        if key not in self._specialized:
+            f = self.casadi(name).expand()
+            ins, names = f.sx_in(), list(self.manifest["params"])
+            args = list(ins)
+            if fixed:
+                p = ca.vertsplit(ins[f.index_in("p")])
+                for k, v in fixed.items():
+                    p[names.index(k)] = ca.SX(float(v))
+                args[f.index_in("p")] = ca.vertcat(*p)
+            outs = dict(zip(f.name_out(), f.call(args)))
+            keep = list(outputs or f.name_out())
+            self._specialized[key] = ca.Function(name, ins, [outs[k] for k in keep], f.name_in(), keep, {"cse": True})
+        return self._specialized[key]
 
     @cached_property
     def fast(self) -> dict[str, FastFunction]:

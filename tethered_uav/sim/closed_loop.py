@@ -66,9 +66,9 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
     u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["c"], W["ctl"], q)
-    a = dict(zip(AUX_KEYS, _row_aux(plant)(Z["x"], Q["p"], t, Q["env"])))
+    a = dict(zip(AUX_KEYS, plant.model.specialized("aux", dict(plant.fixed), AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict)
+    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
     zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
                                                     Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
                                                     ca.repmat(Q["env"], 1, n), Q["act"])
@@ -89,14 +89,6 @@ def _inlined(f: ca.Function) -> ca.Function:
     f = f.expand()
     ins = f.sx_in()
     return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
-
-
-def _row_aux(plant: Plant) -> ca.Function:
-    """The generated ``aux`` with only the outputs of the row (AUX_KEYS), so that the rest is not computed."""
-    aux = plant.model.casadi("aux").expand()
-    ins = aux.sx_in()
-    out = dict(zip(aux.name_out(), aux.call(ins)))
-    return ca.Function("row_aux", ins, [out[k] for k in AUX_KEYS])
 
 
 def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:

@@ -18,16 +18,29 @@ The Python-stepped plant (``Plant.run``) and the compiled closed loop (``closed_
 """
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import casadi as ca
 import numpy as np
 
 from ..model.generated import Model
+from ..model.parameters import SWITCHES
 
 VALID, NON_FINITE, LIFTED_CLEAR, UAV_IN_SEA = 0, 1, 2, 3
 # rows of period's events, one column per substep: tether switches, and the hull's exits from and
 # entries into the water, airborne after the substep, the bottom's clearance above the surface
 EVENTS = ("to_slack", "to_taut", "t_taut", "exit", "entry", "airborne", "clearance")
 IMMERSIONS = ("wetted", "authors")    # W follows the hull; W = 1 always (the authors' saturated immersion)
+AUX_KEYS = ("Upsilon_im", "clearance", "r_u", "zeta_u")     # the generated aux outputs the checks read
+Fixed = tuple[tuple[str, float], ...]   # (parameter, value) pairs built into a step as constants
+
+
+def fixed_parameters(params: Mapping[str, float], immersion: str) -> Fixed:
+    """The parameters a plant's step is built with as constants: the plant switches (a Piecewise of the
+    generated model each, so that only the branch taken is computed) and, with the ``authors``
+    immersion, the wetting W = 1 (it never changes)."""
+    out = tuple((k, float(params[k])) for k in SWITCHES)
+    return out + ((("wet", 1.0),) if immersion == "authors" else ())
 
 
 def n_sub(control_dt: float, dt: float) -> int:
@@ -43,13 +56,14 @@ def n_periods(t_end: float, n: int, dt: float) -> int:
     return k
 
 
-def substep(model: Model, suffix: str, dt: float) -> ca.Function:
+def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Function:
     """(z, taut, u_c, t, p, env, act) -> (z_next, T, taut_next, to_slack, to_taut, t_taut); z is the
-    state and the actuators."""
+    state and the actuators; the generated steps with the parameters ``fixed`` folded in."""
     names = list(model.manifest["state_slack"])
     nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), list(model.manifest["params"]).index("l")
-    taut_f, slack_f = model.casadi("step_taut" + suffix), model.casadi("step_slack" + suffix)
-    impact = model.casadi("impact")
+    fx = dict(fixed)
+    taut_f, slack_f = model.specialized("step_taut" + suffix, fx), model.specialized("step_slack" + suffix, fx)
+    impact = model.specialized("impact", fx)
     z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nx + 4), ("z1", nx + 4), ("u_c", 4), ("t", 1), ("T", 1)))
     p, env, act = (ca.MX.sym(n, taut_f.size1_in(i)) for n, i in (("p", 2), ("env", 4), ("act", 6)))
     l = p[il]
@@ -92,10 +106,15 @@ def with_wetting(model: Model, p: ca.MX, wet: ca.MX) -> ca.MX:
     return ca.vertcat(p[:i], wet, p[i + 1:])
 
 
+def _aux(model: Model, fixed: Fixed = ()) -> ca.Function:
+    """The generated ``aux`` with only the outputs a step's checks read (AUX_KEYS)."""
+    return model.specialized("aux", dict(fixed), AUX_KEYS)
+
+
 def validity(model: Model, strict: bool = False) -> ca.Function:
     """(x, t, p, env) -> code: VALID, NON_FINITE, UAV_IN_SEA or, if strict, LIFTED_CLEAR (immersed
     volume 0, (32))."""
-    aux = model.casadi("aux")
+    aux = _aux(model)
     x, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("t")
     p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
@@ -108,12 +127,12 @@ def _code(x: ca.MX, a: dict, strict: bool) -> ca.MX:
     return ca.if_else(ca.logic_not(finite), NON_FINITE, ca.if_else(a["r_u"][2] <= a["zeta_u"], UAV_IN_SEA, clear))
 
 
-def after_step(model: Model, immersion: str, strict: bool) -> ca.Function:
+def after_step(model: Model, immersion: str, strict: bool, fixed: Fixed = ()) -> ca.Function:
     """(x, taut, wet, t, p, env) -> (x, wet_next, exit, entry, clearance, code): the hull's wetting
     after a plant step that ends at t, the slam on entry (``wetted`` only) and the validity code."""
     if immersion not in IMMERSIONS:
         raise ValueError(f"immersion must be one of {IMMERSIONS}, not {immersion!r}")
-    aux, slam = model.casadi("aux"), model.casadi("slam")
+    aux, slam = _aux(model, fixed), model.specialized("slam", dict(fixed))
     x, taut, wet, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("taut"), ca.MX.sym("wet"), ca.MX.sym("t")
     p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
@@ -139,13 +158,15 @@ def reason(code: int, t: float, z_u: float) -> str | None:
             UAV_IN_SEA: f"UAV at or below the sea surface at t = {t:.3f} s (z_u = {z_u:.3f} m)"}[int(code)]
 
 
-def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wetted", strict: bool = False
-           ) -> ca.Function:
+def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wetted", strict: bool = False,
+           fixed: Fixed = ()) -> ca.Function:
     """n substeps of dt from substep index k0, each followed by ``after_step``; the plant is frozen
     from the first violation on. (z, taut, wet, T, stop, t_stop, u_c, k0, p, envs, act) ->
     (z, taut, wet, T, stop, t_stop, events): envs has one environment column per substep (a gust
-    varies within the period), events one EVENTS column per substep (zero once stopped)."""
-    sub, after = substep(model, suffix, dt), after_step(model, immersion, strict)
+    varies within the period), events one EVENTS column per substep (zero once stopped). The
+    parameters ``fixed`` (``fixed_parameters``) are built in as constants, and p's entries for them
+    are not read."""
+    sub, after = substep(model, suffix, dt, fixed), after_step(model, immersion, strict, fixed)
     nx = len(model.manifest["state_slack"])
     z0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)
     taut0, wet0, T0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "wet", "T", "stop", "t_stop", "k0"))

@@ -54,8 +54,9 @@ class Result:
 
 
 @lru_cache(maxsize=None)
-def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool) -> FastFunction:
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict)))
+def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
+                     fixed: hybrid.Fixed) -> FastFunction:
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed)))
 
 
 class Plant:
@@ -79,6 +80,7 @@ class Plant:
         self.immersion, self.strict = immersion, strict
         self.p = self.model.param_vector({**(params or {}), "wet": 1.0}, system)   # W: set per step by hybrid
         self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
+        self.fixed = hybrid.fixed_parameters(self.params, immersion)     # built into the step (hybrid.period)
         self.env = env
         self.act = np.array([actuators.tau_m, actuators.u1_max])
         self.dt = dt
@@ -176,8 +178,8 @@ class Plant:
 
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
-        immersion, strict)."""
-        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict)
+        immersion, strict and switches)."""
+        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
