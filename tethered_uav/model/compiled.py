@@ -32,6 +32,9 @@ from ..errors import CacheError
 # takes 304 -> 279 ns per C call.
 CFLAGS = ("-O3", "-freciprocal-math", "-fPIC", "-shared", "-std=c99")
 LDLIBS = ("-lm",)
+# CasADi's helpers (casadi_sq, casadi_copy, ...) static, so that the compiler inlines them instead of
+# calling them through the PLT of the -fPIC library (C1's rollout: 2-5 % of its time in such calls)
+CODEGEN = {"static_aux": True}
 
 _LOADED: dict[tuple[Path, str], dict[str, casadi.Function]] = {}
 _LOCK = threading.Lock()
@@ -186,7 +189,7 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str
     -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / f"{f.name()}.c"
-        gen = casadi.CodeGenerator(source.name)
+        gen = casadi.CodeGenerator(source.name, CODEGEN)
         gen.add(f)
         gen.generate(tmp + "/")
         cache = Path(cache_dir or default_cache_dir())

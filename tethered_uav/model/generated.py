@@ -61,21 +61,27 @@ class Model:
 
     def specialized(self, name: str, fixed: Mapping[str, float] | None = None,
                     outputs: Sequence[str] | None = None) -> ca.Function:
-        """``casadi(name)`` as one SX graph with the parameters ``fixed`` (name -> value) taken as
-        constants and only the ``outputs`` named (default all), for building the plant of one
-        parameter set. A plant switch's Piecewise folds to the branch taken, and what no output needs
-        is not computed; every value is the generated function's at these parameters. The inputs are
-        unchanged: the fixed entries of p are not read."""
+        """``casadi(name)`` as one SX graph with the entries ``fixed`` of p and env (name -> value)
+        taken as constants and only the ``outputs`` named (default all), for building the plant of
+        one parameter set and sea. A plant switch's Piecewise folds to the branch taken, the terms
+        of a wave of amplitude 0 vanish, and what no output needs is not computed; every value is
+        the generated function's at these inputs. The inputs are unchanged: the fixed entries of p
+        and env are not read."""
         key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()))
         if key not in self._specialized:
             f = self.casadi(name).expand()
-            ins, names = f.sx_in(), list(self.manifest["params"])
+            ins = f.sx_in()
             args = list(ins)
-            if fixed:
-                p = ca.vertsplit(ins[f.index_in("p")])
-                for k, v in fixed.items():
-                    p[names.index(k)] = ca.SX(float(v))
-                args[f.index_in("p")] = ca.vertcat(*p)
+            for vec in ("p", "env"):
+                names = list(self.manifest["params" if vec == "p" else "env"])
+                entries = ca.vertsplit(ins[f.index_in(vec)])
+                for k, v in (fixed or {}).items():
+                    if k in names:
+                        entries[names.index(k)] = ca.SX(float(v))
+                args[f.index_in(vec)] = ca.vertcat(*entries)
+            unknown = set(fixed or {}) - set(self.manifest["params"]) - set(self.manifest["env"])
+            if unknown:
+                raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
             outs = dict(zip(f.name_out(), f.call(args)))
             keep = list(outputs or f.name_out())
             self._specialized[key] = ca.Function(name, ins, [outs[k] for k in keep], f.name_in(), keep, {"cse": True})

@@ -32,15 +32,20 @@ VALID, NON_FINITE, LIFTED_CLEAR, UAV_IN_SEA = 0, 1, 2, 3
 EVENTS = ("to_slack", "to_taut", "t_taut", "exit", "entry", "airborne", "clearance")
 IMMERSIONS = ("wetted", "authors")    # W follows the hull; W = 1 always (the authors' saturated immersion)
 AUX_KEYS = ("Upsilon_im", "clearance", "r_u", "zeta_u")     # the generated aux outputs the checks read
-Fixed = tuple[tuple[str, float], ...]   # (parameter, value) pairs built into a step as constants
+Fixed = tuple[tuple[str, float], ...]   # (entry of p or env, value) pairs built into a step as constants
 
 
-def fixed_parameters(params: Mapping[str, float], immersion: str) -> Fixed:
-    """The parameters a plant's step is built with as constants: the plant switches (a Piecewise of the
-    generated model each, so that only the branch taken is computed) and, with the ``authors``
-    immersion, the wetting W = 1 (it never changes)."""
-    out = tuple((k, float(params[k])) for k in SWITCHES)
-    return out + ((("wet", 1.0),) if immersion == "authors" else ())
+def fixed_inputs(model: Model, params: Mapping[str, float], env: np.ndarray, immersion: str) -> Fixed:
+    """The entries of p and env a plant's step is built with as constants (``Model.specialized``): the
+    plant switches (a Piecewise of the generated model each: only the branch taken is computed), the
+    wave components of amplitude 0 (their terms vanish; the environment's waves never change, a gust
+    only the wind) and, with the ``authors`` immersion, the wetting W = 1 (it never changes)."""
+    out = [(k, float(params[k])) for k in SWITCHES]
+    e = dict(zip(model.manifest["env"], np.asarray(env, float).tolist()))
+    for n in range(1, model.n_waves + 1):
+        if e[f"A_{n}"] == 0.0:
+            out += [(k, e[k]) for k in (f"A_{n}", f"omega_{n}", f"psi_w{n}", f"sigma_{n}")]
+    return tuple(out + ([("wet", 1.0)] if immersion == "authors" else []))
 
 
 def n_sub(control_dt: float, dt: float) -> int:
@@ -58,7 +63,7 @@ def n_periods(t_end: float, n: int, dt: float) -> int:
 
 def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Function:
     """(z, taut, u_c, t, p, env, act) -> (z_next, T, taut_next, to_slack, to_taut, t_taut); z is the
-    state and the actuators; the generated steps with the parameters ``fixed`` folded in."""
+    state and the actuators; the generated steps with the entries ``fixed`` of p and env folded in."""
     names = list(model.manifest["state_slack"])
     nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), list(model.manifest["params"]).index("l")
     fx = dict(fixed)
@@ -164,8 +169,7 @@ def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wette
     from the first violation on. (z, taut, wet, T, stop, t_stop, u_c, k0, p, envs, act) ->
     (z, taut, wet, T, stop, t_stop, events): envs has one environment column per substep (a gust
     varies within the period), events one EVENTS column per substep (zero once stopped). The
-    parameters ``fixed`` (``fixed_parameters``) are built in as constants, and p's entries for them
-    are not read."""
+    entries ``fixed`` of p and env (``fixed_inputs``) are built in as constants and not read."""
     sub, after = substep(model, suffix, dt, fixed), after_step(model, immersion, strict, fixed)
     nx = len(model.manifest["state_slack"])
     z0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)

@@ -80,13 +80,13 @@ class Plant:
         self.immersion, self.strict = immersion, strict
         self.p = self.model.param_vector({**(params or {}), "wet": 1.0}, system)   # W: set per step by hybrid
         self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
-        self.fixed = hybrid.fixed_parameters(self.params, immersion)     # built into the step (hybrid.period)
         self.env = env
         self.act = np.array([actuators.tau_m, actuators.u1_max])
         self.dt = dt
         self.names = list(self.model.manifest["state_slack"])
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
+        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0, immersion)   # built into the step
         f = self.model.fast
         self._aux, self._energy = f["aux"], f["energy"]
         self._validity: FastFunction | None = None
