@@ -28,8 +28,8 @@ def _point(m, seed: int = 1):
     return z, np.array([62.0, 0.3, -0.1, 0.2]), env
 
 
-def _fixed(m, switches, env, immersion="wetted"):
-    return hybrid.fixed_inputs(m, {**dict(zip(m.manifest["params"], m.param_vector())), **switches}, env, immersion)
+def _fixed(m, switches, env):
+    return hybrid.fixed_inputs(m, {**dict(zip(m.manifest["params"], m.param_vector())), **switches}, env)
 
 
 @pytest.mark.parametrize("switches", [AUTHORS_SWITCHES, TUNED_SWITCHES], ids=["authors", "tuned"])
@@ -60,12 +60,11 @@ def test_folding_drops_the_untaken_branches_and_the_unused_waves(m):
     assert with_waves < switches_only < 0.9 * full
 
 
-def test_fixed_inputs_name_the_switches_the_unused_waves_and_the_authors_wetting(m):
+def test_fixed_inputs_name_the_switches_and_the_unused_waves(m):
     _, _, env = _point(m)
     names = [k for k, _ in _fixed(m, TUNED_SWITCHES, env)]
     assert names[:3] == list(TUNED_SWITCHES)
     assert "A_1" not in names and {"A_2", "omega_3", "sigma_4"} <= set(names) and "wet" not in names
-    assert ("wet", 1.0) in _fixed(m, TUNED_SWITCHES, env, "authors")
 
 
 def test_an_unknown_fixed_entry_is_named(m):

@@ -35,17 +35,18 @@ AUX_KEYS = ("Upsilon_im", "clearance", "r_u", "zeta_u")     # the generated aux 
 Fixed = tuple[tuple[str, float], ...]   # (entry of p or env, value) pairs built into a step as constants
 
 
-def fixed_inputs(model: Model, params: Mapping[str, float], env: np.ndarray, immersion: str) -> Fixed:
+def fixed_inputs(model: Model, params: Mapping[str, float], env: np.ndarray) -> Fixed:
     """The entries of p and env a plant's step is built with as constants (``Model.specialized``): the
-    plant switches (a Piecewise of the generated model each: only the branch taken is computed), the
+    plant switches (a Piecewise of the generated model each: only the branch taken is computed) and the
     wave components of amplitude 0 (their terms vanish; the environment's waves never change, a gust
-    only the wind) and, with the ``authors`` immersion, the wetting W = 1 (it never changes)."""
+    only the wind). The wetting W stays an input under both immersions, so that the two give the same
+    run while the hull stays wet (folding W = 1 would save 9 of 5600 instructions)."""
     out = [(k, float(params[k])) for k in SWITCHES]
     e = dict(zip(model.manifest["env"], np.asarray(env, float).tolist()))
     for n in range(1, model.n_waves + 1):
         if e[f"A_{n}"] == 0.0:
             out += [(k, e[k]) for k in (f"A_{n}", f"omega_{n}", f"psi_w{n}", f"sigma_{n}")]
-    return tuple(out + ([("wet", 1.0)] if immersion == "authors" else []))
+    return tuple(out)
 
 
 def n_sub(control_dt: float, dt: float) -> int:

@@ -86,7 +86,7 @@ class Plant:
         self.names = list(self.model.manifest["state_slack"])
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
-        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0, immersion)   # built into the step
+        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0)   # built into the step
         f = self.model.fast
         self._aux, self._energy = f["aux"], f["energy"]
         self._validity: FastFunction | None = None
