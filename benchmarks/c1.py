@@ -27,6 +27,7 @@ from .common import (
     stats,
     timed,
 )
+from .split import split
 
 FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
@@ -55,15 +56,17 @@ def _cli() -> list[str]:
     return [str(exe)] if exe.is_file() else [sys.executable, "-m", "tethered_uav.cli"]
 
 
-def authors_rollout(repeats: int) -> tuple[float, float]:
-    """Median and min wall time of C1's compiled rollout with the authors preset (after compilation)."""
-    sc = scenarios.scenario("C1", ["preset=authors"])
-    plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed=0)
-    chunk = cl.compile_rollout(cl.build_step(plant, ctl), None, cl.chunk(ctl))
-    cl.rollout(chunk, plant, ctl, x0, hover, T_end)
-    t = repeat(lambda: cl.rollout(chunk, plant, ctl, x0, hover, T_end), repeats)
-    say(f"  authors preset (500 Hz control): rollout min {sec(min(t))}, median {sec(stats(t)[1])}")
-    return stats(t)[1], min(t)
+def split_table(splits: list[dict]) -> str:
+    """The rollout of each preset beside its plant alone and its controller alone (``benchmarks.split``)."""
+    L = ["| preset | control periods × plant steps (chunk) | whole rollout | plant alone (`hybrid.period`) | "
+         "controller alone (DSVCS step) | plant share, controller share (of the medians' sum) |",
+         "|---|---|---:|---:|---:|---:|"]
+    for s in splits:
+        (l_min, l_med), (p_min, p_med), (c_min, c_med) = s["loop"], s["plant"], s["ctl"]
+        L.append(f"| {s['preset']} | {s['periods']:,} × {s['n_sub']} ({s['chunk']}) | {sec(l_med)} median, "
+                 f"{sec(l_min)} min | {sec(p_med)}, {sec(p_min)} | {sec(c_med)}, {sec(c_min)} | "
+                 f"{p_med / (p_med + c_med):.0%}, {c_med / (p_med + c_med):.0%} |")
+    return "\n".join(L)
 
 
 def section(opt: Options) -> Section:
@@ -142,10 +145,27 @@ def section(opt: Options) -> Section:
         f"({opt.process_repeats} runs after one warm-up)")
 
     out = _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd)
-    a_med, a_min = authors_rollout(opt.repeats)
+    splits = [split(p, opt.repeats) for p in ("tuned", "authors")]
+    for s in splits:
+        say(f"  {s['preset']}: rollout median {sec(s['loop'][1])}; plant alone {sec(s['plant'][1])}, "
+            f"controller alone {sec(s['ctl'][1])}")
+    a_min, a_med = splits[1]["loop"]
     out.floors.append(Floor("14", "C1 with `--preset authors` (500 Hz control) ≤ 0.4 s after compilation",
                             f"{sec(a_med)} median, {sec(a_min)} min", a_med <= FLOOR_AUTHORS,
                             f"`closed_loop.rollout` alone (50 000 control periods), median of {opt.repeats} calls"))
+    out.md += f"""
+### Where the rollout's time goes: plant and controller
+
+C1, seed 0, with the tuned preset (50 Hz control) and the authors preset (500 Hz control), each
+rollout (`closed_loop.rollout`, median and min of {opt.repeats} calls) beside its two halves compiled
+on their own (`benchmarks/split.py`): the plant (`hybrid.period`, as built into the loop) fed the
+run's own commands, and the controller's step fed the run's own states, in chunks of the loop's size
+through zero-copy buffers. The halves recompute the loop's values (largest difference from the loop's:
+plant state {max(s['d_plant'] for s in splits):.1e}, command {max(s['d_ctl'] for s in splits):.1e}); the
+loop costs about their sum.
+
+{split_table(splits)}
+"""
     return out
 
 

@@ -1,0 +1,82 @@
+"""Where a compiled C1 rollout's time goes: the plant alone and the controller alone, each compiled as
+``mapaccum`` chunks the size of the closed loop's and fed the closed-loop run's own signals (the plant
+its commands, the DSVCS its states), so that each computes what it computes inside the loop."""
+from __future__ import annotations
+
+import casadi as ca
+import numpy as np
+
+from tethered_uav.model.compiled import FastFunction, compile_function
+from tethered_uav.scenarios import run as scenarios
+from tethered_uav.sim import closed_loop as cl
+from tethered_uav.sim import hybrid
+
+from .common import repeat, stats
+
+
+def _plant_chunk(plant, n: int, K: int) -> FastFunction:
+    """``hybrid.period`` (the plant's n substeps, as in the loop) rolled over K periods; the carried
+    state [z, taut, wet, T, stop, t_stop], the command and k0 per period."""
+    per = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
+    ins = [ca.MX.sym(per.name_in(i), per.sparsity_in(i)) for i in range(per.n_in())]
+    outs = per(*ins)
+    f = ca.Function("plant_only", [ca.vertcat(*ins[:6]), *ins[6:]], [ca.vertcat(*outs[:6])])
+    return FastFunction(compile_function(f.mapaccum("plant_only_acc", K)))
+
+
+def _ctl_chunk(ctl, K: int) -> FastFunction:
+    """The controller's step, inlined as in ``closed_loop.build_step``, rolled over K periods."""
+    st = cl._inlined(ctl.step())
+    t, x, c, w, q = st.sx_in()
+    u, c_next, row = st.call([t, x, c, w, q])
+    f = ca.Function("ctl_only", [c, ca.vertcat(t, w), x, q], [c_next, ca.vertcat(u, row)], {"cse": True})
+    return FastFunction(compile_function(f.mapaccum("ctl_only_acc", K)))
+
+
+def split(preset: str, repeats: int) -> dict:
+    """Wall times (min, median) of C1's rollout with ``preset`` and of its plant and controller alone;
+    the largest differences of their outputs from the loop's (0: they recompute the loop's values)."""
+    sc = scenarios.scenario("C1", [f"preset={preset}"])
+    plant, ctl, x0, hover, T_end = scenarios.setup(sc, seed=0)
+    K, n = cl.chunk(ctl), hybrid.n_sub(ctl.dt, plant.dt)
+    chunk = cl.compile_rollout(cl.build_step(plant, ctl), None, K)
+    w, zs, rows, _ = cl.rollout(chunk, plant, ctl, x0, hover, T_end)
+    t_loop = repeat(lambda: cl.rollout(chunk, plant, ctl, x0, hover, T_end), repeats)
+    L = cl.layouts(plant, ctl)
+    R, N = L.row.split(rows), w.shape[1] - w.shape[1] % K
+    keys = ("x", "u_a", "taut", "wet", "T", "stop", "t_stop")
+    Z0 = L.z.split(cl.initial_state(plant, ctl, x0, hover))
+
+    fp = _plant_chunk(plant, n, K)
+    fp.inputs[3][...] = plant.p[:, None]
+    fp.inputs[4][...] = np.tile(plant.env_at(0.0)[:, None], (1, n * K))
+    fp.inputs[5][...] = plant.act[:, None]
+
+    def plant_only() -> np.ndarray:
+        fp.inputs[0][...], out = np.concatenate([Z0[k] for k in keys]), []
+        for i in range(0, N, K):
+            fp.inputs[1][...], fp.inputs[2][...] = R["u"][:, i:i + K], w[:1, i:i + K]
+            fp.eval()
+            out.append(fp.outputs[0].copy())
+            fp.inputs[0][...] = fp.outputs[0][:, -1]
+        return np.hstack(out)
+
+    fc = _ctl_chunk(ctl, K)
+    fc.inputs[3][...] = cl.constants(plant)[:, None]
+    tw = np.vstack([w[0] * plant.dt, w[1:]])
+
+    def ctl_only() -> np.ndarray:
+        fc.inputs[0][...], out = ctl.initial_state(), []
+        for i in range(0, N, K):
+            fc.inputs[1][...], fc.inputs[2][...] = tw[:, i:i + K], R["x"][:, i:i + K]
+            fc.eval()
+            out.append(fc.outputs[1].copy())
+            fc.inputs[0][...] = fc.outputs[0][:, -1]
+        return np.hstack(out)
+
+    nx = 2 * plant.n
+    d_plant = float(np.max(np.abs(plant_only()[:nx] - zs[:nx, :N])))
+    d_ctl = float(np.max(np.abs(ctl_only()[:4] - R["u"][:, :N])))
+    return {"preset": preset, "periods": N, "n_sub": n, "chunk": K, "loop": stats(t_loop),
+            "plant": stats(repeat(plant_only, repeats)), "ctl": stats(repeat(ctl_only, repeats)),
+            "d_plant": d_plant, "d_ctl": d_ctl}
