@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+from collections.abc import Mapping, Sequence
 from functools import cached_property, lru_cache
 from pathlib import Path
 
@@ -44,6 +45,7 @@ class Model:
         self.manifest = json.loads(manifest.read_text())
         self.functions: dict[str, ca.Function] = {}
         self._graphs: dict[str, ca.Function] = {}
+        self._specialized: dict[tuple, ca.Function] = {}
         for group in self.manifest["groups"]:
             self.functions.update(load_group(self.dir, group))
 
@@ -56,6 +58,34 @@ class Model:
         if name not in self._graphs:
             self._graphs[name] = ca.Function.load(str(_require(self.dir / f"{name}.casadi")))
         return self._graphs[name]
+
+    def specialized(self, name: str, fixed: Mapping[str, float] | None = None,
+                    outputs: Sequence[str] | None = None) -> ca.Function:
+        """``casadi(name)`` as one SX graph with the entries ``fixed`` of p and env (name -> value)
+        taken as constants and only the ``outputs`` named (default all), for building the plant of
+        one parameter set and sea. A plant switch's Piecewise folds to the branch taken, the terms
+        of a wave of amplitude 0 vanish, and what no output needs is not computed; every value is
+        the generated function's at these inputs. The inputs are unchanged: the fixed entries of p
+        and env are not read."""
+        key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()))
+        if key not in self._specialized:
+            f = self.casadi(name).expand()
+            ins = f.sx_in()
+            args = list(ins)
+            for vec in ("p", "env"):
+                names = list(self.manifest["params" if vec == "p" else "env"])
+                entries = ca.vertsplit(ins[f.index_in(vec)])
+                for k, v in (fixed or {}).items():
+                    if k in names:
+                        entries[names.index(k)] = ca.SX(float(v))
+                args[f.index_in(vec)] = ca.vertcat(*entries)
+            unknown = set(fixed or {}) - set(self.manifest["params"]) - set(self.manifest["env"])
+            if unknown:
+                raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
+            outs = dict(zip(f.name_out(), f.call(args)))
+            keep = list(outputs or f.name_out())
+            self._specialized[key] = ca.Function(name, ins, [outs[k] for k in keep], f.name_in(), keep, {"cse": True})
+        return self._specialized[key]
 
     @cached_property
     def fast(self) -> dict[str, FastFunction]:

@@ -27,7 +27,7 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import CompiledController
-from ..model.compiled import compile_function
+from ..model.compiled import FastFunction, compile_function
 from ..model.layout import Layout
 from . import hybrid
 from .columns import columns
@@ -66,9 +66,9 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
     u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["c"], W["ctl"], q)
-    a = dict(zip(AUX_KEYS, _row_aux(plant)(Z["x"], Q["p"], t, Q["env"])))
+    a = dict(zip(AUX_KEYS, plant.model.specialized("aux", dict(plant.fixed), AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict)
+    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
     zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
                                                     Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
                                                     ca.repmat(Q["env"], 1, n), Q["act"])
@@ -89,14 +89,6 @@ def _inlined(f: ca.Function) -> ca.Function:
     f = f.expand()
     ins = f.sx_in()
     return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
-
-
-def _row_aux(plant: Plant) -> ca.Function:
-    """The generated ``aux`` with only the outputs of the row (AUX_KEYS), so that the rest is not computed."""
-    aux = plant.model.casadi("aux").expand()
-    ins = aux.sx_in()
-    out = dict(zip(aux.name_out(), aux.call(ins)))
-    return ca.Function("row_aux", ins, [out[k] for k in AUX_KEYS])
 
 
 def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:
@@ -160,17 +152,27 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.nd
     L, n_sub, K = layouts(plant, ctl), hybrid.n_sub(ctl.dt, plant.dt), chunk.size2_in(1)
     N, k = periods(plant, ctl, t_end, K)
     w = step_inputs(plant, ctl, k)
-    q = np.tile(constants(plant)[:, None], (1, K))
-    z, out = initial_state(plant, ctl, x0, u_a0), []
+    # zero-copy buffers: converting the chunks' arguments and results to and from casadi.DM cost
+    # more than the C (C1 authors: 7 ms per chunk against 1.7 ms)
+    f = FastFunction(chunk)
+    z_in, w_in, q_in = f.inputs
+    z_out, rows_out, ev_out = f.outputs
+    q_in[...] = constants(plant)[:, None]
+    z_in[...] = initial_state(plant, ctl, x0, u_a0)
+    zs, rows, events = (np.empty((o.shape[0], len(k) * o.shape[1] // K)) for o in f.outputs)
+    c = 0
     for c in range(0, len(k), K):
-        out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
-        z = out[-1][0][:, -1]
+        w_in[...] = w[:, c:c + K]
+        f.eval()
+        e = c * n_sub
+        zs[:, c:c + K], rows[:, c:c + K], events[:, e:e + K * n_sub] = z_out, rows_out, ev_out
+        z_in[...] = z_out[:, -1]
         if progress:
             progress(min(c + K, N) * n_sub * plant.dt)
-        if L.z.split(z)["stop"][0]:
+        if L.z.split(z_in)["stop"][0]:
             break
-    zs, rows, events = (np.hstack(o) for o in zip(*out))
-    return w[:, :N], zs[:, :N], rows[:, :N], events[:, :N * n_sub]
+    n = min(N, c + K)
+    return w[:, :N], zs[:, :n], rows[:, :n], events[:, :n * n_sub]
 
 
 def ending(plant: Plant, ctl: CompiledController, zs: np.ndarray) -> tuple[int, str]:

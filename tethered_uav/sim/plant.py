@@ -54,8 +54,9 @@ class Result:
 
 
 @lru_cache(maxsize=None)
-def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool) -> FastFunction:
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict)))
+def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
+                     fixed: hybrid.Fixed) -> FastFunction:
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed)))
 
 
 class Plant:
@@ -85,6 +86,7 @@ class Plant:
         self.names = list(self.model.manifest["state_slack"])
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
+        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0)   # built into the step
         f = self.model.fast
         self._aux, self._energy = f["aux"], f["energy"]
         self._validity: FastFunction | None = None
@@ -176,8 +178,8 @@ class Plant:
 
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
-        immersion, strict)."""
-        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict)
+        immersion, strict and switches)."""
+        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
