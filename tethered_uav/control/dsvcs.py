@@ -20,19 +20,26 @@ import numpy as np
 from ..model.layout import Layout
 from .filters import lowpass, wrap
 from .laws import TUNED, Clamps, Gains, laws
-from .references import Schedule, alpha_bar
+from .references import LowPass, Schedule, alpha_bar
 from .sensors import SIGNALS, SensorSpec, draw
 
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
-            "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode")
-COLUMN_REFS = ("u_b_ref", "u_b0", "varphi_ref", "r_ref", "z_u_ref", "velocity_mode")
+            "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode", "u_b0")
+COLUMN_REFS = ("u_b0", "varphi_ref", "r_ref", "z_u_ref", "velocity_mode")
 STATE = Layout(("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
                ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("heading", 3),
-               ("first", 1), ("z_bar", 2))
+               ("first", 1), ("z_bar", 2), ("ramp2", 1), ("err_prev", len(SIGNALS)), ("abar_prev", 2),
+               ("vd_prev", 1), ("att_f", 6), ("ub_f", 3), ("ub_on", 1))
 INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
-ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1))
+ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1), ("u_b_ref", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
 HEAVE_FILTERS = ("tuned", "authors")
+MODE_BLENDS = ("smoothstep", "authors")          # the weight between the laws: ramp and smoothstep, or 1/(tau s + 1)^2
+REFERENCE_RATES = ("analytic", "authors")        # (46)'s rates by AD of the filters', or differenced and bounded
+ATTITUDE_FF = ("differenced", "authors")         # (65)'s tilt-command rate and acceleration feedforward
+UB_FILTER_STARTS = ("schedule", "event")         # the u_b_bar filter starts at t_couple, or when the tether comes taut
+RATE_BOUNDS = (1.0, 2.0)                         # rad/s, rad/s^2: the authors' bounds of the differenced rates
+ATT_FILTER = (1 / 40, 1 / 60, 5.0)               # s, s, rad/s^2: their command-rate and feedforward filters, bound
 
 
 def heading_filter(dt: float, tau_yaw: float, tau_psi: float) -> ca.Function:
@@ -85,6 +92,14 @@ class DSVCS:
     heave_filter: str = "tuned"      # z_b in (46): "tuned" (its rate through tau_heave, the rest as measured) or
                                      # "authors" (z_b through 1/(tau_z s + 1)^2 and the filter's rates)
     tau_z: float = 0.05              # s, the authors' heave filter
+    # the authors' code (authors-code.md; MODEL.md, "Presets"), each off by its first value: the law blend
+    # (MODE_BLENDS), (46)'s reference rates (REFERENCE_RATES), the attitude feedforward (ATTITUDE_FF), (56) as
+    # coded (laws.CP_TERMS), the start of the u_b_bar filter (UB_FILTER_STARTS)
+    mode_blend: str = "smoothstep"
+    reference_rates: str = "analytic"
+    attitude_ff: str = "differenced"
+    cp_terms: str = "derived"
+    ub_filter_start: str = "schedule"
     rows: list = field(default_factory=list)
 
     state, row = STATE, ROW
@@ -92,6 +107,10 @@ class DSVCS:
     def __post_init__(self):
         if self.heave_filter not in HEAVE_FILTERS:
             raise ValueError(f"controller.heave_filter {self.heave_filter!r} is unknown (known: {', '.join(HEAVE_FILTERS)})")
+        for key, known in (("mode_blend", MODE_BLENDS), ("reference_rates", REFERENCE_RATES),
+                           ("attitude_ff", ATTITUDE_FF), ("ub_filter_start", UB_FILTER_STARTS)):
+            if getattr(self, key) not in known:
+                raise ValueError(f"controller.{key} {getattr(self, key)!r} is unknown (known: {', '.join(known)})")
         if self.tension_estimate not in TENSION_ESTIMATES:
             raise ValueError(f"controller.tension_estimate {self.tension_estimate!r} is unknown "
                              f"(known: {', '.join(TENSION_ESTIMATES)})")
@@ -121,7 +140,7 @@ class DSVCS:
         rows of n periods (``ROW``, one column per period)."""
         R, n = ROW.split(rows), rows.shape[1]
         ref = {k: np.asarray(self.refs[k][:n], float) for k in COLUMN_REFS}
-        return {"u_b_ref": ref["u_b_ref"], "u_b_setpoint": ref["u_b0"], "alpha_ref_deg": np.degrees(R["alpha_ref"][0]),
+        return {"u_b_ref": R["u_b_ref"][0], "u_b_setpoint": ref["u_b0"], "alpha_ref_deg": np.degrees(R["alpha_ref"][0]),
                 "varphi_ref_deg": np.degrees(ref["varphi_ref"]), "r_ref": ref["r_ref"], "z_u_ref": ref["z_u_ref"],
                 "phi_u_cmd": R["cmd"][1], "theta_u_cmd": R["cmd"][2], "psi_u_cmd": ref["varphi_ref"],
                 "velocity_mode": ref["velocity_mode"]}
@@ -157,6 +176,10 @@ class DSVCS:
         new["coupled"] = ca.if_else(r >= l - self.couple_margin, 1, ca.if_else(r < l - self.decouple_margin, 0,
                                                                                c["coupled"]))
         target = ca.if_else(ca.logic_and(mode, new["coupled"]), 1.0, 0.0)
+        if self.mode_blend == "authors":         # the mode flag through 1/(blend_time s + 1)^2
+            new["ramp"] = lowpass(c["ramp"], target, self.dt, self.blend_time)
+            new["ramp2"] = lowpass(c["ramp2"], new["ramp"], self.dt, self.blend_time)
+            return new["ramp2"]
         step = self.dt / self.blend_time
         ramp = ca.fmin(ca.fmax(c["ramp"] + ca.fmin(ca.fmax(target - c["ramp"], -step), step), 0.0), 1.0)
         new["ramp"] = ramp
@@ -186,6 +209,55 @@ class DSVCS:
         T_uav = te(X1, psi_b, Xi, 0.0, 0.0, dw_u, c["u1_est"], 0.0, p)[0][1]
         new["T_hat"] = lowpass(c["T_hat"], ca.if_else(w > 0, ca.fmax(T_uav, 0.0), 0.0), dt, self.tau_T)
 
+    def _rate_errors(self, c: dict, new: dict, err):
+        """The rate errors of the authors' sensors: ``sensors.rate_noise`` times the derivative of the
+        matching signal's error (differenced; 0 at the first period). Returns a function of signal names."""
+        k = self.sensors.rate_noise
+        prev = ca.if_else(c["first"], err, c["err_prev"])
+        new["err_prev"] = err
+        d = dict(zip(SIGNALS, ca.vertsplit(k * (err - prev) / self.dt))) if k else {}
+        return lambda *names: ca.vertcat(*(d.get(n, 0.0) for n in names))
+
+    def _differenced_rates(self, c: dict, new: dict, a_bar, ref: dict):
+        """(46)'s rates as the authors' code takes them: alpha_bar differenced, its rate bounded to
+        +-1 rad/s and differenced again, bounded to +-2 rad/s^2; varphi_bar's acceleration likewise
+        from the differenced varphi_bar rate (``ref`` updated). Returns [alpha_bar, rate, acceleration]."""
+        dt, (b1, b2) = self.dt, RATE_BOUNDS
+        prev = ca.if_else(c["first"], ca.vertcat(a_bar[0], 0.0), c["abar_prev"])
+        rate = ca.fmin(ca.fmax((a_bar[0] - prev[0]) / dt, -b1), b1)
+        acc = ca.fmin(ca.fmax((rate - prev[1]) / dt, -b2), b2)
+        new["abar_prev"] = ca.vertcat(a_bar[0], rate)
+        vd_prev = ca.if_else(c["first"], ref["varphi_dot"], c["vd_prev"])
+        ref["varphi_ddot"] = ca.fmin(ca.fmax((ref["varphi_dot"] - vd_prev) / dt, -b2), b2)
+        new["vd_prev"] = ref["varphi_dot"]
+        return ca.vertcat(a_bar[0], rate, acc)
+
+    def _surge_reference(self, c: dict, new: dict, ref: dict, u_b) -> None:
+        """The u_b_bar filter run in the step, started by an event (the authors' code): its input is the
+        request u_b0 from the first period at which the tether counts as taut in velocity mode and the
+        request differs from the buoy's speed, zero before. The same filter as the schedule's, exact
+        for the held input; ``ref``'s u_b_ref and u_b_dot replaced by its output and rate."""
+        f = LowPass(*self.schedule.p.u_filter, dt=self.dt)
+        start = ca.logic_and(ca.logic_and(new["coupled"], ref["velocity_mode"]), ca.fabs(ref["u_b0"] - u_b) > 0)
+        new["ub_on"] = ca.logic_or(c["ub_on"], start)
+        u_in = new["ub_on"] * ref["u_b0"]
+        x = c["ub_f"]
+        ref["u_b_ref"], ref["u_b_dot"] = x[0], (ca.DM(f.A) @ x + ca.DM(f.B) * u_in)[0]
+        new["ub_f"] = ca.DM(f.Ad) @ x + ca.DM(f.Bd) * u_in
+
+    def _tilt_feedforward(self, c: dict, new: dict, tilt_c):
+        """The tilt command's rate and acceleration for (65) as the authors' code makes them: the rate
+        through s/(s/40 + 1), the acceleration through s^2/((s/40 + 1)(s/60 + 1)) bounded to +-5 rad/s^2
+        (backward-Euler lags, ``ATT_FILTER``), from rest at the first command."""
+        t1, t2, bound = ATT_FILTER
+        f = ca.if_else(c["first"], ca.repmat(tilt_c, 3, 1), c["att_f"])
+        y0 = lowpass(f[0:2], tilt_c, self.dt, t1)
+        y1 = lowpass(f[2:4], tilt_c, self.dt, t1)
+        y2 = lowpass(f[4:6], y1, self.dt, t2)
+        new["att_f"] = ca.vertcat(y0, y1, y2)
+        acc = ((tilt_c - y1) / t1 - (y1 - y2) / t2) / t2
+        return (tilt_c - y0) / t1, ca.fmin(ca.fmax(acc, -bound), bound)
+
     def step(self) -> ca.Function:
         """``(t, x, c, w, q) -> (u_c, c_next, row)`` for one period; the laws are ``laws.py``'s, the
         model terms the generated functions."""
@@ -204,7 +276,8 @@ class DSVCS:
         new = dict(c)
 
         X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
-        X2 = true("r_d", "alpha_d", "varphi_d")
+        rate_err = self._rate_errors(c, new, W["err"])
+        X2 = true("r_d", "alpha_d", "varphi_d") + rate_err("r", "alpha", "varphi")
         if self.heading_filter:
             psi_b, new["heading"] = heading_filter(dt, self.tau_yaw, self.tau_psi)(c["heading"], meas("psi_b"), X1[2])
         else:
@@ -212,7 +285,8 @@ class DSVCS:
         aux = model.casadi("aux")
         a = dict(zip(aux.name_out(), aux(x, p, t, env)))
         r_u = a["r_u"] + ca.vertcat(err["x_u"], err["y_u"], err["z_u"])
-        r_b, v_b = model.casadi("buoy_from_uav")(r_u, a["v_u"], X1, X2)              # (9), (10)
+        v_u = a["v_u"] + rate_err("x_u", "y_u", "z_u")
+        r_b, v_b = model.casadi("buoy_from_uav")(r_u, v_u, X1, X2)                    # (9), (10)
         u_b = model.casadi("yaw_frame")(psi_b, v_b)[0]                               # (3)
         vb_prev = ca.if_else(first, v_b, c["vb_prev"])
         a_raw = (v_b - vb_prev) / dt
@@ -228,16 +302,20 @@ class DSVCS:
             z_b = (new["z_bar"][1], rate, ((r_b[2] - new["z_bar"][0]) / self.tau_z - rate) / self.tau_z)
         a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], z_b[0], ref["r_ref"]), ca.vertcat(  # (46) and its rates
             ref["z_u_dot"], z_b[1], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], z_b[2], ref["r_ddot"]))
+        if self.reference_rates == "authors":
+            a_bar = self._differenced_rates(c, new, a_bar, ref)
         R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
                        ca.horzcat(ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]))
 
         wgt = self._weight(c, new, ref["velocity_mode"], X1[0], p[params.index("l")])
+        if self.ub_filter_start == "event":
+            self._surge_reference(c, new, ref, u_b)
         Xi = ca.vertcat(meas("phi_u"), meas("theta_u"), meas("psi_u"))
         du_b = model.casadi("yaw_frame")(psi_b, a_raw)[0]                            # (3)
-        self._estimate_tension(c, new, X1, psi_b, Xi, a["v_u"], wgt, p, u_b, du_b, {**ref, "alpha_bar": a_bar[0]})
+        self._estimate_tension(c, new, X1, psi_b, Xi, v_u, wgt, p, u_b, du_b, {**ref, "alpha_bar": a_bar[0]})
 
         # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
-        L = laws(model, self.gains, Clamps() if self.clamps else None)
+        L = laws(model, self.gains, Clamps() if self.clamps else None, self.cp_terms)
         k_v = ca.fmin(ca.fmax(ref["u_b_ref"], 1.0), 5.0) * (0.5 + 0.5 * wgt) if self.gain_schedule else 1.0
         cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw if self.radial_raw_accel else a_b, R,
                                      ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]), c["I_dc"], c["I_cp"], new["T_hat"],
@@ -254,10 +332,15 @@ class DSVCS:
         # feedforward weighted by tilt_ff while the position law acts
         tilt_c = cmd[1:3]
         ff = self.tilt_ff + (1 - self.tilt_ff) * wgt
-        tilt_rate = ca.if_else(first, ca.DM.zeros(2), ff * (tilt_c - c["tilt_prev"]) / dt)
+        if self.attitude_ff == "authors":
+            tilt_rate, tilt_acc = (ff * v for v in self._tilt_feedforward(c, new, tilt_c))
+        else:
+            tilt_rate, tilt_acc = ca.if_else(first, ca.DM.zeros(2), ff * (tilt_c - c["tilt_prev"]) / dt), ca.DM.zeros(2)
         new["tilt_prev"] = tilt_c
-        Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], 0), ca.horzcat(tilt_c[1], tilt_rate[1], 0), R[2, :])
-        tq, e_a = L["attitude"](Xi, true("phi_u_d", "theta_u_d", "psi_u_d"), Xi_ref, c["I_att"], X1, new["T_hat"], p)
+        Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], tilt_acc[0]),
+                            ca.horzcat(tilt_c[1], tilt_rate[1], tilt_acc[1]), R[2, :])
+        Xi_d = true("phi_u_d", "theta_u_d", "psi_u_d") + rate_err("phi_u", "theta_u", "psi_u")
+        tq, e_a = L["attitude"](Xi, Xi_d, Xi_ref, c["I_att"], X1, new["T_hat"], p)
         new["I_att"] = c["I_att"] + dt * e_a
         if self.integrator_bounds is not None:
             b = ca.DM(self.integrator_bounds[3:])
@@ -266,6 +349,6 @@ class DSVCS:
         new["u1_est"] = lowpass(c["u1_est"], cmd[0], dt, act[0])                     # motor lag model
         new["first"] = 0
 
-        row = ROW.join({"alpha_ref": a_bar[0], "cmd": cmd, "T_hat": new["T_hat"], "w": wgt})
+        row = ROW.join({"alpha_ref": a_bar[0], "cmd": cmd, "T_hat": new["T_hat"], "w": wgt, "u_b_ref": ref["u_b_ref"]})
         return ca.Function("dsvcs", [t, x, cv, wv, q], [u, STATE.join(new), row],
                            ["t", "x", "c", "w", "q"], ["u_c", "c_next", "row"])

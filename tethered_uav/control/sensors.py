@@ -109,6 +109,8 @@ class SensorSpec:
     sample_rate_hz: float = 50.0
     enabled: bool = True
     model: str = "paper"
+    rate_noise: float = 0.0          # the rates and UAV velocity get this times the derivative of their
+                                     # signal's error (the authors' chain; 0: the true rates, MODEL.md)
     _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:

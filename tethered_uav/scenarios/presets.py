@@ -18,8 +18,16 @@ from typing import Any
 
 import numpy as np
 
-from ..control.dsvcs import DSVCS, HEAVE_FILTERS, TENSION_ESTIMATES
-from ..control.laws import GAINS
+from ..control.dsvcs import (
+    ATTITUDE_FF,
+    DSVCS,
+    HEAVE_FILTERS,
+    MODE_BLENDS,
+    REFERENCE_RATES,
+    TENSION_ESTIMATES,
+    UB_FILTER_STARTS,
+)
+from ..control.laws import CP_TERMS, GAINS
 from ..control.sensors import MODELS, SIGNALS, SensorSpec
 from ..model.parameters import TABLE1
 
@@ -28,14 +36,17 @@ DEFAULT = "tuned"
 # DSVCS options a preset or an override may set, with today's values (the tuned preset)
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
-            "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z")
+            "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z", "mode_blend", "reference_rates",
+            "attitude_ff", "cp_terms", "ub_filter_start")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
 INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
-SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5}
+SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise": 0.0}
 CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
-           "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS}
+           "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS, "mode_blend": MODE_BLENDS,
+           "reference_rates": REFERENCE_RATES, "attitude_ff": ATTITUDE_FF, "cp_terms": CP_TERMS,
+           "ub_filter_start": UB_FILTER_STARTS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -64,8 +75,10 @@ PRESETS: dict[str, Preset] = {
                       plant=AUTHORS_PLANT,
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
-                                  "heave_filter": "authors"},
-                      sensors={"model": "authors_run", "bias_fraction": 0.0}, immersion="authors"),
+                                  "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
+                                  "cp_terms": "authors", "ub_filter_start": "event"},
+                      sensors={"model": "authors_run", "bias_fraction": 0.0},
+                      immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
                     strict=True),      # the paper's model holds only with the buoy in the water, (32)
@@ -124,4 +137,5 @@ def sensor_spec(settings: dict, enabled: bool, rate_hz: float) -> SensorSpec:
     """The sensor model of resolved settings."""
     s = settings["sensors"]
     bias = tuple(0.0 if n == "psi_b" else s["bias_fraction"] for n in SIGNALS)      # no psi_b bias (MODEL.md)
-    return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"])
+    return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"],
+                      rate_noise=s["rate_noise"])
