@@ -1,0 +1,167 @@
+"""The switches of the authors' controller mechanisms (authors-code.md) added to the DSVCS: for each,
+on against off, the change it claims, checked against an independent computation (a filter or a
+law recomputed here)."""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from tethered_uav.control import laws as L
+from tethered_uav.control.dsvcs import ATT_FILTER, DSVCS, RATE_BOUNDS
+from tethered_uav.control.references import LowPass
+from tethered_uav.control.sensors import SIGNALS, SensorSpec
+from tethered_uav.scenarios import config, presets
+from tethered_uav.scenarios import run as R
+from tethered_uav.sim.plant import Plant
+
+
+def _ctl(**options) -> DSVCS:
+    plant, ctl, *_ = R.setup(config.load("C1"), noise=False)
+    return dataclasses.replace(ctl, rows=[], **options)
+
+
+def _state(plant: Plant, r: float | None = None, u: float = 0.0) -> np.ndarray:
+    x = plant.state(alpha=np.pi / 4, x_b_d=u)
+    if r is not None:
+        x[plant.names.index("r")] = r
+    x[plant.names.index("z_b")] = plant.floating_z_b(x)
+    return x
+
+
+def _lags(u: float, n: int, k: float, order: int) -> float:
+    """n steps of `order` cascaded backward-Euler lags y += k (input - y), from rest at 0."""
+    y = np.zeros(order)
+    for _ in range(n):
+        for i in range(order):
+            y[i] += k * ((u if i == 0 else y[i - 1]) - y[i])
+    return y[-1]
+
+
+@pytest.mark.parametrize("blend", ["smoothstep", "authors"])
+def test_mode_blend_weight_follows_the_flag_through_two_lags_or_a_ramp(blend):
+    """Taut in velocity mode from rest: the authors' weight is the flag through 1/(0.1 s + 1)^2 (two
+    backward-Euler lags); the default ramps at dt/0.1 a period through a smoothstep."""
+    ctl = _ctl(mode_blend=blend)
+    x, k0 = _state(ctl.plant), int(round(20.0 / ctl.dt))
+    ctl.k = k0
+    for k in range(k0, k0 + 8):
+        ctl(k * ctl.dt, x, True)
+    w = ctl.logged("w")
+    g = ctl.dt / (ctl.blend_time + ctl.dt)
+    for n in range(1, 9):
+        s = min(n * ctl.dt / ctl.blend_time, 1.0)
+        expect = _lags(1.0, n, g, 2) if blend == "authors" else s * s * (3 - 2 * s)
+        assert w[n - 1] == pytest.approx(expect, rel=1e-12)
+
+
+def test_differenced_reference_rates_are_bounded_differences():
+    """alpha_bar's rate (alpha_bar - previous) / dt within +-1 rad/s, its acceleration the difference of
+    that within +-2 rad/s^2; varphi_bar's acceleration the bounded difference of its rate."""
+    ctl, dt = _ctl(reference_rates="authors"), 0.02
+    b1, b2 = RATE_BOUNDS
+    for a1, ad0, vd1, vd0 in ((0.80, 0.1, 0.30, 0.29), (0.90, 0.0, 0.0, 0.5), (0.7999, -0.004, 0.1, 0.1)):
+        c = {"first": 0.0, "abar_prev": ca.DM([0.8, ad0]), "vd_prev": vd0}
+        new, ref = {}, {"varphi_dot": vd1}
+        out = np.asarray(ctl._differenced_rates(c, new, ca.DM([a1, 9.0, 9.0]), ref)).ravel()
+        rate = np.clip((a1 - 0.8) / dt, -b1, b1)
+        assert out == pytest.approx([a1, rate, np.clip((rate - ad0) / dt, -b2, b2)], rel=1e-12)
+        assert float(ref["varphi_ddot"]) == pytest.approx(np.clip((vd1 - vd0) / dt, -b2, b2), rel=1e-12)
+
+
+@pytest.mark.parametrize("accel", [0.5, 20.0])
+def test_authors_tilt_feedforward_is_the_filtered_rate_and_bounded_acceleration(accel):
+    """A tilt command 0.5 a t^2 + 0.1 t: after the filters settle (1 s), the rate through s/(s/40 + 1)
+    (backward Euler) lags the true rate a t + 0.1 by 1/40 + dt/2 (its steady error on a parabola, solved
+    by hand), the acceleration through the 40/60 rad/s cascade is a, bounded to +-5 rad/s^2."""
+    ctl = _ctl(attitude_ff="authors")
+    dt, n = ctl.dt, 50
+    c = {"first": 1.0, "att_f": ca.DM.zeros(6)}
+    for k in range(n + 1):
+        tc = ca.DM([0.5 * accel * (k * dt) ** 2 + 0.1 * k * dt, 0.0])
+        new = {}
+        rate, acc = (np.asarray(v).ravel() for v in ctl._tilt_feedforward(c, new, tc))
+        c = {"first": 0.0, "att_f": new["att_f"]}
+    t = n * dt
+    assert rate[0] == pytest.approx(accel * (t - ATT_FILTER[0] - dt / 2) + 0.1, rel=1e-9) and rate[1] == 0.0
+    assert acc[0] == pytest.approx(min(accel, ATT_FILTER[2]), rel=1e-6) and acc[1] == 0.0
+
+
+def test_authors_cp_terms_drop_m_cps_off_diagonal_and_weight_h_cp1():
+    """(58) as coded: with w = 1, U = b^-1 (diag(M) nu - Phi T - H) with the derived law's nu (read
+    back from its U), and H_cp,1 times w: at w = 1/2 the velocity half of the blend uses H_1 / 2."""
+    plant = Plant()
+    terms = plant.model.casadi("terms_cp")
+    X1, X2 = np.array([7.0, 0.8, 0.1]), np.array([0.0, 0.05, -0.02])
+    R_ = np.column_stack([X1, np.zeros(3), np.zeros(3)])
+    M, Phi, H, b = (np.asarray(o) for o in terms(X1, X2, 0.1, 0.0, np.zeros(3), plant.p)[:4])
+    Phi, H = Phi.ravel(), H.ravel()
+    assert np.max(np.abs(M - np.diag(np.diag(M)))) > 1e-3       # the off-diagonal entries exist
+    out = {}
+    for cp in ("derived", "authors"):
+        f = L.laws(plant.model, L.AUTHORS, None, cp)["outer"]
+        out[cp] = np.asarray(f(X1, X2, 4.0, 0.1, 0.0, np.zeros(3), np.zeros(3), R_, [5.0, 0.0], np.zeros(3),
+                               np.zeros(3), 20.0, 1.0, 0.0, plant.p, 1.0)[3]).ravel()
+    nu = np.linalg.solve(M, b @ out["derived"] + Phi * 20.0 + H)
+    assert out["authors"] == pytest.approx(np.linalg.solve(b, np.diag(np.diag(M)) @ nu - Phi * 20.0 - H), rel=1e-9)
+    with pytest.raises(ValueError, match="cp_terms"):
+        L.laws(plant.model, L.AUTHORS, None, "printed")
+
+
+def test_event_started_surge_reference_starts_when_the_tether_comes_taut():
+    """With the event, u_b_bar stays 0 while the tether is slack in velocity mode and follows the
+    schedule's filter (3 s + 1)^-3 from the first taut period on: u_b0 times the filter's exact step
+    response at (k - k_taut) dt; without, it is the schedule's (started at t_couple)."""
+    ctl = _ctl(ub_filter_start="event")
+    plant, k0 = ctl.plant, int(round(20.0 / ctl.dt))
+    ctl.k = k0
+    slack, taut = _state(plant, r=plant.params["l"] - 0.5), _state(plant)
+    for k in range(k0, k0 + 10):
+        ctl(k * ctl.dt, slack, False)
+    for k in range(k0 + 10, k0 + 110):
+        ctl(k * ctl.dt, taut, True)
+    ub = ctl.logged("u_b_ref")
+    assert np.all(ub[:11] == 0.0)
+    f = LowPass(*ctl.schedule.p.u_filter, dt=ctl.dt)
+    n = np.arange(100)
+    assert ub[10:] == pytest.approx(5.0 * f.step_response(n * ctl.dt), abs=1e-9)
+    plain = _ctl()
+    plain.k = k0
+    for k in range(k0, k0 + 3):
+        plain(k * ctl.dt, slack, False)
+    assert plain.logged("u_b_ref") == pytest.approx(plain.refs["u_b_ref"][k0:k0 + 3], rel=1e-12)
+    assert plain.refs["u_b_ref"][k0] > 1.0
+
+
+def test_rate_noise_adds_the_derivative_of_the_error_to_the_rates():
+    """A roll-angle error stepping by e at one period: with rate_noise k the measured roll rate gets
+    k e / dt at that period only (the attitude law's k_D times it in the roll torque, through M_ur),
+    nothing while the error is constant; k = 0: the true rates."""
+    torques = {}
+    for k_rate in (0.0, 0.5):
+        ctl = _ctl(sensors=SensorSpec(enabled=False, rate_noise=k_rate))
+        ctl.errors = np.zeros_like(ctl.errors)
+        ctl.errors[5:, SIGNALS.index("phi_u")] = 1e-4
+        x = _state(ctl.plant, r=ctl.plant.params["l"] - 0.5)
+        torques[k_rate] = np.array([ctl(k * ctl.dt, x, False)[1:] for k in range(8)])
+    d = torques[0.5] - torques[0.0]
+    assert np.all(d[:5] == 0.0) and np.allclose(d[6:], 0.0, atol=1e-12)
+    M_ur = np.asarray(ctl.plant.model.casadi("terms_ur")(np.array([1e-4, 0, 0]), np.zeros(3),
+                                                        [ctl.plant.params["l"] - 0.5, np.pi / 4, 0], ctl.plant.p)[0])
+    expect = M_ur @ np.array([-ctl.gains.kD_att[0] * 0.5 * 1e-4 / ctl.dt, 0, 0])
+    assert d[5] == pytest.approx(expect, rel=1e-3, abs=1e-9)
+
+
+def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_value():
+    s = presets.resolve("authors")
+    assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
+                                           "attitude_ff")} == {
+        "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors", "ub_filter_start": "event",
+        "attitude_ff": "differenced"}
+    t = presets.resolve("tuned")
+    assert (t["controller"]["mode_blend"], t["controller"]["ub_filter_start"], t["sensors"]["rate_noise"]) == (
+        "smoothstep", "schedule", 0.0)
+    with pytest.raises(presets.PresetError, match="controller.attitude_ff"):
+        presets.resolve("tuned", controller={"attitude_ff": "fast"})
