@@ -26,10 +26,11 @@ from .sensors import SIGNALS, SensorSpec, draw
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
             "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode", "u_b0")
 COLUMN_REFS = ("u_b0", "varphi_ref", "r_ref", "z_u_ref", "velocity_mode")
-STATE = Layout(("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2),
-               ("v_prev", 3), ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("heading", 3),
-               ("first", 1), ("z_bar", 2), ("ramp2", 1), ("err_prev", len(SIGNALS)), ("abar_prev", 2),
-               ("vd_prev", 1), ("att_f", 6), ("ub_f", 3), ("ub_on", 1))
+STATE = (("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("tilt_prev", 2), ("v_prev", 3),
+         ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("first", 1))
+# the states of the optional mechanisms, carried only by a controller that uses them (``DSVCS.state``)
+OPTIONAL_STATE = {"heading": 3, "z_bar": 2, "ramp2": 1, "err_prev": len(SIGNALS), "abar_prev": 2, "vd_prev": 1,
+                  "att_f": 6, "ub_f": 3, "ub_on": 1}
 INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1), ("u_b_ref", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
@@ -102,7 +103,7 @@ class DSVCS:
     ub_filter_start: str = "schedule"
     rows: list = field(default_factory=list)
 
-    state, row = STATE, ROW
+    row = ROW
 
     def __post_init__(self):
         if self.heave_filter not in HEAVE_FILTERS:
@@ -114,6 +115,7 @@ class DSVCS:
         if self.tension_estimate not in TENSION_ESTIMATES:
             raise ValueError(f"controller.tension_estimate {self.tension_estimate!r} is unknown "
                              f"(known: {', '.join(TENSION_ESTIMATES)})")
+        self.state = self._state_layout()
         n = int(np.ceil(self.t_end / self.dt)) + 2
         self.refs = self.schedule.run(np.arange(n) * self.dt)
         self.errors = draw(self.sensors, n, self.seed, self.dt)
@@ -122,10 +124,19 @@ class DSVCS:
         self._c = self.initial_state()
         self._q = np.concatenate([self.plant.p, self.plant.env_at(0.0), self.plant.act])
 
+    def _state_layout(self) -> Layout:
+        """c's layout: STATE and the states of the mechanisms switched on."""
+        on = {"heading": self.heading_filter, "z_bar": self.heave_filter == "authors",
+              "ramp2": self.mode_blend == "authors", "err_prev": self.sensors.rate_noise != 0,
+              "abar_prev": self.reference_rates == "authors", "vd_prev": self.reference_rates == "authors",
+              "att_f": self.attitude_ff == "authors", "ub_f": self.ub_filter_start == "event",
+              "ub_on": self.ub_filter_start == "event"}
+        return Layout(*STATE, *((k, n) for k, n in OPTIONAL_STATE.items() if on[k]))
+
     def initial_state(self) -> np.ndarray:
         """c before the first period: integrators, filters and ramp at zero."""
-        c = np.zeros(STATE.size)
-        STATE.split(c)["first"][:] = 1.0
+        c = np.zeros(self.state.size)
+        self.state.split(c)["first"][:] = 1.0
         return c
 
     def inputs(self, k: np.ndarray, errors: np.ndarray | None = None) -> np.ndarray:
@@ -212,10 +223,11 @@ class DSVCS:
     def _rate_errors(self, c: dict, new: dict, err):
         """The rate errors of the authors' sensors: ``sensors.rate_noise`` times the derivative of the
         matching signal's error (differenced; 0 at the first period). Returns a function of signal names."""
-        k = self.sensors.rate_noise
-        prev = ca.if_else(c["first"], err, c["err_prev"])
-        new["err_prev"] = err
-        d = dict(zip(SIGNALS, ca.vertsplit(k * (err - prev) / self.dt))) if k else {}
+        k, d = self.sensors.rate_noise, {}
+        if k:
+            prev = ca.if_else(c["first"], err, c["err_prev"])
+            new["err_prev"] = err
+            d = dict(zip(SIGNALS, ca.vertsplit(k * (err - prev) / self.dt)))
         return lambda *names: ca.vertcat(*(d.get(n, 0.0) for n in names))
 
     def _differenced_rates(self, c: dict, new: dict, a_bar, ref: dict):
@@ -264,10 +276,10 @@ class DSVCS:
         plant, model, dt = self.plant, self.plant.model, self.dt
         names, params = plant.names, list(plant.params)
         q_sizes = (len(plant.p), len(plant.env_at(0.0)), len(plant.act))
-        t, x, cv = ca.MX.sym("t"), ca.MX.sym("x", len(names)), ca.MX.sym("c", STATE.size)
+        t, x, cv = ca.MX.sym("t"), ca.MX.sym("x", len(names)), ca.MX.sym("c", self.state.size)
         wv, q = ca.MX.sym("w", INPUTS.size), ca.MX.sym("q", sum(q_sizes))
         p, env, act = ca.vertsplit(q, np.cumsum([0, *q_sizes]).tolist())
-        c, W = STATE.split(cv), INPUTS.split(wv)
+        c, W = self.state.split(cv), INPUTS.split(wv)
         first = c["first"]
         err = dict(zip(SIGNALS, ca.vertsplit(W["err"])))
         ref = dict(zip(REF_KEYS, ca.vertsplit(W["ref"])))
@@ -350,5 +362,5 @@ class DSVCS:
         new["first"] = 0
 
         row = ROW.join({"alpha_ref": a_bar[0], "cmd": cmd, "T_hat": new["T_hat"], "w": wgt, "u_b_ref": ref["u_b_ref"]})
-        return ca.Function("dsvcs", [t, x, cv, wv, q], [u, STATE.join(new), row],
+        return ca.Function("dsvcs", [t, x, cv, wv, q], [u, self.state.join(new), row],
                            ["t", "x", "c", "w", "q"], ["u_c", "c_next", "row"])

@@ -160,7 +160,7 @@ def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.nd
     L, n_sub, K = layouts(plant, ctl), hybrid.n_sub(ctl.dt, plant.dt), chunk.size2_in(1)
     N, k = periods(plant, ctl, t_end, K)
     w = step_inputs(plant, ctl, k)
-    q = np.tile(constants(plant)[:, None], (1, K))
+    q = ca.DM(constants(plant))       # one column: the rollout broadcasts it to every period, converted once
     z, out = initial_state(plant, ctl, x0, u_a0), []
     for c in range(0, len(k), K):
         out.append([np.asarray(o) for o in chunk(z, w[:, c:c + K], q)])
