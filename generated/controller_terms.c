@@ -2,7 +2,7 @@
  * terms_dc: 107 instructions
  * terms_cp: 132 instructions
  * terms_ur: 281 instructions
- * tension_estimate: 89 instructions
+ * tension_estimate: 91 instructions
  * thrust_inverse: 25 instructions
  * spherical_frame: 23 instructions
  * body_z_axis: 20 instructions
@@ -105,7 +105,7 @@ CASADI_SYMBOL_EXPORT int controller_terms_casadi_int_size(void) { return (int) s
 CASADI_SYMBOL_EXPORT int controller_terms_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
-static const casadi_int casadi_s1[3] = {50, 1, 1};
+static const casadi_int casadi_s1[3] = {51, 1, 1};
 static const casadi_int casadi_s2[3] = {3, 3, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[13] = 
@@ -113,7 +113,7 @@ static const casadi_int casadi_s4[13] =
   2, 1, 0, 1, 2};
 static const casadi_int casadi_s5[3] = {2, 1, 1};
 
-/* terms_dc:(X1[3],X2[3],a_b[3],p[50])->(M_dc[3x3],Phi_dc[3],H_dc[3],b_dc[3x3]) */
+/* terms_dc:(X1[3],X2[3],a_b[3],p[51])->(M_dc[3x3],Phi_dc[3],H_dc[3],b_dc[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -312,7 +312,7 @@ CASADI_SYMBOL_EXPORT int terms_dc_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* terms_cp:(X1[3],X2[3],psi_b,dv_b,a_b[3],p[50])->(M_cp[3x3],Phi_cp[3],H_cp[3],b_cp[3x3],b_prime[3x3],Phi_prime[3],H_prime[3]) */
+/* terms_cp:(X1[3],X2[3],psi_b,dv_b,a_b[3],p[51])->(M_cp[3x3],Phi_cp[3],H_cp[3],b_cp[3x3],b_prime[3x3],Phi_prime[3],H_prime[3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -546,7 +546,7 @@ CASADI_SYMBOL_EXPORT int terms_cp_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* terms_ur:(Xi_u[3],Xi_u_d[3],X1[3],p[50])->(M_ur[3x3],H_ur[3],Phi_ur[3],b_pp[3x3,7nz]) */
+/* terms_ur:(Xi_u[3],Xi_u_d[3],X1[3],p[51])->(M_ur[3x3],H_ur[3],Phi_ur[3],b_pp[3x3,7nz]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -920,7 +920,7 @@ CASADI_SYMBOL_EXPORT int terms_ur_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* tension_estimate:(X1[3],psi_b,Xi_u[3],u_b,du_b,dw_u,u1,h_im,p[50])->(T[2],Dp_b_11) */
+/* tension_estimate:(X1[3],psi_b,Xi_u[3],u_b,du_b,dw_u,u1,h_im,p[51])->(T[2],Dp_b_11) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;
@@ -930,31 +930,33 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a02=3.7499999999999999e-02;
   a03=arg[8]? arg[8][22] : 0;
   a04=arg[7]? arg[7][0] : 0;
-  a05=arg[8]? arg[8][26] : 0;
+  a05=arg[8]? arg[8][25] : 0;
   a06=(2.*a05);
-  a07=arg[8]? arg[8][25] : 0;
-  a08=(2.*a07);
-  a06=(a06+a08);
+  a07=arg[8]? arg[8][50] : 0;
+  a08=arg[8]? arg[8][26] : 0;
+  a07=(a07*a08);
+  a07=(2.*a07);
+  a06=(a06+a07);
   a04=(a04*a06);
+  a00=(a00*a08);
   a00=(a00*a05);
-  a00=(a00*a07);
   a04=(a04+a00);
   a03=(a03*a04);
   a04=arg[3]? arg[3][0] : 0;
   a00=casadi_fabs(a04);
   a03=(a03*a00);
-  a05=-2.;
+  a08=-2.;
   a06=arg[8]? arg[8][45] : 0;
-  a07=(a07*a00);
+  a05=(a05*a00);
   a00=arg[8]? arg[8][24] : 0;
-  a07=(a07/a00);
-  a06=casadi_fmax(a06,a07);
+  a05=(a05/a00);
+  a06=casadi_fmax(a06,a05);
   a06=log(a06);
-  a07=2.3025850929940459e+00;
-  a06=(a06/a07);
-  a05=(a05+a06);
-  a05=casadi_sq(a05);
-  a03=(a03/a05);
+  a05=2.3025850929940459e+00;
+  a06=(a06/a05);
+  a08=(a08+a06);
+  a08=casadi_sq(a08);
+  a03=(a03/a08);
   a02=(a02*a03);
   a01=(a01+a02);
   a04=(a01*a04);
@@ -967,49 +969,49 @@ static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw,
   a04=(a04+a02);
   a02=arg[0]? arg[0][1] : 0;
   a03=cos(a02);
-  a05=arg[1]? arg[1][0] : 0;
+  a08=arg[1]? arg[1][0] : 0;
   a06=arg[0]? arg[0][2] : 0;
-  a05=(a05-a06);
-  a05=cos(a05);
-  a05=(a03*a05);
-  a04=(a04/a05);
+  a08=(a08-a06);
+  a08=cos(a08);
+  a08=(a03*a08);
+  a04=(a04/a08);
   if (res[0]!=0) res[0][0]=a04;
   a04=arg[6]? arg[6][0] : 0;
-  a05=arg[5]? arg[5][0] : 0;
-  a07=arg[8]? arg[8][0] : 0;
-  a05=(a05*a07);
-  a04=(a04-a05);
-  a05=arg[8]? arg[8][21] : 0;
-  a05=(a05*a07);
-  a07=arg[2]? arg[2][1] : 0;
-  a00=cos(a07);
-  a08=arg[2]? arg[2][0] : 0;
-  a09=cos(a08);
+  a08=arg[5]? arg[5][0] : 0;
+  a05=arg[8]? arg[8][0] : 0;
+  a08=(a08*a05);
+  a04=(a04-a08);
+  a08=arg[8]? arg[8][21] : 0;
+  a08=(a08*a05);
+  a05=arg[2]? arg[2][1] : 0;
+  a00=cos(a05);
+  a07=arg[2]? arg[2][0] : 0;
+  a09=cos(a07);
   a09=(a00*a09);
-  a05=(a05*a09);
-  a04=(a04-a05);
+  a08=(a08*a09);
+  a04=(a04-a08);
   a02=sin(a02);
   a09=(a09*a02);
-  a07=sin(a07);
+  a05=sin(a05);
   a02=arg[2]? arg[2][2] : 0;
-  a05=cos(a02);
-  a10=(a07*a05);
+  a08=cos(a02);
+  a10=(a05*a08);
   a02=sin(a02);
-  a08=sin(a08);
-  a00=(a00*a08);
-  a08=(a02*a00);
-  a10=(a10+a08);
+  a07=sin(a07);
+  a00=(a00*a07);
+  a07=(a02*a00);
+  a10=(a10+a07);
   a10=(a10*a03);
-  a08=cos(a06);
-  a10=(a10*a08);
+  a07=cos(a06);
+  a10=(a10*a07);
   a09=(a09+a10);
-  a07=(a07*a02);
-  a05=(a05*a00);
-  a07=(a07-a05);
-  a07=(a07*a03);
+  a05=(a05*a02);
+  a08=(a08*a00);
+  a05=(a05-a08);
+  a05=(a05*a03);
   a06=sin(a06);
-  a07=(a07*a06);
-  a09=(a09+a07);
+  a05=(a05*a06);
+  a09=(a09+a05);
   a04=(a04/a09);
   if (res[0]!=0) res[0][1]=a04;
   if (res[1]!=0) res[1][0]=a01;

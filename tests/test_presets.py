@@ -150,6 +150,23 @@ def test_skin_friction_per_axis_takes_each_axis_reynolds_number():
             assert float(D1[i, i]) == pytest.approx(TABLE1[f"b{i + 1}{i + 1}"] + 0.5 * 1000 * C * A * abs(nu[i]), rel=1e-12)
 
 
+def test_wetted_end_faces_off_leaves_the_long_sides_and_the_bottom():
+    """(20) at h_im = 1/16 m: A_wt = l_b h_b + 2 (l_b + h_b) h_im with the end faces (default), l_b h_b +
+    2 l_b h_im without (the authors'); and the generated surge damping D'_b,11 of (66) scales by that ratio."""
+    nu = (3.0, 0.7, 0.2)
+    l_b, h_b = TABLE1["l_b"], TABLE1["h_b"]
+    A = {1.0: l_b * h_b + 2 * (l_b + h_b) / 16, 0.0: l_b * h_b + 2 * l_b / 16}
+    for e in (1.0, 0.0):
+        D1, _ = _hydro({"wetted_end_faces": e}, nu)
+        assert float(D1[0, 0]) == pytest.approx(0.5 * 1000 * _ittc(3.0) * A[e] * 3.0, rel=1e-12)
+    D11 = {}
+    for e in (1.0, 0.0):
+        plant = Plant({"wetted_end_faces": e})
+        te = plant.model.casadi("tension_estimate")
+        D11[e] = float(te([7.0, 0.8, 0.0], 0.0, np.zeros(3), 3.0, 0.0, 0.0, 0.0, 1 / 16, plant.p)[1])
+    assert D11[0.0] / D11[1.0] == pytest.approx(A[0.0] / A[1.0], rel=1e-12)
+
+
 def test_rotational_skin_friction_off_leaves_the_radiation_damping():
     nu = (3.0, 0.7, 0.2)
     _, on = _hydro({"b66": 1.0}, nu)

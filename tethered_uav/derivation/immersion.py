@@ -43,5 +43,7 @@ def radiation(i: int) -> sp.Expr:
 
 
 def wetted_area(h_im: sp.Expr) -> sp.Expr:
-    """(20): A_wt = W l_b h_b (bottom) + 2 (l_b + h_b) h_im (immersed sides)."""
-    return W * P["l_b"] * P["h_b"] + 2 * (P["l_b"] + P["h_b"]) * h_im
+    """(20): A_wt = W l_b h_b (bottom) + 2 (l_b + e h_b) h_im (immersed sides), e the plant switch
+    ``wetted_end_faces`` (1, the default: the two end faces are wetted too; 0: the authors' code,
+    the long sides only; MODEL.md)."""
+    return W * P["l_b"] * P["h_b"] + 2 * (P["l_b"] + P["wetted_end_faces"] * P["h_b"]) * h_im

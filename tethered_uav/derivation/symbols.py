@@ -53,8 +53,9 @@ PARAM_NAMES = (
     "yaw_pitch_coupling",                            # their yaw row, J's implicit expansion
     "skin_friction_per_axis",                        # C_S of each body axis from its own Re
     "skin_friction_rotational",                      # the moments D_S,4-6 (1: on, the default)
+    "wetted_end_faces",                              # the end faces in the wetted area (1: on, the default)
 )
-SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational")
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces")
 P = {n: sp.Symbol(n, positive=True) if n not in (
     "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet", *SWITCHES)
     else sp.Symbol(n, real=True) for n in PARAM_NAMES}

@@ -28,8 +28,9 @@ TABLE1: dict[str, float] = {
     "wet": 1.0,                             # not physical: the hull's wetting W (1 wet, 0 airborne); the plant sets it
     # not in Table 1: switches of the authors' plant variant, 0 off / 1 on (MODEL.md)
     "yaw_pitch_coupling": 0.0, "skin_friction_per_axis": 0.0, "skin_friction_rotational": 1.0,
+    "wetted_end_faces": 1.0,
 }
-SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational")
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces")
 
 SYSTEMS: dict[str, dict[str, float]] = {
     "table1": {},                          # Section 4: Table 1 as printed

@@ -61,9 +61,11 @@ class Preset:
 
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
 # implicit-expansion inertia, added masses a22 = a44 = a55 = 0.625 and a66 = 12.5 (C1's fit), yaw damping
-# 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction
+# 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction, no end faces in
+# the wetted area
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
-                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "Re_min": 0.5e5}
+                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
+                 "Re_min": 0.5e5}
 # the mechanisms of the tuned controller that neither the paper nor the authors' code has, at their off values
 _NO_MECHANISMS = {"heading_filter": False, "windup_band": float("inf"), "du_max": float("inf"),
                   "tilt_ff": 1.0, "tau_a": 0.0, "tau_heave": 0.0, "radial_raw_accel": False}
