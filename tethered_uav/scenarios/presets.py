@@ -18,8 +18,16 @@ from typing import Any
 
 import numpy as np
 
-from ..control.dsvcs import DSVCS, HEAVE_FILTERS, TENSION_ESTIMATES
-from ..control.laws import GAINS
+from ..control.dsvcs import (
+    ATTITUDE_FF,
+    DSVCS,
+    HEAVE_FILTERS,
+    MODE_BLENDS,
+    REFERENCE_RATES,
+    TENSION_ESTIMATES,
+    UB_FILTER_STARTS,
+)
+from ..control.laws import CP_TERMS, GAINS
 from ..control.sensors import MODELS, SIGNALS, SensorSpec
 from ..model.parameters import TABLE1
 
@@ -28,14 +36,17 @@ DEFAULT = "tuned"
 # DSVCS options a preset or an override may set, with today's values (the tuned preset)
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
-            "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z")
+            "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z", "mode_blend", "reference_rates",
+            "attitude_ff", "cp_terms", "ub_filter_start")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
 INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
-SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5}
+SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise": 0.0}
 CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
-           "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS}
+           "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS, "mode_blend": MODE_BLENDS,
+           "reference_rates": REFERENCE_RATES, "attitude_ff": ATTITUDE_FF, "cp_terms": CP_TERMS,
+           "ub_filter_start": UB_FILTER_STARTS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -50,9 +61,11 @@ class Preset:
 
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
 # implicit-expansion inertia, added masses a22 = a44 = a55 = 0.625 and a66 = 12.5 (C1's fit), yaw damping
-# 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction
+# 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction, no end faces in
+# the wetted area
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
-                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "Re_min": 0.5e5}
+                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
+                 "Re_min": 0.5e5}
 # the mechanisms of the tuned controller that neither the paper nor the authors' code has, at their off values
 _NO_MECHANISMS = {"heading_filter": False, "windup_band": float("inf"), "du_max": float("inf"),
                   "tilt_ff": 1.0, "tau_a": 0.0, "tau_heave": 0.0, "radial_raw_accel": False}
@@ -64,8 +77,10 @@ PRESETS: dict[str, Preset] = {
                       plant=AUTHORS_PLANT,
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
-                                  "heave_filter": "authors"},
-                      sensors={"model": "authors_run", "bias_fraction": 0.0}, immersion="authors"),
+                                  "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
+                                  "cp_terms": "authors", "ub_filter_start": "event"},
+                      sensors={"model": "authors_run", "bias_fraction": 0.0},
+                      immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
                     strict=True),      # the paper's model holds only with the buoy in the water, (32)
@@ -124,4 +139,5 @@ def sensor_spec(settings: dict, enabled: bool, rate_hz: float) -> SensorSpec:
     """The sensor model of resolved settings."""
     s = settings["sensors"]
     bias = tuple(0.0 if n == "psi_b" else s["bias_fraction"] for n in SIGNALS)      # no psi_b bias (MODEL.md)
-    return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"])
+    return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"],
+                      rate_noise=s["rate_noise"])
