@@ -106,33 +106,48 @@ class OCP:
         self._f = model.casadi("f_taut" + plant.suffix)
         self._aux = model.casadi("aux")
         self.nq = len(plant.p) + len(plant.env_at(0.0)) + len(plant.act)
+        self.rk4, self.node = self._rk4(), self._node()
         self.stage = self._stage()
         self._build()
 
     # --- one shooting interval --------------------------------------------------------------
-    def _stage(self) -> ca.Function:
-        """(x, v, t, ref, q) -> (x_next, h, y): the interval's end state, the soft-constraint
-        residuals h (>= 0 when satisfied, slacks added) and the cost residual y."""
+    def _embed(self, x, p):
+        """The plant's state z = [slack-layout state with r = l, u_a] of a taut-layout x."""
+        pl = self.plant
+        names = list(pl.model.manifest["state_slack"])
+        full = ca.SX.zeros(len(names))
+        full[self.taut_idx] = x[:-4]
+        full[names.index("r")] = p[list(pl.model.manifest["params"]).index("l")]
+        return full, ca.vertcat(full, x[-4:])
+
+    def _split_q(self, q):
+        n_p, n_e = len(self.plant.p), len(self.plant.env_at(0.0))
+        return q[:n_p], q[n_p:n_p + n_e], q[n_p + n_e:]
+
+    def _rk4(self) -> ca.Function:
+        """(x, u, t, q) -> (x_next, A = dx_next/dx, B = dx_next/du): one plant step (``step_taut``,
+        RK4 of (45) with the motor lag of Section 4.1) of h / substeps, and its Jacobians by AD."""
+        x, u, t, q = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
+        p, env, act = self._split_q(q)
+        nxs = len(self.plant.model.manifest["state_slack"])
+        z = self._step(self._embed(x, p)[1], u, p, t, env, self.h / self.s.substeps, act)[0]
+        x_next = ca.vertcat(z[:nxs][self.taut_idx], z[nxs:])
+        return ca.Function("nmpc_rk4", [x, u, t, q], [x_next, ca.jacobian(x_next, x),
+                                                       ca.jacobian(x_next, u)])
+
+    def _node(self) -> ca.Function:
+        """(x, v, t, ref, q) -> (h, y): a node's soft-constraint residuals h (>= 0 when satisfied,
+        the slack added) and its cost residual y."""
         s, pl = self.s, self.plant
         x, v, t = ca.SX.sym("x", self.nx), ca.SX.sym("v", self.nv), ca.SX.sym("t")
         ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
-        n_p, n_e = len(pl.p), len(pl.env_at(0.0))
-        p, env, act = q[:n_p], q[n_p:n_p + n_e], q[n_p + n_e:]
-        il = list(pl.model.manifest["params"]).index("l")
-        nxs = len(pl.model.manifest["state_slack"])
-        full = ca.SX.zeros(nxs)
-        full[self.taut_idx] = x[:-4]
-        full[pl.model.manifest["state_slack"].index("r")] = p[il]
-        z = ca.vertcat(full, x[-4:])
+        p, env, act = self._split_q(q)
+        full = self._embed(x, p)[0]
+        params = list(pl.model.manifest["params"])
         u, slack = v[:self.nu], v[self.nu:]
-        hs = self.h / s.substeps
-        for j in range(s.substeps):
-            z = self._step(z, u, p, t + j * hs, env, hs, act)[0]                  # RK4 of (45) + lag
-        x_next = ca.vertcat(z[:nxs][self.taut_idx], z[nxs:])
         T = self._f(x[:-4], x[-4:], p, t, env)[1]                                  # (30)'s T
         a = dict(zip(self._aux.name_out(), self._aux(full, p, t, env)))
-        im_min = s.immersion_min * p[pl.model.manifest["params"].index("m_b")] / p[
-            pl.model.manifest["params"].index("rho_w")]
+        im_min = s.immersion_min * p[params.index("m_b")] / p[params.index("rho_w")]
         st = dict(zip(self.names, ca.vertsplit(x[:-4])))
         h = slack + ca.vertcat(T - s.T_min,                                        # (30)
                                (1 - s.hang_margin) * a["T_hang"] - T,              # (31)
@@ -147,8 +162,76 @@ class OCP:
                                             st["psi_u_d"], st["psi_b_d"]),
                        W.tilt * ca.vertcat(st["phi_u"], st["theta_u"]),
                        W.du * (u - x[-4:]), W.torque * u[1:])
-        return ca.Function("nmpc_stage", [x, v, t, ref, q], [x_next, h, y], ["x", "v", "t", "ref", "q"],
+        return ca.Function("nmpc_node", [x, v, t, ref, q], [h, y])
+
+    def _stage(self) -> ca.Function:
+        """(x, v, t, ref, q) -> (x_next, h, y): the interval's end state (``substeps`` plant steps
+        with the command held), and the node's h and y (``_node``)."""
+        x, v, t = ca.SX.sym("x", self.nx), ca.SX.sym("v", self.nv), ca.SX.sym("t")
+        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
+        z, hs = x, self.h / self.s.substeps
+        for j in range(self.s.substeps):
+            z = self.rk4(z, v[:self.nu], t + j * hs, q)[0]
+        h, y = self.node(x, v, t, ref, q)
+        return ca.Function("nmpc_stage", [x, v, t, ref, q], [z, h, y], ["x", "v", "t", "ref", "q"],
                            ["x_next", "h", "y"])
+
+    def preparation(self) -> ca.Function:
+        """The RTI's whole preparation as one function, (w, x_hat, t0, refs, q) ->
+        (H, g, A, lba, M, m, h_soft): the Gauss-Newton QP at w condensed onto the decisions dV
+        (dx_k = M_k dV + m_k from the linearised continuity, gaps included; the rows A dV >= lba
+        the linearised soft constraints) and the soft residuals h without their slacks. The
+        stage Jacobians are AD of ``rk4`` and ``node``; each is called, not inlined, so that the
+        compiled code holds one copy of each."""
+        o, s = self, self.s
+        nx, nv, nu, N, nh = o.nx, o.nv, o.nu, s.N, o.nh
+        n = N * nv
+        w, x_hat, t0 = ca.MX.sym("w", o.nw), ca.MX.sym("x_hat", nx), ca.MX.sym("t0")
+        refs, q = ca.MX.sym("refs", 5, N + 1), ca.MX.sym("q", o.nq)
+        xs, vs, ts, rs, qs = ca.SX.sym("x", nx), ca.SX.sym("v", nv), ca.SX.sym("t"), ca.SX.sym("r", 5), ca.SX.sym("q", o.nq)
+        hy = ca.vertcat(*self.node(xs, vs, ts, rs, qs))
+        node_jac = ca.Function("nmpc_node_jac", [xs, vs, ts, rs, qs], [hy, ca.jacobian(hy, xs),
+                                                                        ca.jacobian(hy, vs)])
+        X = [w[k * o.nz:k * o.nz + nx] for k in range(N + 1)]
+        V = [w[k * o.nz + nx:(k + 1) * o.nz] for k in range(N)]
+        W = s.weights
+        hs = o.h / s.substeps
+        Mk, mk = ca.MX(nx, 0), x_hat - X[0]
+        H, g, A, lba, Ms, ms, hsoft = ca.MX(n, n), ca.MX(n, 1), [], [], [], [mk], []
+        for k in range(N + 1):
+            c = k * nv
+            Ms.append(ca.horzcat(Mk, ca.MX(nx, n - c)))
+            last = k == N
+            out, Jx, Jv = node_jac(X[k], ca.MX.zeros(nv) if last else V[k], t0 + k * o.h, refs[:, k], q)
+            if last:
+                Jy, y = W.terminal * Jx[nh:nh + o.ny_N, :], W.terminal * out[nh:nh + o.ny_N]
+                R, r = Jy @ Mk, y + Jy @ mk
+                H += ca.diagcat(R.T @ R, ca.MX(n - c, n - c))
+                g += ca.vertcat(R.T @ r, ca.MX(n - c, 1))
+                break
+            R, r = ca.horzcat(Jx[nh:, :] @ Mk, Jv[nh:, :]), out[nh:] + Jx[nh:, :] @ mk
+            pad = n - c - nv
+            H += ca.diagcat(R.T @ R, ca.MX(pad, pad))
+            g += ca.vertcat(R.T @ r, ca.MX(pad, 1))
+            A.append(ca.horzcat(Jx[:nh, :] @ Mk, Jv[:nh, :], ca.MX(nh, pad)))
+            lba.append(-out[:nh] - Jx[:nh, :] @ mk)
+            hsoft.append(out[:nh] - ca.sum1(V[k][nu:]))
+            z, Fx, Fu = X[k], ca.MX.eye(nx), ca.MX(nx, nu)
+            for j in range(s.substeps):                 # the chain rule through the plant steps
+                z, Aj, Bj = self.rk4(z, V[k][:nu], t0 + k * o.h + j * hs, q)
+                Fx, Fu = Aj @ Fx, Aj @ Fu + Bj
+            Mk = ca.horzcat(Fx @ Mk, Fu, ca.MX(nx, nv - nu))
+            mk = Fx @ mk + z - X[k + 1]
+            ms.append(mk)
+        si = np.zeros(n)
+        si[(np.arange(N)[:, None] * nv + nu + np.arange(o.ns)).ravel()] = 1.0            # the slacks
+        H = ca.densify(H + ca.diag(W.slack * si + s.levenberg))
+        g = ca.densify(g + W.slack * si * (1.0 + ca.vertcat(*V)))
+        return ca.Function("nmpc_preparation", [w, x_hat, t0, refs, q],
+                           [H, g, ca.densify(ca.vertcat(*A)), ca.densify(ca.vertcat(*lba)),
+                            ca.densify(ca.vertcat(*Ms)), ca.densify(ca.vertcat(*ms)),
+                            ca.densify(ca.vertcat(*hsoft))],
+                           ["w", "x_hat", "t0", "refs", "q"], ["H", "g", "A", "lba", "M", "m", "h_soft"])
 
     # --- the whole problem ------------------------------------------------------------------
     def _build(self) -> None:
@@ -157,11 +240,6 @@ class OCP:
         self.nw = N * self.nz + nx
         self.ny = self.stage.size1_out(2)
         self.ny_N = self.ny - (2 * self.nu - 1)                 # the state rows of y, at the last node
-        x, v, t = (ca.SX.sym(n, k) for n, k in (("x", nx), ("v", nv), ("t", 1)))
-        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
-        out = ca.vertcat(*self.stage(x, v, t, ref, q))
-        self.stage_jac = ca.Function("nmpc_stage_jac", [x, v, t, ref, q], [out, ca.densify(ca.jacobian(out, ca.vertcat(x, v)))],
-                                     ["x", "v", "t", "ref", "q"], ["out", "jac"])
         # per stage: the continuity rows, then the soft inequalities h >= 0 (HPIPM's layout; the
         # initial value x_0 = x_hat is a bound)
         self.ng = N * (nx + self.nh)
@@ -257,15 +335,18 @@ class Stats:
 class RTI:
     """The real-time iteration on an ``OCP``: ``step(x_hat, t0, refs, q)`` -> u_c for one period.
 
-    The stage Jacobians come from one compiled function (``OCP.stage_jac``); the Gauss-Newton QP
-    is condensed onto the decisions dV (the states follow from the linearised continuity,
-    gaps included): H = R'R plus the slacks' curvature, rows for the soft constraints. Dense and
-    small (N (4 + 1) variables): solved by ``qp_solver``."""
+    The whole preparation (stage Jacobians and the condensing of the Gauss-Newton QP onto the
+    decisions dV, the states following from the linearised continuity, gaps included) is one
+    compiled function (``OCP.preparation``); the QP, dense and small (N (4 + 1) variables), is
+    solved by ``qp_solver``."""
 
     def __init__(self, ocp: OCP, dt: float, cache_dir=None):
         self.ocp, self.dt = ocp, dt
-        self.jac = FastFunction(compile_function(ocp.stage_jac, cache_dir, opt="-O1"))
+        self.prep = FastFunction(compile_function(ocp.preparation(), cache_dir, opt="-O1"))
         self.n_rows = ocp.s.N * ocp.nh
+        self._uba = np.full(self.n_rows, np.inf)
+        self._lbv = np.tile(ocp.lbw[ocp.nx:ocp.nz], ocp.s.N)
+        self._ubv = np.tile(ocp.ubw[ocp.nx:ocp.nz], ocp.s.N)
         self._new_qp()
         self.tilt = [ocp.names.index("phi_u"), ocp.names.index("theta_u")]
         self.w: np.ndarray | None = None
@@ -289,52 +370,17 @@ class RTI:
 
     def linearise(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray):
         """The condensed QP at self.w: (H, g, A, lba, uba, lbx, ubx) in dV, and (M, m) with
-        dx_k = M[k] dV + m[k]."""
-        o, N, nx, nv, ns, nh = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv, self.ocp.ns, self.ocp.nh
-        X, V = o.split(self.w)
-        n = N * nv
-        M, m = np.zeros((N + 1, nx, n)), np.zeros((N + 1, nx))
-        m[0] = x_hat - X[0]
-        A, lba, uba = np.zeros((self.n_rows, n)), np.zeros(self.n_rows), np.zeros(self.n_rows)
-        R_all, r_all = np.zeros((N * o.ny + o.ny_N, n)), np.zeros(N * o.ny + o.ny_N)
-        self.h_soft = np.zeros((N, nh))
-        W, f = o.s.weights, self.jac
-        f.inputs[4][:] = q
-        for k in range(N + 1):
-            last = k == N
-            f.inputs[0][:], f.inputs[1][:] = X[k], (0.0 if last else V[k])
-            f.inputs[2][0], f.inputs[3][:] = t0 + k * o.h, refs[:, k]
-            f.eval()
-            out, J = f.outputs
-            y, Jy = out[nx + nh:], J[nx + nh:]
-            c = min(k + 1, N) * nv                      # dx_k depends on dV_0 .. dV_(k-1) only
-            Mk = M[k][:, :c]
-            rr = slice(k * o.ny, k * o.ny + (o.ny_N if last else o.ny))
-            if last:
-                Jx = W.terminal * Jy[:o.ny_N, :nx]
-                R_all[rr, :c], r_all[rr] = Jx @ Mk, W.terminal * y[:o.ny_N] + Jx @ m[k]
-                break
-            cols = slice(k * nv, c)
-            R_all[rr, :c], r_all[rr] = Jy[:, :nx] @ Mk, y + Jy[:, :nx] @ m[k]
-            R_all[rr, cols] += Jy[:, nx:]
-            Jh = J[nx:nx + nh]
-            rows = slice(k * nh, (k + 1) * nh)
-            A[rows, :c] = Jh[:, :nx] @ Mk
-            A[rows, cols] += Jh[:, nx:]
-            lba[rows], uba[rows] = -out[nx:nx + nh] - Jh[:, :nx] @ m[k], np.inf
-            self.h_soft[k] = out[nx:nx + nh] - V[k, o.nu:].sum()     # without the slack
-            Fx, Fv = J[:nx, :nx], J[:nx, nx:]
-            M[k + 1][:, :c] = Fx @ Mk
-            M[k + 1][:, cols] += Fv
-            m[k + 1] = Fx @ m[k] + out[:nx] - X[k + 1]
-        H, g = R_all.T @ R_all, R_all.T @ r_all
-        si = (np.arange(N)[:, None] * nv + o.nu + np.arange(ns)).ravel()           # the slacks
-        H[si, si] += W.slack
-        H[np.diag_indices(n)] += o.s.levenberg
-        g[si] += W.slack * (1.0 + V[:, o.nu:].ravel())
-        lbv = np.tile(o.lbw[nx:nx + nv], N) - V.ravel()
-        ubv = np.tile(o.ubw[nx:nx + nv], N) - V.ravel()
-        return (H, g, A, lba, uba, lbv, ubv), (M, m)
+        dx_k = M[k] dV + m[k] (one call of the compiled ``OCP.preparation``)."""
+        o, N, nx, nv = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv
+        f = self.prep
+        f.inputs[0][:], f.inputs[1][:], f.inputs[2][0] = self.w, x_hat, t0
+        f.inputs[3][:], f.inputs[4][:] = refs, q
+        f.eval()
+        H, g, A, lba, M, m, h_soft = (v.copy() for v in f.outputs)
+        self.h_soft = h_soft.reshape(N, o.nh)
+        V = o.split(self.w)[1].ravel()
+        lbv, ubv = self._lbv - V, self._ubv - V
+        return (H, g, A, lba, self._uba, lbv, ubv), (M.reshape(N + 1, nx, N * nv), m.reshape(N + 1, nx))
 
     def iterate(self, x_hat, t0, refs, q) -> tuple[bool, int, float]:
         """One Gauss-Newton QP at self.w and the full step; returns (success, QP iterations, QP ms)."""
