@@ -20,10 +20,11 @@ from tethered_uav.io.results import RunResult
 from tethered_uav.scenarios import config
 from tethered_uav.scenarios import run as scenarios
 
-from .common import fmt_load, loadavg, say
+from .common import Floor, Section, fmt_load, loadavg, say
 
 CASES = ("C2", "E7")
 SURVEY = "S1_survey"
+FLOOR_MEDIAN_MS, FLOOR_P99_MS, FLOOR_REAL_TIME = 5.0, 15.0, 5.0
 
 
 def metrics(res: RunResult, t_from: float, u1_cap: float) -> dict[str, float]:
@@ -38,9 +39,65 @@ def metrics(res: RunResult, t_from: float, u1_cap: float) -> dict[str, float]:
             "thrust_sat_s": float(np.sum(c["u1_cmd"][m] >= u1_cap - 1e-9) * dt)}
 
 
-def qp_solvers(sc: config.ScenarioConfig, duration: float, every: int = 10) -> dict[str, dict]:
-    """Each QP solver on the same QPs: the linearisation points of an NMPC run (every ``every``-th
-    period), each QP solved once per solver from the same point."""
+def in_charge(res: RunResult) -> tuple[np.ndarray, np.ndarray]:
+    """(wall ms, CPU ms) of the NMPC's solve in every period it was in charge."""
+    pp = res.meta["solver"]["per_period"]
+    ap = np.asarray(pp["applied"], bool)
+    return np.asarray(pp["solve_ms"])[ap], np.asarray(pp["cpu_ms"])[ap]
+
+
+def section(case: str = "C2", ipopt_points: int = 5) -> Section:
+    """``benchmarks.run``'s NMPC section: ``case`` with the NMPC (the closed loop stepped from Python),
+    the solve time per period in charge and the real-time factor of the whole run, and IPOPT to
+    convergence on ``ipopt_points`` of the RTI's problems from the same run."""
+    la = loadavg()
+    say(f"\n== NMPC, {case} (load {fmt_load(la)})")
+    sc = config.load(case, ["control='nmpc'"])
+    plant, dsvcs, _, hover, _ = scenarios.setup(sc)
+    handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)     # the compile cache warm
+    t0, c0 = time.perf_counter(), time.process_time()
+    res = scenarios.run(sc)
+    wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+    ms, cms = in_charge(res)
+    T = float(res["t"][-1])
+    st = nmpc.Settings(**sc.nmpc)
+    points = qp_points(sc, 40.0, every=max(1, 1500 // max(ipopt_points, 1)))[:ipopt_points]
+    ref = ipopt(plant, points, sc)
+    say(f"  {res.status}: solve median {np.median(ms):.2f} ms, p99 {np.percentile(ms, 99):.2f} ms; "
+        f"{T / wall:.1f}x real time; IPOPT median {ref['median']:.0f} ms")
+    rows = [f"| RTI (one QP per period, {st.qp_solver}) | {len(ms)} | {np.median(ms):.2f} | {np.percentile(ms, 99):.2f} | "
+            f"{ms.max():.2f} | {np.median(cms):.2f} | {np.percentile(cms, 99):.2f} |",
+            f"| IPOPT to convergence (exact Hessian, tol 1e-10) | {ref['n']} ({ref['ok']} converged) | "
+            f"{ref['median']:.1f} | {ref['p99']:.1f} | - | - | - |"]
+    floors = [Floor("18", f"NMPC solve per period, median ≤ {FLOOR_MEDIAN_MS:g} ms", f"{np.median(ms):.2f} ms",
+                    bool(np.median(ms) <= FLOOR_MEDIAN_MS), f"{case}, wall time of each period the NMPC is in charge"),
+              Floor("18", f"NMPC solve per period, 99th percentile ≤ {FLOOR_P99_MS:g} ms",
+                    f"{np.percentile(ms, 99):.2f} ms", bool(np.percentile(ms, 99) <= FLOOR_P99_MS),
+                    f"{case}, as above"),
+              Floor("18", f"closed loop with the NMPC ≥ {FLOOR_REAL_TIME:g}x real time", f"{T / wall:.1f}x",
+                    bool(T / wall >= FLOOR_REAL_TIME), f"`scenarios.run` of {case} with `control = \"nmpc\"`, "
+                    f"{T:g} s simulated, wall time of the whole run")]
+    md = f"""## NMPC solve time (issue 18)
+
+Load average at the start of this section: {fmt_load(la)}.
+{case} with `control = "nmpc"` ({res.status}): the DSVCS couples, the NMPC tows from t =
+{res.meta['solver']['handovers'][0][0]:.2f} s. Horizon {st.horizon:g} s, N = {st.N} shooting intervals of
+{st.horizon / st.N:g} s, {st.substeps} plant RK4 steps (`step_taut`) per interval; one Gauss-Newton QP per 20 ms
+period (its preparation one compiled CasADi function), {st.N * (4 + 1)} variables, solved by {st.qp_solver}.
+Solve time = preparation + QP + bookkeeping, per period in charge (wall, and this process's CPU time).
+The closed loop (DSVCS, NMPC and plant stepped from Python): {T:g} s simulated in {wall:.1f} s wall
+({T / wall:.1f}x real time), {cpu:.1f} s CPU ({T / cpu:.1f}x). IPOPT solves the same problems from the RTI's
+points of a 40 s run.
+
+| solver | periods / problems | median ms | 99th percentile ms | max ms | CPU median ms | CPU 99th percentile ms |
+|---|---:|---:|---:|---:|---:|---:|
+{chr(10).join(rows)}
+"""
+    return Section("NMPC", md, floors, la)
+
+
+def qp_points(sc: config.ScenarioConfig, duration: float, every: int = 10) -> list:
+    """The RTI's linearisation points (w, x_hat, t0, refs, q) of every ``every``-th period of a run."""
     plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=duration)
     ctl = handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)
     points = []
@@ -53,9 +110,17 @@ def qp_solvers(sc: config.ScenarioConfig, duration: float, every: int = 10) -> d
 
     ctl.rti.step = record
     plant.run(x0, ctl, duration, u_a0=hover)
+    return points
+
+
+def qp_solvers(sc: config.ScenarioConfig, duration: float, every: int = 10) -> dict[str, dict]:
+    """Each QP solver on the same QPs: the linearisation points of an NMPC run (every ``every``-th
+    period), each QP solved once per solver from the same point."""
+    points = qp_points(sc, duration, every)
+    plant, dsvcs = scenarios.setup(sc, duration=duration)[:2]
     out = {}
     for name in nmpc.QP_SOLVERS:
-        rti = nmpc.RTI(nmpc.OCP(plant, nmpc.Settings(**{**sc.nmpc, "qp_solver": name})), ctl.dt)
+        rti = nmpc.RTI(nmpc.OCP(plant, nmpc.Settings(**{**sc.nmpc, "qp_solver": name})), dsvcs.dt)
         ms, ok = [], 0
         for w, x_hat, t0, refs, q in points:
             rti.w = w.copy()
