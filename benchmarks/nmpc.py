@@ -1,6 +1,6 @@
 """Issue 18: the NMPC's cost per control period and its comparison with the tuned DSVCS.
 
-``python -m benchmarks.nmpc --out out/nmpc --write docs/nmpc_benchmark.md`` runs C2 and E7 with
+``python -m benchmarks.nmpc --out out/nmpc --write docs/nmpc_benchmark.md`` runs C2, E7, E3 and E5 with
 the DSVCS (compiled) and with the NMPC (stepped, ``control = "nmpc"``), writes their results
 into ``--out``, and writes a markdown section (solve time per period, median and 99th
 percentile, the closed loop's real-time factor, the QP solvers on the same QPs, IPOPT on the
@@ -22,7 +22,7 @@ from tethered_uav.scenarios import run as scenarios
 
 from .common import Floor, Section, fmt_load, loadavg, say
 
-CASES = ("C2", "E7")
+CASES = ("C2", "E7", "E3", "E5")
 SURVEY = "S1_survey"
 FLOOR_MEDIAN_MS, FLOOR_P99_MS, FLOOR_REAL_TIME = 5.0, 15.0, 5.0
 
@@ -220,7 +220,7 @@ def main() -> None:
     solvers = qp_solvers(config.load("C2", ["control='nmpc'"]), min(args.duration or 40.0, 40.0))
     load1 = loadavg()
     from tethered_uav.viz.figures import nmpc_comparison
-    fig = nmpc_comparison({k: v[0] for k, v in runs.items()}, Path(args.write).parent / "nmpc_comparison.png")
+    fig = nmpc_comparison({k: v[0] for k, v in runs.items() if k[0] in CASES}, Path(args.write).parent / "nmpc_comparison.png")
     st = nmpc.Settings()
     text = [
         "## NMPC (issue 18)", "",

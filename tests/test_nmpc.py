@@ -148,6 +148,19 @@ def test_a_run_never_violates_the_nmpc_constraints():
     assert handover.violations(bad, res.meta, u1_max)
 
 
+@pytest.mark.slow
+def test_the_nmpc_keeps_e7s_tether_taut_through_its_high_waves():
+    """E7 (one 1.65 m wave of 8 s, S2) to t = 60 s: the NMPC takes over at about 34 s and, through the
+    three crests that follow, the results show a taut tether, a wet buoy and every bound kept."""
+    res = scenarios.run(config.load("E7", ["control='nmpc'"]), duration=60.0)
+    assert res.completed, res.status
+    s = res.meta["solver"]
+    assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"] and s["handovers"][0][0] < 40.0
+    assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
+    after = res.columns["t"] >= s["handovers"][0][0]
+    assert res.columns["T"][after].min() > 0
+
+
 def test_settings_reject_bad_values():
     with pytest.raises(ValueError, match="qp_solver"):
         nmpc.Settings(qp_solver="nope")
@@ -167,3 +180,17 @@ def test_controller_key_and_option(capsys):
     assert err.value.code == 2
     assert cli.main(["run", "C2", "--controller", "nmpc", "--set", "nmpc.qp_solver='nope'", "--quiet"]) == 2
     assert "nmpc.qp_solver 'nope' is unknown" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_the_nmpc_runs_under_the_authors_preset():
+    """Under ``--preset authors`` (their controller at 500 Hz, their sensors and plant options) the NMPC
+    takes over from the DSVCS and tows within its constraints (checked on the results)."""
+    sc = config.load("C1", ["preset='authors'", "control='nmpc'"])
+    res = scenarios.run(sc, duration=20.0)
+    assert res.completed, res.status
+    s = res.meta["solver"]
+    assert s["handovers"] and s["handovers"][0][1] == "dsvcs->nmpc" and res.meta["preset"] == "authors"
+    applied = np.array(s["per_period"]["applied"], bool)
+    assert applied.sum() > 100
+    assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []

@@ -42,7 +42,7 @@ RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "rates", "tilt", "du",
 @dataclass(frozen=True)
 class Weights:
     """Least-squares weights (1 / acceptable deviation) of ``RESIDUALS``."""
-    u_b: float = 10.0           # 1/(m/s)
+    u_b: float = 3.0            # 1/(m/s) (10 lost E7's tether on its first crest after the hand-over)
     varphi: float = 5.0         # 1/rad
     z_u: float = 1.0            # 1/m
     psi_u: float = 2.0          # 1/rad
