@@ -45,8 +45,11 @@ def _u0(ocp, w):
 @pytest.mark.slow
 def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
     """From the NLP's solution at the trim, one Gauss-Newton QP for a perturbed state gives the
-    perturbed NLP's first command up to second order in the perturbation; iterated, the QPs
-    converge to the NLP's solution (the Gauss-Newton fixed point is the NLP's KKT point)."""
+    perturbed NLP's first command within 5 % of the NLP's own step; iterated, the QPs converge to
+    the NLP's solution (the Gauss-Newton fixed point is the NLP's KKT point). The one-step error is
+    not of second order: Gauss-Newton leaves out the residuals' curvature, a first-order error in
+    proportion to the cost residual at the solution (nonzero here: the weighted terms compromise),
+    about 1 % of the step at the default weights (0.016, 0.003, 0.011 of it at d = 0.01, 0.005, 0.0025)."""
     tr, ocp, q, refs, x_trim, solver = problem
     w_star = _nlp(ocp, solver, x_trim, refs, q, ocp.guess(x_trim, tr.u))
     rti = nmpc.RTI(ocp, 0.02)
@@ -63,7 +66,7 @@ def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
         for _ in range(15):
             assert rti.iterate(x_hat, 0.0, refs, q)[0]
         np.testing.assert_allclose(_u0(ocp, rti.w), _u0(ocp, w_nlp), rtol=0, atol=1e-6 * max(1.0, step))
-    assert errors[0] < 0.05 and errors[1] < 0.6 * errors[0], errors     # relative error O(d)
+    assert max(errors) < 0.05, errors
 
 
 @pytest.mark.slow
