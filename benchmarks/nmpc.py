@@ -225,7 +225,7 @@ def main() -> None:
     text = [
         "## NMPC (issue 18)", "",
         f"Written by `python -m benchmarks.nmpc --write {args.write}`; load average at the start "
-        f"{fmt_load(load0)}, at the end {fmt_load(load1)} (2 cores, shared with other sessions: the "
+        f"{fmt_load(load0)}, at the end {fmt_load(load1)} (2 cores, shared with other sessions: "
         "a load above 0 inflates the times below).", "",
         f"Horizon {st.horizon:g} s, N = {st.N} shooting intervals of {st.horizon / st.N:g} s, {st.substeps} plant RK4 "
         f"step (`step_taut`) per interval; 22 states, 4 commands and 1 slack per interval; Gauss-Newton RTI, one "
