@@ -3,7 +3,10 @@
 A printed term agrees when printed - derived vanishes at N_POINTS random points evaluated
 with 30 significant digits (after the placeholder entries M_b,ij, D_b,ij, M_u,ij of the
 printed coupled equations are replaced by the derived ones, so each equation is judged on
-its own). Run: ``python -m derivation.verify [--errata generated/ERRATA.md]``.
+its own). The control laws, references and constraints are compared with what the runtime computes
+(``verify_runtime``); Section 4.1's gains with the authors' code (``gain_erratum``). Every numbered
+equation is covered (``unchecked`` lists what is not). Run:
+``python -m tethered_uav.derivation.verify [--errata generated/ERRATA.md]``.
 """
 from __future__ import annotations
 
@@ -486,7 +489,9 @@ energies at random points with 30 digits. Each term that differs carries its cor
 M_u,ij in the printed coupled equations are replaced by the derived ones, so each equation is
 judged on its own. Kinds: *modelling* (the mechanics is wrong), *typesetting* (a sign, symbol,
 dot or bracket slipped in an otherwise right term); notation slips that change no value are
-listed apart.
+listed apart. Every numbered equation of the paper is checked: the control laws (57)-(58),
+(63)-(65), the references (47) and the constraints (30), (32) against what the runtime computes
+(`derivation/verify_runtime.py`), Section 4.1's gains against the authors' code (last section).
 
 """
 
