@@ -64,6 +64,8 @@ from .symbols import (
     u2,
     u3,
     u4,
+    u_wd,
+    v_wd,
     varphi,
     varphi_d,
     varphi_dd,
@@ -496,8 +498,7 @@ CB_ETA = tuple(_real(f"Cb_eta{i}") for i in range(1, 7))
 _eta_dd = (x_b_dd, y_b_dd, z_b_dd, phi_b_dd, theta_b_dd, psi_b_dd)
 _eta_t = (xt_b_d, yt_b_d, zt_b_d, phi_b_d, theta_b_d, psi_b_d)
 
-# (29): D_u,i = C_u,i A_cs,i rho_a/2 |v~_u,i|, v~_u = R_1,u^T (r_u_dot - U_wd) with (C12) for r_u_dot
-u_wd, v_wd = _real("u_wd"), _real("v_wd")
+# (29): D_u,i = C_u,i A_cs,i rho_a/2 |v~_u,i|, v~_u = R_1,u^T (r_u_dot - U_wd) with (C12) for r_u_dot, U_wd of symbols
 
 # (59): backstepping on one row; k_1 (0 for u_b), k_2, gamma; Z = -Phi' Theta^ - H'
 E1, EI, ED, XDD, ZH, K1, K2, GAM = (tuple(_real(f"{n}{i}") for i in (1, 2, 3))
@@ -748,6 +749,9 @@ _ENTRIES += [
     ("(65)", _65, "U'' = b''^-1 [nu'' - Phi'' Theta^'' - H''] with (63), (64); symbols as (58)."),
     ("(67)", _E["(13)"].xreplace({xw: x_b, yw: y_b}), "[phi_b, theta_b] = [phi_w, theta_w] of (13) at the buoy."),
 ]
+
+EXTRA_SYMBOLS += (*RREL, *RUDD, *C_S, A_wt, *NUT, *D_S_ROT, *CB_ETA, *E1, *EI, *ED, *XDD, *ZH, *K1, *K2, *GAM,
+                  phi_c, theta_c, u1c, u_rc, u_alc, u_vpc, *KP_V, *KI_V, *KD_V, *KP_A, *KI_A, *KD_A, T_hat, varphi_bar)
 
 PRINTED: dict[str, Printed] = {}
 for _key, _expr, _note in _ENTRIES:
