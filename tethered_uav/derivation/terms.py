@@ -11,7 +11,7 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
-from .model import authors_yaw_row, build, hydro, switch, tidy
+from .model import authors_yaw_row, build, hydro, replace, switch, tidy
 from .rotations import R1, spherical_basis
 from .water import tangent_angles
 
@@ -50,8 +50,8 @@ def reduced_residual(slack: bool, coupling: str = "full") -> tuple[sp.Matrix, tu
         R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].xreplace({S.r: P["l"], S.r_d: 0, S.r_dd: 0})]))
         unknowns.append(S.T)
     phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
-    R = R.xreplace({S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0})
-    return R.xreplace({S.phi_b: phi_w, S.theta_b: theta_w}), names, unknowns
+    R = replace(R, {S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0})
+    return replace(R, {S.phi_b: phi_w, S.theta_b: theta_w}), names, unknowns
 
 
 @lru_cache(maxsize=None)
