@@ -159,7 +159,8 @@ def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_
     assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
                                            "attitude_ff")} == {
         "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors", "ub_filter_start": "event",
-        "attitude_ff": "differenced"}
+        "attitude_ff": "authors"}
+    assert s["sensors"]["rate_noise"] == 0.0
     t = presets.resolve("tuned")
     assert (t["controller"]["mode_blend"], t["controller"]["ub_filter_start"], t["sensors"]["rate_noise"]) == (
         "smoothstep", "schedule", 0.0)

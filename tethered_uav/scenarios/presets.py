@@ -78,7 +78,7 @@ PRESETS: dict[str, Preset] = {
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
-                                  "cp_terms": "authors", "ub_filter_start": "event"},
+                                  "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "event"},
                       sensors={"model": "authors_run", "bias_fraction": 0.0},
                       immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
