@@ -167,6 +167,22 @@ def test_wetted_end_faces_off_leaves_the_long_sides_and_the_bottom():
     assert D11[0.0] / D11[1.0] == pytest.approx(A[0.0] / A[1.0], rel=1e-12)
 
 
+def test_authors_heave_damping_is_their_init_formula():
+    """Their init: b_33 = 2 m_b mean(omega_h), omega_h = 2 pi / [8; 5] s, m_b = rho_w h_b^2 l_b / 4 =
+    12.5 kg, i.e. 25.525 N s/m (Table 1: 27.5); the authors preset's plant takes it, and with the buoy at
+    rest in heave it is the whole generated heave damping D'_b,33 (skin friction vanishes at w = 0)."""
+    b33 = 2 * (1000 * 0.25 ** 2 * 0.8 / 4) * (2 * np.pi / 8 + 2 * np.pi / 5) / 2
+    assert b33 == pytest.approx(25.5254, abs=1e-4)
+    sc = config.load("C1", ["preset=authors"])
+    assert sc.settings["plant"]["b33"] == pytest.approx(b33, rel=1e-12)
+    plant, *_ = R.setup(sc)
+    assert plant.params["b33"] == pytest.approx(b33, rel=1e-12)
+    assert config.load("C1").settings["plant"].get("b33") is None and TABLE1["b33"] == 27.5
+    for value in (TABLE1["b33"], b33):
+        D1, _ = _hydro({"b33": value}, (3.0, 0.7, 0.0))
+        assert float(D1[2, 2]) == pytest.approx(value, rel=1e-12)
+
+
 def test_rotational_skin_friction_off_leaves_the_radiation_damping():
     nu = (3.0, 0.7, 0.2)
     _, on = _hydro({"b66": 1.0}, nu)

@@ -62,8 +62,13 @@ class Preset:
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
 # implicit-expansion inertia, added masses a22 = a44 = a55 = 0.625 and a66 = 12.5 (C1's fit), yaw damping
 # 1.0 N m s, skin friction per body axis with Re floored at 0.5e5, no rotational skin friction, no end faces in
-# the wetted area
+# the wetted area; heave radiation damping b33 as their init computes it, b_33 = 2 m_b mean(omega_h) with
+# omega_h = wave.omega of wave.T = [8; 5] s (whatever the amplitudes; C1 has none) and m_b = rho_w Vol / 4
+# = 12.5 kg: 25.5 N s/m (Table 1: 27.5, i.e. one wave of 5.7 s)
+AUTHORS_WAVE_PERIODS = (8.0, 5.0)                  # s, wave.T of src/init_ML_UAV_3D_2.m
+AUTHORS_B33 = 2 * 12.5 * float(np.mean([2 * np.pi / T for T in AUTHORS_WAVE_PERIODS]))
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
+                 "b33": AUTHORS_B33,
                  "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
                  "Re_min": 0.5e5}
 # the mechanisms of the tuned controller that neither the paper nor the authors' code has, at their off values
