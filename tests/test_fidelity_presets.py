@@ -1,9 +1,9 @@
 """The presets on C1 (seed 0) against the authors' own run, trajectory by trajectory (issue 14).
 
 ``authors`` meets the issue's targets for psi_b (<= 3 deg RMS) and the mean tension (+-10 %); the
-rest is pinned where it stands (FIDELITY.md): the position error RMS is 6.9 m (target 5 m), 6.0 m
+rest is pinned where it stands: the position error RMS is 6.9 m (target 5 m), 6.0 m
 at 100 s, v_b 0.46 m/s (target 0.3), first taut +0.44 s (target +-0.3), the tension's standard
-deviation 0.68 of theirs, RMS(u_b - u_b_ref) 0.59 and RMS alpha error 0.57 of theirs (targets
+deviation 0.69 of theirs, RMS(u_b - u_b_ref) 0.62 and RMS alpha error 0.58 of theirs (targets
 within a factor 1.5; the tension's spread meets it). ``paper`` stops with its reason; the tuned
 preset is test_fidelity.py's."""
 from __future__ import annotations
@@ -35,8 +35,8 @@ def test_authors_preset_follows_the_authors_run(ref):
     assert tr["position error RMS [0, 100] s (m)"] <= 7.5 and tr["position error at the end (m)"] <= 7.0
     assert tr["v_b RMS error [12, 100] s (m/s)"] <= 0.5
     assert 0.3 <= tr["first taut difference (s)"] <= 0.5
-    assert 1 / 1.5 <= tr["tension std / reference"] <= 1.5 and 0.5 <= tr["RMS u_b - u_b_ref / reference"] <= 1.5
-    assert 0.5 <= tr["RMS alpha error / reference"] <= 1.5
+    assert 1 / 1.5 <= tr["tension std / reference"] <= 1.5 and 0.6 <= tr["RMS u_b - u_b_ref / reference"] <= 1.5
+    assert 0.55 <= tr["RMS alpha error / reference"] <= 1.5
     # the u_b_bar filter starts when r first reaches l - 0.05 m (the event), not at the schedule's 12.49 s
     i, r = int(np.argmax(run["u_b_ref"] > 0)), run["r"]
     assert abs(r[i] - (7.0 - 0.05)) <= 0.02 and run["t"][i] > 12.6       # r measured with 0.0065 m errors
