@@ -49,7 +49,7 @@ def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
     the NLP's solution (the Gauss-Newton fixed point is the NLP's KKT point). The one-step error is
     not of second order: Gauss-Newton leaves out the residuals' curvature, a first-order error in
     proportion to the cost residual at the solution (nonzero here: the weighted terms compromise),
-    about 1 % of the step at the default weights (0.016, 0.003, 0.011 of it at d = 0.01, 0.005, 0.0025)."""
+    about 1 % of the step at the default weights (0.015, 0.003, 0.011 of it at d = 0.01, 0.005, 0.0025)."""
     tr, ocp, q, refs, x_trim, solver = problem
     w_star = _nlp(ocp, solver, x_trim, refs, q, ocp.guess(x_trim, tr.u))
     rti = nmpc.RTI(ocp, 0.02)
