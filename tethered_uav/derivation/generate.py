@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import hashlib
 import json
+import random
 import re
 import shutil
 import tempfile
@@ -144,6 +145,15 @@ def block_solve(A: ca.SX, b: ca.SX, n_sym: int) -> ca.SX:
     return ca.vertcat(*z)
 
 
+def _nonzero_somewhere(c: sp.Expr) -> bool:
+    """Whether c is clearly nonzero at one point (every symbol a rational in [1/2, 3/2], 30 digits): then it
+    is not identically zero and ``simplify`` need not try (seconds on the rows that do not vanish)."""
+    rng = random.Random(0)
+    point = {s: sp.Rational(rng.randint(50, 150), 100) for s in sorted(c.free_symbols, key=str)}
+    v = c.xreplace(point).evalf(30)
+    return bool(v.is_comparable) and abs(v) > 1e-12
+
+
 def _drop_vanishing_tension(R: sp.Matrix) -> sp.Matrix:
     """Rows whose coefficient of T simplifies to 0 (a cancellation SymPy left unsimplified,
     e.g. the alpha row), without their T term; the residual is linear in T. This lets the
@@ -151,7 +161,8 @@ def _drop_vanishing_tension(R: sp.Matrix) -> sp.Matrix:
     rows = []
     for e in R:
         c = e.diff(S.T)
-        if c != 0 and sp.count_ops(c) <= 400 and c.diff(S.T) == 0 and sp.simplify(c) == 0:
+        if (c != 0 and sp.count_ops(c) <= 400 and c.diff(S.T) == 0 and not _nonzero_somewhere(c)
+                and sp.simplify(c) == 0):
             e = e.xreplace({S.T: 0})
         rows.append(e)
     return sp.Matrix(rows)
