@@ -1,4 +1,5 @@
-"""``derivation.model.replace``: SymPy's xreplace, with a changed Min/Max left unevaluated."""
+"""Derivation helpers: ``model.replace`` (xreplace with a changed Min/Max left unevaluated) and
+generate's numeric shortcut before ``simplify``."""
 from __future__ import annotations
 
 import sympy as sp
@@ -22,3 +23,11 @@ def test_a_changed_min_max_is_not_evaluated_and_the_rest_is():
     assert e.xreplace({y: x + 1}) == 2 * x + 1
     assert any(isinstance(t, sp.Max) for t in out.args) and out.subs(x, 2) == 5
     assert replace(x * y + x, {y: x}) == x ** 2 + x
+
+
+def test_a_coefficient_is_nonzero_somewhere_only_if_it_does_not_vanish():
+    from tethered_uav.derivation.generate import _nonzero_somewhere
+    assert not _nonzero_somewhere(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1)          # 0, left to simplify
+    assert not _nonzero_somewhere((x + y) ** 2 - x ** 2 - 2 * x * y - y ** 2)
+    assert _nonzero_somewhere(sp.sin(x) ** 2 - sp.cos(y) ** 2 + a / b)
+    assert not _nonzero_somewhere(sp.sqrt(-a - x))                               # not real: left to simplify
