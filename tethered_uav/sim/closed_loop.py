@@ -12,9 +12,10 @@ period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by 
 * ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
 * ``events``: per substep ``hybrid.EVENTS`` (tether switches, the hull's exits and entries).
 
-``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk for a
-run of any length. p, the environment and the inputs are arguments, so one library (compiled in
-about 3 s) serves every scenario, parameter set and duration.
+``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk, on
+zero-copy buffers, for a run of any length. p, the environment and the inputs are arguments, so one
+library (compiled in a few seconds) serves every parameter set, sea and duration with the same plant
+switches and the same wave components at amplitude 0 (``hybrid.fixed_inputs``: built in as constants).
 """
 from __future__ import annotations
 
