@@ -161,8 +161,10 @@ rollout (`closed_loop.rollout`, median and min of {opt.repeats} calls) beside it
 on their own (`benchmarks/split.py`): the plant (`hybrid.period`, as built into the loop) fed the
 run's own commands, and the controller's step fed the run's own states, in chunks of the loop's size
 through zero-copy buffers. The halves recompute the loop's values (largest difference from the loop's:
-plant state {max(s['d_plant'] for s in splits):.1e}, command {max(s['d_ctl'] for s in splits):.1e}); the
-loop costs about their sum.
+plant state {max(s['d_plant'] for s in splits):.1e}, command {max(s['d_ctl'] for s in splits):.1e}). The
+loop's median beyond the halves' ({', '.join(f"{s['preset']} {sec(s['loop'][1] - s['plant'][1] - s['ctl'][1])}"
+                                              for s in splits)}) is the rest of every control period: its
+row (the aux outputs and the controller's row, written for every period) and the state carried between periods.
 
 {split_table(splits)}
 """
