@@ -154,6 +154,28 @@ def test_rate_noise_adds_the_derivative_of_the_error_to_the_rates():
     assert d[5] == pytest.approx(expect, rel=1e-3, abs=1e-9)
 
 
+def test_rate_noise_differentiates_the_filtered_held_errors_the_controller_receives():
+    """With the authors' sensor chain (sensors.model "authors_run": sampled, held, low-passed errors) the
+    rate errors are k times the finite difference of that same logged error sequence, per signal, at the
+    control period; the GPS group's (20 Hz, two lags) is small against its sigma/dt."""
+    k_rate = 0.25
+    ctl = _ctl(dt=1 / 500, sensors=SensorSpec(model="authors_run", rate_noise=k_rate))
+    E = ctl.errors[:400]
+    e, first, prev = ca.MX.sym("e", len(SIGNALS)), ca.MX.sym("first"), ca.MX.sym("prev", len(SIGNALS))
+    new: dict = {}
+    out = ctl._rate_errors({"first": first, "err_prev": prev}, new, e)(*SIGNALS)
+    f = ca.Function("f", [e, first, prev], [out, new["err_prev"]])
+    got, p = [], np.zeros(len(SIGNALS))
+    for i, row in enumerate(E):
+        d, p = f(row, float(i == 0), p)
+        got.append(np.asarray(d).ravel())
+    expect = np.vstack([np.zeros(len(SIGNALS)), k_rate * np.diff(E, axis=0) / ctl.dt])
+    assert np.abs(np.asarray(got) - expect).max() <= 1e-9 * np.abs(expect).max()
+    assert np.abs(expect).max() > 0.0
+    x = SIGNALS.index("x_u")
+    assert np.std(np.diff(E[:, x])) < 0.1 * np.std(E[:, x])        # the held, twice-lagged GPS error is smooth
+
+
 def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_value():
     s = presets.resolve("authors")
     assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
