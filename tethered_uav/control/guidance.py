@@ -133,11 +133,11 @@ class Guidance:
             self.log[k].append(v)
         return self.chi_d
 
-    def ahead(self, t: np.ndarray) -> np.ndarray:
+    def ahead(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The path's points the buoy should reach at times t from now, at ``speed`` from its last
-        projection: rows x, y (the NMPC's cross-track reference)."""
+        projection (rows x, y), and the path's directions there (the NMPC's path references)."""
         s0 = self.log["s"][-1] if self.log["s"] else 0.0
-        return self.path.at(s0 + self.speed * (np.asarray(t) - t[0]))[0]
+        return self.path.at(s0 + self.speed * (np.asarray(t) - t[0]))
 
 
 class Guided:

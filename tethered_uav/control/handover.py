@@ -56,18 +56,22 @@ class NMPCController:
         return np.concatenate([self.plant.p, env, self.plant.act])
 
     def refs(self, t: float) -> np.ndarray:
-        """The references at the nodes: u_b_bar, varphi_bar, z_u_bar and the path's (x, y); on a
-        path, varphi_bar is the guidance's present (filtered) course, held over the horizon."""
+        """The references at the nodes (``nmpc.REFS``): u_b_bar, varphi_bar, z_u_bar, and on a path
+        the point (x, y) the buoy would reach at the path's speed from its present projection and the
+        path's unit direction (c_x, c_y) there (the line of the cross-track cost); varphi_bar is then
+        the guidance's present (filtered) course, held over the horizon."""
         o = self.ocp
         tk = t + o.h * np.arange(o.s.N + 1)
         r = self.dsvcs.refs
         k = np.minimum(np.round(tk / self.dt).astype(int), len(r["u_b_ref"]) - 1)
         varphi = np.asarray(r["varphi_ref"])[k]
-        xy = np.zeros((2, len(tk)))
+        xy, c = np.zeros((2, len(tk))), np.zeros((2, len(tk)))
         if self.path is not None and self.path.log["t"]:
-            varphi[:] = varphi[0]
-            xy = self.path.ahead(tk)
-        return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, np.asarray(r["z_u_ref"])[k], xy])
+            xy, chi = self.path.ahead(tk)
+            chi = chi[0] + np.cumsum(np.r_[0.0, (np.diff(chi) + np.pi) % (2 * np.pi) - np.pi])     # unwrapped
+            varphi[:] = varphi[0] + (chi - chi[0] if self.settings.course_preview else 0.0)
+            c = np.vstack([np.cos(chi), np.sin(chi)])
+        return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, np.asarray(r["z_u_ref"])[k], xy, c])
 
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         u = self.dsvcs(t, x, taut)

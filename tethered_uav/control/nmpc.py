@@ -36,7 +36,11 @@ QP_SOLVERS = ("qpoases", "daqp", "proxqp", "osqp", "qrqp")
 #: the soft constraints' rows h >= 0, all relaxed by the interval's one slack (an exact L1 penalty)
 SOFT = ("T_min", "T_hang", "immersion", "tilt", "tilt", "tilt", "tilt")
 #: stage residual rows of the least-squares cost, each with its weight in ``Weights``
-RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "rates", "tilt", "du", "torque")
+RESIDUALS = ("u_b", "varphi", "z_u", "psi_u", "position", "cross_track", "along", "rates", "tilt", "du", "torque")
+#: reference rows per node: u_b_bar, varphi_bar, z_u_bar, a path point (x, y) and the path's unit
+#: direction (c_x, c_y) there (zero without a path)
+REFS = ("u_b", "varphi", "z_u", "x", "y", "c_x", "c_y")
+NR = len(REFS)
 
 
 @dataclass(frozen=True)
@@ -46,7 +50,9 @@ class Weights:
     varphi: float = 5.0         # 1/rad
     z_u: float = 1.0            # 1/m
     psi_u: float = 2.0          # 1/rad
-    position: float = 0.0       # 1/m, buoy position against a path's (path following only)
+    position: float = 0.0       # 1/m, buoy position against a path's point (path following only)
+    cross_track: float = 0.0    # 1/m, the buoy's signed distance to the path's line at the node (off: 0)
+    along: float = 0.0          # 1/(m/s), the buoy's velocity along the path's direction less u_b_bar (off: 0)
     rates: float = 0.5          # 1/(rad/s) on alpha_d, varphi_d, the UAV's and the buoy's yaw rates
     tilt: float = 0.5           # 1/rad on phi_u, theta_u
     du: float = 0.05            # 1/N (or 1/(N m)) on u_c - u_a, the command's step from the actuators
@@ -71,14 +77,23 @@ class Settings:
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
     warmup: float = 2.0             # s of taut tether with the DSVCS's velocity law engaged, the RTI
                                     # iterating in the shadow, before the hand-over
+    cross_track_scale: float = 0.0  # m: the cross-track residual e / sqrt(1 + (e / scale)^2), bounded
+                                    # by the scale far from the path (0: off, the residual e itself)
+    cross_track_tau: float = 0.0    # s: the cross-track residual is e + tau de/dt (the error decaying at
+                                    # the rate 1/tau within the horizon; 0: off, e alone)
+    course_preview: bool = False    # on a path: varphi_bar at node k is the guidance's course turned by the
+                                    # path's turn between the buoy's point and node k's (False: held)
     levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
     def __post_init__(self):
+        if isinstance(self.weights, dict):                  # a scenario's [nmpc.weights] table
+            object.__setattr__(self, "weights", Weights(**self.weights))
         if self.qp_solver not in QP_SOLVERS:
             raise ValueError(f"nmpc.qp_solver {self.qp_solver!r} is unknown (known: {', '.join(QP_SOLVERS)})")
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
-                         ("warmup", self.warmup >= 0),
+                         ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
+                         ("cross_track_tau", self.cross_track_tau >= 0),
                          ("handover_iterations", self.handover_iterations >= 1)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
@@ -140,7 +155,7 @@ class OCP:
         the slack added) and its cost residual y."""
         s, pl = self.s, self.plant
         x, v, t = ca.SX.sym("x", self.nx), ca.SX.sym("v", self.nv), ca.SX.sym("t")
-        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
+        ref, q = ca.SX.sym("ref", NR), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(q)
         full = self._embed(x, p)[0]
         params = list(pl.model.manifest["params"])
@@ -155,9 +170,15 @@ class OCP:
                                s.tilt_max - st["phi_u"], s.tilt_max + st["phi_u"],
                                s.tilt_max - st["theta_u"], s.tilt_max + st["theta_u"])
         W = s.weights
+        e = ref[5] * (st["y_b"] - ref[4]) - ref[6] * (st["x_b"] - ref[3])      # signed, left positive
+        if s.cross_track_scale > 0:
+            e = e / ca.sqrt(1 + (e / s.cross_track_scale) ** 2)
+        e = e + s.cross_track_tau * (ref[5] * st["y_b_d"] - ref[6] * st["x_b_d"])
         y = ca.vertcat(W.u_b * (a["uv_b"][0] - ref[0]), W.varphi * (st["varphi"] - ref[1]),
                        W.z_u * (a["r_u"][2] - ref[2]), W.psi_u * (st["psi_u"] - ref[1]),
                        W.position * (st["x_b"] - ref[3]), W.position * (st["y_b"] - ref[4]),
+                       W.cross_track * e,
+                       W.along * (ref[5] * st["x_b_d"] + ref[6] * st["y_b_d"] - ref[0]),
                        W.rates * ca.vertcat(st["alpha_d"], st["varphi_d"], st["phi_u_d"], st["theta_u_d"],
                                             st["psi_u_d"], st["psi_b_d"]),
                        W.tilt * ca.vertcat(st["phi_u"], st["theta_u"]),
@@ -168,7 +189,7 @@ class OCP:
         """(x, v, t, ref, q) -> (x_next, h, y): the interval's end state (``substeps`` plant steps
         with the command held), and the node's h and y (``_node``)."""
         x, v, t = ca.SX.sym("x", self.nx), ca.SX.sym("v", self.nv), ca.SX.sym("t")
-        ref, q = ca.SX.sym("ref", 5), ca.SX.sym("q", self.nq)
+        ref, q = ca.SX.sym("ref", NR), ca.SX.sym("q", self.nq)
         z, hs = x, self.h / self.s.substeps
         for j in range(self.s.substeps):
             z = self.rk4(z, v[:self.nu], t + j * hs, q)[0]
@@ -187,8 +208,8 @@ class OCP:
         nx, nv, nu, N, nh = o.nx, o.nv, o.nu, s.N, o.nh
         n = N * nv
         w, x_hat, t0 = ca.MX.sym("w", o.nw), ca.MX.sym("x_hat", nx), ca.MX.sym("t0")
-        refs, q = ca.MX.sym("refs", 5, N + 1), ca.MX.sym("q", o.nq)
-        xs, vs, ts, rs, qs = ca.SX.sym("x", nx), ca.SX.sym("v", nv), ca.SX.sym("t"), ca.SX.sym("r", 5), ca.SX.sym("q", o.nq)
+        refs, q = ca.MX.sym("refs", NR, N + 1), ca.MX.sym("q", o.nq)
+        xs, vs, ts, rs, qs = ca.SX.sym("x", nx), ca.SX.sym("v", nv), ca.SX.sym("t"), ca.SX.sym("r", NR), ca.SX.sym("q", o.nq)
         hy = ca.vertcat(*self.node(xs, vs, ts, rs, qs))
         node_jac = ca.Function("nmpc_node_jac", [xs, vs, ts, rs, qs], [hy, ca.jacobian(hy, xs),
                                                                         ca.jacobian(hy, vs)])
@@ -254,8 +275,8 @@ class OCP:
         s, nx, nv, N = self.s, self.nx, self.nv, self.s.N
         w, P = ca.MX.sym("w", self.nw), ca.MX.sym("P", self.nP)
         t0 = P[nx]                      # P[:nx], x_hat, enters as the bounds of x_0 (``fixed``)
-        refs = ca.reshape(P[nx + 1:nx + 1 + 5 * (N + 1)], 5, N + 1)
-        q = P[nx + 1 + 5 * (N + 1):]
+        refs = ca.reshape(P[nx + 1:nx + 1 + NR * (N + 1)], NR, N + 1)
+        q = P[nx + 1 + NR * (N + 1):]
         X = [w[k * self.nz:k * self.nz + nx] for k in range(N + 1)]
         V = [w[k * self.nz + nx:(k + 1) * self.nz] for k in range(N)]
         g, f = [], 0
@@ -279,7 +300,7 @@ class OCP:
 
     @property
     def nP(self) -> int:
-        return self.nx + 1 + 5 * (self.s.N + 1) + self.nq
+        return self.nx + 1 + NR * (self.s.N + 1) + self.nq
 
     def _bounds(self) -> tuple[np.ndarray, np.ndarray]:
         s, nx, nv = self.s, self.nx, self.nv
@@ -294,7 +315,7 @@ class OCP:
         return lb, ub
 
     def parameters(self, x_hat: np.ndarray, t0: float, refs: np.ndarray, q: np.ndarray) -> np.ndarray:
-        return np.concatenate([x_hat, [t0], np.asarray(refs, float).ravel(order="F"), q])
+        return np.concatenate([x_hat, [t0], full_refs(refs).ravel(order="F"), q])
 
     def split(self, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(X (N+1, nx), V (N, nv)) of a decision vector."""
@@ -317,6 +338,12 @@ class OCP:
         opts = {"ipopt.print_level": 0, "print_time": False, "ipopt.tol": 1e-10, "ipopt.max_iter": 500,
                 "ipopt.sb": "yes", **(options or {})}
         return ca.nlpsol("nmpc_ipopt", "ipopt", self.nlp(), opts)
+
+
+def full_refs(refs: np.ndarray) -> np.ndarray:
+    """The references (NR, N + 1), the rows a caller leaves out (no path) zero."""
+    r = np.asarray(refs, float)
+    return np.vstack([r, np.zeros((NR - len(r), r.shape[1]))]) if len(r) < NR else r
 
 
 @dataclass
@@ -374,7 +401,7 @@ class RTI:
         o, N, nx, nv = self.ocp, self.ocp.s.N, self.ocp.nx, self.ocp.nv
         f = self.prep
         f.inputs[0][:], f.inputs[1][:], f.inputs[2][0] = self.w, x_hat, t0
-        f.inputs[3][:], f.inputs[4][:] = refs, q
+        f.inputs[3][:], f.inputs[4][:] = full_refs(refs), q
         f.eval()
         H, g, A, lba, M, m, h_soft = (v.copy() for v in f.outputs)
         self.h_soft = h_soft.reshape(N, o.nh)

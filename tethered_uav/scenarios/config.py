@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from ..control.nmpc import Settings as NMPCSettings
+from ..control.nmpc import Weights as NMPCWeights
 from ..control.references import ScheduleC1Params
 from ..errors import TetheredUAVError
 from ..io.results import NAME as _NAME
@@ -101,6 +102,7 @@ SCHEMA: dict[str, Any] = {
     "nmpc": {f.name: {bool: bool, str: str, int: int}.get(type(f.default), _NUMBER)
              for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")},
 }
+SCHEMA["nmpc"]["weights"] = {f.name: _NUMBER for f in dataclasses.fields(NMPCWeights)}
 SCHEMA["path"] = {"kind": str, "legs": int, "length": _NUMBER, "spacing": _NUMBER, "lead_in": _NUMBER,
                   "start": "pair", "center": "pair", "radius": _NUMBER, "turns": _NUMBER, "points": "points",
                   "speed": _NUMBER, "lookahead": _NUMBER, "k_i": _NUMBER}
