@@ -197,3 +197,40 @@ def test_the_nmpc_runs_under_the_authors_preset():
     applied = np.array(s["per_period"]["applied"], bool)
     assert applied.sum() > 100
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
+
+
+def test_the_cross_track_residual_is_the_signed_distance_to_the_path_line(problem):
+    """The node's cross-track row: the predicted buoy 1 m left of a line along +x through the buoy's
+    trim position gives W e / sqrt(1 + (e / scale)^2) + W tau de/dt (de/dt the buoy's y velocity),
+    its sign flips to the right, and it is zero when the line's direction is zero (no path)."""
+    tr, ocp, q, refs, x_trim, _ = problem
+    s = nmpc.Settings(cross_track_scale=2.0, cross_track_tau=0.5, weights=nmpc.Weights(cross_track=3.0))
+    o = nmpc.OCP(tr.plant, s)
+    assert nmpc.RESIDUALS[4:6] == ("position", "cross_track")
+    i_row = 6                                           # after u_b, varphi, z_u, psi_u and position's x, y
+    ix, iy, ivy = (o.names.index(n) for n in ("x_b", "y_b", "y_b_d"))
+    v = np.r_[tr.u, 0.0]
+    for side in (1.0, -1.0):
+        x = x_trim.copy()
+        ref = np.r_[refs[:, 0], 0.0, 0.0]
+        ref[3], ref[4], ref[5], ref[6] = x[ix] - 7.0, x[iy] - side, 1.0, 0.0
+        y = np.asarray(o.node(x, v, 0.0, ref, q)[1]).ravel()
+        expect = 3.0 * (side / np.sqrt(1 + 0.25) + 0.5 * x[ivy])
+        assert y[i_row] == pytest.approx(expect, rel=1e-12)
+        ref[5] = 0.0
+        assert np.asarray(o.node(x, v, 0.0, ref, q)[1]).ravel()[i_row] == 0.0
+
+
+@pytest.mark.slow
+def test_the_nmpc_follows_the_survey_path_over_a_leg_and_a_turn():
+    """S1_survey (current 1 m/s across the legs) with the NMPC to t = 140 s: the lead-in, the first
+    leg, the turn and the start of the second leg. The results show the cross-track RMS on the legs
+    within the issue's 2 m, the NMPC in charge from its one hand-over on and within its constraints."""
+    res = scenarios.run(config.load("S1_survey", ["control='nmpc'"]), duration=140.0)
+    assert res.completed, res.status
+    p, s = res.meta["path"], res.meta["solver"]
+    legs, t = np.array(p["log"]["leg"], bool), np.array(p["log"]["t"])
+    assert legs.sum() * (t[1] - t[0]) > 50.0            # the first leg (100 m at 2 m/s) counted
+    assert p["cross_track_rms_legs"] <= 2.0, p["cross_track_rms_legs"]
+    assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"]
+    assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
