@@ -11,8 +11,8 @@ chi_p the path's direction at the buoy's projection, e its signed cross-track er
 the path positive), Delta the look-ahead distance; the integral z takes out what is left of the
 drift. The pull's direction is chi_d less the crab angle asin(v_c / u_b_bar) that cancels the
 known current's component v_c across chi_d (the buoy moves along its heading through the water).
-The NMPC takes the same course as its azimuth reference, and the path itself as a position cost
-if ``nmpc.Weights.position`` > 0.
+The NMPC takes the same course as its azimuth reference, and the path's points and directions
+ahead (``Guidance.ahead``) for its cross-track and along-path cost.
 """
 from __future__ import annotations
 

@@ -14,7 +14,8 @@ slacks of the soft constraints
 with hard bounds on thrust (0 <= u1 <= u1_max) and torques.
 The cost is least squares on surge u_b and azimuth varphi tracking, UAV altitude, UAV yaw
 psi_u = varphi_bar (47), the rates, and the command's distance from the actuators' state; with a
-world-frame path, on the buoy's position too.
+world-frame path, on the predicted buoy's signed distance to the path's line at each node and its
+speed along it (path following in the OCP, MODEL.md "Paths").
 
 Real-time iteration (``RTI``): one Gauss-Newton QP per control period, linearised at the
 previous solution shifted by one period, the measured state embedded as the initial value
