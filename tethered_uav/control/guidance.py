@@ -11,8 +11,8 @@ chi_p the path's direction at the buoy's projection, e its signed cross-track er
 the path positive), Delta the look-ahead distance; the integral z takes out what is left of the
 drift. The pull's direction is chi_d less the crab angle asin(v_c / u_b_bar) that cancels the
 known current's component v_c across chi_d (the buoy moves along its heading through the water).
-The NMPC takes the same course as its azimuth reference, and the path itself as a position cost
-if ``nmpc.Weights.position`` > 0.
+The NMPC takes the same course as its azimuth reference, and the path's points and directions
+ahead (``Guidance.ahead``) for its cross-track and along-path cost.
 """
 from __future__ import annotations
 
@@ -133,11 +133,11 @@ class Guidance:
             self.log[k].append(v)
         return self.chi_d
 
-    def ahead(self, t: np.ndarray) -> np.ndarray:
+    def ahead(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The path's points the buoy should reach at times t from now, at ``speed`` from its last
-        projection: rows x, y (the NMPC's cross-track reference)."""
+        projection (rows x, y), and the path's directions there (the NMPC's path references)."""
         s0 = self.log["s"][-1] if self.log["s"] else 0.0
-        return self.path.at(s0 + self.speed * (np.asarray(t) - t[0]))[0]
+        return self.path.at(s0 + self.speed * (np.asarray(t) - t[0]))
 
 
 class Guided:
