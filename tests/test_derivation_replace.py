@@ -1,10 +1,10 @@
-"""Derivation helpers: ``model.replace`` (xreplace with a changed Min/Max left unevaluated) and
+"""Derivation helpers: ``substitute.replace`` (xreplace with a changed Min/Max left unevaluated) and
 generate's numeric shortcut before ``simplify``."""
 from __future__ import annotations
 
 import sympy as sp
 
-from tethered_uav.derivation.model import replace
+from tethered_uav.derivation.substitute import replace
 
 a, b, c, x, y = sp.symbols("a b c x y", positive=True)
 

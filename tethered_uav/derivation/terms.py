@@ -11,8 +11,9 @@ from functools import lru_cache
 import sympy as sp
 
 from . import symbols as S
-from .model import authors_yaw_row, build, hydro, replace, switch, tidy
+from .model import authors_yaw_row, build, hydro, switch, tidy
 from .rotations import R1, spherical_basis
+from .substitute import replace
 from .water import tangent_angles
 
 P = S.P

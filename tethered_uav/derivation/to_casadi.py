@@ -30,6 +30,8 @@ from sympy.core.function import AppliedUndef
 from sympy.functions.elementary.piecewise import ExprCondPair
 from sympy.logic.boolalg import BooleanFalse, BooleanTrue
 
+from .substitute import replace
+
 CasadiExpr = Union[ca.SX, ca.MX]
 
 
@@ -101,27 +103,12 @@ def _unify_calls(flat: list, calls: list) -> list:
             mapping[c] = rep
     with sp.evaluate(False):    # rebuild only the changed nodes, without re-simplifying Max/Min
         for _ in range(len(mapping)):  # a representative may hold calls that are mapped too
-            new = _xreplace_all(flat, mapping)
+            new = replace(flat, mapping)
             if new == flat:
                 break
             flat = new
     return flat
 
-
-def _xreplace_all(flat: list, rule: dict) -> list:
-    """``[e.xreplace(rule) for e in flat]``, each distinct subexpression of the batch replaced once."""
-    memo: dict = {}
-
-    def go(x: sp.Basic) -> sp.Basic:
-        if x in rule:
-            return rule[x]
-        if not x.args:
-            return x
-        if x not in memo:
-            args = tuple(go(a) for a in x.args)
-            memo[x] = x if all(a is b for a, b in zip(args, x.args)) else x.func(*args)
-        return memo[x]
-    return [go(e) for e in flat]
 
 
 def _pow(base: sp.Expr, ex: sp.Expr, T: Callable) -> CasadiExpr:
