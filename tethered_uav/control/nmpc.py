@@ -84,6 +84,9 @@ class Settings:
                                     # the rate 1/tau within the horizon; 0: off, e alone)
     course_preview: bool = False    # on a path: varphi_bar at node k is the guidance's course turned by the
                                     # path's turn between the buoy's point and node k's (False: held)
+    immersion_slack: float = 0.0    # > 0: the immersion row (32) as a share of the floating volume m_b / rho_w
+                                    # with a slack of its own, this its weight (linear and quadratic; 0: off,
+                                    # the row in m^3 sharing the interval's one slack, weight ``slack``)
     levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
@@ -94,7 +97,7 @@ class Settings:
             raise ValueError(f"nmpc.qp_solver {self.qp_solver!r} is unknown (known: {', '.join(QP_SOLVERS)})")
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
                          ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
-                         ("cross_track_tau", self.cross_track_tau >= 0),
+                         ("cross_track_tau", self.cross_track_tau >= 0), ("immersion_slack", self.immersion_slack >= 0),
                          ("handover_iterations", self.handover_iterations >= 1)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
@@ -115,7 +118,14 @@ class OCP:
         self.names = list(model.manifest["state_taut"])
         slack_names = list(model.manifest["state_slack"])
         self.taut_idx = [slack_names.index(n) for n in self.names]
-        self.nx, self.nu, self.ns, self.nh = len(self.names) + 4, 4, 1, len(SOFT)
+        self.nx, self.nu, self.nh = len(self.names) + 4, 4, len(SOFT)
+        self.ns = 2 if settings.immersion_slack > 0 else 1
+        # which slack relaxes each soft row (S[i, j] = 1: row i relaxed by slack j) and each slack's weight
+        self.S = np.zeros((self.nh, self.ns))
+        self.S[:, 0] = 1.0
+        if self.ns == 2:
+            self.S[SOFT.index("immersion")] = [0.0, 1.0]
+        self.slack_w = np.array([settings.weights.slack, settings.immersion_slack][:self.ns])
         self.nv = self.nu + self.ns
         self.h = settings.horizon / settings.N
         self._step = model.casadi("step_taut" + plant.suffix)
@@ -163,11 +173,14 @@ class OCP:
         u, slack = v[:self.nu], v[self.nu:]
         T = self._f(x[:-4], x[-4:], p, t, env)[1]                                  # (30)'s T
         a = dict(zip(self._aux.name_out(), self._aux(full, p, t, env)))
-        im_min = s.immersion_min * p[params.index("m_b")] / p[params.index("rho_w")]
+        v_float = p[params.index("m_b")] / p[params.index("rho_w")]
+        im = a["Upsilon_im"] - s.immersion_min * v_float
+        if s.immersion_slack > 0:
+            im = im / v_float                                                      # a share of v_float
         st = dict(zip(self.names, ca.vertsplit(x[:-4])))
-        h = slack + ca.vertcat(T - s.T_min,                                        # (30)
+        h = ca.DM(self.S) @ slack + ca.vertcat(T - s.T_min,                         # (30)
                                (1 - s.hang_margin) * a["T_hang"] - T,              # (31)
-                               a["Upsilon_im"] - im_min,                           # (32)
+                               im,                                                 # (32)
                                s.tilt_max - st["phi_u"], s.tilt_max + st["phi_u"],
                                s.tilt_max - st["theta_u"], s.tilt_max + st["theta_u"])
         W = s.weights
@@ -237,7 +250,7 @@ class OCP:
             g += ca.vertcat(R.T @ r, ca.MX(pad, 1))
             A.append(ca.horzcat(Jx[:nh, :] @ Mk, Jv[:nh, :], ca.MX(nh, pad)))
             lba.append(-out[:nh] - Jx[:nh, :] @ mk)
-            hsoft.append(out[:nh] - ca.sum1(V[k][nu:]))
+            hsoft.append(out[:nh] - ca.DM(o.S) @ V[k][nu:])
             z, Fx, Fu = X[k], ca.MX.eye(nx), ca.MX(nx, nu)
             for j in range(s.substeps):                 # the chain rule through the plant steps
                 z, Aj, Bj = self.rk4(z, V[k][:nu], t0 + k * o.h + j * hs, q)
@@ -246,9 +259,9 @@ class OCP:
             mk = Fx @ mk + z - X[k + 1]
             ms.append(mk)
         si = np.zeros(n)
-        si[(np.arange(N)[:, None] * nv + nu + np.arange(o.ns)).ravel()] = 1.0            # the slacks
-        H = ca.densify(H + ca.diag(W.slack * si + s.levenberg))
-        g = ca.densify(g + W.slack * si * (1.0 + ca.vertcat(*V)))
+        si[(np.arange(N)[:, None] * nv + nu + np.arange(o.ns)).ravel()] = np.tile(o.slack_w, N)   # the slacks
+        H = ca.densify(H + ca.diag(si + s.levenberg))
+        g = ca.densify(g + si * (1.0 + ca.vertcat(*V)))
         return ca.Function("nmpc_preparation", [w, x_hat, t0, refs, q],
                            [H, g, ca.densify(ca.vertcat(*A)), ca.densify(ca.vertcat(*lba)),
                             ca.densify(ca.vertcat(*Ms)), ca.densify(ca.vertcat(*ms)),
@@ -296,8 +309,10 @@ class OCP:
         return lb, ub
 
     def _slack_cost(self, sl):
-        """An exact penalty on the slacks: linear and quadratic, both with weight ``slack``."""
-        return self.s.weights.slack * (ca.sum1(sl) + 0.5 * ca.sumsqr(sl))
+        """An exact penalty on the slacks: linear and quadratic, both with the slack's weight (``slack``;
+        the immersion's own ``immersion_slack``)."""
+        w = ca.DM(self.slack_w)
+        return ca.dot(w, sl) + 0.5 * ca.dot(w, sl ** 2)
 
     @property
     def nP(self) -> int:
