@@ -234,3 +234,47 @@ def test_the_nmpc_follows_the_survey_path_over_a_leg_and_a_turn():
     assert p["cross_track_rms_legs"] <= 2.0, p["cross_track_rms_legs"]
     assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"]
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
+
+
+def test_the_immersion_row_with_its_own_slack(problem):
+    """``immersion_slack`` > 0: the immersion row (32) is (Upsilon_im - immersion_min v_f) / v_f
+    (v_f = m_b / rho_w, the floating volume, Upsilon_im from the plant's own aux) relaxed by a second
+    slack only, the other rows by the first only; off (0), one slack relaxes every row and the row is
+    in m^3. The condensed QP's Hessian carries each slack's own weight on its diagonal."""
+    tr, ocp, q, refs, x_trim, _ = problem
+    pl = tr.plant
+    v_f = pl.params["m_b"] / pl.params["rho_w"]
+    ups = pl.aux(tr.plant_state(), 0.0)["Upsilon_im"][0]
+    i_im = nmpc.SOFT.index("immersion")
+    o = nmpc.OCP(pl, nmpc.Settings(immersion_slack=700.0))
+    assert (ocp.ns, o.ns) == (1, 2)
+    ref = np.r_[refs[:, 0], 0.0, 0.0]
+    for sl in ([0.0, 0.0], [0.3, 0.0], [0.0, 0.3]):
+        h = np.asarray(o.node(x_trim, np.r_[tr.u, sl], 0.0, ref, q)[0]).ravel()
+        assert h[i_im] == pytest.approx((ups - 0.2 * v_f) / v_f + sl[1], rel=1e-12)
+        h0 = np.asarray(o.node(x_trim, np.r_[tr.u, 0.0, 0.0], 0.0, ref, q)[0]).ravel()
+        others = np.arange(len(nmpc.SOFT)) != i_im
+        np.testing.assert_allclose(h[others], h0[others] + sl[0], rtol=1e-12, atol=1e-12)
+    h1 = np.asarray(ocp.node(x_trim, np.r_[tr.u, 0.3], 0.0, ref, q)[0]).ravel()
+    assert h1[i_im] == pytest.approx(ups - 0.2 * v_f + 0.3, rel=1e-12)
+    rti = nmpc.RTI(o, 0.02)
+    rti.w = o.guess(x_trim, tr.u)
+    H = rti.linearise(x_trim, 0.0, refs, q)[0][0]
+    d = np.diag(H)
+    assert d[o.nu] >= o.s.weights.slack and d[o.nu + 1] >= 700.0
+    assert d[o.nu] < 700.0
+
+
+@pytest.mark.slow
+def test_the_nmpc_keeps_e3s_buoy_wet_in_the_turns():
+    """E3 (S1 turning in two short waves) to t = 140 s, past the crest where the NMPC with the shared
+    slack (``immersion_slack = 0``) lifted the buoy out of the water at 136.2 s: with the scenario's
+    own immersion slack the results show one hand-over, a taut tether, a wet buoy and every bound kept."""
+    res = scenarios.run(config.load("E3", ["control='nmpc'"]), duration=140.0)
+    assert res.completed, res.status
+    s = res.meta["solver"]
+    assert s["settings"]["immersion_slack"] == 100.0
+    assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"]
+    assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
+    after = res.columns["t"] >= s["handovers"][0][0]
+    assert res.columns["immersed_volume"][after].min() > 0 and res.columns["T"][after].min() > 0
