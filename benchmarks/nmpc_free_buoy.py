@@ -4,7 +4,8 @@
 91.6 s, then from its state at each of the given times makes the tether slack (r = l - 4 m and
 l - 8 m, r_d = 0, the UAV at hover thrust; T = 0 until it is taut again) and steps the plant's own
 hybrid period (waves at the true time) for up to 3 s: the lowest immersed volume and the first
-exit before the tether is taut again.
+exit before the tether is taut again. Arguments with "=" override the scenario (as ``--set``), e.g.
+``nmpc.immersion_slack=0`` for E3 as it was before its own immersion slack.
 """
 from __future__ import annotations
 
@@ -18,8 +19,8 @@ from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim import hybrid
 
 
-def main(name: str, t_run: float, starts: list[float]) -> None:
-    sc = config.load(name, ["control='nmpc'"])
+def main(name: str, t_run: float, starts: list[float], overrides: tuple[str, ...] = ()) -> None:
+    sc = config.load(name, ["control='nmpc'", *overrides])
     plant, dsvcs, x0, hover, _ = scenarios.setup(sc, duration=t_run)
     ctl = handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)
     res = plant.run(x0, ctl, t_run, u_a0=hover)
@@ -61,4 +62,5 @@ def main(name: str, t_run: float, starts: list[float]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1], float(sys.argv[2]), [float(a) for a in sys.argv[3:]])
+    rest = sys.argv[3:]
+    main(sys.argv[1], float(sys.argv[2]), [float(a) for a in rest if "=" not in a], tuple(a for a in rest if "=" in a))
