@@ -169,6 +169,10 @@ def test_settings_reject_bad_values():
         nmpc.Settings(qp_solver="nope")
     with pytest.raises(ValueError, match="nmpc.N"):
         nmpc.Settings(N=1)
+    with pytest.raises(ValueError, match="nmpc.iterations"):
+        nmpc.Settings(iterations=0)
+    with pytest.raises(ValueError, match="nmpc.immersion_slack"):
+        nmpc.Settings(immersion_slack=-1.0)
 
 
 def test_controller_key_and_option(capsys):

@@ -76,6 +76,7 @@ class Settings:
     torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
     wave_preview: bool = True       # predict with the scenario's waves (False: calm water)
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
+    iterations: int = 1             # Gauss-Newton QPs per control period (1: the RTI)
     warmup: float = 2.0             # s of taut tether with the DSVCS's velocity law engaged, the RTI
                                     # iterating in the shadow, before the hand-over
     cross_track_scale: float = 0.0  # m: the cross-track residual e / sqrt(1 + (e / scale)^2), bounded
@@ -98,7 +99,7 @@ class Settings:
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
                          ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
                          ("cross_track_tau", self.cross_track_tau >= 0), ("immersion_slack", self.immersion_slack >= 0),
-                         ("handover_iterations", self.handover_iterations >= 1)):
+                         ("handover_iterations", self.handover_iterations >= 1), ("iterations", self.iterations >= 1)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
 
@@ -462,7 +463,7 @@ class RTI:
         else:
             self.shift()
         total_iter, qp_ms, ok = 0, 0.0, True
-        for _ in range(o.s.handover_iterations if fresh else 1):
+        for _ in range(o.s.handover_iterations if fresh else o.s.iterations):
             ok, it, ms = self.iterate(x_hat, t0, refs, q)
             total_iter, qp_ms = total_iter + it, qp_ms + ms
             if not ok:
