@@ -19,6 +19,7 @@ from tethered_uav.control import handover, nmpc
 from tethered_uav.io.results import RunResult
 from tethered_uav.scenarios import config
 from tethered_uav.scenarios import run as scenarios
+from tethered_uav.sim.plant import Plant
 
 from .common import Floor, Section, fmt_load, loadavg, say
 
@@ -46,6 +47,14 @@ def in_charge(res: RunResult) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(pp["solve_ms"])[ap], np.asarray(pp["cpu_ms"])[ap]
 
 
+def warm(sc: config.ScenarioConfig) -> Plant:
+    """Build the scenario's NMPC once, so that the timed run finds its compiled functions in the cache;
+    the scenario's plant."""
+    plant, dsvcs, _, hover, _ = scenarios.setup(sc)
+    handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)
+    return plant
+
+
 def section(case: str = "C2", ipopt_points: int = 5) -> Section:
     """``benchmarks.run``'s NMPC section: ``case`` with the NMPC (the closed loop stepped from Python),
     the solve time per period in charge and the real-time factor of the whole run, and IPOPT to
@@ -53,8 +62,7 @@ def section(case: str = "C2", ipopt_points: int = 5) -> Section:
     la = loadavg()
     say(f"\n== NMPC, {case} (load {fmt_load(la)})")
     sc = config.load(case, ["control='nmpc'"])
-    plant, dsvcs, _, hover, _ = scenarios.setup(sc)
-    handover.NMPCController(dsvcs, nmpc.Settings(**sc.nmpc), u_a0=hover)     # the compile cache warm
+    plant = warm(sc)
     t0, c0 = time.perf_counter(), time.process_time()
     res = scenarios.run(sc)
     wall, cpu = time.perf_counter() - t0, time.process_time() - c0
@@ -159,6 +167,8 @@ def main() -> None:
     for name in (*CASES, SURVEY):
         for ctl in ("dsvcs", "nmpc"):
             sc = config.load(name, [f"control='{ctl}'"])
+            if ctl == "nmpc":
+                warm(sc)
             t0, c0 = time.perf_counter(), time.process_time()
             res = scenarios.run(sc, duration=args.duration)
             wall = time.perf_counter() - t0
