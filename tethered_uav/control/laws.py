@@ -49,7 +49,8 @@ class Gains:
 TUNED = Gains(kD=(19.5, 4.8, 4.8), kP_v=(20.0, 9.6, 9.6), kI_v=(5.0, 5.6, 5.6), kD_v=(0.0, 4.8, 4.8),
               kP_att=(20.0, 20.0, 30.0), kD_att=(14.0, 14.0, 15.0))
 PAPER = Gains()       # Section 4.1 as printed
-# the printed alpha/varphi k_I and k_D exchanged (docs/erratum_gains.md): the authors' code and its 2-D predecessor
+# the printed alpha/varphi k_I and k_D exchanged (generated/ERRATA.md, "Section 4.1 gains"):
+# the authors' code and its 2-D predecessor
 PAPER_CORRECTED = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6, 1.6), kD_v=(0.0, 5.6, 5.6))
 # the authors' code (../shared/reference/authors-code.md): the corrected set with their roll/pitch loop 20/0.4/10
 AUTHORS = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6, 1.6), kD_v=(0.0, 5.6, 5.6),
