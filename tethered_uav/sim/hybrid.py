@@ -112,15 +112,16 @@ def with_wetting(model: Model, p: ca.MX, wet: ca.MX) -> ca.MX:
     return ca.vertcat(p[:i], wet, p[i + 1:])
 
 
-def _aux(model: Model, fixed: Fixed = ()) -> ca.Function:
-    """The generated ``aux`` with only the outputs a step's checks read (AUX_KEYS)."""
-    return model.specialized("aux", dict(fixed), AUX_KEYS)
+def aux_outputs(model: Model, fixed: Fixed = (), keys: tuple[str, ...] = AUX_KEYS) -> ca.Function:
+    """The generated ``aux`` of a plant step built with ``fixed``, with only the outputs ``keys``
+    (default those a step's checks read)."""
+    return model.specialized("aux", dict(fixed), keys)
 
 
 def validity(model: Model, strict: bool = False) -> ca.Function:
     """(x, t, p, env) -> code: VALID, NON_FINITE, UAV_IN_SEA or, if strict, LIFTED_CLEAR (immersed
     volume 0, (32))."""
-    aux = _aux(model)
+    aux = aux_outputs(model)
     x, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("t")
     p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
@@ -138,7 +139,7 @@ def after_step(model: Model, immersion: str, strict: bool, fixed: Fixed = ()) ->
     after a plant step that ends at t, the slam on entry (``wetted`` only) and the validity code."""
     if immersion not in IMMERSIONS:
         raise ValueError(f"immersion must be one of {IMMERSIONS}, not {immersion!r}")
-    aux, slam = _aux(model, fixed), model.specialized("slam", dict(fixed))
+    aux, slam = aux_outputs(model, fixed), model.specialized("slam", dict(fixed))
     x, taut, wet, t = ca.MX.sym("x", aux.size1_in(0)), ca.MX.sym("taut"), ca.MX.sym("wet"), ca.MX.sym("t")
     p, env = ca.MX.sym("p", aux.size1_in(1)), ca.MX.sym("env", aux.size1_in(3))
     a = dict(zip(aux.name_out(), aux(x, p, t, env)))
