@@ -72,6 +72,12 @@ def test_compare_prints_both_columns_and_writes_a_figure(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "| metric | ours | reference |" in out and "buoy path (m)" in out
     assert (tmp_path / "C1_compare.png").stat().st_size > 10_000
+    # a 2 s run reaches neither the taut tether nor the [30, 100] s window: those cells say so, not "nan"
+    assert "| first taut (s) | — | 12.560 |" in out and "| tension mean (N) | — | 34.714 |" in out
+    assert "nan" not in out.lower() and out.count(compare.NOT_REACHED_NOTE) == 1
+    assert cli.main(["compare", "C1", "--run", str(tmp_path)]) == 0              # no reference: side by side
+    out = capsys.readouterr().out
+    assert "nan" not in out.lower() and "| first taut (s) | — |" in out and compare.NOT_REACHED_NOTE in out
 
 
 def test_reference_metrics_match_its_readme():

@@ -214,9 +214,8 @@ def _compare(args) -> int:
     if ref is None:
         text = compare.side_by_side(runs)
     elif len(runs) == 1:
-        text = compare.table(compare.metrics(*runs.values()), compare.metrics(ref)) + "\n\n" + "\n".join(
-            ["| against the reference | ours |", "|---|---:|"]
-            + [f"| {k} | {v:.3f} |" for k, v in compare.trajectory(*runs.values(), ref).items()])
+        ours = next(iter(runs.values()))
+        text = compare.table(compare.metrics(ours), compare.metrics(ref), compare.trajectory(ours, ref))
     else:
         text = compare.side_by_side(runs, ref)
     text = "\n".join(f"- {k}: {v}" for k, v in status.items()) + "\n\n" + text

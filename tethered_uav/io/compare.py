@@ -49,10 +49,29 @@ def metrics(d: dict[str, np.ndarray]) -> dict[str, float]:
     }
 
 
-def table(ours: dict[str, float], ref: dict[str, float]) -> str:
+#: what a table shows for a metric that a run has no value of, and the line that says why
+NOT_REACHED = "—"
+NOT_REACHED_NOTE = f"{NOT_REACHED}: the run ended before the metric's window (or, for a time, never reached the event)."
+
+
+def cell(v: float) -> str:
+    """A table's number to three decimals, or ``NOT_REACHED`` where the metric has no value (NaN)."""
+    return NOT_REACHED if np.isnan(v) else f"{v:.3f}"
+
+
+def with_note(lines: list[str]) -> str:
+    """The table's lines, and ``NOT_REACHED_NOTE`` below them if any cell is ``NOT_REACHED``."""
+    text = "\n".join(lines)
+    return text + "\n\n" + NOT_REACHED_NOTE if f"| {NOT_REACHED} |" in text else text
+
+
+def table(ours: dict[str, float], ref: dict[str, float], against: dict[str, float] | None = None) -> str:
+    """Markdown: one run's metrics beside the reference's, then (if given) its ``trajectory`` differences."""
     lines = ["| metric | ours | reference |", "|---|---:|---:|"]
-    lines += [f"| {k} | {ours[k]:.3f} | {ref[k]:.3f} |" for k in ours]
-    return "\n".join(lines)
+    lines += [f"| {k} | {cell(ours[k])} | {cell(ref[k])} |" for k in ours]
+    if against is not None:
+        lines += ["", "| against the reference | ours |", "|---|---:|"] + [f"| {k} | {cell(v)} |" for k, v in against.items()]
+    return with_note(lines)
 
 
 def trajectory(ours: dict[str, np.ndarray], ref: dict[str, np.ndarray]) -> dict[str, float]:
@@ -91,11 +110,11 @@ def side_by_side(runs: dict[str, dict[str, np.ndarray]], ref: dict[str, np.ndarr
     first = next(iter(heads.values()))
     if ref is None:
         lines = ["| metric | " + " | ".join(runs) + " |", "|---|" + "---:|" * len(runs)]
-        return "\n".join(lines + [f"| {k} | " + " | ".join(f"{heads[n][k]:.3f}" for n in runs) + " |" for k in first])
+        return with_note(lines + [f"| {k} | " + " | ".join(cell(heads[n][k]) for n in runs) + " |" for k in first])
     mr = metrics(ref)
     lines = ["| metric | " + " | ".join(runs) + " | reference |", "|---|" + "---:|" * (len(runs) + 1)]
-    lines += [f"| {k} | " + " | ".join(f"{heads[n][k]:.3f}" for n in runs) + f" | {mr[k]:.3f} |" for k in mr]
+    lines += [f"| {k} | " + " | ".join(cell(heads[n][k]) for n in runs) + f" | {cell(mr[k])} |" for k in mr]
     traj = {k: trajectory(v, ref) for k, v in runs.items()}
     lines += ["", "| against the reference | " + " | ".join(runs) + " |", "|---|" + "---:|" * len(runs)]
-    lines += [f"| {k} | " + " | ".join(f"{traj[n][k]:.3f}" for n in runs) + " |" for k in next(iter(traj.values()))]
-    return "\n".join(lines)
+    lines += [f"| {k} | " + " | ".join(cell(traj[n][k]) for n in runs) + " |" for k in next(iter(traj.values()))]
+    return with_note(lines)
