@@ -55,6 +55,8 @@ BAD_TOML = "BAD_TOML"
     (["run", "C1", "--set", "parameters.m_b=60"], "a buoy heavier than the water it displaces sinks"),
     (["run", "C1", "--set", "system=S3"], "system 'S3' is unknown"),
     (["run", "C1", "--config", "/nonexistent.toml"], "no such scenario file"),
+    (["run", "C1", "--set", "nmpc.qp_solver=foo"], "C1.toml: nmpc.qp_solver 'foo' is unknown"),   # not the controller
+    (["run", "C1", "--set", "nmpc.N=1"], "C1.toml: nmpc.N = 1 is out of range"),                  # in charge, still checked
     (["figures", "/nonexistent-folder"], "no runs"),
     (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
 ])

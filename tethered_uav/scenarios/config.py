@@ -282,6 +282,10 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     control = d.get("control", "dsvcs")
     if control not in CONTROLLERS:
         raise ConfigError(f"{source}: control {control!r} is unknown (known: {', '.join(CONTROLLERS)})")
+    try:
+        NMPCSettings(**d.get("nmpc", {}))           # checked whichever controller runs, so a typo shows at once
+    except ValueError as err:
+        raise ConfigError(f"{source}: {err}") from None
     params = d.get("parameters", {})
     schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     try:
