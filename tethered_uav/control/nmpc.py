@@ -61,6 +61,12 @@ class Weights:
     terminal: float = 3.0       # factor on the last node's state residuals
     slack: float = 100.0        # on each slack, linear and quadratic (an exact penalty)
 
+    def __post_init__(self):
+        for f in fields(self):
+            v = getattr(self, f.name)
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v >= 0):
+                raise ValueError(f"nmpc.weights.{f.name} = {v!r} must be a finite number >= 0")
+
 
 @dataclass(frozen=True)
 class Settings:
@@ -99,7 +105,11 @@ class Settings:
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
                          ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
                          ("cross_track_tau", self.cross_track_tau >= 0), ("immersion_slack", self.immersion_slack >= 0),
-                         ("handover_iterations", self.handover_iterations >= 1), ("iterations", self.iterations >= 1)):
+                         ("handover_iterations", self.handover_iterations >= 1), ("iterations", self.iterations >= 1),
+                         ("T_min", self.T_min >= 0), ("hang_margin", 0 <= self.hang_margin < 1),
+                         ("immersion_min", 0 <= self.immersion_min <= 1), ("tilt_max", 0 < self.tilt_max < np.pi / 2),
+                         ("torque_max", len(self.torque_max) == 3 and all(v > 0 for v in self.torque_max)),
+                         ("levenberg", self.levenberg >= 0)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
 
