@@ -57,6 +57,8 @@ BAD_TOML = "BAD_TOML"
     (["run", "C1", "--config", "/nonexistent.toml"], "no such scenario file"),
     (["run", "C1", "--set", "nmpc.qp_solver=foo"], "C1.toml: nmpc.qp_solver 'foo' is unknown"),   # not the controller
     (["run", "C1", "--set", "nmpc.N=1"], "C1.toml: nmpc.N = 1 is out of range"),                  # in charge, still checked
+    (["run", "S1_survey", "--set", "path.lookahead=0"], "path.lookahead must be positive, got 0"),
+    (["run", "S1_survey", "--set", "path.k_i=-1"], "path.k_i must be >= 0, got -1"),
     (["run", "C2", "--set", "nmpc.hang_margin=1"], "C2.toml: nmpc.hang_margin = 1.0 is out of range"),
     (["run", "C2", "--set", "nmpc.weights.u_b=-3"], "C2.toml: nmpc.weights.u_b = -3.0 must be a finite number >= 0"),
     (["figures", "/nonexistent-folder"], "no runs"),

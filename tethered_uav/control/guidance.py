@@ -182,7 +182,10 @@ def from_table(table: dict, dt: float, current: tuple = (0.0, 0.0)) -> Guidance:
         path = Path.waypoints(table.get("points", []))
     else:
         raise ValueError(f"path.kind {kind!r} is unknown (known: waypoints, lawnmower, circle)")
-    if table.get("speed", 2.0) <= 0:
-        raise ValueError("path.speed must be positive")
+    for key, default in (("speed", 2.0), ("lookahead", 10.0)):
+        if table.get(key, default) <= 0:
+            raise ValueError(f"path.{key} must be positive, got {table[key]!r}")
+    if table.get("k_i", 0.2) < 0:
+        raise ValueError(f"path.k_i must be >= 0, got {table['k_i']!r}")
     return Guidance(path, table.get("speed", 2.0), table.get("lookahead", 10.0), table.get("k_i", 0.2), dt,
                     tuple(current))
