@@ -56,7 +56,7 @@ class NMPCController:
         return np.concatenate([self.plant.p, env, self.plant.act])
 
     def refs(self, t: float) -> np.ndarray:
-        """The references at the nodes (``nmpc.REFS``): u_b_bar, varphi_bar, z_u_bar, and on a path
+        """The references at the nodes (``nmpc.REFS``): u_b_bar, varphi_bar, z_u_bar (plus ``z_u_offset``), and on a path
         the point (x, y) the buoy would reach at the path's speed from its present projection and the
         path's unit direction (c_x, c_y) there (the line of the cross-track cost); varphi_bar is then
         the guidance's present (filtered) course, held over the horizon."""
@@ -71,7 +71,8 @@ class NMPCController:
             chi = chi[0] + np.cumsum(np.r_[0.0, (np.diff(chi) + np.pi) % (2 * np.pi) - np.pi])     # unwrapped
             varphi[:] = varphi[0] + (chi - chi[0] if self.settings.course_preview else 0.0)
             c = np.vstack([np.cos(chi), np.sin(chi)])
-        return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, np.asarray(r["z_u_ref"])[k], xy, c])
+        z_u = np.asarray(r["z_u_ref"])[k] + self.settings.z_u_offset
+        return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, z_u, xy, c])
 
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         u = self.dsvcs(t, x, taut)

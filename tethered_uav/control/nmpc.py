@@ -88,6 +88,8 @@ class Settings:
     immersion_slack: float = 0.0    # > 0: the immersion row (32) as a share of the floating volume m_b / rho_w
                                     # with a slack of its own, this its weight (linear and quadratic; 0: off,
                                     # the row in m^3 sharing the interval's one slack, weight ``slack``)
+    z_u_offset: float = 0.0         # m added to the DSVCS's altitude reference z_u_bar in the NMPC's z_u row (< 0: the
+                                    # UAV lower, the tether flatter; 0: off, the DSVCS's reference)
     levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
