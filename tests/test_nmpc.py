@@ -173,6 +173,8 @@ def test_settings_reject_bad_values():
         nmpc.Settings(iterations=0)
     with pytest.raises(ValueError, match="nmpc.immersion_slack"):
         nmpc.Settings(immersion_slack=-1.0)
+    with pytest.raises(ValueError, match="nmpc.tilt_margin"):
+        nmpc.Settings(tilt_margin=np.pi / 4)
 
 
 def test_controller_key_and_option(capsys):
@@ -282,3 +284,42 @@ def test_the_nmpc_keeps_e3s_buoy_wet_in_the_turns():
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
     after = res.columns["t"] >= s["handovers"][0][0]
     assert res.columns["immersed_volume"][after].min() > 0 and res.columns["T"][after].min() > 0
+
+
+@pytest.mark.slow
+def test_the_nmpc_keeps_e5s_buoy_wet_and_its_tether_taut_through_the_crests():
+    """E5 (S1 turning in waves of 0.305 m and 0.6 m) to t = 97 s: past the crest at 92.3 s where the NMPC on the
+    DSVCS's altitude reference lifted the buoy out of the water, the trough at 93.7 s where with the immersion's own
+    slack alone it lost the tether, and the crest at 94.6 s. With the scenario's settings (the UAV 4 m under z_u_bar,
+    the immersion's own slack, 2 deg of tilt margin) the results show one hand-over, a taut tether, a wet buoy and
+    every bound kept (the tilt checked against tilt_max itself, not the margin)."""
+    res = scenarios.run(config.load("E5", ["control='nmpc'"]), duration=97.0)
+    assert res.completed, res.status
+    s = res.meta["solver"]
+    assert (s["settings"]["z_u_offset"], s["settings"]["tilt_margin"]) == (-4.0, 0.035)
+    assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"]
+    assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
+    after = res.columns["t"] >= s["handovers"][0][0]
+    assert res.columns["immersed_volume"][after].min() > 0 and res.columns["T"][after].min() > 0
+
+
+def test_the_tilt_margin_and_the_altitude_offset(problem):
+    """``tilt_margin``: the OCP's four tilt rows are tilt_max - margin -+ phi_u, -+ theta_u (margin 0: at tilt_max);
+    ``z_u_offset``: the NMPC's z_u reference at every node is the DSVCS's z_u_bar plus the offset, the other
+    references unchanged."""
+    tr, ocp, q, refs, x_trim, _ = problem
+    o = nmpc.OCP(tr.plant, nmpc.Settings(tilt_margin=0.1))
+    ref = np.r_[refs[:, 0], 0.0, 0.0]
+    v = np.r_[tr.u, 0.0]
+    phi, theta = (x_trim[ocp.names.index(n)] for n in ("phi_u", "theta_u"))
+    i = nmpc.SOFT.index("tilt")
+    for oc, b in ((ocp, np.pi / 4), (o, np.pi / 4 - 0.1)):
+        h = np.asarray(oc.node(x_trim, v, 0.0, ref, q)[0]).ravel()
+        np.testing.assert_allclose(h[i:i + 4], [b - phi, b + phi, b - theta, b + theta], rtol=1e-12)
+    plant, dsvcs, _, hover, _ = scenarios.setup(config.load("C1", ["control='nmpc'"]), duration=30.0)
+    r0 = handover.NMPCController(dsvcs, nmpc.Settings(), u_a0=hover).refs(25.0)
+    r1 = handover.NMPCController(dsvcs, nmpc.Settings(z_u_offset=-4.0), u_a0=hover).refs(25.0)
+    k = np.round((25.0 + ocp.h * np.arange(ocp.s.N + 1)) / dsvcs.dt).astype(int)
+    np.testing.assert_allclose(r0[2], np.asarray(dsvcs.refs["z_u_ref"])[k], rtol=1e-12)
+    np.testing.assert_allclose(r1[2], r0[2] - 4.0, rtol=1e-12)
+    np.testing.assert_array_equal(np.delete(r1, 2, axis=0), np.delete(r0, 2, axis=0))

@@ -73,6 +73,8 @@ class Settings:
     hang_margin: float = 0.1        # share of T_hang kept free, (31)
     immersion_min: float = 0.2      # share of the floating volume m_b / rho_w, (32)
     tilt_max: float = np.pi / 4     # rad, |phi_u|, |theta_u| (the DSVCS's phi_max)
+    tilt_margin: float = 0.0        # rad kept free under tilt_max by the OCP's tilt rows (0: off, the rows at
+                                    # tilt_max; a run's results are checked against tilt_max)
     torque_max: tuple = (10.0, 10.0, 5.0)   # N m, |u2|, |u3|, |u4|
     wave_preview: bool = True       # predict with the scenario's waves (False: calm water)
     handover_iterations: int = 8    # full Gauss-Newton iterations at each hand-over
@@ -101,6 +103,7 @@ class Settings:
         for name, ok in (("horizon", self.horizon > 0), ("N", self.N >= 2), ("substeps", self.substeps >= 1),
                          ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
                          ("cross_track_tau", self.cross_track_tau >= 0), ("immersion_slack", self.immersion_slack >= 0),
+                         ("tilt_margin", 0 <= self.tilt_margin < self.tilt_max),
                          ("handover_iterations", self.handover_iterations >= 1), ("iterations", self.iterations >= 1)):
             if not ok:
                 raise ValueError(f"nmpc.{name} = {getattr(self, name)!r} is out of range")
@@ -181,11 +184,11 @@ class OCP:
         if s.immersion_slack > 0:
             im = im / v_float                                                      # a share of v_float
         st = dict(zip(self.names, ca.vertsplit(x[:-4])))
+        tilt = s.tilt_max - s.tilt_margin
         h = ca.DM(self.S) @ slack + ca.vertcat(T - s.T_min,                         # (30)
                                (1 - s.hang_margin) * a["T_hang"] - T,              # (31)
                                im,                                                 # (32)
-                               s.tilt_max - st["phi_u"], s.tilt_max + st["phi_u"],
-                               s.tilt_max - st["theta_u"], s.tilt_max + st["theta_u"])
+                               tilt - st["phi_u"], tilt + st["phi_u"], tilt - st["theta_u"], tilt + st["theta_u"])
         W = s.weights
         e = ref[5] * (st["y_b"] - ref[4]) - ref[6] * (st["x_b"] - ref[3])      # signed, left positive
         if s.cross_track_scale > 0:
