@@ -5,7 +5,8 @@
 l - 8 m, r_d = 0, the UAV at hover thrust; T = 0 until it is taut again) and steps the plant's own
 hybrid period (waves at the true time) for up to 3 s: the lowest immersed volume and the first
 exit before the tether is taut again. Arguments with "=" override the scenario (as ``--set``), e.g.
-``nmpc.immersion_slack=0`` for E3 as it was before its own immersion slack.
+``nmpc.immersion_slack=0`` for E3 as it was before its own immersion slack, ``nmpc.z_u_offset=0
+nmpc.immersion_slack=0 nmpc.tilt_margin=0`` for E5 as it was before its own settings.
 """
 from __future__ import annotations
 
