@@ -37,7 +37,15 @@ def metrics(res: RunResult, t_from: float, u1_cap: float) -> dict[str, float]:
             "T_min": float(c["T"][m].min()), "T_max": float(c["T"][m].max()),
             "immersion_min": float(c["immersed_volume"][m].min()),
             "slack_s": float(np.sum(c["coupled"][m] < 1) * dt),
-            "thrust_sat_s": float(np.sum(c["u1_cmd"][m] >= u1_cap - 1e-9) * dt)}
+            "thrust_sat_s": float(np.sum(c["u1_cmd"][m] >= u1_cap - 1e-9) * dt),
+            "rms_z_u": float(np.sqrt(np.nanmean((c["z_u"][m] - c["z_u_ref"][m]) ** 2)))}
+
+
+def own_settings(sc: config.ScenarioConfig) -> str:
+    """The scenario's own NMPC settings (its ``[nmpc]`` table), or "defaults"."""
+    flat = {**{k: v for k, v in sc.nmpc.items() if k != "weights"},
+            **{f"weights.{k}": v for k, v in sc.nmpc.get("weights", {}).items()}}
+    return ", ".join(f"{k} = {v:g}" if isinstance(v, float) else f"{k} = {v}" for k, v in flat.items()) or "defaults"
 
 
 def in_charge(res: RunResult) -> tuple[np.ndarray, np.ndarray]:
@@ -187,7 +195,7 @@ def main() -> None:
             m = metrics(res, t_from, cap)
             rows.append(f"| {name} | {ctl} | {res.status} | {m['rms_u_b']:.3f} | {m['T_min']:.1f} / {m['T_max']:.1f} | "
                         f"{m['immersion_min'] * 1e3:.2f} | {m['slack_s']:.2f} | {m['thrust_sat_s']:.2f} | "
-                        f"{res['t'][-1] / wall:.1f}x |")
+                        f"{m['rms_z_u']:.2f} | {res['t'][-1] / wall:.1f}x |")
         bad = handover.violations(res_n.columns, res_n.meta, 120.0)
         pp = s["per_period"]
         ap = np.asarray(pp["applied"], bool)
@@ -249,9 +257,13 @@ def main() -> None:
         "### NMPC against the tuned DSVCS", "",
         "From the NMPC's first hand-over on (same window for both): RMS(u_b - u_b_ref) m/s, tension min / peak N, "
         "lowest immersed volume (litres), slack time s, thrust-saturated time s (the DSVCS's cap 108 N, the NMPC's "
-        "bound 120 N), real-time factor of the whole run (DSVCS compiled, NMPC stepped).", "",
-        "| case | controller | status | RMS u_b | T min / peak | immersion min | slack | thrust sat. | real time |",
-        "|---|---|---|---|---|---|---|---|---|", *rows, "", f"![NMPC against the DSVCS]({fig.name})", "",
+        "bound 120 N), RMS(z_u - z_u_ref) m (the DSVCS's altitude reference; an NMPC with `z_u_offset` flies "
+        "under it by design), real-time factor of the whole run (DSVCS compiled, NMPC stepped).", "",
+        "| case | controller | status | RMS u_b | T min / peak | immersion min | slack | thrust sat. | RMS z_u | real time |",
+        "|---|---|---|---|---|---|---|---|---|---|", *rows, "",
+        "The NMPC's settings that a scenario sets for itself (its `[nmpc]` table; MODEL.md, \"NMPC\"):", "",
+        *(f"- {n}: {own_settings(config.load(n))}" for n in (*CASES, SURVEY)), "",
+        f"![NMPC against the DSVCS]({fig.name})", "",
         f"### The lawn-mower survey ({SURVEY})", "",
         "Four 100 m legs 20 m apart, an 80 m lead-in, current 1 m/s across the legs, system S1, 2 m/s along the "
         "path; cross-track error of the guidance on the legs (m):", "",
