@@ -296,7 +296,7 @@ def test_the_nmpc_keeps_e5s_buoy_wet_and_its_tether_taut_through_the_crests():
     res = scenarios.run(config.load("E5", ["control='nmpc'"]), duration=97.0)
     assert res.completed, res.status
     s = res.meta["solver"]
-    assert (s["settings"]["z_u_offset"], s["settings"]["tilt_margin"]) == (-4.0, 0.035)
+    assert (s["settings"]["z_u_offset"], s["settings"]["z_u_offset_ramp"], s["settings"]["tilt_margin"]) == (-4.0, 3.0, 0.035)
     assert [k for _, k in s["handovers"]] == ["dsvcs->nmpc"]
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
     after = res.columns["t"] >= s["handovers"][0][0]
@@ -323,3 +323,11 @@ def test_the_tilt_margin_and_the_altitude_offset(problem):
     np.testing.assert_allclose(r0[2], np.asarray(dsvcs.refs["z_u_ref"])[k], rtol=1e-12)
     np.testing.assert_allclose(r1[2], r0[2] - 4.0, rtol=1e-12)
     np.testing.assert_array_equal(np.delete(r1, 2, axis=0), np.delete(r0, 2, axis=0))
+    ramped = handover.NMPCController(dsvcs, nmpc.Settings(z_u_offset=-4.0, z_u_offset_ramp=4.0), u_a0=hover)
+    np.testing.assert_array_equal(ramped.refs(25.0), r0)            # in the shadow, before the hand-over: none
+    ramped.t_handover = 24.0                                       # 1 s after the hand-over, a 4 s smoothstep
+    tk = 25.0 + ocp.h * np.arange(ocp.s.N + 1)
+    share = np.clip((tk - 24.0) / 4.0, 0, 1)
+    np.testing.assert_allclose(ramped.refs(25.0)[2], r0[2] - 4.0 * share ** 2 * (3 - 2 * share), rtol=1e-12)
+    ramped.t_handover = 10.0                                       # long after it: the whole offset
+    np.testing.assert_allclose(ramped.refs(25.0), r1, rtol=1e-12)

@@ -46,6 +46,7 @@ class NMPCController:
         self._taut_idx = [names.index(n) for n in pl.model.manifest["state_taut"]]
         self._w = ROW.slices["w"].start
         self._missed, self._since, self._applied = 0, 0.0, []
+        self.t_handover: float | None = None                     # the NMPC's first period in charge (None: not yet)
 
     def q(self, t: float) -> np.ndarray:
         """[p, env, act] for the prediction: the environment at t held over the horizon, its wave
@@ -71,14 +72,28 @@ class NMPCController:
             chi = chi[0] + np.cumsum(np.r_[0.0, (np.diff(chi) + np.pi) % (2 * np.pi) - np.pi])     # unwrapped
             varphi[:] = varphi[0] + (chi - chi[0] if self.settings.course_preview else 0.0)
             c = np.vstack([np.cos(chi), np.sin(chi)])
-        z_u = np.asarray(r["z_u_ref"])[k] + self.settings.z_u_offset
+        z_u = np.asarray(r["z_u_ref"])[k] + self.settings.z_u_offset * self.offset_share(tk)
         return np.vstack([np.asarray(r["u_b_ref"])[k], varphi, z_u, xy, c])
+
+    def offset_share(self, tk: np.ndarray) -> np.ndarray:
+        """The share of ``z_u_offset`` in force at the times tk: 1 without a ramp; with ``z_u_offset_ramp``, 0
+        until the NMPC's first hand-over, then a smoothstep over the ramp's time (no step in the altitude
+        reference when the NMPC takes the UAV)."""
+        ramp = self.settings.z_u_offset_ramp
+        if ramp <= 0:
+            return np.ones_like(tk)
+        if self.t_handover is None:
+            return np.zeros_like(tk)
+        s = np.clip((tk - self.t_handover) / ramp, 0.0, 1.0)
+        return s * s * (3.0 - 2.0 * s)
 
     def __call__(self, t: float, x: np.ndarray, taut: bool) -> np.ndarray:
         u = self.dsvcs(t, x, taut)
         engaged = bool(taut) and self.dsvcs.rows[-1][self._w] >= 1.0 - 1e-12
         self._since = (self._since + self.dt) if engaged else 0.0
         mine = engaged and self._since > self.settings.warmup - 1e-9
+        if mine and self.t_handover is None:
+            self.t_handover = float(t)
         if engaged:
             if self._missed:
                 for _ in range(self._missed):

@@ -98,6 +98,8 @@ class Settings:
                                     # the row in m^3 sharing the interval's one slack, weight ``slack``)
     z_u_offset: float = 0.0         # m added to the DSVCS's altitude reference z_u_bar in the NMPC's z_u row (< 0: the
                                     # UAV lower, the tether flatter; 0: off, the DSVCS's reference)
+    z_u_offset_ramp: float = 0.0    # s: the offset enters through a smoothstep over this time from the NMPC's first
+                                    # hand-over (0: off, the whole offset from the shadow's first period on)
     levenberg: float = 1e-4         # added to the QP Hessian's diagonal (moves the steps, not the fixed point)
     weights: Weights = Weights()
 
@@ -110,6 +112,7 @@ class Settings:
                          ("warmup", self.warmup >= 0), ("cross_track_scale", self.cross_track_scale >= 0),
                          ("cross_track_tau", self.cross_track_tau >= 0), ("immersion_slack", self.immersion_slack >= 0),
                          ("tilt_margin", 0 <= self.tilt_margin < self.tilt_max),
+                         ("z_u_offset_ramp", self.z_u_offset_ramp >= 0),
                          ("handover_iterations", self.handover_iterations >= 1), ("iterations", self.iterations >= 1),
                          ("T_min", self.T_min >= 0), ("hang_margin", 0 <= self.hang_margin < 1),
                          ("immersion_min", 0 <= self.immersion_min <= 1), ("tilt_max", 0 < self.tilt_max < np.pi / 2),
