@@ -291,8 +291,9 @@ def test_the_nmpc_keeps_e5s_buoy_wet_and_its_tether_taut_through_the_crests():
     """E5 (S1 turning in waves of 0.305 m and 0.6 m) to t = 97 s: past the crest at 92.3 s where the NMPC on the
     DSVCS's altitude reference lifted the buoy out of the water, the trough at 93.7 s where with the immersion's own
     slack alone it lost the tether, and the crest at 94.6 s. With the scenario's settings (the UAV 4 m under z_u_bar,
-    the immersion's own slack, 2 deg of tilt margin) the results show one hand-over, a taut tether, a wet buoy and
-    every bound kept (the tilt checked against tilt_max itself, not the margin)."""
+    brought in over 3 s from the hand-over, the immersion's own slack, 2 deg of tilt margin) the results show one
+    hand-over, a taut tether, a wet buoy and every bound kept (the tilt checked against tilt_max itself, not the
+    margin)."""
     res = scenarios.run(config.load("E5", ["control='nmpc'"]), duration=97.0)
     assert res.completed, res.status
     s = res.meta["solver"]
