@@ -58,12 +58,13 @@ def test_compiled_and_vm_agree(model, name):
 
 
 def _sympy_residual(slack: bool):
-    """The runtime model's residual from the derivation, lambdified (numpy)."""
+    """The runtime model's residual from the derivation, lambdified (numpy; its common subexpressions
+    computed once: the same values to rounding, printed and evaluated in a tenth of the time)."""
     R, names, unknowns = reduced_residual(slack)
     by = {s.name: s for s in (*S.q, S.r, *S.qd, S.r_d)}
     state = [by[n] for n in names] + [by[n + "_d"] for n in names]
     args = state + [u for u in unknowns if u != S.T] + [S.T, S.u1, S.u2, S.u3, S.u4, S.t] + list(S.p) + list(S.ENV)
-    return sp.lambdify(args, R, "numpy")
+    return sp.lambdify(args, R, "numpy", cse=True)
 
 
 @pytest.mark.slow
@@ -107,7 +108,7 @@ def test_jacobians_match_central_differences(model, name):
 def test_terms_39_match_sympy(model):
     m = build(False)
     args = list(m.coords) + list(m.rates) + [S.u1, S.u2, S.u3, S.u4, S.T] + list(S.p) + [S.t] + list(S.ENV)
-    ref = sp.lambdify(args, [m.M, m.C, m.D, m.G, m.tau(), m.q_tilde], "numpy")
+    ref = sp.lambdify(args, [m.M, m.C, m.D, m.G, m.tau(), m.q_tilde], "numpy", cse=True)
     rng = np.random.default_rng(14)
     for _ in range(N_STATES):
         q = rng.uniform(-0.5, 0.5, 11)

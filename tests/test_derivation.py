@@ -18,6 +18,9 @@ pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("verify")]   # the SymPy
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = {S.P[k]: v for k, v in TABLE1.items()}
 STILL = {s: 0 for s in S.ENV}          # no waves, no current, no wind
+# Table 1 in still water at t = 0, in one pass over the tree (``xreplace``: symbols for numbers, the
+# same expression as ``subs`` entry by entry, which traversed the whole matrix once per entry)
+NUMERIC = {**PARAMS, **STILL, S.t: 0}
 
 # printed terms that are correct (the derivation must agree with each)
 AGREEING = ["(1)", "(2)", "(3)", "(5)", "(C4)-(C5)", "(7)", "(C7b)", "(C8)", "(C10)", "(C12)", "(25)",
@@ -63,8 +66,10 @@ def test_errata_file_is_what_verification_writes(verification):
 
 
 def _numeric(model, expr):
+    """expr at ``NUMERIC``, lambdified with its common subexpressions computed once (the same values to
+    rounding; printing and evaluating the expanded trees cost seconds per matrix)."""
     args = list(model.coords) + list(model.rates)
-    return sp.lambdify(args, expr.subs(PARAMS).subs(STILL).subs(S.t, 0), "numpy")
+    return sp.lambdify(args, expr.xreplace(NUMERIC), "numpy", cse=True)
 
 
 def _states(model, rng, n=20):
@@ -124,9 +129,9 @@ def test_slack_rows_at_full_length_equal_the_taut_model():
     taut, slack = build(False), build(True)
     at_l = {S.r: S.P["l"], S.r_d: 0, S.r_dd: 0}
     rt = taut.residual()
-    rs = slack.residual().subs(at_l)
+    rs = slack.residual().xreplace(at_l)
     f = sp.lambdify(list(taut.coords) + list(taut.rates) + list(taut.accels) + [S.T, S.u1, S.u2, S.u3, S.u4],
-                    (rt - rs[:11, :]).subs(PARAMS).subs(STILL).subs(S.t, 0), "numpy")
+                    (rt - rs[:11, :]).xreplace(NUMERIC), "numpy", cse=True)
     rng = np.random.default_rng(5)
     for _ in range(10):
         x = rng.uniform(-0.5, 0.5, 33 + 5)
