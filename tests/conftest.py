@@ -22,3 +22,10 @@ def fresh_generated(tmp_path_factory) -> Path:
     if kept and (Path(kept) / ".sources").is_file() and (Path(kept) / ".sources").read_text() == sources_digest():
         return Path(kept)
     return regenerate(tmp_path_factory.mktemp("fresh_generated"))
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The tests marked slow first (otherwise in their order): under pytest-xdist the long ones start
+    early and the short ones fill in at the end, so that no worker is left with one long test while
+    the other idles."""
+    items.sort(key=lambda item: item.get_closest_marker("slow") is None)
