@@ -56,7 +56,9 @@ class Result:
 @lru_cache(maxsize=None)
 def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
                      fixed: hybrid.Fixed) -> FastFunction:
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed)))
+    # gcc -O1: C1's period compiles in 0.9 s of CPU instead of 1.5 s at -O3 (E3's in 1.5 s instead of 2.0 s) and
+    # a call costs the same (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3; a stepped run is bound by its Python)
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed), opt="-O1"))
 
 
 class Plant:
