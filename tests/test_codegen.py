@@ -67,7 +67,12 @@ def _sympy_residual(slack: bool):
     return sp.lambdify(args, R, "numpy", cse=True)
 
 
+# the SymPy model built once, by the xdist worker of the verify checks (test_derivation)
+SHARES_THE_SYMPY_MODEL = pytest.mark.xdist_group("verify")
+
+
 @pytest.mark.slow
+@SHARES_THE_SYMPY_MODEL
 @pytest.mark.parametrize("slack", [False, True])
 def test_compiled_solution_satisfies_the_sympy_equations(model, slack):
     """xdot (and T) from the C code make the SymPy residual vanish, to 1e-12 relative."""
@@ -105,6 +110,7 @@ def test_jacobians_match_central_differences(model, name):
 
 
 @pytest.mark.slow
+@SHARES_THE_SYMPY_MODEL
 def test_terms_39_match_sympy(model):
     m = build(False)
     args = list(m.coords) + list(m.rates) + [S.u1, S.u2, S.u3, S.u4, S.T] + list(S.p) + [S.t] + list(S.ENV)
