@@ -110,7 +110,6 @@ def _unify_calls(flat: list, calls: list) -> list:
     return flat
 
 
-
 def _pow(base: sp.Expr, ex: sp.Expr, T: Callable) -> CasadiExpr:
     """``base**ex``; a half-integer power uses the (shared) sqrt(base) instead of pow()."""
     b = T(base)

@@ -180,7 +180,7 @@ class Plant:
 
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
-        immersion, strict and switches)."""
+        immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0)."""
         return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
