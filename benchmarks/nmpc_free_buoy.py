@@ -27,7 +27,7 @@ def main(name: str, t_run: float, starts: list[float], overrides: tuple[str, ...
     res = plant.run(x0, ctl, t_run, u_a0=hover)
     tr, X, UA = np.array(res.t), np.array(res.x), np.array(res.u_a)
     names, nx = plant.names, len(plant.names)
-    ir, ird, iz = names.index("r"), names.index("r_d"), names.index("z_b")
+    ir, ird = names.index("r"), names.index("r_d")
     n = hybrid.n_sub(0.02, plant.dt)
     f = plant.period(n)
     z_in, taut_in, wet_in, T_in, stop_in, t_stop_in, u_in, k0_in, p_in, env_in, act_in = f.inputs
@@ -56,7 +56,7 @@ def main(name: str, t_run: float, starts: list[float], overrides: tuple[str, ...
                 vmin = min(vmin, v)
                 if v <= 0:
                     t_exit = t_exit or (k + 1) * 0.02
-                    clear = max(clear, z[iz] - plant.params["h_b"] / 2 - a["zeta_b"][0])
+                    clear = max(clear, a["clearance"][0])
             print(f"{name} from t = {tr[i]:.2f} s, tether slack by {dr:g} m: lowest immersed volume "
                   f"{vmin * 1e3:.2f} L, first exit {t_exit}, highest clearance {clear * 1e3:.1f} mm, "
                   f"taut again at {t_taut}")
