@@ -17,16 +17,16 @@ demo: verify fidelity
 
 ## verify: rebuild the derivation from scratch and compare every printed equation
 verify: $(STAMP)
-	$(BIN)/python -m tethered_uav.derivation.verify --errata generated/ERRATA.md
+	$(BIN)/python -m derivation.verify --errata generated/ERRATA.md
 
 ## generate: derivation -> CasADi -> C, into generated/
 generate: $(STAMP)
-	$(BIN)/python -m tethered_uav.derivation.generate --out generated
+	$(BIN)/python -m derivation.generate --out generated
 
 ## check-generated: regenerate (kept in .cache/fresh-generated for the tests) and fail if generated/ differs
 FRESH := .cache/fresh-generated
 check-generated: $(STAMP)
-	$(BIN)/python -m tethered_uav.derivation.generate --check generated --keep $(FRESH)
+	$(BIN)/python -m derivation.generate --check generated --keep $(FRESH)
 
 ## test: the whole test suite on both cores (pytest-xdist; the tests that share the verify checks on one),
 ## reusing the regeneration of check-generated while the derivation is unchanged

@@ -47,8 +47,8 @@ def lambdified(slack: bool, coupling: str = "full") -> Lambdified:
         return _CACHE[key]
     import sympy as sp
 
-    from tethered_uav.derivation import symbols as S
-    from tethered_uav.derivation.terms import reduced_residual
+    from derivation import symbols as S
+    from derivation.terms import reduced_residual
 
     t0 = time.perf_counter()
     R, names, unknowns = reduced_residual(slack, coupling)

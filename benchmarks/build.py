@@ -1,6 +1,6 @@
 """``make generate`` wall time and the first-use compile time, each in a subprocess.
 
-* generate: ``python -m tethered_uav.derivation.generate --out TMP`` (derivation -> CasADi -> C), so the
+* generate: ``python -m derivation.generate --out TMP`` (derivation -> CasADi -> C), so the
   committed ``generated/`` is not touched; the output is compared with it byte for byte.
 * first-use compile: a fresh process with ``TETHERED_UAV_CACHE`` set to an empty temporary
   folder loads ``tethered_uav.model.generated.load()`` (compiles every generated C group) and then builds
@@ -48,7 +48,7 @@ print(json.dumps({"import": t1 - t0, "load": t2 - t1, "setup": t3 - t2, "build_s
 
 def generate() -> tuple[float, list[str], int]:
     with tempfile.TemporaryDirectory(prefix="bench-generate-") as tmp:
-        wall, _ = run_process([sys.executable, "-m", "tethered_uav.derivation.generate", "--out", tmp])
+        wall, _ = run_process([sys.executable, "-m", "derivation.generate", "--out", tmp])
         fresh = {p.name: p.read_bytes() for p in Path(tmp).iterdir()}
     have = {p.name: p.read_bytes() for p in (ROOT / "generated").iterdir() if p.name != "ERRATA.md"}
     return wall, sorted(n for n in fresh.keys() | have.keys() if fresh.get(n) != have.get(n)), len(fresh)
@@ -78,11 +78,11 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
     floors, parts = [], []
     if do_generate:
         wall, diff, n = generate()
-        say(f"  python -m tethered_uav.derivation.generate --out TMP: {sec(wall)}; "
+        say(f"  python -m derivation.generate --out TMP: {sec(wall)}; "
             f"differs from generated/ in {diff or 'nothing'}")
         floors.append(Floor("7", "`make generate` ≤ 2 min", sec(wall), wall <= FLOOR_GENERATE,
-                            "`python -m tethered_uav.derivation.generate --out TMP` subprocess wall time (one run)"))
-        parts.append(f"- `make generate`: `{Path(sys.executable).name} -m tethered_uav.derivation.generate --out TMP` (what the "
+                            "`python -m derivation.generate --out TMP` subprocess wall time (one run)"))
+        parts.append(f"- `make generate`: `{Path(sys.executable).name} -m derivation.generate --out TMP` (what the "
                      f"Makefile target runs, into a temporary folder): **{sec(wall)}** wall time, one run; "
                      f"{n} files written, identical byte for byte to the committed `generated/` (ERRATA.md aside): "
                      f"{'yes' if not diff else 'NO, differs in ' + ', '.join(diff)}.")

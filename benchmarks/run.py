@@ -67,8 +67,8 @@ def sympy_baseline():
     """lambdified f(x, u, p, t, env) -> (xdot, T) of the same reduced taut model as f_taut."""
     import sympy as sp
 
-    from tethered_uav.derivation import symbols as S
-    from tethered_uav.derivation.terms import reduced_residual
+    from derivation import symbols as S
+    from derivation.terms import reduced_residual
 
     t0 = time.perf_counter()
     R, names, unknowns = reduced_residual(False)

@@ -11,13 +11,13 @@ import pytest
 @pytest.fixture(scope="session")
 def verify_checks():
     """``derivation.verify.checks()``, built once per session (about a minute) for every test that needs it."""
-    from tethered_uav.derivation import verify
+    from derivation import verify
     return verify.checks()
 
 
 @pytest.fixture(scope="session")
 def fresh_generated(tmp_path_factory) -> Path:
-    from tethered_uav.derivation.generate import regenerate, sources_digest
+    from derivation.generate import regenerate, sources_digest
     kept = os.environ.get("TETHERED_UAV_FRESH")
     if kept and (Path(kept) / ".sources").is_file() and (Path(kept) / ".sources").read_text() == sources_digest():
         return Path(kept)

@@ -9,10 +9,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation import symbols as S
-from tethered_uav.derivation.generate import block_solve, drift
-from tethered_uav.derivation.model import build
-from tethered_uav.derivation.terms import reduced_residual
+from derivation import symbols as S
+from derivation.generate import block_solve, drift
+from derivation.model import build
+from derivation.terms import reduced_residual
 from tethered_uav.model.generated import Waves, generated_dir, load
 
 GEN = generated_dir()

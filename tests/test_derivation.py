@@ -8,9 +8,9 @@ import pytest
 import sympy as sp
 from scipy.integrate import solve_ivp
 
-from tethered_uav.derivation import symbols as S
-from tethered_uav.derivation import verify
-from tethered_uav.derivation.model import build
+from derivation import symbols as S
+from derivation import verify
+from derivation.model import build
 from tethered_uav.model.parameters import TABLE1
 
 pytestmark = [pytest.mark.slow, pytest.mark.xdist_group("verify")]   # the SymPy model and the verify checks (shared, about 1 min)
@@ -115,7 +115,7 @@ def test_mdot_minus_2c_skew_for_the_derived_c():
 
 def test_mdot_minus_2c_not_skew_for_the_papers_c():
     """(40)-(41), with M_b taken constant as the paper does."""
-    from tethered_uav.derivation import paper
+    from derivation import paper
     m = build(False)
     M15 = paper.PRINTED["(40)"].expr.subs({s: 1.0 + i for i, s in enumerate(set(paper.Mb.values()))})
     N = _mdot_minus_2c(M15, paper.PRINTED["(41)"].expr, m.coords[:5], m.rates[:5])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sympy as sp
 
-from tethered_uav.derivation.substitute import replace
+from derivation.substitute import replace
 
 a, b, c, x, y = sp.symbols("a b c x y", positive=True)
 
@@ -26,7 +26,7 @@ def test_a_changed_min_max_is_not_evaluated_and_the_rest_is():
 
 
 def test_a_coefficient_is_nonzero_somewhere_only_if_it_does_not_vanish():
-    from tethered_uav.derivation.generate import _nonzero_somewhere
+    from derivation.generate import _nonzero_somewhere
     assert not _nonzero_somewhere(sp.sin(x) ** 2 + sp.cos(x) ** 2 - 1)          # 0, left to simplify
     assert not _nonzero_somewhere((x + y) ** 2 - x ** 2 - 2 * x * y - y ** 2)
     assert _nonzero_somewhere(sp.sin(x) ** 2 - sp.cos(y) ** 2 + a / b)

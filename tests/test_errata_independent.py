@@ -34,7 +34,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation.paper import PRINTED
+from derivation.paper import PRINTED
 
 ROOT = Path(__file__).resolve().parents[1]
 

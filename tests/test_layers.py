@@ -49,9 +49,14 @@ def _graph(package: Path = PACKAGE) -> dict[str, set[str]]:
     return {m: _imports(m, p, set(mods)) for m, p in mods.items()}
 
 
-def test_every_module_has_a_layer_or_is_the_derivation():
-    strays = [m for m in _graph() if m != "tethered_uav" and _layer(m) is None and ".derivation" not in m]
+def test_every_module_has_a_layer():
+    strays = [m for m in _graph() if m != "tethered_uav" and _layer(m) is None]
     assert strays == []
+
+
+def test_every_sub_package_is_a_regular_package():
+    missing = [d for d in PACKAGE.rglob("*") if d.is_dir() and any(d.glob("*.py")) and not (d / "__init__.py").is_file()]
+    assert missing == []
 
 
 def test_imports_go_down_the_layers():
@@ -60,10 +65,24 @@ def test_imports_go_down_the_layers():
     assert wrong == []
 
 
-def test_the_runtime_never_imports_the_derivation():
-    wrong = [(m, d) for m, deps in _graph().items() for d in deps
-             if ".derivation" not in m and ".derivation" in d]
-    assert wrong == []
+def _top_level_imports(path: Path) -> set[str]:
+    """Every top-level name that a module imports, relative imports aside (at any depth of its code)."""
+    names = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and not node.level and node.module:
+            names.add(node.module.split(".")[0])
+        elif isinstance(node, ast.Import):
+            names.update(a.name.split(".")[0] for a in node.names)
+    return names
+
+
+def test_the_runtime_never_imports_the_derivation_or_sympy():
+    wrong = {m: sorted(_top_level_imports(p) & {"derivation", "sympy", "mpmath"}) for m, p in _modules(PACKAGE).items()}
+    assert {m: n for m, n in wrong.items() if n} == {}
+
+
+def test_the_derivation_is_beside_the_runtime_not_inside_it():
+    assert (PACKAGE.parent / "derivation" / "model.py").is_file() and not (PACKAGE / "derivation").exists()
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:

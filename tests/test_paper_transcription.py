@@ -12,10 +12,10 @@ import random
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation import paper
-from tethered_uav.derivation import symbols as S
-from tethered_uav.derivation.paper import Db, Mb, Mu, get
-from tethered_uav.derivation.symbols import P
+from derivation import paper
+from derivation import symbols as S
+from derivation.paper import Db, Mb, Mu, get
+from derivation.symbols import P
 
 REQUIRED = [
     "(1)", "(2)", "(3)", "(C4)", "(C5)", "(5)", "(7)", "(C6)", "(C7b)", "(C7c)",

@@ -126,8 +126,8 @@ def test_yaw_pitch_coupling_feeds_the_tethers_pitch_moment_into_yaw_through_the_
 
 
 def _hydro(switches: dict, nu: tuple) -> tuple[sp.Matrix, sp.Matrix]:
-    from tethered_uav.derivation import model
-    from tethered_uav.derivation import symbols as S
+    from derivation import model
+    from derivation import symbols as S
     D1, D2, _ = model.hydro(sp.Matrix(nu), sp.zeros(3, 1), sp.Rational(1, 16))
     vals = {S.P[k]: v for k, v in {**TABLE1, **switches}.items()}
     return D1.xreplace(vals).evalf(), D2.xreplace(vals).evalf()

@@ -88,7 +88,7 @@ def test_the_runtime_names_every_plant_switch_of_the_derivation():
     """The runtime's list of plant switches (each validated in {0, 1} and built into the step as a constant by
     ``fixed_inputs``) is the derivation's, where each switch is defined: a switch added there and not here would
     be neither checked nor folded."""
-    from tethered_uav.derivation import symbols
+    from derivation import symbols
     from tethered_uav.model import parameters
     assert parameters.SWITCHES == symbols.SWITCHES
     assert all(k in load().manifest["params"] for k in parameters.SWITCHES)

@@ -16,10 +16,10 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation import symbols as S
-from tethered_uav.derivation import water
-from tethered_uav.derivation.paper import xw, yw
-from tethered_uav.derivation.terms import RED
+from derivation import symbols as S
+from derivation import water
+from derivation.paper import xw, yw
+from derivation.terms import RED
 from tethered_uav.model.parameters import TABLE1
 
 ROOT = Path(__file__).resolve().parents[1]

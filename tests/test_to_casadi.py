@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation.to_casadi import UnsupportedExpression, to_casadi
+from derivation.to_casadi import UnsupportedExpression, to_casadi
 
 x, y, z = sp.symbols("x y z", real=True)
 SYMS = (x, y, z)
@@ -170,7 +170,7 @@ def test_cse_shares_subexpressions():
 DETERMINISM_SCRIPT = textwrap.dedent("""
     import sys
     import casadi as ca, sympy as sp
-    from tethered_uav.derivation.to_casadi import to_casadi
+    from derivation.to_casadi import to_casadi
     x, y, z = sp.symbols("x y z", real=True)
     s = sp.sin(x + y) * sp.exp(z) + sp.Min(x, y, z) * sp.Max(z, x * y, 1)
     exprs = sp.Matrix([[s**2 + sp.cos(s) * sp.Heaviside(x - z), sp.atan2(s, x)],

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 import sympy as sp
 
-from tethered_uav.derivation import paper, verify
+from derivation import paper, verify
 
 pytestmark = pytest.mark.xdist_group("verify")     # with test_derivation: one build of the checks
 
@@ -66,7 +66,7 @@ def test_every_correction_is_needed_and_exact(all_checks):
 
 def test_a_wrong_judgement_cannot_pass():
     """The (13) mix-up of issue 16: a correction on phi_w (row 1), which is right, fails the proof."""
-    from tethered_uav.derivation import water
+    from derivation import water
     phw, thw = water.tangent_angles(paper.xw, paper.yw, 0, 1)
     c = verify.Check("(13)", verify._pr("(13)"), sp.Matrix([phw, thw]))
     good = verify.correction(c)
@@ -77,7 +77,7 @@ def test_a_wrong_judgement_cannot_pass():
 
 @pytest.mark.slow
 def test_every_numbered_equation_is_checked(all_checks):
-    from tethered_uav.derivation import verify_runtime
+    from derivation import verify_runtime
     keys = [c.key for c in all_checks] + [c.key for c in verify_runtime.checks()]
     assert verify.unchecked(keys) == []
 
@@ -85,7 +85,7 @@ def test_every_numbered_equation_is_checked(all_checks):
 def test_every_runtime_check_agrees_and_fails_when_the_printed_term_changes():
     """The checks against the runtime (controller terms and laws, the plant's mode switches): each agrees, and
     fails once one term of its printed side is changed."""
-    from tethered_uav.derivation import verify_runtime
+    from derivation import verify_runtime
     survived = []
     for c in verify_runtime.checks():
         assert verify_runtime.agrees(c), c.key
@@ -98,7 +98,7 @@ def test_an_inequality_check_needs_both_outcomes():
     """(30) compared only where the tether stays taut would prove nothing: such a check fails."""
     from dataclasses import replace
 
-    from tethered_uav.derivation import verify_runtime
+    from derivation import verify_runtime
     c = next(c for c in verify_runtime.checks() if c.key == "(30)")
 
     def only_taut(v):

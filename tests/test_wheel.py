@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import os
+import shutil
 import site
 import subprocess
 import sys
@@ -16,21 +17,38 @@ ROOT = Path(__file__).resolve().parents[1]
 pytestmark = pytest.mark.slow
 
 
+# what a wheel is built from: the checkout without its environments, caches and outputs
+_NOT_SOURCES = shutil.ignore_patterns(".venv", ".cache", ".git", "out", "build", "*.egg-info", "__pycache__",
+                                      ".pytest_cache")
+
+
+def _check(cmd: list[str], **kw) -> subprocess.CompletedProcess:
+    """Run ``cmd``; on failure, fail with its exit code and everything it wrote."""
+    done = subprocess.run(cmd, capture_output=True, text=True, **kw)
+    if done.returncode != 0:
+        pytest.fail(f"{' '.join(cmd)} exited {done.returncode}\n--- stdout\n{done.stdout}\n--- stderr\n{done.stderr}")
+    return done
+
+
 @pytest.fixture(scope="module")
 def venv(tmp_path_factory) -> Path:
     """A fresh virtual environment with the wheel installed (its dependencies lent, read-only, by
-    the test's own environment through a .pth line, so that nothing is downloaded)."""
+    the test's own environment through a .pth line, so that nothing is downloaded). The wheel is
+    built from a copy of the sources, so that nothing is written into the checkout that other
+    tests read while they run."""
     tmp = tmp_path_factory.mktemp("wheel")
-    subprocess.run([sys.executable, "-m", "pip", "wheel", str(ROOT), "--no-deps", "--no-build-isolation", "-q",
-                    "-w", str(tmp / "dist")], check=True, capture_output=True, cwd=tmp)
+    src = tmp / "src"
+    shutil.copytree(ROOT, src, ignore=_NOT_SOURCES)
+    _check([sys.executable, "-m", "pip", "wheel", str(src), "--no-deps", "--no-build-isolation", "-q",
+            "-w", str(tmp / "dist")], cwd=tmp)
     wheel = next((tmp / "dist").glob("tethered_uav-*.whl"))
     env = tmp / "venv"
-    subprocess.run([sys.executable, "-m", "venv", "--without-pip", str(env)], check=True)
-    purelib = Path(subprocess.check_output([str(env / "bin" / "python"), "-c",
-                                            "import sysconfig; print(sysconfig.get_paths()['purelib'])"], text=True).strip())
+    _check([sys.executable, "-m", "venv", "--without-pip", str(env)])
+    purelib = Path(_check([str(env / "bin" / "python"), "-c",
+                           "import sysconfig; print(sysconfig.get_paths()['purelib'])"]).stdout.strip())
     (purelib / "lent_dependencies.pth").write_text("\n".join(site.getsitepackages() + [sysconfig.get_paths()["purelib"]]))
-    subprocess.run([sys.executable, "-m", "pip", "--python", str(env / "bin" / "python"), "install", "-q", "--no-deps",
-                    str(wheel)], check=True, capture_output=True)
+    _check([sys.executable, "-m", "pip", "--python", str(env / "bin" / "python"), "install", "-q", "--no-deps",
+            str(wheel)])
     return env
 
 
@@ -47,6 +65,7 @@ def test_the_installed_package_is_the_wheels_and_carries_its_model(venv, tmp_pat
     assert out.returncode == 0, out.stderr
     pkg, gen, derivation = out.stdout.split()
     assert pkg.startswith(str(venv)) and gen.startswith(str(venv)) and derivation == "None"
+    assert not any(Path(pkg).parent.parent.glob("derivation*")), "the wheel installed the SymPy derivation"
     assert (Path(gen) / "manifest.json").is_file() and (Path(pkg).parent / "scenarios" / "files" / "C1.toml").is_file()
 
 

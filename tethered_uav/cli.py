@@ -10,6 +10,7 @@ out of the water are recorded and the run goes on).
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import json
 import subprocess
 import sys
@@ -260,11 +261,9 @@ def _in_repo(module: str, *extra: str) -> int:
 
 
 def _generate(args) -> int:
-    try:
-        import sympy  # noqa: F401
-    except ImportError:
-        raise FileNotFoundError("regenerating needs SymPy: pip install 'tethered-uav[derive]'") from None
-    return _in_repo("tethered_uav.derivation.generate", *(["--check", "generated"] if args.check else ["--out", "generated"]))
+    if importlib.util.find_spec("sympy") is None:
+        raise FileNotFoundError("regenerating needs SymPy: pip install 'tethered-uav[derive]'")
+    return _in_repo("derivation.generate", *(["--check", "generated"] if args.check else ["--out", "generated"]))
 
 
 def _bench(args) -> int:

@@ -35,13 +35,13 @@ class NumCheck:
 
 @lru_cache(maxsize=None)
 def _model():
-    from ..model.generated import Model
+    from tethered_uav.model.generated import Model
     return Model()
 
 
 def _params(rng: np.random.Generator) -> dict:
     """Table 1 scaled by U(0.7, 1.3) (g, rho_w kept), with hinge offsets and rotor damping switched on."""
-    from ..model.parameters import parameters
+    from tethered_uav.model.parameters import parameters
     p = {k: (v if k in ("g", "rho_w", "wet") or k in S.SWITCHES else v * rng.uniform(0.7, 1.3))
          for k, v in parameters("table1").items()}
     p.update({f"{c}_GH_u": rng.uniform(-0.2, 0.2) for c in "xyz"})
@@ -87,7 +87,7 @@ _G65 = {**_gain_values(_GAINS, "kPa"), **_gain_values(_GAINS, "kIa"), **_gain_va
 
 @lru_cache(maxsize=None)
 def _laws():
-    from ..control.laws import Gains, laws
+    from tethered_uav.control.laws import Gains, laws
     g = Gains(kP_v=tuple(_G58[f"kPv{i}"] for i in (1, 2, 3)), kI_v=tuple(_G58[f"kIv{i}"] for i in (1, 2, 3)),
               kD_v=tuple(_G58[f"kDv{i}"] for i in (1, 2, 3)), kP_att=tuple(_G65[f"kPa{i}"] for i in (1, 2, 3)),
               kI_att=tuple(_G65[f"kIa{i}"] for i in (1, 2, 3)), kD_att=tuple(_G65[f"kDa{i}"] for i in (1, 2, 3)),
@@ -163,7 +163,7 @@ def _sample_47(rng):
 
 
 def _run_47(v):
-    from ..control.references import Schedule
+    from tethered_uav.control.references import Schedule
     ts = np.arange(0, 100, 0.02)
     out = Schedule.C1().run(ts, substeps=2)
     idx = np.searchsorted(ts, v["t_grid"])
@@ -174,8 +174,8 @@ def _run_47(v):
 # (30), (32): the plant's taut/slack switch and its strict validity
 @lru_cache(maxsize=None)
 def _hybrid():
-    from ..sim import hybrid
-    from ..sim.plant import Plant
+    from tethered_uav.sim import hybrid
+    from tethered_uav.sim.plant import Plant
     pl = Plant()
     return pl, hybrid.substep(pl.model, "", pl.dt), hybrid.validity(pl.model, strict=True), hybrid.LIFTED_CLEAR
 

@@ -6,7 +6,7 @@ printed coupled equations are replaced by the derived ones, so each equation is 
 its own). The control laws, references and constraints are compared with what the runtime computes
 (``verify_runtime``); Section 4.1's gains with the authors' code (``gain_erratum``). Every numbered
 equation is covered (``unchecked`` lists what is not). Run:
-``python -m tethered_uav.derivation.verify [--errata generated/ERRATA.md]``.
+``python -m derivation.verify [--errata generated/ERRATA.md]``.
 """
 from __future__ import annotations
 
@@ -480,9 +480,9 @@ def erratum(c: Check) -> str:
 
 HEADER = """# Errata of the paper's printed equations
 
-Written by `python -m tethered_uav.derivation.verify` (`make verify`) from the derivation in
-`tethered_uav/derivation/`; do not edit by hand. Each printed term (transcribed in
-`tethered_uav/derivation/paper.py`) is compared with the term derived from the system's
+Written by `python -m derivation.verify` (`make verify`) from the derivation in
+`derivation/`; do not edit by hand. Each printed term (transcribed in
+`derivation/paper.py`) is compared with the term derived from the system's
 energies at random points with 30 digits. Each term that differs carries its correction in
 `paper.ERRATA`, in the paper's notation, and verify proves printed + correction = derived
 (at the same points, and symbolically where SymPy can). Placeholder entries M_b,ij, D_b,ij,
