@@ -27,9 +27,9 @@ def _plant_chunk(plant, n: int, K: int) -> FastFunction:
 def _ctl_chunk(ctl, K: int) -> FastFunction:
     """The controller's step, inlined as in ``closed_loop.build_step``, rolled over K periods."""
     st = cl._inlined(ctl.step())
-    t, x, c, w, q = st.sx_in()
-    u, c_next, row = st.call([t, x, c, w, q])
-    f = ca.Function("ctl_only", [c, ca.vertcat(t, w), x, q], [c_next, ca.vertcat(u, row)], {"cse": True})
+    t, x, taut, c, w, q = st.sx_in()
+    u, c_next, row = st.call([t, x, taut, c, w, q])
+    f = ca.Function("ctl_only", [c, ca.vertcat(t, taut, w), x, q], [c_next, ca.vertcat(u, row)], {"cse": True})
     return FastFunction(compile_function(f.mapaccum("ctl_only_acc", K)))
 
 
@@ -63,7 +63,7 @@ def split(preset: str, repeats: int) -> dict:
 
     fc = _ctl_chunk(ctl, K)
     fc.inputs[3][...] = cl.constants(plant)[:, None]
-    tw = np.vstack([w[0] * plant.dt, w[1:]])
+    tw = np.vstack([w[0] * plant.dt, R["taut"], w[1:]])
 
     def ctl_only() -> np.ndarray:
         fc.inputs[0][...], out = ctl.initial_state(), []

@@ -91,7 +91,7 @@ def test_authors_tilt_feedforward_is_the_filtered_rate_and_bounded_acceleration(
 
 def test_authors_cp_terms_drop_m_cps_off_diagonal_and_weight_h_cp1():
     """(58) as coded: with w = 1, U = b^-1 (diag(M) nu - Phi T - H) with the derived law's nu (read
-    back from its U), and H_cp,1 times w: at w = 1/2 the velocity half of the blend uses H_1 / 2."""
+    back from its U); H_cp,1 is weighted by the input w_H (1 here)."""
     plant = Plant()
     terms = plant.model.casadi("terms_cp")
     X1, X2 = np.array([7.0, 0.8, 0.1]), np.array([0.0, 0.05, -0.02])
@@ -103,7 +103,7 @@ def test_authors_cp_terms_drop_m_cps_off_diagonal_and_weight_h_cp1():
     for cp in ("derived", "authors"):
         f = L.laws(plant.model, L.AUTHORS, None, cp)["outer"]
         out[cp] = np.asarray(f(X1, X2, 4.0, 0.1, 0.0, np.zeros(3), np.zeros(3), R_, [5.0, 0.0], np.zeros(3),
-                               np.zeros(3), 20.0, 1.0, 0.0, plant.p, 1.0)[3]).ravel()
+                               np.zeros(3), 20.0, 1.0, 0.0, plant.p, 1.0, 1.0)[3]).ravel()
     nu = np.linalg.solve(M, b @ out["derived"] + Phi * 20.0 + H)
     assert out["authors"] == pytest.approx(np.linalg.solve(b, np.diag(np.diag(M)) @ nu - Phi * 20.0 - H), rel=1e-9)
     with pytest.raises(ValueError, match="cp_terms"):
@@ -179,12 +179,13 @@ def test_rate_noise_differentiates_the_filtered_held_errors_the_controller_recei
 def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_value():
     s = presets.resolve("authors")
     assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
-                                           "attitude_ff")} == {
-        "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors", "ub_filter_start": "event",
-        "attitude_ff": "authors"}
+                                           "attitude_ff", "coupling_flags", "yaw_reference")} == {
+        "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
+        "attitude_ff": "authors", "coupling_flags": "authors", "yaw_reference": "measured"}
     assert s["sensors"]["rate_noise"] == 0.0
     t = presets.resolve("tuned")
-    assert (t["controller"]["mode_blend"], t["controller"]["ub_filter_start"], t["sensors"]["rate_noise"]) == (
-        "smoothstep", "schedule", 0.0)
+    assert (t["controller"]["mode_blend"], t["controller"]["ub_filter_start"], t["sensors"]["rate_noise"],
+            t["controller"]["coupling_flags"], t["controller"]["yaw_reference"]) == (
+        "smoothstep", "schedule", 0.0, "state_machine", "azimuth_ref")
     with pytest.raises(presets.PresetError, match="controller.attitude_ff"):
         presets.resolve("tuned", controller={"attitude_ff": "fast"})

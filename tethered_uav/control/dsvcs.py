@@ -1,6 +1,6 @@
 """The DSVCS of Section 3: its settings, its step (one CasADi function) and its discrete state.
 
-``DSVCS.step()`` is the controller for one period, ``(t, x, c, w, q) -> (u_c, c_next, row)``:
+``DSVCS.step()`` is the controller for one period, ``(t, x, taut, c, w, q) -> (u_c, c_next, row)``:
 measurements with the pre-drawn sensor errors, the heading and heave filters, (46), the coupling
 state machine, the tension estimate (66), the laws (53)/(58)/(65) and the integrators with
 anti-windup. ``c`` is the controller's own state (``DSVCS.state``), ``w`` the period's sensor errors
@@ -30,7 +30,7 @@ STATE = (("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("
          ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("first", 1))
 # the states of the optional mechanisms, carried only by a controller that uses them (``DSVCS.state``)
 OPTIONAL_STATE = {"heading": 3, "z_bar": 2, "ramp2": 1, "err_prev": len(SIGNALS), "abar_prev": 2, "vd_prev": 1,
-                  "att_f": 6, "ub_f": 3, "ub_on": 1}
+                  "att_f": 6, "att_f_yaw": 3, "ub_f": 3, "ub_on": 1, "active": 1, "taut_f": 2}
 INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1), ("u_b_ref", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
@@ -38,7 +38,17 @@ HEAVE_FILTERS = ("tuned", "authors")
 MODE_BLENDS = ("smoothstep", "authors")          # the weight between the laws: ramp and smoothstep, or 1/(tau s + 1)^2
 REFERENCE_RATES = ("analytic", "authors")        # (46)'s rates by AD of the filters', or differenced and bounded
 ATTITUDE_FF = ("differenced", "authors")         # (65)'s tilt-command rate and acceleration feedforward
-UB_FILTER_STARTS = ("schedule", "event")         # the u_b_bar filter starts at t_couple, or when the tether comes taut
+UB_FILTER_STARTS = ("schedule", "event", "authors")   # the u_b_bar filter starts at t_couple, when the tether comes
+                                                      # taut, or on the authors' trigger (speed error and r)
+COUPLING_FLAGS = ("state_machine", "authors")    # one coupling state from r, or the authors' two flags
+YAW_REFERENCES = ("azimuth_ref", "measured")     # psi_u,c = varphi_bar (47), or the measured varphi (their code)
+# the authors' coupling logic (authors-code.md, "Coupling, as coded"): the active flag is off at r <= R_ACTIVE_MIN,
+# on when both buoy speeds are ACTIVE_ON under the request, off when both are ACTIVE_OFF over u_b_bar; the pulling
+# flag needs r within PULL_MARGIN of l (or the plant taut); u_b_bar starts at a speed error of UB_START_ERROR with
+# r within UB_START_MARGIN of l; their tension estimate's floor and smooth bound (tanh of width 3 N under 8 N)
+R_ACTIVE_MIN, ACTIVE_ON, ACTIVE_OFF, PULL_MARGIN = 4.81, 0.75, 1.0, 0.1
+UB_START_ERROR, UB_START_MARGIN = 1.0, 0.05
+T_SMOOTH = (8.0, 3.0)
 RATE_BOUNDS = (1.0, 2.0)                         # rad/s, rad/s^2: the authors' bounds of the differenced rates
 ATT_FILTER = (1 / 40, 1 / 60, 5.0)               # s, s, rad/s^2: their command-rate and feedforward filters, bound
 
@@ -101,6 +111,8 @@ class DSVCS:
     attitude_ff: str = "differenced"
     cp_terms: str = "derived"
     ub_filter_start: str = "schedule"
+    coupling_flags: str = "state_machine"
+    yaw_reference: str = "azimuth_ref"
     rows: list = field(default_factory=list)
 
     row = ROW
@@ -109,7 +121,8 @@ class DSVCS:
         if self.heave_filter not in HEAVE_FILTERS:
             raise ValueError(f"controller.heave_filter {self.heave_filter!r} is unknown (known: {', '.join(HEAVE_FILTERS)})")
         for key, known in (("mode_blend", MODE_BLENDS), ("reference_rates", REFERENCE_RATES),
-                           ("attitude_ff", ATTITUDE_FF), ("ub_filter_start", UB_FILTER_STARTS)):
+                           ("attitude_ff", ATTITUDE_FF), ("ub_filter_start", UB_FILTER_STARTS),
+                           ("coupling_flags", COUPLING_FLAGS), ("yaw_reference", YAW_REFERENCES)):
             if getattr(self, key) not in known:
                 raise ValueError(f"controller.{key} {getattr(self, key)!r} is unknown (known: {', '.join(known)})")
         if self.tension_estimate not in TENSION_ESTIMATES:
@@ -129,8 +142,10 @@ class DSVCS:
         on = {"heading": self.heading_filter, "z_bar": self.heave_filter == "authors",
               "ramp2": self.mode_blend == "authors", "err_prev": self.sensors.rate_noise != 0,
               "abar_prev": self.reference_rates == "authors", "vd_prev": self.reference_rates == "authors",
-              "att_f": self.attitude_ff == "authors", "ub_f": self.ub_filter_start == "event",
-              "ub_on": self.ub_filter_start == "event"}
+              "att_f": self.attitude_ff == "authors",
+              "att_f_yaw": self.attitude_ff == "authors" and self.yaw_reference == "measured",
+              "ub_f": self.ub_filter_start != "schedule", "ub_on": self.ub_filter_start != "schedule",
+              "active": self.coupling_flags == "authors", "taut_f": self.coupling_flags == "authors"}
         return Layout(*STATE, *((k, n) for k, n in OPTIONAL_STATE.items() if on[k]))
 
     def initial_state(self) -> np.ndarray:
@@ -176,16 +191,20 @@ class DSVCS:
         """One control period from Python, the controller's state carried from call to call."""
         w = self.inputs(np.array([self.k]))
         self.k += 1
-        u, self._c, row = (np.asarray(v).ravel() for v in self._step(t, x, self._c, w, self._q))
+        u, self._c, row = (np.asarray(v).ravel() for v in self._step(t, x, float(taut), self._c, w, self._q))
         self.rows.append(row)
         return u
 
-    def _weight(self, c: dict, new: dict, mode, r, l):
+    def _weight(self, c: dict, new: dict, mode, r, l, taut, nu_b, ref: dict):
         """The coupling state machine: on a velocity request the position law first pulls the tether to
         r = l; coupled once r >= l - couple_margin, decoupled below l - decouple_margin; the weight
-        between the laws ramps over blend_time through a smoothstep (Section 3.2)."""
-        new["coupled"] = ca.if_else(r >= l - self.couple_margin, 1, ca.if_else(r < l - self.decouple_margin, 0,
-                                                                               c["coupled"]))
+        between the laws ramps over blend_time through a smoothstep (Section 3.2). With
+        ``coupling_flags = "authors"`` the coupled state is their pulling flag (``_authors_flags``)."""
+        if self.coupling_flags == "authors":
+            new["coupled"] = self._authors_flags(c, new, mode, r, l, taut, nu_b, ref)
+        else:
+            new["coupled"] = ca.if_else(r >= l - self.couple_margin, 1, ca.if_else(r < l - self.decouple_margin, 0,
+                                                                                   c["coupled"]))
         target = ca.if_else(ca.logic_and(mode, new["coupled"]), 1.0, 0.0)
         if self.mode_blend == "authors":         # the mode flag through 1/(blend_time s + 1)^2
             new["ramp"] = lowpass(c["ramp"], target, self.dt, self.blend_time)
@@ -196,11 +215,29 @@ class DSVCS:
         new["ramp"] = ramp
         return ramp * ramp * (3 - 2 * ramp)
 
-    def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p, u_b, du_b, ref) -> None:
+    def _authors_flags(self, c: dict, new: dict, mode, r, l, taut, nu_b, ref: dict):
+        """The authors' two coupling flags (authors-code.md, "Coupling, as coded"). *active*: off before the
+        velocity request (their T_init) and while the measured r <= R_ACTIVE_MIN; on when both buoy speeds
+        (surge, sway) are ACTIVE_ON under the request, off when both are ACTIVE_OFF over u_b_bar, else held.
+        Returns the *pulling* flag, active and (r >= l - PULL_MARGIN or the plant taut); the plant's taut
+        flag through 1/(blend_time s + 1)^2 is kept in ``taut_f``."""
+        on = ca.logic_and(nu_b[0] <= ref["u_b0"] - ACTIVE_ON, nu_b[1] <= ref["u_b0"] - ACTIVE_ON)
+        off = ca.logic_and(nu_b[0] >= ref["u_b_ref"] + ACTIVE_OFF, nu_b[1] >= ref["u_b_ref"] + ACTIVE_OFF)
+        held = ca.if_else(on, 1, ca.if_else(off, 0, c["active"]))
+        new["active"] = ca.if_else(ca.logic_and(mode, r > R_ACTIVE_MIN), held, 0)
+        f = c["taut_f"]
+        first = lowpass(f[0], taut, self.dt, self.blend_time)
+        new["taut_f"] = ca.vertcat(first, lowpass(f[1], first, self.dt, self.blend_time))
+        return ca.logic_and(new["active"], ca.logic_or(r >= l - PULL_MARGIN, taut > 0.5))
+
+    def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p, u_b, du_b, ref, v_b) -> None:
         """The tension estimate (``tension_estimate``). "uav": (66), second case, from the differenced
         INS velocity and the lag-modelled thrust, low-passed (tau_T); zero while the velocity law is
-        not engaged. "surge": (66), first case, from the measured u_b and its rate. "authors": the
-        surge damping at the reference speed times the speed error over cos alpha_bar (their code)."""
+        not engaged. "surge": (66), first case, from the measured u_b and its rate. "authors": their code
+        (authors-code.md, "Tension estimate, as coded"), not (66): the surge damping D'_b,11 at the
+        reference speed times the world-frame speed error |u_b_bar (cos varphi_bar, sin varphi_bar) -
+        v_b,xy| over cos alpha_bar, at least T_min, under T_SMOOTH[0] bounded smoothly from below.
+        ``w`` is the gate: the estimate is zero where it is 0."""
         model, dt = self.plant.model, self.dt
         te = model.casadi("tension_estimate")
         if self.tension_estimate != "uav":
@@ -210,7 +247,11 @@ class DSVCS:
                 T = te(X1, psi_b, Xi, u_b, du_b, 0.0, 0.0, h_im, p)[0][0]
             else:
                 D11 = te(X1, psi_b, Xi, ref["u_b_ref"], 0.0, 0.0, 0.0, h_im, p)[1]
-                T = ca.fmax(D11 * ca.fabs(ref["u_b_ref"] - u_b) / ca.cos(ref["alpha_bar"]), self.T_min)
+                heading = ca.vertcat(ca.cos(ref["varphi_ref"]), ca.sin(ref["varphi_ref"]))
+                speed_error = ca.norm_2(ref["u_b_ref"] * heading - v_b[:2])
+                T = ca.fmax(D11 * speed_error / ca.cos(ref["alpha_bar"]), self.T_min)
+                top, width = T_SMOOTH
+                T = ca.if_else(T < top, width * ca.tanh((T - top) / width) + top, T)
             new["v_prev"] = v_u
             new["T_hat"] = ca.if_else(w > 0, T, 0.0)
             return
@@ -244,29 +285,35 @@ class DSVCS:
         new["vd_prev"] = ref["varphi_dot"]
         return ca.vertcat(a_bar[0], rate, acc)
 
-    def _surge_reference(self, c: dict, new: dict, ref: dict, u_b) -> None:
-        """The u_b_bar filter run in the step, started by an event (the authors' code): its input is the
-        request u_b0 from the first period at which the tether counts as taut in velocity mode and the
-        request differs from the buoy's speed, zero before. The same filter as the schedule's, exact
+    def _surge_reference(self, c: dict, new: dict, ref: dict, u_b, r, l) -> None:
+        """The u_b_bar filter run in the step, started by an event: its input is the request u_b0 from the
+        first period ("event") at which the tether counts as taut in velocity mode and the request differs
+        from the buoy's speed, or ("authors", their code) at which the request exceeds the buoy's speed by
+        UB_START_ERROR with the measured r within UB_START_MARGIN of l; zero before, latched. The same filter as the schedule's, exact
         for the held input; ``ref``'s u_b_ref and u_b_dot replaced by its output and rate."""
         f = LowPass(*self.schedule.p.u_filter, dt=self.dt)
-        start = ca.logic_and(ca.logic_and(new["coupled"], ref["velocity_mode"]), ca.fabs(ref["u_b0"] - u_b) > 0)
+        if self.ub_filter_start == "authors":
+            start = ca.logic_and(ca.logic_and(ref["velocity_mode"], ref["u_b0"] - u_b >= UB_START_ERROR),
+                                 l - r < UB_START_MARGIN)
+        else:
+            start = ca.logic_and(ca.logic_and(new["coupled"], ref["velocity_mode"]), ca.fabs(ref["u_b0"] - u_b) > 0)
         new["ub_on"] = ca.logic_or(c["ub_on"], start)
         u_in = new["ub_on"] * ref["u_b0"]
         x = c["ub_f"]
         ref["u_b_ref"], ref["u_b_dot"] = x[0], (ca.DM(f.A) @ x + ca.DM(f.B) * u_in)[0]
         new["ub_f"] = ca.DM(f.Ad) @ x + ca.DM(f.Bd) * u_in
 
-    def _tilt_feedforward(self, c: dict, new: dict, tilt_c):
-        """The tilt command's rate and acceleration for (65) as the authors' code makes them: the rate
+    def _tilt_feedforward(self, c: dict, new: dict, tilt_c, key: str = "att_f"):
+        """The attitude command's rate and acceleration for (65) as the authors' code makes them: the rate
         through s/(s/40 + 1), the acceleration through s^2/((s/40 + 1)(s/60 + 1)) bounded to +-5 rad/s^2
-        (backward-Euler lags, ``ATT_FILTER``), from rest at the first command."""
+        (backward-Euler lags, ``ATT_FILTER``), from rest at the first command; its states in ``c[key]``."""
         t1, t2, bound = ATT_FILTER
-        f = ca.if_else(c["first"], ca.repmat(tilt_c, 3, 1), c["att_f"])
-        y0 = lowpass(f[0:2], tilt_c, self.dt, t1)
-        y1 = lowpass(f[2:4], tilt_c, self.dt, t1)
-        y2 = lowpass(f[4:6], y1, self.dt, t2)
-        new["att_f"] = ca.vertcat(y0, y1, y2)
+        n = tilt_c.shape[0]
+        f = ca.if_else(c["first"], ca.repmat(tilt_c, 3, 1), c[key])
+        y0 = lowpass(f[0:n], tilt_c, self.dt, t1)
+        y1 = lowpass(f[n:2 * n], tilt_c, self.dt, t1)
+        y2 = lowpass(f[2 * n:3 * n], y1, self.dt, t2)
+        new[key] = ca.vertcat(y0, y1, y2)
         acc = ((tilt_c - y1) / t1 - (y1 - y2) / t2) / t2
         return (tilt_c - y0) / t1, ca.fmin(ca.fmax(acc, -bound), bound)
 
@@ -277,6 +324,7 @@ class DSVCS:
         names, params = plant.names, list(plant.params)
         q_sizes = (len(plant.p), len(plant.env_at(0.0)), len(plant.act))
         t, x, cv = ca.MX.sym("t"), ca.MX.sym("x", len(names)), ca.MX.sym("c", self.state.size)
+        taut = ca.MX.sym("taut")          # the plant's tether mode (the authors' coupling flags read it)
         wv, q = ca.MX.sym("w", INPUTS.size), ca.MX.sym("q", sum(q_sizes))
         p, env, act = ca.vertsplit(q, np.cumsum([0, *q_sizes]).tolist())
         c, W = self.state.split(cv), INPUTS.split(wv)
@@ -319,23 +367,32 @@ class DSVCS:
         R = ca.vertcat(ca.horzcat(ref["r_ref"], ref["r_dot"], ref["r_ddot"]), a_bar.T,
                        ca.horzcat(ref["varphi_ref"], ref["varphi_dot"], ref["varphi_ddot"]))
 
-        wgt = self._weight(c, new, ref["velocity_mode"], X1[0], p[params.index("l")])
-        if self.ub_filter_start == "event":
-            self._surge_reference(c, new, ref, u_b)
+        l = p[params.index("l")]
+        nu_b = model.casadi("yaw_frame")(psi_b, v_b)                                 # (3)
+        wgt = self._weight(c, new, ref["velocity_mode"], X1[0], l, taut, nu_b, ref)
+        authors_flags = self.coupling_flags == "authors"
+        # the plant's taut flag, smoothed, weights the gain schedule and H_cp,1 in the authors' code
+        w_taut = new["taut_f"][1] if authors_flags else wgt
+        if self.ub_filter_start != "schedule":
+            self._surge_reference(c, new, ref, u_b, X1[0], l)
         Xi = ca.vertcat(meas("phi_u"), meas("theta_u"), meas("psi_u"))
         du_b = model.casadi("yaw_frame")(psi_b, a_raw)[0]                            # (3)
-        self._estimate_tension(c, new, X1, psi_b, Xi, v_u, wgt, p, u_b, du_b, {**ref, "alpha_bar": a_bar[0]})
+        self._estimate_tension(c, new, X1, psi_b, Xi, v_u, taut if authors_flags else wgt, p, u_b, du_b,
+                               {**ref, "alpha_bar": a_bar[0]}, v_b)
 
         # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
         L = laws(model, self.gains, Clamps() if self.clamps else None, self.cp_terms)
-        k_v = ca.fmin(ca.fmax(ref["u_b_ref"], 1.0), 5.0) * (0.5 + 0.5 * wgt) if self.gain_schedule else 1.0
+        k_v = ca.fmin(ca.fmax(ref["u_b_ref"], 1.0), 5.0) * (0.5 + 0.5 * w_taut) if self.gain_schedule else 1.0
         cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw if self.radial_raw_accel else a_b, R,
                                      ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]), c["I_dc"], c["I_cp"], new["T_hat"],
-                                     wgt, meas("psi_u"), p, k_v)[:3]
+                                     wgt, meas("psi_u"), p, k_v, w_taut)[:3]
         new["I_dc"] = c["I_dc"] + dt * e_dc * (1 - wgt)
         if np.isfinite(self.windup_band):
             e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > self.windup_band, 0.0, e_cp[0]), e_cp[1:])
         new["I_cp"] = c["I_cp"] + dt * e_cp * wgt
+        if authors_flags:        # their surge integrator: reset unless active and taut, integrating fully otherwise
+            towing = ca.logic_and(new["active"], taut > 0.5)
+            new["I_cp"] = ca.vertcat(ca.if_else(towing, c["I_cp"][0] + dt * e_cp[0], 0.0), new["I_cp"][1:])
         if self.integrator_bounds is not None:
             b = ca.DM(self.integrator_bounds[:3])
             new["I_dc"], new["I_cp"] = (ca.fmin(ca.fmax(new[k], -b), b) for k in ("I_dc", "I_cp"))
@@ -349,8 +406,14 @@ class DSVCS:
         else:
             tilt_rate, tilt_acc = ca.if_else(first, ca.DM.zeros(2), ff * (tilt_c - c["tilt_prev"]) / dt), ca.DM.zeros(2)
         new["tilt_prev"] = tilt_c
+        yaw = R[2, :]                                                                # (47): psi_u,c = varphi_bar
+        if self.yaw_reference == "measured":     # their code: the measured varphi, its rate through their filters
+            if self.attitude_ff == "authors":
+                yaw = ca.horzcat(X1[2], *self._tilt_feedforward(c, new, X1[2], "att_f_yaw"))
+            else:
+                yaw = ca.horzcat(X1[2], X2[2], 0.0)
         Xi_ref = ca.vertcat(ca.horzcat(tilt_c[0], tilt_rate[0], tilt_acc[0]),
-                            ca.horzcat(tilt_c[1], tilt_rate[1], tilt_acc[1]), R[2, :])
+                            ca.horzcat(tilt_c[1], tilt_rate[1], tilt_acc[1]), yaw)
         Xi_d = true("phi_u_d", "theta_u_d", "psi_u_d") + rate_err("phi_u", "theta_u", "psi_u")
         tq, e_a = L["attitude"](Xi, Xi_d, Xi_ref, c["I_att"], X1, new["T_hat"], p)
         new["I_att"] = c["I_att"] + dt * e_a
@@ -362,5 +425,5 @@ class DSVCS:
         new["first"] = 0
 
         row = ROW.join({"alpha_ref": a_bar[0], "cmd": cmd, "T_hat": new["T_hat"], "w": wgt, "u_b_ref": ref["u_b_ref"]})
-        return ca.Function("dsvcs", [t, x, cv, wv, q], [u, self.state.join(new), row],
-                           ["t", "x", "c", "w", "q"], ["u_c", "c_next", "row"])
+        return ca.Function("dsvcs", [t, x, taut, cv, wv, q], [u, self.state.join(new), row],
+                           ["t", "x", "taut", "c", "w", "q"], ["u_c", "c_next", "row"])

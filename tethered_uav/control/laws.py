@@ -93,8 +93,8 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     """``outer`` and ``attitude`` as CasADi functions (named inputs and outputs) of the model's terms.
     ``clamps`` (the authors' code; None: none, as printed) bounds the outer law's errors and
     spherical force; the input ``k_v`` scales the u_b row's k'_P, k'_I (the authors' gain schedule; 1: none).
-    ``cp_terms`` "authors": (56)'s M_cp with its off-diagonal entries times 0 and H_cp,1 times the law's
-    weight w (their code); "derived": as derived."""
+    ``cp_terms`` "authors": (56)'s M_cp with its off-diagonal entries times 0 and H_cp,1 times the input
+    w_H (their code: their smoothed coupling flag); "derived": as derived."""
     if cp_terms not in CP_TERMS:
         raise ValueError(f"controller.cp_terms {cp_terms!r} is unknown (known: {', '.join(CP_TERMS)})")
     _vm = model.casadi
@@ -107,6 +107,7 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     I_dc, I_cp, T_hat, w = ca.SX.sym("I_dc", 3), ca.SX.sym("I_cp", 3), ca.SX.sym("T_hat"), ca.SX.sym("w")
 
     k_v = ca.SX.sym("k_v")              # gain schedule of the u_b row (authors' code), 1 without
+    w_H = ca.SX.sym("w_H")              # H_cp,1's factor in the authors' (56): their smoothed taut flag
     M, Phi, H, b = _vm("terms_dc")(X1, X2, a_b, p)                                # (51)
     e = X1 - ref[:, 0]
     e_c, e_d = _clamp_errors(e, X2 - ref[:, 1], clamps)
@@ -116,7 +117,7 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     radial = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b_raw, p)[:4]                # its u_r row, lag-free
     M[0, :], Phi[0], H[0], b[0, :] = radial[0][0, :], radial[1][0], radial[2][0], radial[3][0, :]
     if cp_terms == "authors":                                                      # (56) as the authors coded it
-        M, H[0] = ca.diag(ca.diag(M)), w * H[0]
+        M, H[0] = ca.diag(ca.diag(M)), w_H * H[0]
     e_v = ca.vertcat(u_b - ref_u[0], e_c[1:])
     scale = ca.vertcat(k_v, 1, 1)
     nu = _pid(e_v, I_cp, ca.vertcat(0, e_d[1:]), ca.vertcat(ref_u[1], ref[1:, 2]),
@@ -140,10 +141,10 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     phi_c = gains.phi_max * ca.tanh(u1_phi_theta[1] / gains.phi_max)
     theta_c = gains.theta_max * ca.tanh(u1_phi_theta[2] / gains.theta_max)
     outer = ca.Function(
-        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p, k_v],
+        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p, k_v, w_H],
         [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S],
         ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "a_b_raw", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p",
-         "k_v"],
+         "k_v", "w_H"],
         ["u1_phi_theta", "e_dc", "e_cp", "U_S"])
 
     Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)

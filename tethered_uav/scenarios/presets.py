@@ -20,12 +20,14 @@ import numpy as np
 
 from ..control.dsvcs import (
     ATTITUDE_FF,
+    COUPLING_FLAGS,
     DSVCS,
     HEAVE_FILTERS,
     MODE_BLENDS,
     REFERENCE_RATES,
     TENSION_ESTIMATES,
     UB_FILTER_STARTS,
+    YAW_REFERENCES,
 )
 from ..control.laws import CP_TERMS, GAINS
 from ..control.sensors import MODELS, SIGNALS, SensorSpec
@@ -37,7 +39,7 @@ DEFAULT = "tuned"
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
             "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z", "mode_blend", "reference_rates",
-            "attitude_ff", "cp_terms", "ub_filter_start")
+            "attitude_ff", "cp_terms", "ub_filter_start", "coupling_flags", "yaw_reference")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
@@ -46,7 +48,7 @@ SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise":
 CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
            "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS, "mode_blend": MODE_BLENDS,
            "reference_rates": REFERENCE_RATES, "attitude_ff": ATTITUDE_FF, "cp_terms": CP_TERMS,
-           "ub_filter_start": UB_FILTER_STARTS}
+           "ub_filter_start": UB_FILTER_STARTS, "coupling_flags": COUPLING_FLAGS, "yaw_reference": YAW_REFERENCES}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,7 +85,8 @@ PRESETS: dict[str, Preset] = {
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
-                                  "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "event"},
+                                  "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
+                                  "coupling_flags": "authors", "yaw_reference": "measured"},
                       sensors={"model": "authors_run", "bias_fraction": 0.0},
                       immersion="authors"),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",

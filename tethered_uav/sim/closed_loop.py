@@ -66,7 +66,7 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["c"], W["ctl"], q)
+    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"], q)
     a = dict(zip(AUX_KEYS, hybrid.aux_outputs(plant.model, plant.fixed, AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
     period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
