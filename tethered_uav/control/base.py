@@ -36,8 +36,9 @@ ControllerFactory = Callable[..., Controller]
 @runtime_checkable
 class CompiledController(Controller, Protocol):
     """A controller with a CasADi step, ``step()``: (t, x, taut, c, w, q) -> (u_c, c_next, row), with
-    taut the plant's tether mode (1 taut, 0 slack), its own discrete state c (``state``), per-period inputs w (``inputs(k)``, one column per period k,
-    e.g. pre-drawn sensor errors and references), q the plant's [p, env, act], and a row it reports
+    taut the plant's tether mode (1 taut, 0 slack), its own discrete state c (``state``), per-period
+    inputs w (``inputs(k)``, one column per period k, e.g. pre-drawn sensor errors and references),
+    q the plant's [p, env, act], and a row it reports
     (``row``; ``columns(rows)`` turns rows into results-file columns)."""
     state: Layout
     row: Layout
