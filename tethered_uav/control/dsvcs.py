@@ -289,8 +289,9 @@ class DSVCS:
         """The u_b_bar filter run in the step, started by an event: its input is the request u_b0 from the
         first period ("event") at which the tether counts as taut in velocity mode and the request differs
         from the buoy's speed, or ("authors", their code) at which the request exceeds the buoy's speed by
-        UB_START_ERROR with the measured r within UB_START_MARGIN of l; zero before, latched. The same filter as the schedule's, exact
-        for the held input; ``ref``'s u_b_ref and u_b_dot replaced by its output and rate."""
+        UB_START_ERROR with the measured r within UB_START_MARGIN of l; zero before, latched. The same
+        filter as the schedule's, exact for the held input; ``ref``'s u_b_ref and u_b_dot replaced by its
+        output and rate."""
         f = LowPass(*self.schedule.p.u_filter, dt=self.dt)
         if self.ub_filter_start == "authors":
             start = ca.logic_and(ca.logic_and(ref["velocity_mode"], ref["u_b0"] - u_b >= UB_START_ERROR),
