@@ -66,18 +66,8 @@ def _config(args) -> config.ScenarioConfig:
         sets.insert(0, f"preset={args.preset!r}")
     if args.controller:
         sets.insert(0, f"control={args.controller!r}")
-    sc = config.load(args.scenario)
-    data = sc.data
-    if args.config:
-        data = _merge(data, config.read(args.config))
-    return config.from_data(config.override(data, sets), sc.source + (f" + {args.config}" if args.config else ""))
-
-
-def _merge(base: dict, extra: dict) -> dict:
-    out = dict(base)
-    for k, v in extra.items():
-        out[k] = _merge(out[k], v) if isinstance(v, dict) and isinstance(out.get(k), dict) else v
-    return out
+    extra = config.read(args.config) if args.config else None
+    return config.load(args.scenario, sets, extra, str(args.config) if args.config else "")
 
 
 def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, duration: float | None = None,

@@ -327,8 +327,11 @@ def read(path: str | Path) -> dict:
         raise ConfigError(f"{path}: malformed TOML: {err}") from None
 
 
-def load(scenario: str | Path, overrides: list[str] | None = None) -> ScenarioConfig:
-    """A shipped scenario by name (C1, C2, E1..E7) or a TOML file by path, with overrides."""
+def load(scenario: str | Path, overrides: list[str] | None = None, extra: dict | None = None,
+         extra_source: str = "") -> ScenarioConfig:
+    """A shipped scenario by name (C1, C2, E1..E7) or a TOML file by path, with the tables of ``extra``
+    (a ``--config`` file, named ``extra_source``) merged in and then the overrides. A preset that carries
+    values for a shipped scenario (``presets.Preset.scenarios``) puts them under both."""
     if not isinstance(scenario, (str, Path)) or not str(scenario).strip():
         raise ConfigError(f"scenario: expected a name or a path to a .toml file, got {scenario!r}")
     text = str(scenario)
@@ -340,5 +343,23 @@ def load(scenario: str | Path, overrides: list[str] | None = None) -> ScenarioCo
         path = FILES / f"{text}.toml"
     else:
         raise ConfigError(f"unknown scenario {text!r}; known: {', '.join(names())} (or a path to a .toml file)")
-    data = override(read(path), overrides or [])
-    return from_data(data, path.name if path.parent == FILES else str(path))
+    raw, shipped = read(path), path.parent == FILES
+    compose = lambda base: override(merged(base, extra or {}), overrides or [])          # noqa: E731
+    data = compose(raw)
+    name = data.get("preset", presets.DEFAULT)
+    preset = presets.PRESETS.get(name) if isinstance(name, str) else None
+    as_run = preset.scenarios.get(raw.get("name")) if preset is not None and shipped else None
+    if as_run:
+        data = compose(merged(raw, as_run))
+    sc = from_data(data, (path.name if shipped else str(path)) + (f" + {extra_source}" if extra_source else ""))
+    if as_run:
+        sc.settings["scenario"] = copy.deepcopy(as_run)      # recorded with the settings in the results
+    return sc
+
+
+def merged(data: dict, over: dict) -> dict:
+    """``data`` with the tables of ``over`` merged in, key by key (lists and values replaced)."""
+    out = copy.deepcopy(data)
+    for k, v in over.items():
+        out[k] = merged(out.get(k, {}), v) if isinstance(v, dict) and isinstance(out.get(k, {}), dict) else copy.deepcopy(v)
+    return out

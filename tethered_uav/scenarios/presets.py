@@ -59,6 +59,9 @@ class Preset:
     sensors: dict = dataclasses.field(default_factory=dict)
     immersion: str = "wetted"       # sim.hybrid.IMMERSIONS, unless the scenario sets ``immersion``
     strict: bool = False            # stop when the buoy leaves the water (32), unless the scenario sets ``strict``
+    # per shipped scenario, scenario-file values (tables ``environment``, ``plant``, ...) that replace the
+    # file's own under this preset, as the preset's authors ran that scenario; ``--set`` still overrides them
+    scenarios: dict = dataclasses.field(default_factory=dict)
 
 
 # the authors' plant artefacts (MODEL.md, "The authors' plant variant"): their yaw row with its
@@ -68,7 +71,20 @@ class Preset:
 # omega_h = wave.omega of wave.T = [8; 5] s (whatever the amplitudes; C1 has none) and m_b = rho_w Vol / 4
 # = 12.5 kg: 25.5 N s/m (Table 1: 27.5, i.e. one wave of 5.7 s)
 AUTHORS_WAVE_PERIODS = (8.0, 5.0)                  # s, wave.T of src/init_ML_UAV_3D_2.m
-AUTHORS_B33 = 2 * 12.5 * float(np.mean([2 * np.pi / T for T in AUTHORS_WAVE_PERIODS]))
+
+
+def authors_b33(periods: tuple[float, ...], m_b: float = 12.5) -> float:
+    """Their init's heave radiation damping, b_33 = 2 m_b mean(2 pi / wave.T) over its period vector."""
+    return 2 * m_b * float(np.mean([2 * np.pi / T for T in periods]))
+
+
+AUTHORS_B33 = authors_b33(AUTHORS_WAVE_PERIODS)
+# C2 as they ran it (authors-code.md, "Scenarios as the authors ran them"): one wave of 0.6 m, 5.0 s, sigma = 0
+# along psi_w = 0 (a fit of their logged zeta leaves 1e-11 m), not the paper's 0.75 m, 5.7 s, sigma = pi; their
+# init's period vector then (5, 4) s, so b_33 = 35.3 N s/m (their C2 heave balance closes with it)
+AUTHORS_C2_PERIODS = (5.0, 4.0)
+AUTHORS_SCENARIOS = {"C2": {"environment": {"waves": [{"A": 0.6, "T": 5.0, "psi": 0.0, "sigma": 0.0}]},
+                            "plant": {"b33": authors_b33(AUTHORS_C2_PERIODS)}}}
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
                  "b33": AUTHORS_B33,
                  "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
@@ -88,7 +104,7 @@ PRESETS: dict[str, Preset] = {
                                   "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
                                   "coupling_flags": "authors", "yaw_reference": "measured"},
                       sensors={"model": "authors_run", "bias_fraction": 0.0},
-                      immersion="authors"),
+                      immersion="authors", scenarios=AUTHORS_SCENARIOS),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
                     strict=True),      # the paper's model holds only with the buoy in the water, (32)
