@@ -189,3 +189,102 @@ def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_
         "smoothstep", "schedule", 0.0, "state_machine", "azimuth_ref")
     with pytest.raises(presets.PresetError, match="controller.attitude_ff"):
         presets.resolve("tuned", controller={"attitude_ff": "fast"})
+
+
+def _authors_ctl(**options) -> DSVCS:
+    return _ctl(**{"coupling_flags": "authors", "mode_blend": "authors", "ub_filter_start": "authors",
+                   "tension_estimate": "authors", **options})
+
+
+def test_the_pulling_flag_rises_at_l_minus_0_1_m_once_active_and_the_plant_taut_flag_weights_the_gain_schedule():
+    """authors-code.md, "Coupling, as coded", on a scripted r rising 2 mm a period from l - 0.2 m in velocity
+    mode (the plant slack): the law weight (the pulling flag through two 0.1 s lags) stays 0 until the first
+    period with r >= l - 0.1 m and follows the two lags from there; T_hat stays 0 while the plant is slack,
+    whatever the weight; the surge integrator is reset until the plant is taut."""
+    ctl = _authors_ctl()
+    plant, k0, l = ctl.plant, int(round(20.0 / ctl.dt)), ctl.plant.params["l"]
+    ctl.k = k0
+    r = l - 0.201 + 0.002 * np.arange(80)
+    for k, rk in enumerate(r):
+        ctl((k0 + k) * ctl.dt, _state(plant, r=min(rk, l)), False)
+    w, T = ctl.logged("w"), ctl.logged("T_hat")
+    k_pull = int(np.argmax(r >= l - 0.1))
+    assert np.all(w[:k_pull] == 0.0) and w[k_pull] > 0.0
+    g = ctl.dt / (ctl.blend_time + ctl.dt)
+    assert w[k_pull + 9] == pytest.approx(_lags(1.0, 10, g, 2), rel=1e-12)
+    assert np.all(T == 0.0)
+    assert np.all(ctl.state.split(ctl._c)["I_cp"][0] == 0.0)
+    # now the plant taut: T_hat is the authors' estimate, at least its smooth floor
+    ctl(((k0 + len(r)) * ctl.dt), _state(plant), True)
+    assert ctl.logged("T_hat")[-1] >= 3 * np.tanh((5.0 - 8.0) / 3) + 8 - 1e-12
+
+
+def test_the_authors_flags_are_inactive_before_the_request_and_at_short_r():
+    """No pulling before the velocity request (t < 10 s, their T_init) or with r <= 4.81 m, even with the
+    plant taut."""
+    ctl = _authors_ctl()
+    for k in range(5):                                   # t < 10 s: relative-position mode
+        ctl(k * ctl.dt, _state(ctl.plant), True)
+    short = _authors_ctl()
+    short.k = int(round(20.0 / ctl.dt))
+    for k in range(5):
+        short((short.k) * ctl.dt, _state(short.plant, r=4.8), True)
+    assert np.all(ctl.logged("w") == 0.0) and np.all(short.logged("w") == 0.0)
+
+
+def test_the_authors_surge_reference_starts_on_speed_error_and_r_within_5_cm():
+    """ub_filter_start = "authors": u_b_bar's filter input is the request from the first period with
+    u_b0 - u_b >= 1 m/s and l - r < 0.05 m (latched), not before; then the filter's exact step response."""
+    ctl = _authors_ctl()
+    plant, k0, l = ctl.plant, int(round(20.0 / ctl.dt)), ctl.plant.params["l"]
+    ctl.k = k0
+    for k in range(10):                                  # r short of l - 0.05: no start
+        ctl((k0 + k) * ctl.dt, _state(plant, r=l - 0.06), False)
+    for k in range(10, 15):                              # buoy within 1 m/s of the request: no start
+        ctl((k0 + k) * ctl.dt, _state(plant, r=l - 0.01, u=4.5), False)
+    for k in range(15, 65):
+        ctl((k0 + k) * ctl.dt, _state(plant, r=l - 0.01, u=0.0), False)
+    ub = ctl.logged("u_b_ref")
+    assert np.all(ub[:16] == 0.0)
+    f = LowPass(*ctl.schedule.p.u_filter, dt=ctl.dt)
+    assert ub[15:] == pytest.approx(5.0 * f.step_response(np.arange(50) * ctl.dt), abs=1e-9)
+
+
+def test_the_authors_tension_estimate_is_their_world_frame_vector_difference():
+    """authors-code.md, "Tension estimate, as coded", at random buoy velocities and azimuth references:
+    T_hat = max(D11(u_b_bar) |u_b_bar (cos varphi_bar, sin varphi_bar) - v_b,xy| / cos alpha_bar, 5 N), then
+    3 tanh((T - 8)/3) + 8 under 8 N; D11 the generated surge damping at the floating draft."""
+    rng = np.random.default_rng(4)
+    ctl = _authors_ctl(ub_filter_start="schedule")           # u_b_bar the schedule's, near 5 m/s at 30 s
+    plant = ctl.plant
+    te, p = plant.model.casadi("tension_estimate"), plant.params
+    h_im = p["m_b"] / (p["rho_w"] * p["l_b"] * p["h_b"])
+    k0 = int(round(30.0 / ctl.dt))
+    for _ in range(12):
+        v = rng.uniform(-6, 6, 2)
+        x = _state(plant)
+        x[plant.names.index("x_b_d")], x[plant.names.index("y_b_d")] = v
+        ctl.k = k0
+        ctl(k0 * ctl.dt, x, True)
+        u_ref, phi_ref = ctl.refs["u_b_ref"][k0], ctl.refs["varphi_ref"][k0]
+        a_ref = ctl.logged("alpha_ref")[-1]
+        D11 = float(te(x[:3], 0.0, np.zeros(3), u_ref, 0.0, 0.0, 0.0, h_im, plant.p)[1])
+        T = max(D11 * np.hypot(u_ref * np.cos(phi_ref) - v[0], u_ref * np.sin(phi_ref) - v[1]) / np.cos(a_ref), 5.0)
+        T = T if T >= 8.0 else 3 * np.tanh((T - 8) / 3) + 8
+        assert ctl.logged("T_hat")[-1] == pytest.approx(T, rel=1e-12)
+
+
+def test_the_authors_yaw_command_is_the_measured_azimuth():
+    """yaw_reference = "measured": the yaw torque is the one of the attitude law with psi_u,c = varphi (the
+    measured azimuth) instead of varphi_bar; with varphi = varphi_bar the two commands agree."""
+    out = {}
+    for yaw in ("azimuth_ref", "measured"):
+        ctl = _ctl(yaw_reference=yaw, attitude_ff="differenced")
+        k0 = int(round(50.0 / ctl.dt))
+        ctl.k = k0
+        x = _state(ctl.plant)
+        x[ctl.plant.names.index("varphi")] = ctl.refs["varphi_ref"][k0] + 0.3
+        x[ctl.plant.names.index("psi_u")] = ctl.refs["varphi_ref"][k0] + 0.3
+        out[yaw] = ctl(k0 * ctl.dt, x, True)
+    # psi_u sits on the measured varphi: its yaw error is zero with the measured reference only
+    assert abs(out["measured"][3]) < abs(out["azimuth_ref"][3])

@@ -338,3 +338,19 @@ def test_paper_gains_are_section_4_1_as_printed_and_the_corrected_set_swaps_alph
     assert (g.kP, g.kI, g.kD) == ((45, 9.6, 9.6), (9, 5.6, 5.6), (19.5, 1.6, 1.6))
     assert (g.kP_att, g.kI_att, g.kD_att) == ((10, 10, 30), (0.2, 0.2, 0.6), (5, 5, 15))
     assert c.kI[1:] == g.kD[1:] and c.kD[1:] == g.kI[1:] and c.kI_v[1:] == g.kD_v[1:]
+
+
+def test_the_authors_preset_runs_c2_as_they_ran_it_and_c2_stays_the_papers_text_without_it():
+    """authors-code.md, "Scenarios as the authors ran them": one wave of 0.6 m, 5.0 s, sigma 0, and b33 from
+    their init's formula 2 m_b mean(2 pi / T) over the periods (5, 4) s; recorded in settings.scenario; a
+    --set still overrides the preset's value, and other presets and scenarios are untouched."""
+    a = config.load("C2", ["preset='authors'"])
+    assert (a.env.waves.A, a.env.waves.T, a.env.waves.sigma) == ((0.6,), (5.0,), (0.0,))
+    assert a.settings["plant"]["b33"] == pytest.approx(2 * 12.5 * np.mean([2 * np.pi / 5, 2 * np.pi / 4]), rel=1e-12)
+    assert a.settings["scenario"]["environment"]["waves"][0]["A"] == 0.6
+    paper = config.load("C2")
+    assert (paper.env.waves.A, paper.env.waves.T, paper.env.waves.sigma) == ((0.75,), (5.7,), (np.pi,))
+    assert "scenario" not in paper.settings
+    mine = config.load("C2", ["preset='authors'", "plant.b33=20"])
+    assert mine.settings["plant"]["b33"] == 20.0 and mine.env.waves.A == (0.6,)
+    assert "scenario" not in config.load("C1", ["preset='authors'"]).settings

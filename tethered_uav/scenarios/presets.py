@@ -88,7 +88,9 @@ AUTHORS_SCENARIOS = {"C2": {"environment": {"waves": [{"A": 0.6, "T": 5.0, "psi"
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
                  "b33": AUTHORS_B33,
                  "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
-                 "Re_min": 0.5e5}
+                 "Re_min": 0.5e5,
+                 # their UAV drag C_d A = 0.2 x 0.0331 m^2 (authors-code.md, "Wind"), taken for every axis
+                 "A_u1": 0.0331, "A_u2": 0.0331, "A_u3": 0.0331}
 # the mechanisms of the tuned controller that neither the paper nor the authors' code has, at their off values
 _NO_MECHANISMS = {"heading_filter": False, "windup_band": float("inf"), "du_max": float("inf"),
                   "tilt_ff": 1.0, "tau_a": 0.0, "tau_heave": 0.0, "radial_raw_accel": False}
