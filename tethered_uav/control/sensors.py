@@ -111,6 +111,7 @@ class SensorSpec:
     model: str = "paper"
     rate_noise: float = 0.0          # the rates and UAV velocity get this times the derivative of their
                                      # signal's error (the authors' chain; 0: the true rates, MODEL.md)
+    replay: str = ""                 # model "authors_chain": the authors' logged errors from this file ("": off)
     _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -126,6 +127,10 @@ class SensorSpec:
             raise ValueError("sample_rate_hz must be positive")
         if self.model not in MODELS:
             raise ValueError(f"sensors.model {self.model!r} is unknown (known: {', '.join(MODELS)})")
+        if not isinstance(self.replay, str):
+            raise ValueError(f"sensors.replay: expected a file path (a string), got {self.replay!r}")
+        if self.replay and self.model != "authors_chain":
+            raise ValueError(f"sensors.replay needs sensors.model = 'authors_chain' (got {self.model!r})")
         object.__setattr__(self, "mav", mav)
         object.__setattr__(self, "_std", tuple(
             noise_std_for_mav(m, f * m) for m, f in zip(mav, bf)))
@@ -172,7 +177,15 @@ def draw(spec: SensorSpec, n_samples: int, seed: int, dt: float | None = None) -
     """Pre-drawn measurement errors at every control period dt (default the spec's sample period),
     shape (n_samples, len(SIGNALS)); zeros if disabled. measured = true + error, column order
     ``SIGNALS``; angles in rad, lengths in m. ``spec.model`` "paper": Section 4.1's figures as above;
-    "authors_run": the errors the authors' own C1 run logged (``authors_run``)."""
+    "authors_run": an approximation of the errors the authors' own C1 run logged (``authors_run``);
+    "authors_chain": their sensor chain as coded (``sensor_chain.authors_chain``, its primary errors of
+    SIGNALS; ``spec.replay``: those of their log)."""
+    if spec.model == "authors_chain":
+        from . import sensor_chain
+        # two periods beyond the run's ceil(t_end / dt) are drawn (DSVCS); a replay file need not cover them
+        errors = sensor_chain.authors_chain(n_samples, spec.dt if dt is None else dt, seed, spec.replay or None,
+                                            spec.enabled, pad=min(2, n_samples))
+        return sensor_chain.to_signals(errors, SIGNALS)
     if spec.model == "authors_run":
         return authors_run(n_samples, spec.dt if dt is None else dt, seed, spec.enabled)
     bias, noise = draw_components(spec, n_samples, seed)
@@ -186,7 +199,7 @@ AUTHORS_RUN = ((("phi_u", "theta_u", "psi_u"), 500.0, 60.0, 1, 0.11 * _DEG),
                (("x_u", "y_u", "z_u"), 20.0, 15.0, 2, 0.004),
                (("alpha", "varphi"), 100.0, 15.0, 1, 0.038 * _DEG),
                (("r",), 100.0, 15.0, 1, 0.0065))
-MODELS = ("paper", "authors_run")
+MODELS = ("paper", "authors_run", "authors_chain")
 
 
 def authors_run(n_samples: int, dt: float, seed: int, enabled: bool = True) -> np.ndarray:
