@@ -204,6 +204,22 @@ def _bad(path, what: str) -> ResultsFileError:
     return ResultsFileError(f"{path}: {what}")
 
 
+def _malformed(path, opener, names: list[str], cols: list[int]) -> str | None:
+    """The first data row of a CSV that numpy could not read, and why."""
+    with opener(path, "rt", encoding="utf-8") as f:
+        f.readline()
+        for i, line in enumerate(f, 1):
+            fields = line.rstrip("\r\n").split(",")
+            if len(fields) != len(names):
+                return f"data row {i} has {len(fields)} fields, the header {len(names)}"
+            for j in cols:
+                try:
+                    float(fields[j])
+                except ValueError:
+                    return f"data row {i}, column {names[j]}: {fields[j].strip()!r} is not a number"
+    return None
+
+
 def read_replay(path: str | Path, n_samples: int) -> np.ndarray:
     """The first n_samples rows (500 Hz) of the authors' logged errors in ``path`` (a CSV, gzip or not,
     with at least the columns t and ``REPLAY_COLUMNS``), as our primary errors of those signals: shape
@@ -226,7 +242,7 @@ def read_replay(path: str | Path, n_samples: int) -> np.ndarray:
             try:
                 data = np.loadtxt(f, delimiter=",", usecols=cols, ndmin=2)
             except ValueError as err:
-                raise _bad(path, f"malformed row: {str(err).strip().splitlines()[-1]}") from None
+                raise _bad(path, _malformed(path, opener, names, cols) or f"malformed: {err}") from None
     except FileNotFoundError:
         raise _bad(path, "no such sensor-error file") from None
     except (OSError, EOFError, zlib.error, UnicodeDecodeError) as err:
@@ -238,14 +254,17 @@ def read_replay(path: str | Path, n_samples: int) -> np.ndarray:
     bad = ~np.isfinite(data)
     if bad.any():
         i, j = np.argwhere(bad)[0]
-        raise _bad(path, f"non-finite value {data[i, j]!r} in column {(('t', *REPLAY_COLUMNS))[j]}, row {i + 1}")
+        at = f" (t = {data[i, 0]:g} s)" if j else ""
+        raise _bad(path, f"non-finite value {float(data[i, j])} in column {('t', *REPLAY_COLUMNS)[j]}, "
+                         f"data row {i + 1}{at}")
     t = data[:, 0]
     step = np.diff(t)
     if len(t) and abs(t[0]) > 1e-9:
         raise _bad(path, f"t starts at {t[0]:g} s, expected 0")
-    if len(step) and np.max(np.abs(step - 1 / RATE_HZ)) > 1e-6:
-        i = int(np.argmax(np.abs(step - 1 / RATE_HZ)))
-        raise _bad(path, f"not at {RATE_HZ:g} Hz: t steps by {step[i]:g} s at row {i + 2}, expected {1 / RATE_HZ:g} s")
+    off = np.flatnonzero(np.abs(step - 1 / RATE_HZ) > 1e-6)
+    if len(off):
+        i = int(off[0])
+        raise _bad(path, f"not at {RATE_HZ:g} Hz: t steps by {step[i]:g} s to data row {i + 2}, expected {1 / RATE_HZ:g} s")
     return -data[:, 1:]
 
 
