@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery
+.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery docs
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -67,5 +67,15 @@ gallery: $(STAMP)
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks.run --write BENCHMARKS.md
 
+## docs: the documentation site into docs/_build/html (Sphinx + MyST-NB; the tutorials run, each in a fresh kernel;
+## warnings are errors). Open docs/_build/html/index.html
+DOCS_STAMP := $(VENV)/.installed-docs
+$(DOCS_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/pip install -q -e '.[dev,docs]'
+	touch $(DOCS_STAMP)
+
+docs: $(DOCS_STAMP)
+	$(BIN)/sphinx-build -W --keep-going -b html docs docs/_build/html
+
 clean:
-	rm -rf $(VENV) .cache
+	rm -rf $(VENV) .cache docs/_build
