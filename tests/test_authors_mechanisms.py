@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from tethered_uav.control import laws as L
-from tethered_uav.control.dsvcs import ATT_FILTER, DSVCS, RATE_BOUNDS
+from tethered_uav.control.dsvcs import ATT_FILTER, DSVCS, INPUTS, RATE_BOUNDS, RATE_OF
 from tethered_uav.control.references import LowPass
-from tethered_uav.control.sensors import SIGNALS, SensorSpec
+from tethered_uav.control.sensors import RATE_SIGNALS, SIGNALS, SensorSpec
 from tethered_uav.scenarios import config, presets
 from tethered_uav.scenarios import run as R
 from tethered_uav.sim.plant import Plant
@@ -160,7 +160,7 @@ def test_rate_noise_differentiates_the_filtered_held_errors_the_controller_recei
     control period; the GPS group's (20 Hz, two lags) is small against its sigma/dt."""
     k_rate = 0.25
     ctl = _ctl(dt=1 / 500, sensors=SensorSpec(model="authors_run", rate_noise=k_rate))
-    E = ctl.errors[:400]
+    E = ctl.errors[:400, :len(SIGNALS)]
     e, first, prev = ca.MX.sym("e", len(SIGNALS)), ca.MX.sym("first"), ca.MX.sym("prev", len(SIGNALS))
     new: dict = {}
     out = ctl._rate_errors({"first": first, "err_prev": prev}, new, e)(*SIGNALS)
@@ -174,6 +174,40 @@ def test_rate_noise_differentiates_the_filtered_held_errors_the_controller_recei
     assert np.abs(expect).max() > 0.0
     x = SIGNALS.index("x_u")
     assert np.std(np.diff(E[:, x])) < 0.1 * np.std(E[:, x])        # the held, twice-lagged GPS error is smooth
+
+
+def test_the_chains_rate_errors_are_the_controllers_rate_errors_and_only_with_the_chain():
+    """sensors.model "authors_chain": each rate the controller measures errs by the chain's column
+    (RATE_OF), on top of rate_noise's difference; any other model ignores those columns."""
+    chain = ca.MX.sym("chain", len(RATE_SIGNALS))
+    e, first, prev = ca.MX.sym("e", len(SIGNALS)), ca.MX.sym("first"), ca.MX.sym("prev", len(SIGNALS))
+    rng = np.random.default_rng(5)
+    cv, ev, pv = rng.normal(size=len(RATE_SIGNALS)), rng.normal(size=len(SIGNALS)), rng.normal(size=len(SIGNALS))
+    for model, k_rate in (("authors_chain", 0.0), ("authors_chain", 0.25), ("authors_run", 0.25)):
+        ctl = _ctl(dt=1 / 500, sensors=SensorSpec(model=model, rate_noise=k_rate))
+        out = ctl._rate_errors({"first": first, "err_prev": prev}, {}, e, chain)(*RATE_OF)
+        got = np.asarray(ca.Function("f", [e, first, prev, chain], [out])(ev, 0.0, pv, cv)).ravel()
+        diff = np.array([k_rate * (ev - pv)[SIGNALS.index(n)] / ctl.dt if n in SIGNALS else 0.0 for n in RATE_OF])
+        want = diff + (cv[[RATE_SIGNALS.index(RATE_OF[n]) for n in RATE_OF]] if model == "authors_chain" else 0.0)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12)
+
+
+def test_a_body_rate_error_acts_as_that_much_more_true_rate_in_the_step():
+    """The step measures the UAV's attitude rates as true + the chain's p_u, q_u, r_u: moving the error
+    by d gives the same command as moving the true rate by d (the true rates enter nowhere else)."""
+    ctl = _ctl(sensors=SensorSpec(model="authors_chain", bias_fraction=0.0, enabled=False))
+    plant = ctl.plant
+    x, c = _state(plant, r=plant.params["l"] - 0.5), ctl.initial_state()
+    q = np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+    w = ctl.inputs(np.array([10]))
+    step = ctl.step()
+    for rate, col in (("phi_u_d", "p_u"), ("theta_u_d", "q_u"), ("psi_u_d", "r_u")):
+        x1, w1 = x.copy(), w.copy()
+        x1[plant.names.index(rate)] += 0.3
+        w1[INPUTS.slices["rate_err"].start + RATE_SIGNALS.index(col)] += 0.3
+        u_x, u_w, u_0 = (np.asarray(step(1.0, xx, 0.0, c, ww, q)[0]).ravel() for xx, ww in ((x1, w), (x, w1), (x, w)))
+        np.testing.assert_allclose(u_w, u_x, rtol=1e-12, atol=1e-12)
+        assert np.abs(u_w - u_0).max() > 1e-3         # the rate matters to the attitude law
 
 
 def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_value():

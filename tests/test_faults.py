@@ -43,6 +43,9 @@ def previous(tmp_path) -> Path:
 
 def test_full_disk_keeps_the_previous_result(previous):
     """``ulimit -f``: the new CSV does not fit; the previous CSV and JSON stay as they were."""
+    # the 60 s run's compiled closed loop first (a cold cache would compile it under the limit, and a
+    # shared library is larger than the limit: this test is about the results, not the cache)
+    assert cli.main(["run", "C1", "--duration", "60", "--out", str(previous.parent / "warm"), "--quiet"]) == 0
     before = files(previous)
     limit = 400_000        # above the closed loop's C source (codegen writes it to hash it), below a 60 s CSV
     proc = tethered_uav("run", "C1", "--duration", "60", "--out", previous, "--quiet",

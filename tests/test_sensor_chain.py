@@ -11,7 +11,7 @@ import pytest
 
 from tethered_uav import cli
 from tethered_uav.control import sensor_chain as sc
-from tethered_uav.control.sensors import SIGNALS, SensorSpec, draw
+from tethered_uav.control.sensors import COLUMNS, RATE_SIGNALS, SIGNALS, SensorSpec, draw
 from tethered_uav.errors import ResultsFileError, TetheredUAVError
 from tethered_uav.scenarios import config, presets
 
@@ -216,7 +216,10 @@ def test_replay_through_the_sensor_spec_and_the_padding_of_a_run():
     past the run and past the file)."""
     spec = SensorSpec(model="authors_chain", replay=str(LOG), sample_rate_hz=FS, bias_fraction=0.0)
     err = draw(spec, 50002, seed=0, dt=1 / FS)
-    assert err.shape == (50002, len(SIGNALS))
+    assert err.shape == (50002, len(COLUMNS))
+    chain = sc.columns(sc.authors_chain(50002, 1 / FS, seed=0, replay=LOG, pad=2))
+    for k in RATE_SIGNALS:                  # the chain's rate errors reach the controller's draw
+        np.testing.assert_array_equal(err[:, COLUMNS.index(k)], chain[k])
     r = sc.read_replay(LOG, 50001)[:, 0]
     np.testing.assert_array_equal(err[:50000, SIGNALS.index("r")], r[:50000])
     assert not err[:, SIGNALS.index("psi_b")].any()

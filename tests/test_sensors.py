@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 from tethered_uav.control.sensors import (
+    COLUMNS,
     PAPER_MAV,
     SIGNALS,
     SensorSpec,
@@ -56,7 +57,7 @@ def test_noise_std_solves_mav(f):
 def test_empirical_mav_per_signal(f):
     spec = SensorSpec(bias_fraction=f)
     e = draw(spec, N, seed=1234)
-    assert e.shape == (N, len(SIGNALS))
+    assert e.shape == (N, len(COLUMNS)) and not e[:, len(SIGNALS):].any()      # no rate errors in this model
     emp = np.mean(np.abs(e), axis=0)
     for k, name in enumerate(SIGNALS):
         assert emp[k] == pytest.approx(spec.mav[k], rel=0.02), name
@@ -66,11 +67,11 @@ def test_bias_constant_within_seed():
     spec = SensorSpec(bias_fraction=0.5)
     e = draw(spec, N, seed=7)
     bias, noise = draw_components(spec, N, seed=7)
-    np.testing.assert_array_equal(e, noise + bias)
+    np.testing.assert_array_equal(e[:, :len(SIGNALS)], noise + bias)
     np.testing.assert_allclose(np.abs(bias), 0.5 * np.asarray(spec.mav), rtol=1e-15)
     # the sample mean recovers the same signed bias in both halves of the run
     tol = 5 * spec.noise_std / math.sqrt(N // 2)
-    for half in (e[: N // 2], e[N // 2:]):
+    for half in (e[: N // 2, :len(SIGNALS)], e[N // 2:, :len(SIGNALS)]):
         assert np.all(np.abs(half.mean(axis=0) - bias) < tol)
     # the bias does not depend on the run length; shorter runs are prefixes
     bias_short, _ = draw_components(spec, 10, seed=7)
@@ -98,7 +99,7 @@ def test_same_seed_identical_and_different_seed_differs():
 def test_disabled_gives_zeros():
     spec = SensorSpec(enabled=False)
     e = draw(spec, 500, seed=3)
-    assert e.shape == (500, len(SIGNALS))
+    assert e.shape == (500, len(COLUMNS))
     assert np.all(e == 0.0)
 
 

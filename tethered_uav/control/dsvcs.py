@@ -21,7 +21,7 @@ from ..model.layout import Layout
 from .filters import lowpass, wrap
 from .laws import TUNED, Clamps, Gains, laws
 from .references import LowPass, Schedule, alpha_bar
-from .sensors import SIGNALS, SensorSpec, draw
+from .sensors import RATE_SIGNALS, SIGNALS, SensorSpec, draw
 
 REF_KEYS = ("r_ref", "r_dot", "r_ddot", "varphi_ref", "varphi_dot", "varphi_ddot", "u_b_ref", "u_b_dot",
             "z_u_ref", "z_u_dot", "z_u_ddot", "velocity_mode", "u_b0")
@@ -31,7 +31,9 @@ STATE = (("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("
 # the states of the optional mechanisms, carried only by a controller that uses them (``DSVCS.state``)
 OPTIONAL_STATE = {"heading": 3, "z_bar": 2, "ramp2": 1, "err_prev": len(SIGNALS), "abar_prev": 2, "vd_prev": 1,
                   "att_f": 6, "att_f_yaw": 3, "ub_f": 3, "ub_on": 1, "active": 1, "taut_f": 2}
-INPUTS = Layout(("err", len(SIGNALS)), ("ref", len(REF_KEYS)))
+INPUTS = Layout(("err", len(SIGNALS)), ("rate_err", len(RATE_SIGNALS)), ("ref", len(REF_KEYS)))
+# the signal whose rate each column of RATE_SIGNALS errs (the UAV's body rates taken as its Euler rates)
+RATE_OF = dict(zip(("r", "alpha", "varphi", "x_u", "y_u", "z_u", "phi_u", "theta_u", "psi_u"), RATE_SIGNALS))
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1), ("u_b_ref", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
 HEAVE_FILTERS = ("tuned", "authors")
@@ -261,14 +263,19 @@ class DSVCS:
         T_uav = te(X1, psi_b, Xi, 0.0, 0.0, dw_u, c["u1_est"], 0.0, p)[0][1]
         new["T_hat"] = lowpass(c["T_hat"], ca.if_else(w > 0, ca.fmax(T_uav, 0.0), 0.0), dt, self.tau_T)
 
-    def _rate_errors(self, c: dict, new: dict, err):
-        """The rate errors of the authors' sensors: ``sensors.rate_noise`` times the derivative of the
-        matching signal's error (differenced; 0 at the first period). Returns a function of signal names."""
+    def _rate_errors(self, c: dict, new: dict, err, chain=None):
+        """The rate errors of the authors' sensors: the chain's own (``chain``, the RATE_SIGNALS columns of
+        the period's draw; zero but for sensors.model "authors_chain") plus ``sensors.rate_noise`` times the
+        derivative of the matching signal's error (differenced; 0 at the first period). Returns a function
+        of signal names."""
         k, d = self.sensors.rate_noise, {}
         if k:
             prev = ca.if_else(c["first"], err, c["err_prev"])
             new["err_prev"] = err
             d = dict(zip(SIGNALS, ca.vertsplit(k * (err - prev) / self.dt)))
+        if chain is not None and self.sensors.model == "authors_chain":
+            e = dict(zip(RATE_SIGNALS, ca.vertsplit(chain)))
+            d = {**d, **{n: d.get(n, 0.0) + e[m] for n, m in RATE_OF.items()}}
         return lambda *names: ca.vertcat(*(d.get(n, 0.0) for n in names))
 
     def _differenced_rates(self, c: dict, new: dict, a_bar, ref: dict):
@@ -337,7 +344,7 @@ class DSVCS:
         new = dict(c)
 
         X1 = ca.vertcat(meas("r"), meas("alpha"), meas("varphi"))
-        rate_err = self._rate_errors(c, new, W["err"])
+        rate_err = self._rate_errors(c, new, W["err"], W["rate_err"])
         X2 = true("r_d", "alpha_d", "varphi_d") + rate_err("r", "alpha", "varphi")
         if self.heading_filter:
             psi_b, new["heading"] = heading_filter(dt, self.tau_yaw, self.tau_psi)(c["heading"], meas("psi_b"), X1[2])

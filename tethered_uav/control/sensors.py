@@ -44,6 +44,11 @@ import numpy as np
 SIGNALS: tuple[str, ...] = (
     "phi_u", "theta_u", "psi_u", "x_u", "y_u", "z_u", "psi_b", "alpha", "varphi", "r",
 )
+#: the errors of the rates the controller measures (the authors' chain forms them, ``sensor_chain``;
+#: zero for the other models): r, alpha, varphi rates, the UAV's velocity, its body rates (rad/s)
+RATE_SIGNALS: tuple[str, ...] = ("r_d", "alpha_d", "varphi_d", "x_u_d", "y_u_d", "z_u_d", "p_u", "q_u", "r_u")
+#: the columns of ``draw``
+COLUMNS: tuple[str, ...] = SIGNALS + RATE_SIGNALS
 
 _DEG = math.pi / 180.0
 
@@ -175,21 +180,23 @@ def draw_components(spec: SensorSpec, n_samples: int, seed: int) -> tuple[np.nda
 
 def draw(spec: SensorSpec, n_samples: int, seed: int, dt: float | None = None) -> np.ndarray:
     """Pre-drawn measurement errors at every control period dt (default the spec's sample period),
-    shape (n_samples, len(SIGNALS)); zeros if disabled. measured = true + error, column order
-    ``SIGNALS``; angles in rad, lengths in m. ``spec.model`` "paper": Section 4.1's figures as above;
-    "authors_run": an approximation of the errors the authors' own C1 run logged (``authors_run``);
-    "authors_chain": their sensor chain as coded (``sensor_chain.authors_chain``, its primary errors of
-    SIGNALS; ``spec.replay``: those of their log)."""
+    shape (n_samples, len(COLUMNS)); zeros if disabled. measured = true + error, column order
+    ``COLUMNS`` (the rate errors zero but for "authors_chain"); angles in rad, lengths in m.
+    ``spec.model`` "paper": Section 4.1's figures as above; "authors_run": an approximation of the
+    errors the authors' own C1 run logged (``authors_run``); "authors_chain": their sensor chain as
+    coded (``sensor_chain.authors_chain``, its errors of COLUMNS; ``spec.replay``: those of their log)."""
     if spec.model == "authors_chain":
         from . import sensor_chain
         # two periods beyond the run's ceil(t_end / dt) are drawn (DSVCS); a replay file need not cover them
         errors = sensor_chain.authors_chain(n_samples, spec.dt if dt is None else dt, seed, spec.replay or None,
                                             spec.enabled, pad=min(2, n_samples))
-        return sensor_chain.to_signals(errors, SIGNALS)
+        return sensor_chain.to_signals(errors, COLUMNS)
     if spec.model == "authors_run":
-        return authors_run(n_samples, spec.dt if dt is None else dt, seed, spec.enabled)
-    bias, noise = draw_components(spec, n_samples, seed)
-    return noise + bias
+        out = authors_run(n_samples, spec.dt if dt is None else dt, seed, spec.enabled)
+    else:
+        bias, noise = draw_components(spec, n_samples, seed)
+        out = noise + bias
+    return np.hstack([out, np.zeros((len(out), len(RATE_SIGNALS)))])
 
 
 # the authors' logged estimation errors of C1 (authors-code.md, "Sensors in their published run"):

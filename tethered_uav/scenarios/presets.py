@@ -105,7 +105,7 @@ PRESETS: dict[str, Preset] = {
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
                                   "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
                                   "coupling_flags": "authors", "yaw_reference": "measured"},
-                      sensors={"model": "authors_run", "bias_fraction": 0.0},
+                      sensors={"model": "authors_chain", "bias_fraction": 0.0},
                       immersion="authors", scenarios=AUTHORS_SCENARIOS),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
