@@ -29,7 +29,7 @@ from .model import build
 from .rotations import R1, R2, Rz, spherical_basis
 from .terms import RED
 from .to_casadi import to_casadi
-from .water import tangent_angles, zeta
+from .water import zeta
 
 # CasADi (>= 3.6) common-subexpression elimination over the whole function: SX graphs are
 # built without it, and M, the right-hand side and the solve share terms.
@@ -191,10 +191,12 @@ def runtime_model(slack: bool, coupling: str = "full") -> tuple[ca.Function, ca.
 
 
 def _reduced_sympy(e):
-    """(67) in a SymPy expression of the slack model: buoy roll/pitch on the surface, rates zero."""
-    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
+    """(67) in a SymPy expression (or Matrix) of the slack model: buoy roll/pitch on the surface
+    (``terms.on_surface``, with its switch ``attitude_authors``), rates zero."""
     e = e.xreplace({S.phi_b_d: 0, S.theta_b_d: 0})
-    return e.xreplace({S.phi_b: phi_w, S.theta_b: theta_w})
+    if not e.has(S.phi_b, S.theta_b):
+        return e
+    return terms.on_surface(e if isinstance(e, sp.MatrixBase) else sp.Matrix([e]))
 
 
 def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "") -> list[ca.Function]:
@@ -275,9 +277,10 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
         "r_u": r_u, "v_u": ms.aux["v_u"], "zeta_b": zeta(S.x_b, S.y_b), "zeta_u": zeta(r_u[0], r_u[1]),
         "U_water": ms.aux["U_water"], "Upsilon_im": ms.aux["Upsilon_im"],
         "clearance": clearance(zeta(S.x_b, S.y_b) - S.z_b),
-        "tilt_b": sp.Matrix(tangent_angles(S.x_b, S.y_b, S.psi_b)), "uv_b": terms.yaw_frame_velocity(),
+        "tilt_b": terms.on_surface(sp.Matrix([S.phi_b, S.theta_b])), "uv_b": terms.yaw_frame_velocity(),
         "omega_e": sp.Matrix(omega_e),
         "T_hang": sp.solve(S.T * sp.sin(S.alpha) - S.P["m_b"] * S.P["g"], S.T)[0],   # (31): T < T_hang
+        "F_hydro": _reduced_sympy(ms.aux["F_hydro"]),       # (19)-(20): the water's damping force on the buoy, W
     }
     aux = ca.Function("aux", xs, [I.cas(e_) for e_ in out.values()], xn, list(out))
     return [*steps, impact, slam, energy, aux]
@@ -386,7 +389,7 @@ def environment_functions() -> list[ca.Function]:
     X, Y, Z = sp.symbols("X Y Z", real=True)
     m = {**dict(zip(S.p, ca.vertsplit(p))), **dict(zip(S.ENV, ca.vertsplit(env))), S.t: t,
          X: xyz[0], Y: xyz[1], Z: xyz[2]}
-    U = water.orbital_velocity(X, Y, Z) + water.current(Z)
+    U = water.water_velocity(X, Y, Z)
     return [ca.Function("sea_surface", [xyz, t, p, env], [to_casadi(zeta(X, Y), m)],
                         ["xyz", "t", "p", "env"], ["zeta"]),
             ca.Function("water_velocity", [xyz, t, p, env], [to_casadi(U, m)],

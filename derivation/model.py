@@ -21,8 +21,9 @@ import sympy as sp
 
 from . import symbols as S
 from .immersion import added_mass, immersed_depth, radiation, wetted_area
-from .rotations import R1, R2, skew, spherical_basis
-from .water import current, orbital_velocity, zeta
+from .rotations import R1, R2, Rz, skew, spherical_basis
+from .symbols import switch
+from .water import current, current_authors, water_velocity, zeta
 
 P = S.P
 IDX = {n: i for i, n in enumerate(S.Q_NAMES)}
@@ -98,12 +99,6 @@ def _christoffel(M: sp.Matrix, coords, rates, frozen=()) -> sp.Matrix:
     return C
 
 
-def switch(name: str, on: sp.Expr, off: sp.Expr) -> sp.Expr:
-    """``on`` where the plant switch ``name`` (a parameter, symbols.SWITCHES) is set (> 1/2), else ``off``;
-    a Piecewise, so that with the switch off the generated code computes ``off`` exactly."""
-    return sp.Piecewise((on, P[name] > sp.Rational(1, 2)), (off, True))
-
-
 def ittc(u: sp.Expr) -> sp.Expr:
     """(20)'s skin-friction coefficient, the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2 with
     Re = |u| l_b / nu_w floored at Re_min."""
@@ -111,7 +106,8 @@ def ittc(u: sp.Expr) -> sp.Expr:
     return sp.Rational(75, 1000) / (sp.log(Re, 10) - 2) ** 2
 
 
-def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matrix, sp.Matrix, dict]:
+def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr,
+          eta_rel: sp.Matrix | None = None) -> tuple[sp.Matrix, sp.Matrix, dict]:
     """D'_b of (19)-(20) in B_b: radiation b_1, b_2 plus skin friction.
 
     Skin friction (20) with the ITTC-1957 line C_S = 0.075 / (log10 Re - 2)^2,
@@ -123,9 +119,16 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     int_{-L/2}^{L/2} (D_S,j / L) (w s) s ds = D_S,j L^2 / 12 w. Roll: heave coefficient over the
     beam h_b; pitch: heave over l_b; yaw: sway over l_b.
 
-    Two switches of the authors' plant (MODEL.md): ``skin_friction_per_axis`` takes each axis's
+    Three switches of the authors' plant (MODEL.md): ``skin_friction_per_axis`` takes each axis's
     C_S from that axis's own Reynolds number (the surge one otherwise), ``skin_friction_rotational``
-    = 0 drops D_S,4-6 (their model has no rotational skin friction).
+    = 0 drops D_S,4-6 (their model has no rotational skin friction), and ``skin_friction_world_re``
+    (which takes precedence over ``skin_friction_per_axis``) replaces (20)'s coefficient by the one
+    their Simulink block `6-DOF equations of motion Earth frame/D_1-5/Water Daming` computes
+    (authors-code.md, "Buoy drag, as coded"): with eta_rel = r_b_dot - U_water the relative velocity
+    in W, Re_i = max(l_b |eta_rel,i| / nu_w, Re_min) per *world* axis i, C_S,i = ITTC(Re_i), and body
+    axis i takes world axis i's C_S: D'_ii = |nu_rel,i| C_S,i A_wt rho_w / 2 + b_ii, the force
+    -R_b diag(D') R_b^T eta_rel as for (19)-(20). ``eta_rel`` is required for it (the plant passes it;
+    without it, e.g. the controller's surge damping, the switch has no term to take).
     """
     l_b, h_b = P["l_b"], P["h_b"]
     A_wt = wetted_area(h_im)
@@ -135,23 +138,41 @@ def hydro(nu_rel: sp.Matrix, omega_b: sp.Matrix, h_im: sp.Expr) -> tuple[sp.Matr
     D_S = [switch("skin_friction_per_axis", per_axis[i], half) * sp.Abs(nu_rel[i]) for i in range(3)]
     s, L = sp.symbols("s L", positive=True)
     lever = sp.integrate(s ** 2, (s, -L / 2, L / 2)) / L           # = L^2 / 12
-    D_S += [switch("skin_friction_rotational", D_S[j] * lever.subs(L, Li), 0)
-            for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
+    rot = [D_S[j] * lever.subs(L, Li) for j, Li in ((2, h_b), (2, l_b), (1, l_b))]
+    if eta_rel is not None:
+        # each switched term keeps its former expression as the off branch, unchanged
+        world = [sp.Rational(1, 2) * P["rho_w"] * ittc(eta_rel[i]) * A_wt * sp.Abs(nu_rel[i]) for i in range(3)]
+        rot = [switch("skin_friction_world_re", world[j] * lever.subs(L, Li), r)
+               for r, (j, Li) in zip(rot, ((2, h_b), (2, l_b), (1, l_b)))]
+        D_S = [switch("skin_friction_world_re", world[i], D_S[i]) for i in range(3)]
+    D_S += [switch("skin_friction_rotational", r, 0) for r in rot]
     D1 = sp.diag(*[radiation(i) + D_S[i - 1] for i in (1, 2, 3)])
     D2 = sp.diag(*[radiation(i) + D_S[i - 1] for i in (4, 5, 6)])
     return D1, D2, {"C_S": C_S, "A_wt": A_wt}
 
 
-def authors_yaw_row(m: "Model") -> sp.Expr:
+def authors_yaw_row(m: "Model", yaw_only: bool = False) -> sp.Expr:
     """The buoy's yaw row as the authors' model integrates it (MODEL.md, "The authors' plant
-    variant"): omega_dot = J^-1 (m - omega x J omega), third component, with their J: the row
+    variant"), in place of the Lagrange yaw row of (35)/(39): omega_dot = J^-1 (m - omega x J omega),
+    third component, with their J: the row
     [J_b,xx, J_b,yy, J_b,zz] plus diag(a44, a55, a66) by implicit expansion, i.e. every row of J
     carries the three inertias and one added mass on its diagonal. Its inverse feeds the body's
     roll and pitch moments into yaw. Scaled by J_eff = 1 / [J^-1]_33 to a moment, as the Lagrange row:
-    J_eff (omega_dot_3 - [J^-1 (m - omega x J omega)]_3), omega = R_2 Xi_b_dot."""
+    J_eff (omega_dot_3 - [J^-1 (m - omega x J omega)]_3), omega = R_2 Xi_b_dot.
+
+    ``yaw_only`` (the plant switch ``yaw_only_rotation``): as their block `Rigid Body Torque
+    Equations 1` (authors-code.md, "Buoy attitude, as coded"): only omega_z is integrated, omega =
+    (0, 0, psi_b_dot), and the moments are taken into the body frame by the yaw-only rotation R_z(psi_b)
+    (3), so the wave's roll and pitch never enter the yaw. With phi_b = theta_b = 0 (still water) both
+    forms are the same: R_2(0, 0) = I, R_1(0, 0, psi) = R_z(psi)."""
     Jr = [P["J_b_xx"], P["J_b_yy"], P["J_b_zz"]]
     J = sp.Matrix(3, 3, lambda i, j: Jr[j]) + sp.diag(P["a44"], P["a55"], P["a66"])
     row = J.adjugate()[2, :] / J.det()                          # [J^-1]_3,:
+    if yaw_only:
+        om = sp.Matrix([0, 0, S.psi_b_d])
+        om_dot = sp.Matrix([0, 0, S.psi_b_dd])
+        rhs = (row * (m.aux["m_b_body_yaw"] - om.cross(J * om)))[0]
+        return (om_dot[2] - rhs) / row[2]
     om = m.aux["omega_b"]
     om_dot = sp.Matrix([sum(om[i].diff(v) * a for v, a in zip(m.rates, m.accels))
                         + sum(om[i].diff(c) * v for c, v in zip(m.coords, m.rates)) for i in range(3)])
@@ -239,23 +260,30 @@ def _build(slack: bool, coupling: str) -> Model:
     D_u2 = sp.diag(P["D_u4"], P["D_u5"], P["D_u6"])
 
     # buoy: water (11)-(16), immersed volume, buoyancy, radiation and skin-friction damping
-    U_water = orbital_velocity(x_b, y_b, z_b) + current(z_b)
+    U_water = water_velocity(x_b, y_b, z_b)         # (12) + (14); switch stokes_drift_authors
     Dh = zeta(x_b, y_b) - z_b
     h_im = immersed_depth(Dh)
     Ups_im = P["l_b"] * P["h_b"] * h_im
     F_B = col(0, 0, P["rho_w"] * g * Ups_im)
     r_GB = col(P["x_GB"], P["y_GB"], P["z_GB"])
-    nu_rel = R1b.T * (rb_d - U_water)
-    D1b, D2b, hyd = hydro(nu_rel, om_b, h_im)
+    eta_rel = rb_d - U_water
+    nu_rel = R1b.T * eta_rel
+    D1b, D2b, hyd = hydro(nu_rel, om_b, h_im, eta_rel)
 
     # added mass in a current: the fluid's kinetic energy follows the velocity relative to the
     # (steady) current U_c, 1/2 nu_c^T A nu_c with nu_c = R_1,b^T (r_b_dot - U_c); its difference
     # from 1/2 nu_1^T A nu_1 (inside K) enters as the generalized force -(d/dt dK/dq_dot - dK/dq).
     A_add = A1
-    nu_c = R1b.T * (rb_d - current(z_b))
-    dK = half * ((nu_c.T * A_add * nu_c)[0] - (nu_1.T * A_add * nu_1)[0])
-    p_dK = sp.Matrix([dK.diff(v) for v in qd])                  # no rate left: no q_dd term
-    Q_current = -(p_dK.jacobian(q) * col(*qd) - sp.Matrix([dK.diff(c) for c in q]))
+
+    def added_mass_current(U_c: sp.Matrix) -> sp.Matrix:
+        nu_c = R1b.T * (rb_d - U_c)
+        dK = half * ((nu_c.T * A_add * nu_c)[0] - (nu_1.T * A_add * nu_1)[0])
+        p_dK = sp.Matrix([dK.diff(v) for v in qd])              # no rate left: no q_dd term
+        return -(p_dK.jacobian(q) * col(*qd) - sp.Matrix([dK.diff(c) for c in q]))
+
+    if coupling == "full":    # the switch stokes_drift_authors at the top of each row (current_as_run)
+        Q_current = sp.Matrix([switch("stokes_drift_authors", a, b) if a != b else b for a, b in
+                               zip(added_mass_current(current_authors()), added_mass_current(current(z_b)))])
 
     # tether: -T e_r on the UAV, +T e_r on the buoy, at the hinges r_GH (22), (28)
     r_GHb = col(P["x_GH_b"], P["y_GH_b"], P["z_GH_b"])
@@ -282,7 +310,11 @@ def _build(slack: bool, coupling: str) -> Model:
 
     # the buoy's body-frame moment of buoyancy, water and tether (the authors' yaw row takes it)
     m_body = (R1b.T * skew(r_GB) * F_B - D2b * om_b + skew(r_GHb) * (R1b.T * (S.T * e_r)))
-    aux = {"m_b_body": m_body, "r_u": r_u, "v_u": v_u, "R_S2C": R_s2c, "U_water": U_water, "Upsilon_im": Ups_im,
+    # the same with the yaw-only rotation and omega = (0, 0, psi_b_dot) (switch yaw_only_rotation)
+    Rzb = Rz(psi_b)
+    m_body_yaw = (Rzb.T * skew(r_GB) * F_B - D2b * col(0, 0, S.psi_b_d) + skew(r_GHb) * (Rzb.T * (S.T * e_r)))
+    aux = {"m_b_body": m_body, "m_b_body_yaw": m_body_yaw, "F_hydro": R1b * (-D1b * nu_rel),
+           "r_u": r_u, "v_u": v_u, "R_S2C": R_s2c, "U_water": U_water, "Upsilon_im": Ups_im,
            "h_im": h_im, "nu_rel": nu_rel, "f_c": f_c, "D1b": D1b, "D2b": D2b, "D_u1": D_u1,
            "M1p": M1p, "M2p": M2p, "R1b": R1b, "R2b": R2b, "R1u": R1u, "R2u": R2u,
            "Omega_u": Om_u, "omega_b": om_b, "zeta": zeta(x_b, y_b), **hyd,

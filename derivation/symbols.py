@@ -54,12 +54,26 @@ PARAM_NAMES = (
     "skin_friction_per_axis",                        # C_S of each body axis from its own Re
     "skin_friction_rotational",                      # the moments D_S,4-6 (1: on, the default)
     "wetted_end_faces",                              # the end faces in the wetted area (1: on, the default)
+    "skin_friction_world_re",                        # C_S of each axis from the world-frame axis's Re
+    "attitude_authors",                              # buoy roll/pitch: world-frame slopes, saturated
+    "yaw_only_rotation",                             # their yaw row with omega = (0, 0, psi_b_dot), R_z(psi_b)
+    "stokes_drift_authors",                          # U_s = A^2 omega k e^(-0.1 k), at a fixed depth
+    # thresholds of the hybrid plant's tether switching (sim/hybrid.py; the derivation does not use them)
+    "taut_margin",                                   # slack -> taut once r >= l + taut_margin (m)
+    "slack_tension",                                 # taut -> slack once T < slack_tension (N)
 )
-SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces")
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces",
+            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors")
 P = {n: sp.Symbol(n, positive=True) if n not in (
-    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet", *SWITCHES)
+    "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet", "slack_tension", *SWITCHES)
     else sp.Symbol(n, real=True) for n in PARAM_NAMES}
 p = tuple(P[n] for n in PARAM_NAMES)
+
+
+def switch(name: str, on: sp.Expr, off: sp.Expr) -> sp.Expr:
+    """``on`` where the plant switch ``name`` (a parameter, SWITCHES) is set (> 1/2), else ``off``;
+    a Piecewise, so that with the switch off the generated code computes ``off`` exactly."""
+    return sp.Piecewise((on, P[name] > sp.Rational(1, 2)), (off, True))
 
 # environment: N_WAVES wave components (11), current (16), wind (Section 2.6).
 # Unused wave components have A_n = omega_n = 0.

@@ -14,7 +14,7 @@ from . import symbols as S
 from .model import authors_yaw_row, build, hydro, switch, tidy
 from .rotations import R1, spherical_basis
 from .substitute import replace
-from .water import tangent_angles
+from .water import authors_angles, tangent_angles
 
 P = S.P
 BUOY_RATES = (S.x_b_d, S.y_b_d, S.z_b_d, S.phi_b_d, S.theta_b_d, S.psi_b_d)
@@ -36,12 +36,16 @@ def reduced_residual(slack: bool, coupling: str = "full") -> tuple[sp.Matrix, tu
     taut model adds the slack model's radial row at r = l, r_dot = r_ddot = 0, whose
     unknown is the tension T; the slack model has T = 0. Linear in the unknowns.
     ``coupling`` selects the full or the paper's reduced coupling (``model.build``). The plant
-    switch ``yaw_pitch_coupling`` replaces the yaw row by the authors' (``model.authors_yaw_row``).
+    switch ``yaw_pitch_coupling`` replaces the yaw row by the authors' (``model.authors_yaw_row``),
+    ``yaw_only_rotation`` that row by its yaw-only form; ``attitude_authors`` selects the roll and
+    pitch of (67) or the authors' (``on_surface``).
     """
     m = build(slack, coupling)
     names = RED + (("r",) if slack else ())
     R = sp.Matrix(m.residual().extract([m.index(n) for n in names], [0]))
-    R[names.index("psi_b")] = switch("yaw_pitch_coupling", authors_yaw_row(m), R[names.index("psi_b")])
+    R[names.index("psi_b")] = switch("yaw_pitch_coupling",
+                                     switch("yaw_only_rotation", authors_yaw_row(m, True), authors_yaw_row(m)),
+                                     R[names.index("psi_b")])
     by = {s.name: s for s in m.accels}
     unknowns = [by[n + "_dd"] for n in names]
     if slack:
@@ -50,9 +54,20 @@ def reduced_residual(slack: bool, coupling: str = "full") -> tuple[sp.Matrix, tu
         ms = build(True, coupling)
         R = R.col_join(sp.Matrix([ms.residual()[ms.index("r")].xreplace({S.r: P["l"], S.r_d: 0, S.r_dd: 0})]))
         unknowns.append(S.T)
-    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
     R = replace(R, {S.phi_b_d: 0, S.theta_b_d: 0, S.phi_b_dd: 0, S.theta_b_dd: 0})
-    return replace(R, {S.phi_b: phi_w, S.theta_b: theta_w}), names, unknowns
+    return on_surface(R), names, unknowns
+
+
+def on_surface(R: sp.Matrix) -> sp.Matrix:
+    """(67) in R: the buoy's roll and pitch replaced by the angles that put its z-axis on the surface
+    normal (``water.tangent_angles``), or, with the plant switch ``attitude_authors``, by the
+    authors' world-frame slopes saturated to +-0.15 rad (``water.authors_angles``). The switch is at
+    the top of each entry, so that its off branch is the former expression itself."""
+    phi_w, theta_w = tangent_angles(S.x_b, S.y_b, S.psi_b)
+    phi_a, theta_a = authors_angles(S.x_b, S.y_b)
+    off = replace(R, {S.phi_b: phi_w, S.theta_b: theta_w})
+    on = replace(R, {S.phi_b: phi_a, S.theta_b: theta_a})
+    return sp.Matrix(R.shape[0], R.shape[1], [switch("attitude_authors", a, b) if a != b else b for a, b in zip(on, off)])
 
 
 @lru_cache(maxsize=None)

@@ -12,7 +12,7 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .symbols import U_1, A_w, P, omega_w, psi_1, psi_w, sigma_w, t
+from .symbols import U_1, A_w, P, omega_w, psi_1, psi_w, sigma_w, switch, t
 
 g = P["g"]
 
@@ -79,6 +79,42 @@ def current(z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
     return stokes_drift(z, n_waves) + U1
 
 
+def stokes_drift_authors(n_waves: int = len(A_w)) -> sp.Matrix:
+    """The Stokes drift as the authors' model adds it to the current (authors-code.md, "Scenarios as
+    the authors ran them", C2): U_s = A^2 omega k e^(-0.1 k) per component along psi_w, in W, at a fixed
+    depth: (15) at z = -0.05 m whatever the buoy's depth (``stokes_drift`` takes it at z_b)."""
+    out = sp.zeros(3, 1)
+    for n in range(n_waves):
+        k = wave_number(n)
+        U_s = A_w[n] ** 2 * omega_w[n] * k * sp.exp(-k / 10)
+        out += sp.Matrix([U_s * sp.cos(psi_w[n]), U_s * sp.sin(psi_w[n]), 0])
+    return out
+
+
+def _by_switch(name: str, on: sp.Matrix, off: sp.Matrix) -> sp.Matrix:
+    """Each entry ``switch(name, on_i, off_i)``: the switch at the top of the entry, so that its off
+    branch is the former expression itself (the same arithmetic)."""
+    return sp.Matrix([switch(name, a, b) for a, b in zip(on, off)])
+
+
+def current_authors(n_waves: int = len(A_w)) -> sp.Matrix:
+    """The current as the authors' model has it: U_1 plus ``stokes_drift_authors`` (in W, no depth)."""
+    U1 = sp.Matrix([U_1 * sp.cos(psi_1), U_1 * sp.sin(psi_1), 0])
+    return stokes_drift_authors(n_waves) + U1
+
+
+def current_as_run(z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """(14), (16) with the plant switch ``stokes_drift_authors``: the current U_1 plus the Stokes drift
+    of (15) at z (off, ``current``), or plus the authors' fixed-depth drift (on, ``current_authors``)."""
+    return _by_switch("stokes_drift_authors", current_authors(n_waves), current(z, n_waves))
+
+
+def water_velocity(x: sp.Expr, y: sp.Expr, z: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
+    """(12) + (14): orbital velocity plus current at a point, the current as in ``current_as_run``."""
+    orb = orbital_velocity(x, y, z, n_waves)
+    return _by_switch("stokes_drift_authors", orb + current_authors(n_waves), orb + current(z, n_waves))
+
+
 def surface_normal(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> sp.Matrix:
     """Upward normal (not unit) of the surface z = zeta(x, y, t)."""
     X, Y = sp.symbols("X Y", real=True)
@@ -103,3 +139,19 @@ def tangent_angles(x: sp.Expr, y: sp.Expr, psi: sp.Expr, n_waves: int = len(A_w)
     phi = sp.atan(-nb[1] / nb[2])
     theta = sp.atan(nb[0] / sp.sqrt(nb[1] ** 2 + nb[2] ** 2))
     return phi, theta
+
+
+AUTHORS_TILT_MAX = sp.Rational(15, 100)     # rad, their saturation of the buoy's roll and pitch
+
+
+def authors_angles(x: sp.Expr, y: sp.Expr, n_waves: int = len(A_w)) -> tuple[sp.Expr, sp.Expr]:
+    """The buoy's roll and pitch as the authors' model sets them (authors-code.md, "Buoy attitude, as
+    coded"), in place of (67): the water's world-frame slopes, phi_b = atan(dzeta/dy) =
+    atan(sum -A k sin(psi_w) cos f), theta_b = atan(dzeta/dx) = atan(sum -A k cos(psi_w) cos f), f the
+    phase of (11), each saturated to +-0.15 rad and not rotated to the buoy's heading; R_b is then
+    R_1(phi_b, theta_b, psi_b) of (1) (their ZXY body-to-earth block). With these signs the body z-axis
+    leans *against* the surface normal in x (theta_b has the sign of dzeta/dx, the normal's x component
+    is -dzeta/dx), as their C2 force balance confirms."""
+    n = surface_normal(x, y, n_waves)
+    sat = lambda a: sp.Min(sp.Max(a, -AUTHORS_TILT_MAX), AUTHORS_TILT_MAX)  # noqa: E731
+    return sat(sp.atan(-n[1])), sat(sp.atan(-n[0]))

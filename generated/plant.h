@@ -122,7 +122,7 @@ const casadi_int* aux_sparsity_out(casadi_int i);
 int aux_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 int aux_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
 #define aux_SZ_ARG 4
-#define aux_SZ_RES 11
+#define aux_SZ_RES 12
 #define aux_SZ_IW 0
 #define aux_SZ_W 0
 void plant_casadi_version(int* major, int* minor, int* patch);

@@ -28,9 +28,14 @@ TABLE1: dict[str, float] = {
     "wet": 1.0,                             # not physical: the hull's wetting W (1 wet, 0 airborne); the plant sets it
     # not in Table 1: switches of the authors' plant variant, 0 off / 1 on (MODEL.md)
     "yaw_pitch_coupling": 0.0, "skin_friction_per_axis": 0.0, "skin_friction_rotational": 1.0,
-    "wetted_end_faces": 1.0,
+    "wetted_end_faces": 1.0, "skin_friction_world_re": 0.0, "attitude_authors": 0.0, "yaw_only_rotation": 0.0,
+    "stokes_drift_authors": 0.0,
+    # not in the paper: the tether's switching thresholds of the hybrid plant (sim/hybrid.py; MODEL.md)
+    "taut_margin": 0.0,                     # m: slack -> taut once r >= l + taut_margin
+    "slack_tension": 0.0,                   # N: taut -> slack once the tension T < slack_tension
 }
-SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces")
+SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces",
+            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors")
 
 SYSTEMS: dict[str, dict[str, float]] = {
     "table1": {},                          # Section 4: Table 1 as printed
@@ -41,7 +46,7 @@ SYSTEMS: dict[str, dict[str, float]] = {
 _POSITIVE = ("m_u", "m_b", "J_u_xx", "J_u_yy", "J_u_zz", "J_b_xx", "J_b_yy", "J_b_zz",
              "l", "l_b", "h_b", "g", "rho_w", "rho_a", "nu_w", "Re_min")
 _NON_NEGATIVE = (tuple(f"a{i}{i}" for i in range(1, 7)) + tuple(f"b{i}{i}" for i in range(1, 7))
-                 + ("C_u1", "C_u2", "C_u3", "A_u1", "A_u2", "A_u3", "D_u4", "D_u5", "D_u6"))
+                 + ("C_u1", "C_u2", "C_u3", "A_u1", "A_u2", "A_u3", "D_u4", "D_u5", "D_u6", "taut_margin"))
 
 
 class ParameterError(TetheredUAVError):
@@ -104,6 +109,9 @@ def validate(p: dict[str, float]) -> None:
     if not v["l"] > hinges:
         raise _violation("l", v["l"], f"l > |r_GH,b| + |r_GH,u| = {hinges:.6g}",
                          "the tether must be longer than the hinge offsets it spans")
+    if not v["slack_tension"] <= 0:
+        raise _violation("slack_tension", v["slack_tension"], "slack_tension <= 0",
+                         "a taut tether holds while it pulls; the threshold is a tolerance below zero")
     if v["wet"] not in (0.0, 1.0):
         raise _violation("wet", v["wet"], "wet = 0 or 1", "the hull is either wet or airborne")
     if not v["Re_min"] > 100:

@@ -65,21 +65,25 @@ def n_periods(t_end: float, n: int, dt: float) -> int:
 def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Function:
     """(z, taut, u_c, t, p, env, act) -> (z_next, T, taut_next, to_slack, to_taut, t_taut); z is the
     state and the actuators; the generated steps with the entries ``fixed`` of p and env folded in."""
-    names = list(model.manifest["state_slack"])
-    nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), list(model.manifest["params"]).index("l")
+    names, params = list(model.manifest["state_slack"]), list(model.manifest["params"])
+    nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), params.index("l")
     fx = dict(fixed)
     taut_f, slack_f = model.specialized("step_taut" + suffix, fx), model.specialized("step_slack" + suffix, fx)
     impact = model.specialized("impact", fx)
     z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nx + 4), ("z1", nx + 4), ("u_c", 4), ("t", 1), ("T", 1)))
     p, env, act = (ca.MX.sym(n, taut_f.size1_in(i)) for n, i in (("p", 2), ("env", 4), ("act", 6)))
     l = p[il]
+    # the tether's switching thresholds (parameters taut_margin, slack_tension; 0 and 0 by default, the
+    # authors' plant 0.003 m and -0.01 N): slack -> taut once r >= l + taut_margin, the crossing located there
+    # and r set to l; taut -> slack once the tension T < slack_tension
+    r_taut, T_slack = l + p[params.index("taut_margin")], p[params.index("slack_tension")]
 
     def fn(name, args, out):
         return ca.Function(name, [*args, p, env, act], out)
 
     # the tether snaps taut within the step: crossing located linearly, impact, the rest taut
     dr = z1[ir] - z[ir]
-    s = ca.if_else(dr != 0, ca.fmin(ca.fmax((l - z[ir]) / dr, 0.0), 1.0), 0.0)
+    s = ca.if_else(dr != 0, ca.fmin(ca.fmax((r_taut - z[ir]) / dr, 0.0), 1.0), 0.0)
     zc = ca.if_else(s > 0, slack_f(z, u, p, t, env, s * dt, act), z)
     zc[ir] = l
     tc = t + s * dt
@@ -91,7 +95,7 @@ def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Funct
     free = fn("free", [z, z1, u, t], [z1, zero, zero, zero, zero])
     z1s = slack_f(z, u, p, t, env, dt, act)
     slack = fn("slack", [z, u, t], ca.Function.if_else("crossing", snap, free)(
-        ca.logic_not(z1s[ir] < l), z, z1s, u, t, p, env, act))
+        ca.logic_not(z1s[ir] < r_taut), z, z1s, u, t, p, env, act))
 
     zn, Tn, taut_n, st, t_st = slack(z, u, t, p, env, act)
     from_slack = fn("from_slack", [z, u, t], [zn, Tn, taut_n, zero, st, t_st])
@@ -99,7 +103,7 @@ def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Funct
     goes_slack = fn("goes_slack", [z, z1, T, u, t], [zn, Tn, taut_n, one, st, t_st])
     z1t, T1t = taut_f(z, u, p, t, env, dt, act)
     from_taut = fn("from_taut", [z, u, t], ca.Function.if_else("holds", keep, goes_slack)(
-        T1t >= 0, z, z1t, T1t, u, t, p, env, act))
+        T1t >= T_slack, z, z1t, T1t, u, t, p, env, act))
     taut = ca.MX.sym("taut")
     out = ca.Function.if_else("mode", from_taut, from_slack)(taut, z, u, t, p, env, act)
     return ca.Function("substep", [z, taut, u, t, p, env, act], out, ["z", "taut", "u_c", "t", "p", "env", "act"],
