@@ -30,10 +30,13 @@ STATE = (("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("
          ("vb_prev", 3), ("a_b", 3), ("vz_b", 1), ("u1_est", 1), ("T_hat", 1), ("first", 1))
 # the states of the optional mechanisms, carried only by a controller that uses them (``DSVCS.state``)
 OPTIONAL_STATE = {"heading": 3, "z_bar": 2, "ramp2": 1, "err_prev": len(SIGNALS), "abar_prev": 2, "vd_prev": 1,
-                  "att_f": 6, "att_f_yaw": 3, "ub_f": 3, "ub_on": 1, "active": 1, "taut_f": 2}
+                  "att_f": 6, "att_f_yaw": 3, "ub_f": 3, "ub_on": 1, "active": 1, "taut_f": 2, "x2_prev": 3,
+                  "vu_prev": 3}
 INPUTS = Layout(("err", len(SIGNALS)), ("rate_err", len(RATE_SIGNALS)), ("ref", len(REF_KEYS)))
 # the signal whose rate each column of RATE_SIGNALS errs (the UAV's body rates taken as its Euler rates)
 RATE_OF = dict(zip(("r", "alpha", "varphi", "x_u", "y_u", "z_u", "phi_u", "theta_u", "psi_u"), RATE_SIGNALS))
+# and each second derivative's (buoy_acceleration = "authors")
+ACCEL_OF = {n: n + "_dd" for n in ("r", "alpha", "varphi", "x_u", "y_u", "z_u")}
 ROW = Layout(("alpha_ref", 1), ("cmd", 3), ("T_hat", 1), ("w", 1), ("u_b_ref", 1))
 TENSION_ESTIMATES = ("uav", "surge", "authors")
 HEAVE_FILTERS = ("tuned", "authors")
@@ -44,6 +47,8 @@ UB_FILTER_STARTS = ("schedule", "event", "authors")   # the u_b_bar filter start
                                                       # taut, or on the authors' trigger (speed error and r)
 COUPLING_FLAGS = ("state_machine", "authors")    # one coupling state from r, or the authors' two flags
 YAW_REFERENCES = ("azimuth_ref", "measured")     # psi_u,c = varphi_bar (47), or the measured varphi (their code)
+BUOY_ACCELERATIONS = ("differenced", "authors")  # the buoy's acceleration: its estimated velocity differenced, or
+                                                 # the UAV's less the tether vector's second derivative (their code)
 # the authors' coupling logic (authors-code.md, "Coupling, as coded"): the active flag is off at r <= R_ACTIVE_MIN,
 # on when both buoy speeds are ACTIVE_ON under the request, off when both are ACTIVE_OFF over u_b_bar; the pulling
 # flag needs r within PULL_MARGIN of l (or the plant taut); u_b_bar starts at a speed error of UB_START_ERROR with
@@ -103,7 +108,7 @@ class DSVCS:
     integrator_bounds: tuple | None = None    # (u_b or r, alpha, varphi, roll, pitch, yaw) bounds of I_dc/I_cp, I_att
     T_min: float = 5.0               # N, floor of the authors' tension estimate while coupled
     heave_filter: str = "tuned"      # z_b in (46): "tuned" (its rate through tau_heave, the rest as measured) or
-                                     # "authors" (z_b through 1/(tau_z s + 1)^2 and the filter's rates)
+                                     # "authors" (the true z_b through 1/(tau_z s + 1)^2 and the filter's rates)
     tau_z: float = 0.05              # s, the authors' heave filter
     # the authors' code (authors-code.md; MODEL.md, "Presets"), each off by its first value: the law blend
     # (MODE_BLENDS), (46)'s reference rates (REFERENCE_RATES), the attitude feedforward (ATTITUDE_FF), (56) as
@@ -115,6 +120,7 @@ class DSVCS:
     ub_filter_start: str = "schedule"
     coupling_flags: str = "state_machine"
     yaw_reference: str = "azimuth_ref"
+    buoy_acceleration: str = "differenced"
     rows: list = field(default_factory=list)
 
     row = ROW
@@ -124,7 +130,8 @@ class DSVCS:
             raise ValueError(f"controller.heave_filter {self.heave_filter!r} is unknown (known: {', '.join(HEAVE_FILTERS)})")
         for key, known in (("mode_blend", MODE_BLENDS), ("reference_rates", REFERENCE_RATES),
                            ("attitude_ff", ATTITUDE_FF), ("ub_filter_start", UB_FILTER_STARTS),
-                           ("coupling_flags", COUPLING_FLAGS), ("yaw_reference", YAW_REFERENCES)):
+                           ("coupling_flags", COUPLING_FLAGS), ("yaw_reference", YAW_REFERENCES),
+                           ("buoy_acceleration", BUOY_ACCELERATIONS)):
             if getattr(self, key) not in known:
                 raise ValueError(f"controller.{key} {getattr(self, key)!r} is unknown (known: {', '.join(known)})")
         if self.tension_estimate not in TENSION_ESTIMATES:
@@ -147,7 +154,8 @@ class DSVCS:
               "att_f": self.attitude_ff == "authors",
               "att_f_yaw": self.attitude_ff == "authors" and self.yaw_reference == "measured",
               "ub_f": self.ub_filter_start != "schedule", "ub_on": self.ub_filter_start != "schedule",
-              "active": self.coupling_flags == "authors", "taut_f": self.coupling_flags == "authors"}
+              "active": self.coupling_flags == "authors", "taut_f": self.coupling_flags == "authors",
+              "x2_prev": self.buoy_acceleration == "authors", "vu_prev": self.buoy_acceleration == "authors"}
         return Layout(*STATE, *((k, n) for k, n in OPTIONAL_STATE.items() if on[k]))
 
     def initial_state(self) -> np.ndarray:
@@ -275,8 +283,25 @@ class DSVCS:
             d = dict(zip(SIGNALS, ca.vertsplit(k * (err - prev) / self.dt)))
         if chain is not None and self.sensors.model == "authors_chain":
             e = dict(zip(RATE_SIGNALS, ca.vertsplit(chain)))
-            d = {**d, **{n: d.get(n, 0.0) + e[m] for n, m in RATE_OF.items()}}
+            d = {**d, **{n: d.get(n, 0.0) + e[m] for n, m in RATE_OF.items()}, **{m: e[m] for m in ACCEL_OF.values()}}
         return lambda *names: ca.vertcat(*(d.get(n, 0.0) for n in names))
+
+    def _buoy_acceleration(self, c: dict, new: dict, v_u, X2_true, X1, X2, rate_err):
+        """The buoy's acceleration as the authors' code forms it (authors-code.md, "Sensor chain, as coded"):
+        the UAV's acceleration less the second derivative of the tether vector r_u - r_b of (9) at the
+        measured r, alpha, varphi, their rates and second derivatives. The true UAV acceleration and second
+        derivatives are the true velocity and rates differenced over the period (0 at the first); the
+        chain's errors of the second derivatives (``rate_err``, zero but for "authors_chain") are added."""
+        dt = self.dt
+        ddot = lambda v, key: (v - ca.if_else(c["first"], v, c[key])) / dt          # noqa: E731
+        a_u = ddot(v_u, "vu_prev") + rate_err(*(ACCEL_OF[n] for n in ("x_u", "y_u", "z_u")))
+        X3 = ddot(X2_true, "x2_prev") + rate_err(*(ACCEL_OF[n] for n in ("r", "alpha", "varphi")))
+        new["vu_prev"], new["x2_prev"] = v_u, X2_true
+        q, qd = ca.MX.sym("q", 3), ca.MX.sym("qd", 3)
+        s_d = -self.plant.model.casadi("buoy_from_uav")(ca.DM.zeros(3), ca.DM.zeros(3), q, qd)[1]   # d/dt (r_u - r_b)
+        s_dd = ca.Function("s_dd", [q, qd], [ca.jacobian(s_d, q), ca.jacobian(s_d, qd)])
+        J1, J2 = s_dd(X1, X2)
+        return a_u - (J1 @ X2 + J2 @ X3)
 
     def _differenced_rates(self, c: dict, new: dict, a_bar, ref: dict):
         """(46)'s rates as the authors' code takes them: alpha_bar differenced, its rate bounded to
@@ -358,16 +383,19 @@ class DSVCS:
         u_b = model.casadi("yaw_frame")(psi_b, v_b)[0]                               # (3)
         vb_prev = ca.if_else(first, v_b, c["vb_prev"])
         a_raw = (v_b - vb_prev) / dt
+        if self.buoy_acceleration == "authors":
+            a_raw = self._buoy_acceleration(c, new, a["v_u"], true("r_d", "alpha_d", "varphi_d"), X1, X2, rate_err)
         a_b = lowpass(c["a_b"], a_raw, dt, self.tau_a)
         new["a_b"], new["vb_prev"] = a_b, v_b
         new["vz_b"] = lowpass(c["vz_b"], v_b[2], dt, self.tau_heave)
         dv_b = model.casadi("yaw_frame")(psi_b, a_raw)[1]                            # (3)
         z_b = (r_b[2], new["vz_b"], a_b[2])
-        if self.heave_filter == "authors":       # z_b through 1/(tau_z s + 1)^2, its rates from the filter's states
-            zf = ca.if_else(first, ca.repmat(r_b[2], 2, 1), c["z_bar"])
-            new["z_bar"] = ca.vertcat(lowpass(zf[0], r_b[2], dt, self.tau_z), lowpass(zf[1], zf[0], dt, self.tau_z))
+        if self.heave_filter == "authors":       # the true z_b through 1/(tau_z s + 1)^2, its rates from the filter's
+            z_true = true("z_b")                 # states (their code feeds the plant's z_b to alpha_bar, unmeasured)
+            zf = ca.if_else(first, ca.repmat(z_true, 2, 1), c["z_bar"])
+            new["z_bar"] = ca.vertcat(lowpass(zf[0], z_true, dt, self.tau_z), lowpass(zf[1], zf[0], dt, self.tau_z))
             rate = (new["z_bar"][0] - new["z_bar"][1]) / self.tau_z
-            z_b = (new["z_bar"][1], rate, ((r_b[2] - new["z_bar"][0]) / self.tau_z - rate) / self.tau_z)
+            z_b = (new["z_bar"][1], rate, ((z_true - new["z_bar"][0]) / self.tau_z - rate) / self.tau_z)
         a_bar = alpha_bar()(ca.vertcat(ref["z_u_ref"], z_b[0], ref["r_ref"]), ca.vertcat(  # (46) and its rates
             ref["z_u_dot"], z_b[1], ref["r_dot"]), ca.vertcat(ref["z_u_ddot"], z_b[2], ref["r_ddot"]))
         if self.reference_rates == "authors":

@@ -45,8 +45,10 @@ SIGNALS: tuple[str, ...] = (
     "phi_u", "theta_u", "psi_u", "x_u", "y_u", "z_u", "psi_b", "alpha", "varphi", "r",
 )
 #: the errors of the rates the controller measures (the authors' chain forms them, ``sensor_chain``;
-#: zero for the other models): r, alpha, varphi rates, the UAV's velocity, its body rates (rad/s)
-RATE_SIGNALS: tuple[str, ...] = ("r_d", "alpha_d", "varphi_d", "x_u_d", "y_u_d", "z_u_d", "p_u", "q_u", "r_u")
+#: zero for the other models): r, alpha, varphi rates, the UAV's velocity, its body rates (rad/s), and the
+#: second derivatives of r, alpha, varphi and the UAV's position
+RATE_SIGNALS: tuple[str, ...] = ("r_d", "alpha_d", "varphi_d", "x_u_d", "y_u_d", "z_u_d", "p_u", "q_u", "r_u",
+                                 "r_dd", "alpha_dd", "varphi_dd", "x_u_dd", "y_u_dd", "z_u_dd")
 #: the columns of ``draw``
 COLUMNS: tuple[str, ...] = SIGNALS + RATE_SIGNALS
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..control.dsvcs import (
     ATTITUDE_FF,
+    BUOY_ACCELERATIONS,
     COUPLING_FLAGS,
     DSVCS,
     HEAVE_FILTERS,
@@ -39,7 +40,7 @@ DEFAULT = "tuned"
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
             "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z", "mode_blend", "reference_rates",
-            "attitude_ff", "cp_terms", "ub_filter_start", "coupling_flags", "yaw_reference")
+            "attitude_ff", "cp_terms", "ub_filter_start", "coupling_flags", "yaw_reference", "buoy_acceleration")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
@@ -48,7 +49,8 @@ SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise":
 CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
            "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS, "mode_blend": MODE_BLENDS,
            "reference_rates": REFERENCE_RATES, "attitude_ff": ATTITUDE_FF, "cp_terms": CP_TERMS,
-           "ub_filter_start": UB_FILTER_STARTS, "coupling_flags": COUPLING_FLAGS, "yaw_reference": YAW_REFERENCES}
+           "ub_filter_start": UB_FILTER_STARTS, "coupling_flags": COUPLING_FLAGS, "yaw_reference": YAW_REFERENCES,
+           "buoy_acceleration": BUOY_ACCELERATIONS}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -87,7 +89,13 @@ AUTHORS_SCENARIOS = {"C2": {"environment": {"waves": [{"A": 0.6, "T": 5.0, "psi"
                             "plant": {"b33": authors_b33(AUTHORS_C2_PERIODS)}}}
 AUTHORS_PLANT = {"yaw_pitch_coupling": 1.0, "a22": 0.625, "a44": 0.625, "a55": 0.625, "a66": 12.5, "b66": 1.0,
                  "b33": AUTHORS_B33,
-                 "skin_friction_per_axis": 1.0, "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
+                 # their Simulink model (authors-code.md, "Read from the Simulink file itself"): skin friction from
+                 # world-axis Reynolds numbers (replacing the body-axis stand-in skin_friction_per_axis), roll and
+                 # pitch the saturated world-frame slopes, the yaw-only yaw row, the Stokes drift at a fixed depth,
+                 # coupled once r >= l + 3 mm, decoupled once T <= -0.01 N
+                 "skin_friction_world_re": 1.0, "attitude_authors": 1.0, "yaw_only_rotation": 1.0,
+                 "stokes_drift_authors": 1.0, "taut_margin": 0.003, "slack_tension": -0.01,
+                 "skin_friction_rotational": 0.0, "wetted_end_faces": 0.0,
                  "Re_min": 0.5e5,
                  # their UAV drag C_d A = 0.2 x 0.0331 m^2 (authors-code.md, "Wind"), taken for every axis
                  "A_u1": 0.0331, "A_u2": 0.0331, "A_u3": 0.0331}
@@ -104,7 +112,8 @@ PRESETS: dict[str, Preset] = {
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
                                   "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
-                                  "coupling_flags": "authors", "yaw_reference": "measured"},
+                                  "coupling_flags": "authors", "yaw_reference": "measured",
+                                  "buoy_acceleration": "authors"},
                       sensors={"model": "authors_chain", "bias_fraction": 0.0},
                       immersion="authors", scenarios=AUTHORS_SCENARIOS),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
