@@ -44,15 +44,19 @@ lint: $(STAMP)
 ## fidelity: C1 and C2 (sensor noise on, seed 0) with the three presets (and the paper's with its erratum's gains),
 ## C1 beside the reference, into FIDELITY.md (a run that stops is a result: its reason is listed)
 FID := out/fidelity
+# the authors' logged noise (the same in their C1 and C2 runs)
+REPLAY := ../shared/reference/C1_sensor_errors.csv.gz
 fidelity: $(STAMP)
 	$(BIN)/tethered-uav run C1 --out out/C1 --figures
 	for s in C1 C2; do for p in tuned authors paper; do \
 		$(BIN)/tethered-uav run $$s --preset $$p --out $(FID)/$$s/$$p --quiet || test $$? = 3 || exit 1; done; \
 		$(BIN)/tethered-uav run $$s --preset paper --set controller.gains=paper_corrected \
-			--out $(FID)/$$s/paper_corrected --quiet || test $$? = 3 || exit 1; done
+			--out $(FID)/$$s/paper_corrected --quiet || test $$? = 3 || exit 1; \
+		$(BIN)/tethered-uav run $$s --preset authors --set sensors.replay=$(REPLAY) \
+			--out $(FID)/$$s/authors_replay --quiet || test $$? = 3 || exit 1; done
 	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run $(FID)/C1/tuned --run $(FID)/C1/authors \
-		--run $(FID)/C1/paper --run $(FID)/C1/paper_corrected --write FIDELITY.md
-	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/paper \
+		--run $(FID)/C1/authors_replay --run $(FID)/C1/paper --run $(FID)/C1/paper_corrected --write FIDELITY.md
+	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/authors_replay --run $(FID)/C2/paper \
 		--run $(FID)/C2/paper_corrected --write FIDELITY.md --append
 
 ## gallery: the figures of the README (C1, C2 and the Section 4.4 sweep) from real runs, into docs/
