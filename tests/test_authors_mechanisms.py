@@ -322,3 +322,25 @@ def test_the_authors_yaw_command_is_the_measured_azimuth():
         out[yaw] = ctl(k0 * ctl.dt, x, True)
     # psi_u sits on the measured varphi: its yaw error is zero with the measured reference only
     assert abs(out["measured"][3]) < abs(out["azimuth_ref"][3])
+
+
+def test_the_authors_buoy_acceleration_is_the_second_derivative_of_the_buoy_position():
+    """buoy_acceleration = "authors", without errors: the UAV's acceleration less the tether vector's
+    second derivative equals the central second difference of the generated buoy position (9) along a
+    smooth path of r_u, r, alpha, varphi (to O(dt) of the one-sided differences it takes of the rates)."""
+    ctl = _ctl(buoy_acceleration="authors", sensors=SensorSpec(enabled=False))
+    b = ctl.plant.model.casadi("buoy_from_uav")
+    path = {"r_u": lambda t: np.array([2 * t + 0.3 * t ** 2, np.sin(t), 5 + 0.2 * np.cos(2 * t)]),
+            "X1": lambda t: np.array([6.9 + 0.05 * np.sin(3 * t), 0.8 + 0.1 * t ** 2, 0.4 * t + 0.2 * np.sin(t)])}
+    d = lambda f, t, h=1e-5: (f(t + h) - f(t - h)) / (2 * h)            # noqa: E731
+    t0, dt = 0.7, ctl.dt
+    new: dict = {}
+    c = {"first": 0.0, "vu_prev": d(path["r_u"], t0 - dt), "x2_prev": d(path["X1"], t0 - dt)}
+    got = ctl._buoy_acceleration(c, new, d(path["r_u"], t0), d(path["X1"], t0), path["X1"](t0),
+                                 d(path["X1"], t0), lambda *n: ca.DM.zeros(len(n)))
+    pos = lambda t: np.asarray(b(path["r_u"](t), np.zeros(3), path["X1"](t), np.zeros(3))[0]).ravel()  # noqa: E731
+    h = 1e-3
+    want = (pos(t0 + h) - 2 * pos(t0) + pos(t0 - h)) / h ** 2
+    got = np.asarray(ca.evalf(got)).ravel()
+    assert np.abs(want).max() > 0.5
+    np.testing.assert_allclose(got, want, atol=15 * dt)       # one-sided differences: O(dt) x the jerk (< 15 m/s^3)

@@ -21,7 +21,7 @@ def test_run_writes_reference_columns_and_metadata(tmp_path, capsys):
     with (tmp_path / "C1.csv").open() as fh:
         header = next(csv.reader(fh))
     with REFERENCE.open() as fh:
-        assert header == next(csv.reader(fh)) + ["airborne"] == COLUMNS     # the reference's, then ours
+        assert header == next(csv.reader(fh)) + ["airborne", "T_hat"] == COLUMNS     # the reference's, then ours
     data = compare.load_csv(tmp_path / "C1.csv")
     assert np.allclose(np.diff(data["t"]), 0.02)                       # 50 Hz
     assert abs(data["z_b"][0] - 0.0625) < 1e-6                         # paper frame, floating draft

@@ -1,11 +1,13 @@
-"""The presets on C1 (seed 0) against the authors' own run, trajectory by trajectory (issue 14).
+"""The presets on C1 (seed 0) against the authors' own run, trajectory by trajectory (issues 14, 23).
 
-``authors`` meets the issue's targets for psi_b (<= 3 deg RMS) and the mean tension (+-10 %); the
-rest is pinned where it stands: the position error RMS is 6.9 m (target 5 m), 6.0 m
-at 100 s, v_b 0.46 m/s (target 0.3), first taut +0.44 s (target +-0.3), the tension's standard
-deviation 0.69 of theirs, RMS(u_b - u_b_ref) 0.62 and RMS alpha error 0.58 of theirs (targets
-within a factor 1.5; the tension's spread meets it). ``paper`` stops with its reason; the tuned
-preset is test_fidelity.py's."""
+``authors`` with its own noise draws meets issue 23's targets for the position error (RMS <= 4 m,
+at the end <= 4 m), psi_b (<= 2 deg), v_b (<= 0.25 m/s), the mean tension (+-10 %) and the ratios
+of the tension's spread and of RMS(u_b - u_b_ref) (0.8-1.25); it is pinned where it stands on the
+first taut (+0.36 s, target +-0.3 s) and the alpha error (0.62 of theirs, target 0.8-1.25). With
+their logged noise replayed: their T_hat within 1 N RMS, the tension's mean and spread (+-5 %, 0.9-1.1)
+met; pinned where they stand: position RMS 1.5 m (target 1.5), at the end 2.2 m (1.5), psi_b 2.0 deg
+(1), v_b 0.26 m/s (0.1), first taut +0.28 s (+-0.05), RMS(u_b - u_b_ref) 1.15 and alpha 0.79 of theirs
+(0.9-1.1). ``paper`` stops with its reason; the tuned preset is test_fidelity.py's."""
 from __future__ import annotations
 
 from pathlib import Path
@@ -25,25 +27,45 @@ def ref():
     return compare.load_csv(REFERENCE, compare.Z_OFFSET_REFERENCE)
 
 
+REPLAY = REFERENCE.with_name("C1_sensor_errors.csv.gz")
+
+
 def test_authors_preset_follows_the_authors_run(ref):
     run = tu.run("C1", preset="authors", seed=0)
     assert run.completed and run.meta["settings"]["controller"]["rate_hz"] == 500
     tr = compare.trajectory(run.columns, ref)
-    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 3.0
+    # issue 23's targets, met
+    assert tr["position error RMS [0, 100] s (m)"] <= 4.0 and tr["position error at the end (m)"] <= 4.0
+    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 2.0 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.25
     assert abs(tr["tension mean / reference"] - 1) <= 0.10
+    assert 0.8 <= tr["tension std / reference"] <= 1.25 and 0.8 <= tr["RMS u_b - u_b_ref / reference"] <= 1.25
     # pinned where they stand (targets in the module docstring)
-    assert tr["position error RMS [0, 100] s (m)"] <= 7.5 and tr["position error at the end (m)"] <= 7.0
-    assert tr["v_b RMS error [12, 100] s (m/s)"] <= 0.5
-    assert 0.3 <= tr["first taut difference (s)"] <= 0.5
-    assert 1 / 1.5 <= tr["tension std / reference"] <= 1.5 and 0.6 <= tr["RMS u_b - u_b_ref / reference"] <= 1.5
-    assert 0.55 <= tr["RMS alpha error / reference"] <= 1.5
-    # the u_b_bar filter starts when r first reaches l - 0.05 m (the event), not at the schedule's 12.49 s
+    assert 0.3 <= tr["first taut difference (s)"] <= 0.45
+    assert 0.55 <= tr["RMS alpha error / reference"] <= 0.75
+    # their u_b_bar trigger: the request passes once it exceeds the buoy's speed by 1 m/s with the measured r
+    # within 0.05 m of l (r measured with errors of 8 mm standard deviation)
     i, r = int(np.argmax(run["u_b_ref"] > 0)), run["r"]
-    assert abs(r[i] - (7.0 - 0.05)) <= 0.02 and run["t"][i] > 12.6       # r measured with 0.0065 m errors
+    assert abs(r[i] - (7.0 - 0.05)) <= 0.03 and run["u_b_setpoint"][i] - run["u_b"][i] >= 1.0
     # and far closer than the tuned preset's 23.9 m / 14 deg: the plant variant and controller matter
     tuned = compare.trajectory(tu.run("C1", seed=0).columns, ref)
-    assert tuned["position error RMS [0, 100] s (m)"] > 2.5 * tr["position error RMS [0, 100] s (m)"]
+    assert tuned["position error RMS [0, 100] s (m)"] > 5 * tr["position error RMS [0, 100] s (m)"]
     assert tuned["psi_b RMS error [12, 100] s (deg)"] > 5 * tr["psi_b RMS error [12, 100] s (deg)"]
+
+
+def test_authors_preset_with_their_logged_noise(ref):
+    run = tu.run("C1", preset="authors", seed=0, set=[f"sensors.replay={REPLAY}"])
+    assert run.completed and run.meta["settings"]["sensors"]["replay"] == str(REPLAY)
+    tr = compare.trajectory(run.columns, ref)
+    # issue 23's targets, met: their tension estimate within 1 N RMS, the tension's mean and spread
+    log = np.genfromtxt(REPLAY, delimiter=",", names=True)
+    theirs = np.interp(run["t"], log["t"], log["T_hat"])
+    assert np.sqrt(np.mean((run["T_hat"] - theirs) ** 2)) <= 1.0
+    assert abs(tr["tension mean / reference"] - 1) <= 0.05 and 0.9 <= tr["tension std / reference"] <= 1.1
+    # pinned where they stand (targets in the module docstring)
+    assert tr["position error RMS [0, 100] s (m)"] <= 1.6 and tr["position error at the end (m)"] <= 2.3
+    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 2.1 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.27
+    assert 0.0 <= tr["first taut difference (s)"] <= 0.32
+    assert tr["RMS u_b - u_b_ref / reference"] <= 1.2 and 0.7 <= tr["RMS alpha error / reference"] <= 0.9
 
 
 def test_paper_preset_stops_with_its_reason():

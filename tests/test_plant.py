@@ -291,3 +291,29 @@ def test_environment_functions_agree_with_the_plant_at_the_buoy():
         U = np.asarray(plant.model["water_velocity"](xyz, t, plant.p, plant._env0)).ravel()
         assert abs(zeta - a["zeta_b"][0]) < 1e-12
         np.testing.assert_allclose(U, a["U_water"], atol=1e-12)
+
+
+def test_the_tether_switching_thresholds():
+    """taut_margin: slack -> taut once r reaches l + taut_margin (the crossing located there), so the
+    snap comes later by taut_margin / r_dot; slack_tension (<= 0): taut -> slack once T falls below it,
+    so the taut model holds a tether in compression down to it."""
+    ctrl = lambda t, x, taut: np.array([70.0, 0, 0, 0]) if t < 1.5 else np.array([30.0, 0, 0, 0])  # noqa: E731
+    runs = {}
+    for margin, t_slack in ((0.0, 0.0), (0.02, -2.0)):
+        pl = Plant(params={"taut_margin": margin, "slack_tension": t_slack})
+        x0 = pl.state(z_b=Z_EQ, alpha=0.8, r=5.0, theta_u=0.3)
+        runs[margin] = (pl, pl.run(x0, ctrl, 2.5, control_dt=pl.dt, u_a0=np.array([70.0, 0, 0, 0])))
+    (p0, r0), (p1, r1) = runs[0.0], runs[0.02]
+    snap = {m: next(ts for ts, s in r.switches if s == "slack->taut") for m, (_, r) in runs.items()}
+    k = int(np.searchsorted(r0.t, snap[0.0])) - 1
+    r_dot = np.array(r0.x)[k, p0.names.index("r_d")]
+    assert r_dot > 0.1
+    assert snap[0.02] - snap[0.0] == pytest.approx(0.02 / r_dot, rel=0.05)
+    # r never exceeds l + margin while slack (to one step of r_dot dt), and is l once taut
+    l, ir = P["l"], p1.names.index("r")
+    X1, taut1 = np.array(r1.x), np.array(r1.taut, bool)
+    assert X1[~taut1, ir].max() <= l + 0.02 + 1e-9 and np.abs(X1[taut1, ir] - l).max() < 1e-9
+    # goes slack only once the tension is below slack_tension: taut records hold T >= -2 N, some of them < 0
+    T1, T0 = np.array(r1.T), np.array(r0.T)
+    assert any(s == "taut->slack" for _, s in r1.switches)
+    assert -2.0 <= T1[taut1].min() < 0.0 and T0[np.array(r0.taut, bool)].min() >= 0.0

@@ -179,7 +179,7 @@ class DSVCS:
         return {"u_b_ref": R["u_b_ref"][0], "u_b_setpoint": ref["u_b0"], "alpha_ref_deg": np.degrees(R["alpha_ref"][0]),
                 "varphi_ref_deg": np.degrees(ref["varphi_ref"]), "r_ref": ref["r_ref"], "z_u_ref": ref["z_u_ref"],
                 "phi_u_cmd": R["cmd"][1], "theta_u_cmd": R["cmd"][2], "psi_u_cmd": ref["varphi_ref"],
-                "velocity_mode": ref["velocity_mode"]}
+                "velocity_mode": ref["velocity_mode"], "T_hat": R["T_hat"][0]}
 
     def logged(self, name: str) -> np.ndarray:
         """A row entry (``ROW``: alpha_ref, cmd, T_hat, w) or an open-loop reference (``refs``) at

@@ -1,6 +1,7 @@
 """The results-file columns (those of the authors' reference file, in the paper's frame, then
-``airborne``: 1 while the buoy is out of the water) of a run, one row per control step, from what
-the plant records and what the controller reports."""
+``airborne``: 1 while the buoy is out of the water, and ``T_hat``: the controller's tension
+estimate) of a run, one row per control step, from what the plant records and what the
+controller reports."""
 from __future__ import annotations
 
 import numpy as np
@@ -12,10 +13,10 @@ REFERENCE_COLUMNS = ("t,x_b,y_b,z_b,xdot_b,ydot_b,zdot_b,x_u,y_u,z_u,u_b,v_b,u_b
                      "varphi_deg,alpha_ref_deg,varphi_ref_deg,r,r_ref,z_u_ref,T,immersed_volume,zeta_at_buoy,phi_w,"
                      "theta_w,phi_u,theta_u,psi_u,phi_u_cmd,theta_u_cmd,psi_u_cmd,phi_b,theta_b,psi_b,u1_cmd,u2_cmd,"
                      "u3_cmd,u4_cmd,coupled,velocity_mode").split(",")
-COLUMNS = [*REFERENCE_COLUMNS, "airborne"]
+COLUMNS = [*REFERENCE_COLUMNS, "airborne", "T_hat"]
 #: what a controller may report (``Controller.columns``); NaN where it does not
 CONTROLLER_COLUMNS = ("u_b_ref", "u_b_setpoint", "alpha_ref_deg", "varphi_ref_deg", "r_ref", "z_u_ref",
-                      "phi_u_cmd", "theta_u_cmd", "psi_u_cmd", "velocity_mode")
+                      "phi_u_cmd", "theta_u_cmd", "psi_u_cmd", "velocity_mode", "T_hat")
 AUX_COLUMNS = ("r_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
 
 
