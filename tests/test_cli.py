@@ -84,6 +84,15 @@ def test_compare_prints_both_columns_and_writes_a_figure(tmp_path, capsys):
     assert cli.main(["compare", "C1", "--run", str(tmp_path)]) == 0              # no reference: side by side
     out = capsys.readouterr().out
     assert "nan" not in out.lower() and "| first taut (s) | — |" in out and compare.NOT_REACHED_NOTE in out
+    # written without a reference: the runs over each other in one figure, and each run's metadata
+    (tmp_path / "b").mkdir()
+    assert cli.main(["run", "C1", "--out", str(tmp_path / "b"), "--duration", "2", "--quiet", "--seed", "3"]) == 0
+    doc = tmp_path / "w" / "F.md"
+    doc.parent.mkdir()
+    assert cli.main(["compare", "C1", "--run", str(tmp_path), "--run", str(tmp_path / "b"), "--write", str(doc)]) == 0
+    text = doc.read_text()
+    assert (doc.parent / "docs" / "C1_compare.png").stat().st_size > 10_000 and "![overlay](docs/C1_compare.png)" in text
+    assert text.count("<summary>run metadata</summary>") == 2 and '"seed": 3' in text
 
 
 def test_reference_metrics_match_its_readme():

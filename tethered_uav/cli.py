@@ -224,13 +224,21 @@ def _compare(args) -> int:
             doc.parent.mkdir(exist_ok=True)
             figures.compare_figure(ours, ref, doc)
             figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
+    if ref is None and args.write:      # no reference: the runs over each other, in one figure
+        doc = Path(args.write).parent / "docs" / f"{args.scenario}_compare.png"
+        doc.parent.mkdir(exist_ok=True)
+        figures.overlay_figure(runs, doc)
+        print(f"wrote {doc}")
+        figs.append((", ".join(runs), doc, ""))
+        figs += [(label, None, (f / f"{args.scenario}.json").read_text()) for f, label in zip(folders, runs)]
     if args.write:
         cmd = (f"`tethered-uav compare {args.scenario}" + (f" --reference {args.reference}" if ref else "")
                + "".join(f" --run {f}" for f in folders) + f" --write {args.write}" + (" --append" if args.append else "")
                + "`")
-        body = "\n\n".join(f"### {label}\n\n![overlay]({doc.relative_to(Path(args.write).parent).as_posix()})\n\n"
-                             f"<details><summary>run metadata</summary>\n\n```json\n{meta}```\n</details>"
-                             for label, doc, meta in figs)
+        body = "\n\n".join(
+            f"### {label}" + (f"\n\n![overlay]({doc.relative_to(Path(args.write).parent).as_posix()})" if doc else "")
+            + (f"\n\n<details><summary>run metadata</summary>\n\n```json\n{meta}```\n</details>" if meta else "")
+            for label, doc, meta in figs)
         head = (f"# Fidelity: {args.scenario}, ours beside the authors' run\n\n" if not args.append
                 else f"\n## {args.scenario}\n\n")
         out = (f"{head}Written by {cmd} from real runs; do not edit by hand. Windows: t in [30, 100] s (altitude "

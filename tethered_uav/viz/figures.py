@@ -238,27 +238,31 @@ def nmpc_comparison(runs: Mapping, path: Path) -> Path:
 
 def compare_figure(ours: Mapping, ref: Mapping, path: Path) -> Path:
     """Ours over the reference run: six signals over time, the buoy's path and its sway."""
+    return overlay_figure({"reference": ref, "ours": ours}, path, colors=("0.6", "C0"))
+
+
+def overlay_figure(runs: Mapping[str, Mapping], path: Path, colors: tuple[str, ...] | None = None) -> Path:
+    """Runs over each other, in order and labelled: six signals over time, the buoy's path and its sway."""
     panels = [("u_b", "u_b (m/s)"), ("alpha_deg", "alpha (deg)"), ("varphi_deg", "varphi (deg)"),
               ("T", "T (N)"), ("z_u", "z_u (m)"), ("theta_u", "theta_u (rad)")]
+    colors = colors or tuple(f"C{i}" for i in range(len(runs)))
     fig = Figure(figsize=(11, 10))
     axes = fig.subplots(4, 2)
-    for ax, (k, label) in zip(axes.flat, panels):
-        ax.plot(ref["t"], ref[k], color="0.6", label="reference")
-        ax.plot(ours["t"], ours[k], color="C0", lw=1, label="ours")
-        ax.set_ylabel(label)
+    for i, (label, d) in enumerate(runs.items()):
+        style = {"color": colors[i], "lw": 1.5 if i == 0 else 1, "label": label}
+        for ax, (k, _) in zip(axes.flat, panels):
+            ax.plot(d["t"], d[k], **style)
+        axes.flat[6].plot(d["x_b"], d["y_b"], **style)
+        axes.flat[7].plot(d["t"], d["v_b"], **style)
+    for ax, (_, ylabel) in zip(axes.flat, panels):
+        ax.set_ylabel(ylabel)
+        ax.set_xlabel("t (s)")
     axes.flat[0].legend()
     ax = axes.flat[6]
-    ax.plot(ref["x_b"], ref["y_b"], color="0.6")
-    ax.plot(ours["x_b"], ours["y_b"], color="C0", lw=1)
     ax.set_xlabel("x_b (m)")
     ax.set_ylabel("y_b (m)")
     ax.set_aspect("equal")
-    ax = axes.flat[7]
-    ax.plot(ref["t"], ref["v_b"], color="0.6")
-    ax.plot(ours["t"], ours["v_b"], color="C0", lw=1)
-    ax.set_ylabel("v_b (m/s)")
-    for a in axes.flat[:6]:
-        a.set_xlabel("t (s)")
+    axes.flat[7].set_ylabel("v_b (m/s)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return Path(path)
