@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery docs
+.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery docs ablation
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -58,6 +58,10 @@ fidelity: $(STAMP)
 		--run $(FID)/C1/authors_replay --run $(FID)/C1/paper --run $(FID)/C1/paper_corrected --write FIDELITY.md
 	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/authors_replay --run $(FID)/C2/paper \
 		--run $(FID)/C2/paper_corrected --write FIDELITY.md --append
+
+## ablation: the authors preset on C1 with each group of its mechanisms turned off, into docs/authors_ablation.md
+ablation: $(STAMP)
+	$(BIN)/python -m tethered_uav.scenarios.ablation --reference ../shared/reference/C1.csv --write docs/authors_ablation.md
 
 ## gallery: the figures of the README (C1, C2 and the Section 4.4 sweep) from real runs, into docs/
 gallery: $(STAMP)
