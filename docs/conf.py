@@ -52,6 +52,7 @@ nb_execution_timeout = 600
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
+nb_render_markdown_format = "myst"        # a cell's Markdown output: tables and $...$ maths as on the pages
 
 # ---- API reference ----
 autosummary_generate = True
