@@ -48,7 +48,7 @@ myst_heading_anchors = 3
 
 # ---- notebooks: run every build, each from a fresh kernel, a failing cell fails the build ----
 nb_execution_mode = "force"
-nb_execution_timeout = 600
+nb_execution_timeout = 300          # s per cell (nbclient's timeout); a cell compiling on a cold cache stays well under it
 nb_execution_raise_on_error = True
 nb_execution_show_tb = True
 nb_merge_streams = True
