@@ -81,11 +81,13 @@ def markdown(table: list[tuple[str, str, str, dict[str, float]]], seed: int) -> 
     body = "".join(f"| {n} | {b} | " + " | ".join(compare.cell(m[k]) for k in METRICS) + " |\n"
                    for n, b, _, m in table)
     notes = "".join(f"- {n}: {s}\n" for n, _, s, _ in table if s != "completed")
+    same = [n for n, _, _, m in table[1:] if all(compare.cell(m[k]) == compare.cell(table[0][3][k]) for k in METRICS)]
     return (f"# The authors preset, mechanism by mechanism (C1, seed {seed})\n\nWritten by `python -m "
             "tethered_uav.scenarios.ablation` (`make ablation`) from real runs; do not edit by hand. First row: the "
             "preset; each further row: the preset with that group back at its off value (Table 1 / the DSVCS "
             "default), against the authors' C1 run. Ratios are ours over theirs.\n\n" + head + body
-            + (f"\nRuns that stopped:\n{notes}" if notes else ""))
+            + ("\nRows the same as the preset's to the last digit (the mechanism does not act in this run): "
+               + "; ".join(same) + ".\n" if same else "") + (f"\nRuns that stopped:\n{notes}" if notes else ""))
 
 
 def main(argv: list[str] | None = None) -> int:
