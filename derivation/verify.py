@@ -71,9 +71,13 @@ def unchecked(keys) -> list[str]:
     return [e for e in PAPER_EQUATIONS if e not in covered]
 
 
+PAPER_PLANT = {P["wet"]: 1, **{P[k]: 0 for k in S.SWITCHES}}
+
+
 def _m(x) -> sp.Matrix:
-    """As a matrix, the hull wet (W = 1): the paper's buoy never leaves the water (32)."""
-    return (x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])).xreplace({P["wet"]: 1})
+    """As a matrix of the paper's plant: the hull wet (W = 1: the paper's buoy never leaves the water,
+    (32)) and the authors' plant switches off (a check that takes one on substitutes it before)."""
+    return (x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])).xreplace(PAPER_PLANT)
 
 
 @lru_cache(maxsize=None)

@@ -224,7 +224,7 @@ def _broken_runs(c1_run: Path, tmp_path: Path) -> dict[str, tuple[Path, str]]:
         "edited value": (csv_text.replace(lines[10].split(",")[1], "1234.5", 1), meta_text, "csv_sha256"),
         "not a number": (csv_text.replace(lines[10].split(",")[1], "abc", 1), meta_text, "is not a number"),
         "column gone": ("\n".join(",".join(r.split(",")[:-1]) for r in csv_text.splitlines()) + "\n", meta_text,
-                        "missing column(s) airborne"),
+                        "missing column(s) T_hat"),
         "JSON cut": (csv_text, meta_text[:100], "C1.json: malformed JSON"),
         "JSON not a run": (csv_text, "[1, 2]\n", "C1.json: not a run's metadata"),
         "CSV empty": ("", meta_text, "C1.csv: empty"),

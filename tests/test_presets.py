@@ -40,7 +40,7 @@ def test_a_preset_is_one_word_in_a_file_an_override_or_the_api(tmp_path):
     for sc in (config.load(tmp_path / "c1.toml"), config.load("C1", ["preset=authors"])):
         assert sc.preset == "authors"
         assert sc.settings["plant"]["yaw_pitch_coupling"] == 1.0 and sc.settings["controller"]["rate_hz"] == 500.0
-        assert sc.settings["sensors"]["model"] == "authors_run"
+        assert sc.settings["sensors"]["model"] == "authors_chain"
 
 
 def test_every_entry_of_a_preset_can_be_overridden_alone():

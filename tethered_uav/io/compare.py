@@ -42,7 +42,7 @@ def metrics(d: dict[str, np.ndarray]) -> dict[str, float]:
         "tension min (N)": stat(np.min, d["T"]),
         "tension max (N)": stat(np.max, d["T"]),
         "max altitude error (m)": stat(np.max, np.abs(d["z_u"] - d["z_u_ref"]), w20),
-        "max |theta_u| (deg)": stat(lambda v: np.degrees(np.max(np.abs(v))), d["theta_u"]),
+        "max abs theta_u (deg)": stat(lambda v: np.degrees(np.max(np.abs(v))), d["theta_u"]),
         "sway v_b min (m/s)": stat(np.min, d["v_b"]), "sway v_b max (m/s)": stat(np.max, d["v_b"]),
         "buoy path (m)": float(path), "final x_b (m)": float(d["x_b"][-1]), "final y_b (m)": float(d["y_b"][-1]),
         "duration (s)": float(t[-1]),
