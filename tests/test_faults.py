@@ -87,7 +87,7 @@ def test_kill_during_the_save_is_detected(previous, capsys):
     """SIGKILL cannot be held: the new CSV beside the previous JSON is recognised as a mismatch,
     and ``figures`` refuses it in one line."""
     proc = tethered_uav("SIGKILL", "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME)
-    assert proc.returncode == -signal.SIGKILL
+    assert proc.returncode == -signal.SIGKILL, proc.stderr
     with pytest.raises(ResultsFileError, match="100 rows, but C1.json records 50"):
         RunResult.load(previous, "C1")
     before = files(previous)
@@ -218,7 +218,7 @@ def test_unusable_cache_folder_is_one_warning(tmp_path):
     not_a_folder.write_text("x")
     proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet",
                         env={"TETHERED_UAV_CACHE": str(not_a_folder)})
-    assert proc.returncode == 0
+    assert proc.returncode == 0, proc.stderr
     assert proc.stderr.splitlines() == [f"tethered-uav: warning: the compile cache {not_a_folder} cannot be used "
                                         "(File exists; set TETHERED_UAV_CACHE to a writable folder): the CasADi "
                                         "virtual machine is used instead (slower)"]

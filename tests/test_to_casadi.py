@@ -200,9 +200,9 @@ def test_generated_c_is_deterministic():
     assert _generate_here(script) == here  # translated again in this process
     for seed in ("1", "987654"):  # and under other string-hash seeds
         env = dict(os.environ, PYTHONHASHSEED=seed)
-        other = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
-                               check=True, env=env).stdout
-        assert other == here, f"generated C differs under PYTHONHASHSEED={seed}"
+        done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, env=env)
+        assert done.returncode == 0, done.stderr
+        assert done.stdout == here, f"generated C differs under PYTHONHASHSEED={seed}"
 
 
 UNSUPPORTED = [

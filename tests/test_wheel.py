@@ -71,7 +71,7 @@ def test_the_installed_package_is_the_wheels_and_carries_its_model(venv, tmp_pat
 
 def test_list_and_run_from_any_folder(venv, tmp_path):
     listed = _in(venv, tmp_path, "tethered-uav", "list")
-    assert listed.returncode == 0 and "C1" in listed.stdout and "E7" in listed.stdout
+    assert listed.returncode == 0 and "C1" in listed.stdout and "E7" in listed.stdout, listed.stderr
     run = _in(venv, tmp_path, "tethered-uav", "run", "C1", "--out", "res", "--duration", "3")
     assert run.returncode == 0, run.stderr
     meta = json.loads((tmp_path / "res" / "C1.json").read_text())
