@@ -110,6 +110,30 @@ def test_authors_cp_terms_drop_m_cps_off_diagonal_and_weight_h_cp1():
         L.laws(plant.model, L.AUTHORS, None, "printed")
 
 
+def test_authors_buoy_cp_terms_weight_only_h_cp1s_buoy_acceleration_terms():
+    """cp_terms = "authors_buoy": M_cp diagonal as "authors"; w_H weights only what H_cp,1 gains from the
+    buoy's acceleration (dv_b, a_b). So with w_H = 1 it is "authors"; with the buoy unaccelerated w_H
+    does nothing; and the radial force moves by exactly -(H_cp,1(dv_b, a_b) - H_cp,1(0, 0)) (b_11 = 1, w = 1)."""
+    plant = Plant()
+    terms = plant.model.casadi("terms_cp")
+    X1, X2 = np.array([7.0, 0.8, 0.1]), np.array([0.0, 0.05, -0.02])
+    R_ = np.column_stack([X1, np.zeros(3), np.zeros(3)])
+    dv_b, a_b = 0.7, np.array([0.3, -0.2, 1.1])
+    laws = {cp: L.laws(plant.model, L.AUTHORS, None, cp)["outer"] for cp in ("authors", "authors_buoy")}
+
+    def u_r(cp, w_H, dv, a):
+        return np.asarray(laws[cp](X1, X2, 4.0, 0.1, dv, a, a, R_, [5.0, 0.0], np.zeros(3), np.zeros(3), 20.0,
+                                   1.0, 0.0, plant.p, 1.0, w_H)[3]).ravel()
+
+    assert u_r("authors_buoy", 1.0, dv_b, a_b) == pytest.approx(u_r("authors", 1.0, dv_b, a_b), rel=1e-12)
+    assert u_r("authors_buoy", 0.0, 0.0, np.zeros(3)) == pytest.approx(u_r("authors_buoy", 1.0, 0.0, np.zeros(3)),
+                                                                       rel=1e-12)
+    H = lambda dv, a: float(np.asarray(terms(X1, X2, 0.1, dv, a, plant.p)[2])[0, 0])    # noqa: E731
+    moved = u_r("authors_buoy", 1.0, dv_b, a_b)[0] - u_r("authors_buoy", 0.0, dv_b, a_b)[0]
+    assert abs(H(dv_b, a_b) - H(0.0, np.zeros(3))) > 0.5
+    assert moved == pytest.approx(-(H(dv_b, a_b) - H(0.0, np.zeros(3))), rel=1e-9)
+
+
 def test_event_started_surge_reference_starts_when_the_tether_comes_taut():
     """With the event, u_b_bar stays 0 while the tether is slack in velocity mode and follows the
     schedule's filter (3 s + 1)^-3 from the first taut period on: u_b0 times the filter's exact step
@@ -214,7 +238,7 @@ def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_
     s = presets.resolve("authors")
     assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
                                            "attitude_ff", "coupling_flags", "yaw_reference")} == {
-        "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
+        "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors_buoy", "ub_filter_start": "authors",
         "attitude_ff": "authors", "coupling_flags": "authors", "yaw_reference": "measured"}
     assert s["sensors"]["rate_noise"] == 0.0
     t = presets.resolve("tuned")

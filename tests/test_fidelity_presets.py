@@ -1,12 +1,12 @@
 """The presets on C1 (seed 0) against the authors' own run, trajectory by trajectory (issues 14, 23).
 
 ``authors`` with its own noise draws meets issue 23's targets for the position error (RMS <= 4 m,
-at the end <= 4 m), psi_b (<= 2 deg), v_b (<= 0.25 m/s), the mean tension (+-10 %) and the ratios
-of the tension's spread and of RMS(u_b - u_b_ref) (0.8-1.25); it is pinned where it stands on the
-first taut (+0.36 s, target +-0.3 s) and the alpha error (0.62 of theirs, target 0.8-1.25). With
-their logged noise replayed: their T_hat within 1 N RMS, the tension's mean and spread (+-5 %, 0.9-1.1)
-met; pinned where they stand: position RMS 1.5 m (target 1.5), at the end 2.2 m (1.5), psi_b 2.0 deg
-(1), v_b 0.26 m/s (0.1), first taut +0.28 s (+-0.05), RMS(u_b - u_b_ref) 1.15 and alpha 0.79 of theirs
+at the end <= 4 m), psi_b (<= 2 deg), v_b (<= 0.25 m/s), the first taut (+-0.3 s), the mean tension
+(+-10 %) and the ratios of the tension's spread and of RMS(u_b - u_b_ref) (0.8-1.25); it is pinned
+where it stands on the alpha error (0.61 of theirs, target 0.8-1.25). With their logged noise
+replayed: the first taut (+-0.05 s), their T_hat within 1 N RMS, the tension's mean and spread
+(+-5 %, 0.9-1.1) met; pinned where they stand: position RMS 2.0 m (target 1.5), at the end 2.8 m
+(1.5), psi_b 1.5 deg (1), v_b 0.23 m/s (0.1), RMS(u_b - u_b_ref) 1.12 and alpha 0.80 of theirs
 (0.9-1.1). ``paper`` stops with its reason; the tuned preset is test_fidelity.py's."""
 from __future__ import annotations
 
@@ -37,11 +37,10 @@ def test_authors_preset_follows_the_authors_run(ref):
     # issue 23's targets, met
     assert tr["position error RMS [0, 100] s (m)"] <= 4.0 and tr["position error at the end (m)"] <= 4.0
     assert tr["psi_b RMS error [12, 100] s (deg)"] <= 2.0 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.25
-    assert abs(tr["tension mean / reference"] - 1) <= 0.10
+    assert abs(tr["first taut difference (s)"]) <= 0.3 and abs(tr["tension mean / reference"] - 1) <= 0.10
     assert 0.8 <= tr["tension std / reference"] <= 1.25 and 0.8 <= tr["RMS u_b - u_b_ref / reference"] <= 1.25
-    # pinned where they stand (targets in the module docstring)
-    assert 0.3 <= tr["first taut difference (s)"] <= 0.45
-    assert 0.55 <= tr["RMS alpha error / reference"] <= 0.75
+    # pinned where it stands (target in the module docstring)
+    assert 0.55 <= tr["RMS alpha error / reference"] <= 0.7
     # their u_b_bar trigger: the request passes once it exceeds the buoy's speed by 1 m/s with the measured r
     # within 0.05 m of l (r measured with errors of 8 mm standard deviation)
     i, r = int(np.argmax(run["u_b_ref"] > 0)), run["r"]
@@ -56,16 +55,15 @@ def test_authors_preset_with_their_logged_noise(ref):
     run = tu.run("C1", preset="authors", seed=0, set=[f"sensors.replay={REPLAY}"])
     assert run.completed and run.meta["settings"]["sensors"]["replay"] == str(REPLAY)
     tr = compare.trajectory(run.columns, ref)
-    # issue 23's targets, met: their tension estimate within 1 N RMS, the tension's mean and spread
+    # issue 23's targets, met: the first taut, their tension estimate within 1 N RMS, the tension's mean and spread
     log = np.genfromtxt(REPLAY, delimiter=",", names=True)
     theirs = np.interp(run["t"], log["t"], log["T_hat"])
-    assert np.sqrt(np.mean((run["T_hat"] - theirs) ** 2)) <= 1.0
+    assert np.sqrt(np.mean((run["T_hat"] - theirs) ** 2)) <= 1.0 and abs(tr["first taut difference (s)"]) <= 0.05
     assert abs(tr["tension mean / reference"] - 1) <= 0.05 and 0.9 <= tr["tension std / reference"] <= 1.1
     # pinned where they stand (targets in the module docstring)
-    assert tr["position error RMS [0, 100] s (m)"] <= 1.6 and tr["position error at the end (m)"] <= 2.3
-    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 2.1 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.27
-    assert 0.0 <= tr["first taut difference (s)"] <= 0.32
-    assert tr["RMS u_b - u_b_ref / reference"] <= 1.2 and 0.7 <= tr["RMS alpha error / reference"] <= 0.9
+    assert tr["position error RMS [0, 100] s (m)"] <= 2.2 and tr["position error at the end (m)"] <= 3.0
+    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 1.7 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.25
+    assert tr["RMS u_b - u_b_ref / reference"] <= 1.15 and 0.7 <= tr["RMS alpha error / reference"] <= 0.9
 
 
 def test_paper_preset_stops_with_its_reason():

@@ -55,7 +55,7 @@ PAPER_CORRECTED = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6
 # the authors' code (../shared/reference/authors-code.md): the corrected set with their roll/pitch loop 20/0.4/10
 AUTHORS = Gains(kI=(9.0, 1.6, 1.6), kD=(19.5, 5.6, 5.6), kI_v=(12.0, 1.6, 1.6), kD_v=(0.0, 5.6, 5.6),
                 kP_att=(20.0, 20.0, 30.0), kI_att=(0.4, 0.4, 0.6), kD_att=(10.0, 10.0, 15.0), du_max=np.inf)
-CP_TERMS = ("derived", "authors")
+CP_TERMS = ("derived", "authors", "authors_buoy")
 GAINS = {"tuned": TUNED, "paper": PAPER, "paper_corrected": PAPER_CORRECTED, "authors": AUTHORS}
 
 
@@ -94,7 +94,9 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     ``clamps`` (the authors' code; None: none, as printed) bounds the outer law's errors and
     spherical force; the input ``k_v`` scales the u_b row's k'_P, k'_I (the authors' gain schedule; 1: none).
     ``cp_terms`` "authors": (56)'s M_cp with its off-diagonal entries times 0 and H_cp,1 times the input
-    w_H (their code: their smoothed coupling flag); "derived": as derived."""
+    w_H (their code: their smoothed coupling flag); "authors_buoy": the same M_cp, and only the terms of
+    H_cp,1 in the buoy's acceleration times w_H (the rest, gravity and the UAV's own, in full);
+    "derived": as derived."""
     if cp_terms not in CP_TERMS:
         raise ValueError(f"controller.cp_terms {cp_terms!r} is unknown (known: {', '.join(CP_TERMS)})")
     _vm = model.casadi
@@ -118,6 +120,9 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     M[0, :], Phi[0], H[0], b[0, :] = radial[0][0, :], radial[1][0], radial[2][0], radial[3][0, :]
     if cp_terms == "authors":                                                      # (56) as the authors coded it
         M, H[0] = ca.diag(ca.diag(M)), w_H * H[0]
+    elif cp_terms == "authors_buoy":       # the other reading: only H_cp,1's buoy-acceleration terms times w_H
+        free = _vm("terms_cp")(X1, X2, psi_b, 0, ca.DM.zeros(3), p)[2][0]         # H_cp,1 of a buoy at rest
+        M, H[0] = ca.diag(ca.diag(M)), free + w_H * (H[0] - free)
     e_v = ca.vertcat(u_b - ref_u[0], e_c[1:])
     scale = ca.vertcat(k_v, 1, 1)
     nu = _pid(e_v, I_cp, ca.vertcat(0, e_d[1:]), ca.vertcat(ref_u[1], ref[1:, 2]),

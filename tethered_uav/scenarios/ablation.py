@@ -49,7 +49,7 @@ GROUPS: tuple[tuple[str, str, list[str]], ...] = (
     ("law blend 1/(0.1s+1)^2", "u_r_p_Lyapunov radial position2", _controller("mode_blend")),
     ("reference rates differenced and bounded", "Preprocessing Unit", _controller("reference_rates")),
     ("attitude feedforward filters", "UAV controller", _controller("attitude_ff")),
-    ("(56) as coded (M_cp diagonal, H_cp,1 x flag)", "u_r_p_Lyapunov radial position2", _controller("cp_terms")),
+    ("(56) as coded (M_cp diagonal, H_cp,1 coupling x flag)", "u_r_p_Lyapunov radial position2", _controller("cp_terms")),
     ("u_b_bar trigger", "setpoint velocity controller", _controller("ub_filter_start")),
     ("two coupling flags", "u_r_p_Lyapunov radial position2", _controller("coupling_flags")),
     ("yaw command from the measured varphi", "UAV controller", _controller("yaw_reference")),

@@ -111,7 +111,7 @@ PRESETS: dict[str, Preset] = {
                       controller={**_NO_MECHANISMS, "rate_hz": 500.0, "gains": "authors", "gain_schedule": True,
                                   "clamps": True, "integrator_bounds": "authors", "tension_estimate": "authors",
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
-                                  "attitude_ff": "authors", "cp_terms": "authors", "ub_filter_start": "authors",
+                                  "attitude_ff": "authors", "cp_terms": "authors_buoy", "ub_filter_start": "authors",
                                   "coupling_flags": "authors", "yaw_reference": "measured",
                                   "buoy_acceleration": "authors"},
                       sensors={"model": "authors_chain", "bias_fraction": 0.0},
