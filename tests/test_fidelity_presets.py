@@ -3,10 +3,10 @@
 ``authors`` with its own noise draws meets issue 23's targets for the position error (RMS <= 4 m,
 at the end <= 4 m), psi_b (<= 2 deg), v_b (<= 0.25 m/s), the first taut (+-0.3 s), the mean tension
 (+-10 %) and the ratios of the tension's spread and of RMS(u_b - u_b_ref) (0.8-1.25); it is pinned
-where it stands on the alpha error (0.61 of theirs, target 0.8-1.25). With their logged noise
+where it stands on the alpha error (0.60 of theirs, target 0.8-1.25). With their logged noise
 replayed: the first taut (+-0.05 s), their T_hat within 1 N RMS, the tension's mean and spread
-(+-5 %, 0.9-1.1) met; pinned where they stand: position RMS 2.0 m (target 1.5), at the end 2.8 m
-(1.5), psi_b 1.5 deg (1), v_b 0.23 m/s (0.1), RMS(u_b - u_b_ref) 1.12 and alpha 0.80 of theirs
+(+-5 %, 0.9-1.1) met; pinned where they stand: position RMS 1.85 m (target 1.5), at the end 2.8 m
+(1.5), psi_b 1.5 deg (1), v_b 0.23 m/s (0.1), RMS(u_b - u_b_ref) 1.101 and alpha 0.77 of theirs
 (0.9-1.1). ``paper`` stops with its reason; the tuned preset is test_fidelity.py's."""
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def test_authors_preset_with_their_logged_noise(ref):
     assert np.sqrt(np.mean((run["T_hat"] - theirs) ** 2)) <= 1.0 and abs(tr["first taut difference (s)"]) <= 0.05
     assert abs(tr["tension mean / reference"] - 1) <= 0.05 and 0.9 <= tr["tension std / reference"] <= 1.1
     # pinned where they stand (targets in the module docstring)
-    assert tr["position error RMS [0, 100] s (m)"] <= 2.2 and tr["position error at the end (m)"] <= 3.0
+    assert tr["position error RMS [0, 100] s (m)"] <= 2.0 and tr["position error at the end (m)"] <= 3.0
     assert tr["psi_b RMS error [12, 100] s (deg)"] <= 1.7 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.25
     assert tr["RMS u_b - u_b_ref / reference"] <= 1.15 and 0.7 <= tr["RMS alpha error / reference"] <= 0.9
 

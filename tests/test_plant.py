@@ -317,3 +317,27 @@ def test_the_tether_switching_thresholds():
     T1, T0 = np.array(r1.T), np.array(r0.T)
     assert any(s == "taut->slack" for _, s in r1.switches)
     assert -2.0 <= T1[taut1].min() < 0.0 and T0[np.array(r0.taut, bool)].min() >= 0.0
+
+
+def test_the_authors_snap_keeps_every_rate_but_the_radial_one():
+    """impact = "authors": at slack -> taut the bodies keep their rates (the buoy its velocity) and only
+    r_dot is dropped; the plastic impact instead shares the radial momentum, so the buoy's velocity jumps."""
+    ctrl = lambda t, x, taut: np.array([70.0, 0, 0, 0])            # noqa: E731
+    jump = {}
+    for impact in ("plastic", "authors"):
+        pl = Plant(impact=impact)
+        res = pl.run(pl.state(z_b=Z_EQ, alpha=0.8, r=5.0, theta_u=0.3), ctrl, 1.5, control_dt=pl.dt,
+                     u_a0=np.array([70.0, 0, 0, 0]))
+        ts = next(ts for ts, s in res.switches if s == "slack->taut")
+        t, X = np.array(res.t), np.array(res.x)
+        k = int(np.searchsorted(t, ts)) - 1
+        ib = [pl.names.index(n) for n in ("x_b_d", "y_b_d", "z_b_d")]
+        # the buoy's velocity change over the snap step; the tension after the snap bounds what the
+        # dynamics alone can do in one step, T dt / m_b
+        T = max(res.T[k + 1], res.T[k + 2])
+        jump[impact] = (np.linalg.norm(X[k + 1, ib] - X[k, ib]), 2 * T * pl.dt / P["m_b"], X[k, pl.names.index("r_d")])
+    (p_jump, p_bound, rd), (a_jump, a_bound, _) = jump["plastic"], jump["authors"]
+    assert rd > 0.1 and p_jump > 5 * p_bound                    # the plastic impact: a jump
+    assert a_jump <= a_bound                                     # the authors': the dynamics only
+    with pytest.raises(ValueError, match="impact"):
+        Plant(impact="elastic")

@@ -40,6 +40,7 @@ GROUPS: tuple[tuple[str, str, list[str]], ...] = (
     ("tether switching at l + 3 mm, -0.01 N", "coupled / decoupled", _plant("taut_margin", "slack_tension")),
     ("UAV drag area 0.0331 m^2", "init", _plant("A_u1", "A_u2", "A_u3")),
     ("immersion saturated, hull wet when airborne", "Buoyancy", ["immersion='wetted'"]),
+    ("their snap (rates kept, r_dot dropped)", "coupled / decoupled", ["impact='plastic'"]),
     ("500 Hz controller", "fixed step", _controller("rate_hz")),
     ("their gains, clamps, integrator bounds, gain schedule", "init / u_r_p_Lyapunov",
      _controller("gains", "clamps", "integrator_bounds", "gain_schedule")),

@@ -31,7 +31,7 @@ from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
-from ..sim.hybrid import IMMERSIONS
+from ..sim.hybrid import IMMERSIONS, IMPACTS
 from . import presets
 
 FILES = Path(__file__).parent / "files"
@@ -90,7 +90,7 @@ _EXTENDED = Number(infinite=True)
 _KIND = lambda v: bool if isinstance(v, bool) else str if isinstance(v, str) else _EXTENDED   # noqa: E731
 SCHEMA: dict[str, Any] = {
     "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
-    "immersion": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
+    "immersion": str, "impact": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
     "plant": {k: _NUMBER for k in TABLE1 if k != "wet"},
     "controller": {k: _KIND(v) for k, v in presets.CONTROLLER.items()},
     "sensors": {k: _KIND(v) for k, v in presets.SENSORS.items()},
@@ -132,6 +132,7 @@ class ScenarioConfig:
     control: str = "dsvcs"          # "nmpc": the DSVCS couples, control.handover's NMPC tows
     nmpc: dict = dataclasses.field(default_factory=dict)    # control.nmpc.Settings overrides
     path: dict = dataclasses.field(default_factory=dict)    # a world-frame buoy path (control.guidance)
+    impact: str = "plastic"     # sim.hybrid.IMPACTS: the rule at the tether's snap
 
 
 def _suggest(key: str, known) -> str:
@@ -273,6 +274,9 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     immersion = d.get("immersion", presets.PRESETS[preset].immersion if preset in presets.PRESETS else "wetted")
     if immersion not in IMMERSIONS:
         raise ConfigError(f"{source}: immersion {immersion!r} is unknown (known: {', '.join(IMMERSIONS)})")
+    impact = d.get("impact", presets.PRESETS[preset].impact if preset in presets.PRESETS else "plastic")
+    if impact not in IMPACTS:
+        raise ConfigError(f"{source}: impact {impact!r} is unknown (known: {', '.join(IMPACTS)})")
     e = d.get("environment", {})
     waves = e.get("waves", [])
     env = Environment(Waves(tuple(w["A"] for w in waves), tuple(w["T"] for w in waves),
@@ -295,7 +299,7 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
                           immersion, d.get("strict", presets.PRESETS[preset].strict), preset, settings, control,
-                          d.get("nmpc", {}), d.get("path", {}))
+                          d.get("nmpc", {}), d.get("path", {}), impact)
 
 
 def _length_defaults(params: dict) -> dict:

@@ -61,6 +61,7 @@ class Preset:
     sensors: dict = dataclasses.field(default_factory=dict)
     immersion: str = "wetted"       # sim.hybrid.IMMERSIONS, unless the scenario sets ``immersion``
     strict: bool = False            # stop when the buoy leaves the water (32), unless the scenario sets ``strict``
+    impact: str = "plastic"         # sim.hybrid.IMPACTS, unless the scenario sets ``impact``
     # per shipped scenario, scenario-file values (tables ``environment``, ``plant``, ...) that replace the
     # file's own under this preset, as the preset's authors ran that scenario; ``--set`` still overrides them
     scenarios: dict = dataclasses.field(default_factory=dict)
@@ -115,7 +116,7 @@ PRESETS: dict[str, Preset] = {
                                   "coupling_flags": "authors", "yaw_reference": "measured",
                                   "buoy_acceleration": "authors"},
                       sensors={"model": "authors_chain", "bias_fraction": 0.0},
-                      immersion="authors", scenarios=AUTHORS_SCENARIOS),
+                      immersion="authors", impact="authors", scenarios=AUTHORS_SCENARIOS),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
                     controller={**_NO_MECHANISMS, "gains": "paper", "tension_estimate": "surge"},
                     strict=True),      # the paper's model holds only with the buoy in the water, (32)

@@ -69,7 +69,8 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"], q)
     a = dict(zip(AUX_KEYS, hybrid.aux_outputs(plant.model, plant.fixed, AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
     row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
+    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
+                           plant.impact)
     zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
                                                     Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
                                                     ca.repmat(Q["env"], 1, n), Q["act"])

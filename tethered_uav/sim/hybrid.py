@@ -31,6 +31,9 @@ VALID, NON_FINITE, LIFTED_CLEAR, UAV_IN_SEA = 0, 1, 2, 3
 # entries into the water, airborne after the substep, the bottom's clearance above the surface
 EVENTS = ("to_slack", "to_taut", "t_taut", "exit", "entry", "airborne", "clearance")
 IMMERSIONS = ("wetted", "authors")    # W follows the hull; W = 1 always (the authors' saturated immersion)
+# the snap of the tether: the plastic impact of the generated ``impact`` (the two bodies share the radial
+# momentum), or the authors' restart (every rate kept, the buoy's velocity with them, and r_dot dropped)
+IMPACTS = ("plastic", "authors")
 AUX_KEYS = ("Upsilon_im", "clearance", "r_u", "zeta_u")     # the generated aux outputs the checks read
 Fixed = tuple[tuple[str, float], ...]   # (entry of p or env, value) pairs built into a step as constants
 
@@ -62,14 +65,17 @@ def n_periods(t_end: float, n: int, dt: float) -> int:
     return k
 
 
-def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Function:
+def substep(model: Model, suffix: str, dt: float, fixed: Fixed = (), impact: str = "plastic") -> ca.Function:
     """(z, taut, u_c, t, p, env, act) -> (z_next, T, taut_next, to_slack, to_taut, t_taut); z is the
-    state and the actuators; the generated steps with the entries ``fixed`` of p and env folded in."""
+    state and the actuators; the generated steps with the entries ``fixed`` of p and env folded in;
+    ``impact`` (IMPACTS) the rule at the snap."""
     names, params = list(model.manifest["state_slack"]), list(model.manifest["params"])
     nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), params.index("l")
     fx = dict(fixed)
     taut_f, slack_f = model.specialized("step_taut" + suffix, fx), model.specialized("step_slack" + suffix, fx)
-    impact = model.specialized("impact", fx)
+    if impact not in IMPACTS:
+        raise ValueError(f"impact must be one of {IMPACTS}, not {impact!r}")
+    plastic = model.specialized("impact", fx)
     z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nx + 4), ("z1", nx + 4), ("u_c", 4), ("t", 1), ("T", 1)))
     p, env, act = (ca.MX.sym(n, taut_f.size1_in(i)) for n, i in (("p", 2), ("env", 4), ("act", 6)))
     l = p[il]
@@ -87,8 +93,9 @@ def substep(model: Model, suffix: str, dt: float, fixed: Fixed = ()) -> ca.Funct
     zc = ca.if_else(s > 0, slack_f(z, u, p, t, env, s * dt, act), z)
     zc[ir] = l
     tc = t + s * dt
-    zc = ca.vertcat(impact(zc[:nx], p, tc, env), zc[nx:])
-    zc[ird] = 0.0
+    if impact == "plastic":
+        zc = ca.vertcat(plastic(zc[:nx], p, tc, env), zc[nx:])
+    zc[ird] = 0.0                          # taut: r_dot = 0 (the authors' restart: only that)
     zt, Tt = taut_f(zc, u, p, tc, env, (1 - s) * dt, act)
     one, zero = ca.MX(1.0), ca.MX(0.0)
     snap = fn("snap", [z, z1, u, t], [ca.if_else(s < 1, zt, zc), ca.if_else(s < 1, Tt, 0.0), one, one, tc])
@@ -170,13 +177,14 @@ def reason(code: int, t: float, z_u: float) -> str | None:
 
 
 def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wetted", strict: bool = False,
-           fixed: Fixed = ()) -> ca.Function:
+           fixed: Fixed = (), impact: str = "plastic") -> ca.Function:
     """n substeps of dt from substep index k0, each followed by ``after_step``; the plant is frozen
     from the first violation on. (z, taut, wet, T, stop, t_stop, u_c, k0, p, envs, act) ->
     (z, taut, wet, T, stop, t_stop, events): envs has one environment column per substep (a gust
     varies within the period), events one EVENTS column per substep (zero once stopped). The
-    entries ``fixed`` of p and env (``fixed_inputs``) are built in as constants and not read."""
-    sub, after = substep(model, suffix, dt, fixed), after_step(model, immersion, strict, fixed)
+    entries ``fixed`` of p and env (``fixed_inputs``) are built in as constants and not read; ``impact``
+    the rule at the snap (IMPACTS)."""
+    sub, after = substep(model, suffix, dt, fixed, impact), after_step(model, immersion, strict, fixed)
     nx = len(model.manifest["state_slack"])
     z0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)
     taut0, wet0, T0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "wet", "T", "stop", "t_stop", "k0"))

@@ -55,10 +55,11 @@ class Result:
 
 @lru_cache(maxsize=None)
 def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
-                     fixed: hybrid.Fixed) -> FastFunction:
+                     fixed: hybrid.Fixed, impact: str) -> FastFunction:
     # gcc -O1: C1's period compiles in 0.9 s of CPU instead of 1.5 s at -O3 (E3's in 1.5 s instead of 2.0 s) and
     # a call costs the same (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3; a stepped run is bound by its Python)
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed), opt="-O1"))
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed, impact),
+                                         opt="-O1"))
 
 
 class Plant:
@@ -68,18 +69,22 @@ class Plant:
     Lagrangian model (``derivation.model.build``; MODEL.md). ``immersion`` (``hybrid.IMMERSIONS``):
     ``"wetted"`` switches the hull's added mass, radiation damping and bottom friction off in the
     air, ``"authors"`` keeps them (their saturated immersion). ``strict`` stops a run when the buoy
-    leaves the water (32)."""
+    leaves the water (32). ``impact`` (``hybrid.IMPACTS``): the rule at the tether's snap, the plastic
+    impact or the authors' restart (rates kept, r_dot dropped)."""
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
-                 system: str = "table1", coupling: str = "full", immersion: str = "wetted", strict: bool = False):
+                 system: str = "table1", coupling: str = "full", immersion: str = "wetted", strict: bool = False,
+                 impact: str = "plastic"):
         self.model = model or load()
         if coupling not in ("full", "paper"):
             raise ValueError(f"coupling must be 'full' or 'paper', not {coupling!r}")
         if immersion not in hybrid.IMMERSIONS:
             raise ValueError(f"immersion must be one of {hybrid.IMMERSIONS}, not {immersion!r}")
         self.suffix = "" if coupling == "full" else "_paper"
-        self.immersion, self.strict = immersion, strict
+        if impact not in hybrid.IMPACTS:
+            raise ValueError(f"impact must be one of {hybrid.IMPACTS}, not {impact!r}")
+        self.immersion, self.strict, self.impact = immersion, strict, impact
         self.p = self.model.param_vector({**(params or {}), "wet": 1.0}, system)   # W: set per step by hybrid
         self.params = dict(zip(self.model.manifest["params"], self.p.tolist()))
         self.env = env
@@ -181,7 +186,8 @@ class Plant:
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
         immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0)."""
-        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed)
+        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed,
+                                self.impact)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
