@@ -22,7 +22,7 @@ import casadi as ca
 import sympy as sp
 
 from . import symbols as S
-from . import terms, water
+from . import terms, tether_functions, water
 from .equations import write_equations
 from .immersion import clearance
 from .model import build
@@ -430,21 +430,31 @@ def _mark_parameters_used(code: str) -> str:
     return _RELEASE.sub(r"\1\n  (void)mem;", code)
 
 
+def _write_group(out: Path, name: str, funcs: list[ca.Function]) -> None:
+    """NAME.c and NAME.h of one group (headed with each function's operation count) and FUNCNAME.casadi."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
+        for f in funcs:
+            cg.add(f)
+            f.save(str(out / f"{f.name()}.casadi"))
+        cg.generate(tmp + "/")
+        ops = "\n".join(f" * {f.name()}: {f.n_instructions()} instructions" for f in funcs)
+        code = _mark_parameters_used(Path(tmp, f"{name}.c").read_text())
+        (out / f"{name}.c").write_text(HEADER.format(ops=ops) + code)
+        shutil.copy(Path(tmp, f"{name}.h"), out / f"{name}.h")
+
+
 def write(out: Path) -> None:
-    """Write C, headers, serialized functions, the manifest and equations.md into ``out``."""
+    """Write C, headers, serialized functions, the manifest and equations.md into ``out``; the
+    lumped-mass tether's group with its own manifest ``tether_lumped.json`` (``tether_functions``)."""
     out.mkdir(parents=True, exist_ok=True)
     groups = all_functions()
-    with tempfile.TemporaryDirectory() as tmp:
-        for name, funcs in groups.items():
-            cg = ca.CodeGenerator(f"{name}.c", {"with_header": True})
-            for f in funcs:
-                cg.add(f)
-                f.save(str(out / f"{f.name()}.casadi"))
-            cg.generate(tmp + "/")
-            ops = "\n".join(f" * {f.name()}: {f.n_instructions()} instructions" for f in funcs)
-            code = _mark_parameters_used(Path(tmp, f"{name}.c").read_text())
-            (out / f"{name}.c").write_text(HEADER.format(ops=ops) + code)
-            shutil.copy(Path(tmp, f"{name}.h"), out / f"{name}.h")
+    for name, funcs in groups.items():
+        _write_group(out, name, funcs)
+    # the lumped-mass tether (issue 26): its own group and manifest, the files above untouched
+    line = tether_functions.functions()
+    _write_group(out, tether_functions.GROUP, line)
+    (out / f"{tether_functions.GROUP}.json").write_text(json.dumps(tether_functions.manifest(line), indent=1) + "\n")
     manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()},
                 "state_taut": [*RED, *(n + "_d" for n in RED)],
                 "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],

@@ -152,8 +152,10 @@ def load_verified(build: Callable[[bool], Path], load: Callable[[Path], dict]) -
                              f"remove {lib.parent} or set TETHERED_UAV_CACHE to another folder") from None
 
 
-def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[str, casadi.Function]:
-    """Load the functions of group ``name`` listed in ``gen_dir/manifest.json``.
+def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None,
+               manifest: str = "manifest.json") -> dict[str, casadi.Function]:
+    """Load the functions of group ``name`` listed in ``gen_dir/manifest`` (``manifest.json``, or a
+    group's own, e.g. ``tether_lumped.json``).
 
     Compiled C (``casadi.external``) when possible, else one ``CompilerMissingWarning``
     and the serialized functions. Cached per process: same (dir, name) -> same dict.
@@ -162,10 +164,10 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None) -> dict[
     with _LOCK:
         if (gen_dir, name) in _LOADED:
             return _LOADED[gen_dir, name]
-        manifest = require(gen_dir / "manifest.json")
-        groups = json.loads(manifest.read_text())["groups"]
+        listing = require(gen_dir / manifest)
+        groups = json.loads(listing.read_text())["groups"]
         if name not in groups:
-            raise KeyError(f"group {name!r} is not in {manifest}; run `make generate`")
+            raise KeyError(f"group {name!r} is not in {listing}; run `make generate`")
         source = require(gen_dir / f"{name}.c")
         saved = {f: require(gen_dir / f"{f}.casadi") for f in groups[name]}
         cache = Path(cache_dir or default_cache_dir())

@@ -1,0 +1,171 @@
+"""The lumped-mass line of ``tether_lumped`` as CasADi functions: the group ``tether_lumped``.
+
+Written by ``generate`` into generated/ beside the other groups, with its own manifest
+``tether_lumped.json`` (the line's sizes, parameters and state layout), so that the files of the
+paper's model are untouched. N is a generation-time size; every function exists for each N of
+``SIZES`` (suffix ``_N{N}``). The segment and node terms are translated from SymPy once and
+assembled along the line here (the sums of Newton's law at the nodes, no physics of their own).
+
+- ``line_rhs_N{N}(nodes, node_vel, end_a, end_a_vel, end_b, end_b_vel, line, p, t, env)
+  -> (node_acc, F_end_a, F_end_b, T_seg)``: nodes, node_vel, node_acc 3 x (N - 1) (a column per
+  interior node, from end a); F_end_a, F_end_b the forces the line exerts on the bodies at its ends
+  (the end segment's tension plus the end node's own weight, buoyancy and drag; the end node's
+  inertia, half a segment's mass, is left to the body); T_seg the N tensions.
+- ``line_energy_N{N}(nodes, node_vel, end_a, end_b, line, p, t, env) -> (K, U_elastic, U_gravity)``:
+  the interior nodes' kinetic and gravity (with buoyancy) energies and the segments' elastic energy.
+- ``hinges(x, p, t, env) -> (H_b, v_H_b, H_u, v_H_u)`` and ``hinge_forces(x, F_b, F_u, p, t, env) -> Q``
+  on the slack state x = [RED, r, RED_d, r_d]: the hinge points of the slack model's kinematics with
+  the offsets r_GH, and the generalized forces J^T F of forces there (``tether_lumped.reduced_hinges``).
+- ``f_slack_lumped(x, u, Q, p, t, env) -> xdot``: the slack runtime model (T = 0) with the generalized
+  force Q added to its rows.
+- ``step_lumped_N{N}(z, y, u_c, line, p, t, env, h, act) -> (z_next, y_next)``: one RK4 step of h of
+  the bodies (z = [x, u_a] with the motor lag, as ``step_slack``) and the line (y = [nodes, node_vel],
+  column-major), the line's end forces entering the bodies through ``hinge_forces``.
+"""
+from __future__ import annotations
+
+import casadi as ca
+import sympy as sp
+
+from . import symbols as S
+from . import tether_lumped as TL
+from .terms import RED, reduced_residual
+from .to_casadi import to_casadi
+
+GROUP = "tether_lumped"
+SIZES = (5, 10, 20, 40)
+DEFAULT_N = 10
+
+
+class LineInputs:
+    """CasADi symbols of the inputs shared by the line's terms: line parameters, p, t, env."""
+
+    def __init__(self):
+        self.line = ca.SX.sym("line", len(TL.LINE_PARAM_NAMES))
+        self.p, self.t, self.env = ca.SX.sym("p", len(S.p)), ca.SX.sym("t"), ca.SX.sym("env", len(S.ENV))
+        self.map = {**dict(zip(S.p, ca.vertsplit(self.p))), **dict(zip(S.ENV, ca.vertsplit(self.env))), S.t: self.t,
+                    **{TL.LINE[n]: self.line[i] for i, n in enumerate(TL.LINE_PARAM_NAMES)}}
+
+
+def _vec_map(sym: sp.Matrix, value: ca.SX) -> dict:
+    return dict(zip(sym, ca.vertsplit(value)))
+
+
+def segment_and_node(I: LineInputs) -> tuple[ca.Function, ca.Function, ca.Function, ca.Function]:
+    """One segment's tension and its force on node a, one node's load, and their energies."""
+    ra, rb, va, vb, q = (TL.vec(n) for n in ("ra", "rb", "va", "vb", "q"))
+    L_s, l = sp.Symbol("L_s", positive=True), sp.Symbol("l_node", positive=True)
+    cra, crb, cva, cvb, cq = (ca.SX.sym(n, 3) for n in ("r_a", "r_b", "v_a", "v_b", "q"))
+    cL, cl = ca.SX.sym("L_s"), ca.SX.sym("l")
+    m = {**I.map, **_vec_map(ra, cra), **_vec_map(rb, crb), **_vec_map(va, cva), **_vec_map(vb, cvb),
+         **_vec_map(q, cq), L_s: cL, l: cl}
+    seg_T = to_casadi(TL.segment_tension(ra, rb, va, vb, L_s), m)
+    seg = ca.Function("segment", [cra, crb, cva, cvb, cL, I.line],
+                      [seg_T, seg_T * (crb - cra) / ca.norm_2(crb - cra)])
+    node = ca.Function("node_load", [cra, cva, cq, cl, I.line, I.p, I.t, I.env],
+                       [to_casadi(TL.node_load(ra, va, q, l), m)])
+    e_el = ca.Function("elastic", [cra, crb, cL, I.line], [to_casadi(TL.elastic_energy(ra, rb, L_s), m)])
+    e_g = ca.Function("gravity", [cra, cl, I.line, I.p, I.t, I.env], [to_casadi(TL.gravity_energy(ra, l), m)])
+    return seg, node, e_el, e_g
+
+
+def _unit(v: ca.SX) -> ca.SX:
+    return v / ca.norm_2(v)
+
+
+def line_functions(N: int, I: LineInputs, terms: tuple) -> list[ca.Function]:
+    """``line_rhs_N{N}`` and ``line_energy_N{N}`` (module docstring)."""
+    seg, node, e_el, e_g = terms
+    X, V = ca.SX.sym("nodes", 3, N - 1), ca.SX.sym("node_vel", 3, N - 1)
+    ra, va, rb, vb = (ca.SX.sym(n, 3) for n in ("end_a", "end_a_vel", "end_b", "end_b_vel"))
+    r = [ra, *ca.horzsplit(X), rb]
+    v = [va, *ca.horzsplit(V), vb]
+    L, w = I.line[TL.LINE_PARAM_NAMES.index("L")], I.line[TL.LINE_PARAM_NAMES.index("w")]
+    L_s = L / N
+    T, F = zip(*(seg(r[i], r[i + 1], v[i], v[i + 1], L_s, I.line) for i in range(N)))
+    # tangent at a node: the mean direction of its two segments (Hall & Goupee 2015), at an end its segment's
+    tangent = [_unit(r[1] - r[0])] + [_unit(r[k + 1] - r[k - 1]) for k in range(1, N)] + [_unit(r[N] - r[N - 1])]
+    share = [L_s / 2] + [L_s] * (N - 1) + [L_s / 2]
+    load = [node(r[k], v[k], tangent[k], share[k], I.line, I.p, I.t, I.env) for k in range(N + 1)]
+    acc = [(F[k] - F[k - 1] + load[k]) / (w * L_s) for k in range(1, N)]          # Newton at node k
+    F_a, F_b = F[0] + load[0], -F[N - 1] + load[N]
+    ins = [X, V, ra, va, rb, vb, I.line, I.p, I.t, I.env]
+    names = ["nodes", "node_vel", "end_a", "end_a_vel", "end_b", "end_b_vel", "line", "p", "t", "env"]
+    rhs = ca.Function(f"line_rhs_N{N}", ins, [ca.horzcat(*acc), F_a, F_b, ca.vertcat(*T)],
+                      names, ["node_acc", "F_end_a", "F_end_b", "T_seg"], {"cse": True})
+    K = sum(0.5 * w * L_s * ca.dot(v[k], v[k]) for k in range(1, N))
+    U_el = sum(e_el(r[i], r[i + 1], L_s, I.line) for i in range(N))
+    U_g = sum(e_g(r[k], L_s, I.line, I.p, I.t, I.env) for k in range(1, N))
+    energy = ca.Function(f"line_energy_N{N}", [X, V, ra, rb, I.line, I.p, I.t, I.env], [K, U_el, U_g],
+                         ["nodes", "node_vel", "end_a", "end_b", "line", "p", "t", "env"],
+                         ["K", "U_elastic", "U_gravity"], {"cse": True})
+    return [rhs, energy]
+
+
+def body_functions() -> list[ca.Function]:
+    """``hinges``, ``hinge_forces`` and ``f_slack_lumped`` on the slack state (module docstring)."""
+    from .generate import Inputs, block_solve
+    I = Inputs(True)
+    h, names = TL.reduced_hinges()
+    F_b, F_u = ca.SX.sym("F_b", 3), ca.SX.sym("F_u", 3)
+    m = {**I.map, **_vec_map(TL.vec("F_b"), F_b), **_vec_map(TL.vec("F_u"), F_u)}
+    ins, inames = [I.x, I.p, I.t, I.env], ["x", "p", "t", "env"]
+    hinges = ca.Function("hinges", ins, [to_casadi(h[k], m) for k in ("H_b", "v_H_b", "H_u", "v_H_u")],
+                         inames, ["H_b", "v_H_b", "H_u", "v_H_u"], {"cse": True})
+    forces = ca.Function("hinge_forces", [I.x, F_b, F_u, I.p, I.t, I.env], [to_casadi(h["Q"], m)],
+                         ["x", "F_b", "F_u", "p", "t", "env"], ["Q"], {"cse": True})
+    Q = ca.SX.sym("Q", I.n)
+    R = I.cas(reduced_residual(True)[0]) - Q                      # (35) with the line's forces in tau
+    A = ca.jacobian(R, I.qdd)
+    z = block_solve(A, -ca.substitute(R, I.qdd, ca.SX.zeros(I.n)), I.n)
+    f = ca.Function("f_slack_lumped", [I.x, I.u, Q, I.p, I.t, I.env], [ca.vertcat(I.x[I.n:], z)],
+                    ["x", "u", "Q", "p", "t", "env"], ["xdot"], {"cse": True})
+    return [hinges, forces, f]
+
+
+def step_function(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function) -> ca.Function:
+    """``step_lumped_N{N}``: one RK4 step of bodies, motor lag and line together (module docstring)."""
+    nx, m = hinges.size1_in(0), 3 * (N - 1)
+    # MX: the four stages call the functions of the group (serialized and generated once), not copies
+    z, y, uc = ca.MX.sym("z", nx + 4), ca.MX.sym("y", 2 * m), ca.MX.sym("u_c", 4)
+    line, p, t, env = ca.MX.sym("line", rhs.size1_in(6)), ca.MX.sym("p", len(S.p)), ca.MX.sym("t"), ca.MX.sym("env", len(S.ENV))
+    h, act = ca.MX.sym("h"), ca.MX.sym("act", 2)
+    sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])     # as step_slack: thrust in [0, u1_max]
+
+    def ode(zz, yy, tt):
+        x, u_a = zz[:nx], zz[nx:]
+        H_b, v_H_b, H_u, v_H_u = hinges(x, p, tt, env)
+        acc, F_a, F_b, _ = rhs(ca.reshape(yy[:m], 3, N - 1), ca.reshape(yy[m:], 3, N - 1), H_b, v_H_b, H_u, v_H_u,
+                               line, p, tt, env)
+        Q = forces(x, F_a, F_b, p, tt, env)                   # end a on the buoy, end b on the UAV
+        return ca.vertcat(f(x, u_a, Q, p, tt, env), (sat - u_a) / act[0]), ca.vertcat(yy[m:], ca.reshape(acc, m, 1))
+
+    k1 = ode(z, y, t)
+    k2 = ode(z + h / 2 * k1[0], y + h / 2 * k1[1], t + h / 2)
+    k3 = ode(z + h / 2 * k2[0], y + h / 2 * k2[1], t + h / 2)
+    k4 = ode(z + h * k3[0], y + h * k3[1], t + h)
+    z1, y1 = (s + h / 6 * (a + 2 * b + 2 * c + d) for s, a, b, c, d in zip((z, y), k1, k2, k3, k4))
+    return ca.Function(f"step_lumped_N{N}", [z, y, uc, line, p, t, env, h, act], [z1, y1],
+                       ["z", "y", "u_c", "line", "p", "t", "env", "h", "act"], ["z_next", "y_next"])
+
+
+def functions() -> list[ca.Function]:
+    """Every function of the group, in a fixed order."""
+    I = LineInputs()
+    terms = segment_and_node(I)
+    hinges, forces, f = body_functions()
+    out = [hinges, forces, f]
+    for N in SIZES:
+        rhs, energy = line_functions(N, I, terms)
+        out += [rhs, energy]
+        if N == DEFAULT_N:
+            out.append(step_function(N, rhs, hinges, forces, f))
+    return out
+
+
+def manifest(funcs: list[ca.Function]) -> dict:
+    """The group's manifest: its functions, the line's sizes and parameters, the state layouts."""
+    return {"groups": {GROUP: [f.name() for f in funcs]}, "sizes": list(SIZES), "default_n": DEFAULT_N,
+            "line_params": list(TL.LINE_PARAM_NAMES), "ends": {"a": "buoy hinge", "b": "UAV hinge"},
+            "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
+            "step_lumped": [f"step_lumped_N{DEFAULT_N}"]}
