@@ -21,3 +21,29 @@ def skin_friction_factor(u: float, h_im: float, P: dict) -> float:
     C_S = 0.075 / (np.log10(Re) - 2) ** 2
     A_wt = P["l_b"] * P["h_b"] + 2 * (P["l_b"] + P["h_b"]) * h_im
     return 0.5 * P["rho_w"] * C_S * A_wt
+
+
+def elastic_catenary(span: tuple[float, float], L: float, w: float, EA: float):
+    """The elastic catenary (Irvine, "Cable Structures", 1981) of a line of unstretched length L, weight w
+    per unstretched length (N/m, net of buoyancy) and axial stiffness EA hung from end a at the origin to
+    end b at span = (horizontal, vertical); s is the unstretched arc length from a, H the horizontal
+    tension, V_a the vertical component of the tension at a (the line pulls end a by (H, V_a)):
+    x(s) = H s / EA + H / w (asinh(V(s) / H) - asinh(V_a / H)),
+    z(s) = (V_a s + w s^2 / 2) / EA + H / w (sqrt(1 + (V(s) / H)^2) - sqrt(1 + (V_a / H)^2)),
+    V(s) = V_a + w s, tension sqrt(H^2 + V(s)^2). Solved for H, V_a by scipy. Returns (H, V_a, shape),
+    shape(s) -> (x, z, tension)."""
+    from scipy.optimize import fsolve
+
+    def shape(s, H, Va):
+        V = Va + w * s
+        x = H * s / EA + H / w * (np.arcsinh(V / H) - np.arcsinh(Va / H))
+        z = (Va * s + 0.5 * w * s ** 2) / EA + H / w * (np.sqrt(1 + (V / H) ** 2) - np.sqrt(1 + (Va / H) ** 2))
+        return x, z, np.hypot(H, V)
+
+    def residual(u):
+        x, z, _ = shape(L, np.exp(u[0]), u[1])
+        return [x - span[0], z - span[1]]
+    u = fsolve(residual, [np.log(w * L), -w * L / 2], xtol=1e-13)
+    assert np.abs(residual(u)).max() < 1e-9, "the elastic catenary did not solve"
+    H, Va = float(np.exp(u[0])), float(u[1])
+    return H, Va, lambda s: shape(s, H, Va)

@@ -1,0 +1,265 @@
+"""The lumped-mass tether (issue 26): statics against the elastic catenary, energy without drag and
+damping, MoorDyn with driven ends, bad input, the hinges' virtual work and the coupled step against the
+rigid tether."""
+from __future__ import annotations
+
+import dataclasses
+
+import casadi as ca
+import numpy as np
+import pytest
+from formulas import elastic_catenary
+
+from tethered_uav.errors import TetheredUAVError
+from tethered_uav.model.generated import load
+from tethered_uav.model.tether_lumped import Line, LineType, line_type
+from tethered_uav.sim import tether_lumped as TL
+from tethered_uav.sim.plant import Plant
+
+# a soft, heavy line: 20 % stretch under its own weight, so that the elastic term of the catenary matters
+SOFT = LineType("soft", w=0.1, d=0.003, EA=50.0, BA=2.0, C_dn=1.2, C_dt=0.01)
+# a line in water that stays stretched when its ends are moved (MoorDyn's damping also acts on slack segments)
+SUBMERGED = LineType("submerged", w=0.5, d=0.01, EA=2000.0, BA=11.0, C_dn=1.2, C_dt=0.5)
+
+
+@pytest.fixture(scope="module")
+def still():
+    """The plant's parameters (g, rho_w, rho_a, ...) and a still environment (no wave, current or wind)."""
+    m = load()
+    p = m.param_vector()
+    return p, m.env_vector(), dict(zip(m.manifest["params"], p))
+
+
+@pytest.mark.parametrize("kind, length, a, b, settle", [
+    ("power_tether", 7.0, (0.0, 0.0, 10.0), (5.0, 0.0, 13.0), 6.0),        # in air, 0.9 m of sag
+    (SUBMERGED, 7.0, (0.0, 0.0, -20.0), (5.0, 0.0, -17.0), 6.0),           # under water: buoyancy, 1.5 % stretch
+    (SOFT, 10.0, (0.0, 0.0, 10.0), (8.0, 0.0, 11.0), 15.0),                 # 20 % stretch
+])
+def test_a_hanging_line_relaxes_to_the_elastic_catenary(still, kind, length, a, b, settle):
+    """Relaxed to rest from a swung-out start by integrating with damping, the 20-segment line's nodes lie on
+    the elastic catenary to 1 cm and its end forces are the catenary's end tensions to 1 %."""
+    p, env, P = still
+    line, a, b = Line(kind, length, 20), np.array(a), np.array(b)
+    rho = P["rho_w"] if a[2] < 0 else P["rho_a"]
+    w = (line.type.w - rho * np.pi * line.type.d ** 2 / 4) * P["g"]
+    H, Va, shape = elastic_catenary((b[0] - a[0], b[2] - a[2]), length, w, line.type.EA)
+    s = np.arange(1, line.n) * line.segment_length
+    x, z, _ = shape(s)
+    k = (b - a) / np.linalg.norm(b - a)                  # start: the shape swung 0.5 rad about the chord
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    swing = np.eye(3) + np.sin(0.5) * K + (1 - np.cos(0.5)) * K @ K       # Rodrigues
+    start = a[:, None] + swing @ np.vstack([x, 0 * s, z])
+    h = TL.STEP_FRACTION * line.rk4_step_limit
+    n = int(np.ceil(settle / h))
+    y = TL.rollout(line, TL.line_state(start), h, n, p, env, TL.held(a, b), relax=4.0)[:, -1]
+    X, V = TL.split_state(y, line.n)
+    assert np.abs(V).max() < 1e-4                                       # at rest
+    assert np.linalg.norm(X - a[:, None] - np.vstack([x, 0 * s, z]), axis=0).max() < 0.01
+    _, F_a, F_b, _ = (np.asarray(o).ravel() for o in line.rhs(X, V, a, 0 * a, b, 0 * b, line.vector, p, 0.0, env))
+    T_a, T_b = shape(0.0)[2], shape(length)[2]
+    assert np.linalg.norm(F_a - [H, 0, Va]) < 0.01 * T_a                # the line pulls a along its tangent
+    assert np.linalg.norm(F_b - [-H, 0, -(Va + w * length)]) < 0.01 * T_b
+
+
+def test_energy_is_conserved_without_drag_and_damping(still):
+    """A plucked, stretched line between fixed ends, no drag, no internal damping: kinetic + elastic +
+    gravity energy (generated ``line_energy``) stays constant to 1e-6 of the kinetic energy's range over
+    10 s of RK4 (h = 0.2 of the stability limit), while energy goes back and forth between its forms."""
+    p, env, _ = still
+    ideal = dataclasses.replace(line_type("power_tether"), EA=1000.0, BA=0.0, C_dn=0.0, C_dt=0.0)
+    line = Line(ideal, 7.0, 10)
+    a, b = np.array([0.0, 0.0, 10.0]), np.array([7.1, 0.0, 10.0])
+    s = np.arange(1, line.n) / line.n
+    y0 = TL.line_state(line.straight(a, b), np.vstack([0 * s, 0.5 * np.sin(np.pi * s), np.sin(np.pi * s)]))
+    n = int(round(10.0 / (0.2 * line.rk4_step_limit)))
+    ys = TL.rollout(line, y0, 10.0 / n, n, p, env, TL.held(a, b))
+    E, tension = [], []
+    for y in [y0, *ys[:, np.linspace(0, n - 1, 200).astype(int)].T]:
+        X, V = TL.split_state(y, line.n)
+        E.append([float(e) for e in line.energy(X, V, a, b, line.vector, p, 0.0, env)])
+        tension.append(np.asarray(line.rhs(X, V, a, 0 * a, b, 0 * b, line.vector, p, 0.0, env)[3]).min())
+    E = np.array(E)
+    K, total = E[:, 0], E.sum(axis=1)
+    assert K.max() > 5 * K.min() and min(tension) > 0          # energy exchanged; every segment stayed stretched
+    assert np.abs(total - total[0]).max() < 1e-6 * (K.max() - K.min())
+
+
+def _moordyn(moordyn, folder, kind: LineType, a0, b0, N: int, length: float, h: float):
+    """A MoorDyn (v2) system of one line of ``kind`` between two coupled points, RK4 with step h, no
+    added mass, no bending stiffness, water of our rho_w and g, 100 m deep."""
+    text = f"""--------------------- MoorDyn Input File ------------------------------------
+tethered_uav's lumped-mass line, for comparison
+----------------------- LINE TYPES ------------------------------------------
+TypeName   Diam    Mass/m     EA     BA/-zeta    EI    Cd     Ca    CdAx    CaAx
+(name)     (m)     (kg/m)     (N)    (N-s/-)    (N-m^2) (-)   (-)    (-)     (-)
+line  {kind.d}  {kind.w}  {kind.EA}  {kind.BA}  0  {kind.C_dn}  0.0  {kind.C_dt}  0.0
+---------------------- POINTS --------------------------------
+ID     Attachment  X       Y     Z      Mass   Volume  CdA    Ca
+(#)    (-)         (m)     (m)   (m)    (kg)   (m^3)   (m^2)  (-)
+1      Coupled  {a0[0]}  {a0[1]}  {a0[2]}  0  0  0  0
+2      Coupled  {b0[0]}  {b0[1]}  {b0[2]}  0  0  0  0
+---------------------- LINES --------------------------------------
+ID    LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
+(#)   (name)     (#)      (#)      (m)       (-)      (-)
+1     line  1  2  {length}  {N}  -
+---------------------- OPTIONS -----------------------------------------
+{h:.12g}  dtM
+RK4  tScheme
+9.81  g
+1000  rho
+100  WtrDpth
+0  writeLog
+1  disableOutput
+1  disableOutTime
+------------------------- need this line --------------------------------------
+"""
+    path = folder / "line.txt"
+    path.write_text(text)
+    system = moordyn.Create(str(path))
+    moordyn.SetVerbosity(system, moordyn.LEVEL_NONE)
+    return system
+
+
+def _driven_ends(a0: np.ndarray, b0: np.ndarray, period: float = 4.0):
+    """Both ends moved smoothly from rest (a heave-surge of a, a figure of b): numpy and CasADi forms."""
+    w = 2 * np.pi / period
+
+    def motion(t, lib):
+        c, s = lib.cos(w * t), lib.sin(w * t)
+        cat = (lambda *v: ca.vertcat(*v)) if lib is ca else (lambda *v: np.array(v))
+        return (a0 + cat(0.3 * (1 - c), 0, 0.2 * (1 - c)), cat(0.3 * w * s, 0, 0.2 * w * s),
+                b0 + cat(0.3 * (1 - c), 0.3 * s * s, 0.2 * (1 - lib.cos(2 * w * t))),
+                cat(0.3 * w * s, 0.6 * w * s * c, 0.4 * w * lib.sin(2 * w * t)))
+    t = ca.MX.sym("t")
+    return (lambda tt: motion(tt, np), ca.Function("driven", [t], list(motion(t, ca))))
+
+
+@pytest.mark.parametrize("kind, compare_tension", [(SUBMERGED, True), (dataclasses.replace(line_type("power_tether"), BA=0.0),
+                                                                      False)])
+def test_the_line_follows_moordyn_with_driven_ends(still, tmp_path, kind, compare_tension):
+    """One line under water, both ends driven for 20 s, against MoorDyn (Hall & Goupee's lumped-mass model):
+    nodes within 2 cm; the end segments' tensions and the forces on the ends with an RMS difference of at most
+    2 % of their mean. The tensions are compared on a line that stays stretched: MoorDyn's internal damping
+    also acts on a slack segment (it pushes), ours does not (a cable does not push), so on the power tether
+    (strains of 1e-5, slack in any motion) only the nodes are compared, without internal damping."""
+    moordyn = pytest.importorskip("moordyn", reason="MoorDyn is the independent lumped-mass code (`pip install moordyn`, "
+                                                    "in the dev extra)")
+    p, env, _ = still
+    line = Line(kind, 7.0, 10)
+    a0, b0 = np.array([0.0, 0.0, -20.0]), np.array([5.0, 0.0, -16.0])
+    dt = 0.01                                          # MoorDyn moves its coupled ends linearly within dt
+    sub = int(np.ceil(dt / (TL.STEP_FRACTION * line.rk4_step_limit)))
+    h, n = dt / sub, 2000
+    ends_np, ends_ca = _driven_ends(a0, b0)
+    system = _moordyn(moordyn, tmp_path, kind, a0, b0, line.n, line.length, h)
+    try:
+        moordyn.Init(system, [*a0, *b0], [0.0] * 6)                   # MoorDyn's static start
+        md_line = moordyn.GetLine(system, 1)
+        X0 = np.array([moordyn.GetLineNodePos(md_line, i) for i in range(1, line.n)]).T
+        md_X, md_T = [], []
+        for k in range(n):
+            a, av, b, bv = ends_np(k * dt)
+            f = moordyn.Step(system, [*a, *b], [*av, *bv], k * dt, dt)
+            md_X.append(np.array([moordyn.GetLineNodePos(md_line, i) for i in range(1, line.n)]).T)
+            md_T.append([np.linalg.norm(moordyn.GetLineNodeTen(md_line, i)) for i in (0, line.n)]
+                        + [np.linalg.norm(f[:3]), np.linalg.norm(f[3:])])
+    finally:
+        moordyn.Close(system)
+    ys = TL.rollout(line, TL.line_state(X0), h, n * sub, p, env, ends_ca)[:, sub - 1::sub]
+    ours = []
+    for k in range(n):
+        X, V = TL.split_state(ys[:, k], line.n)
+        assert np.linalg.norm(X - md_X[k], axis=0).max() < 0.02
+        a, av, b, bv = ends_np((k + 1) * dt)
+        _, F_a, F_b, T = line.rhs(X, V, a, av, b, bv, line.vector, p, (k + 1) * dt, env)
+        ours.append([float(T[0]), float(T[-1]), float(ca.norm_2(F_a)), float(ca.norm_2(F_b))])
+    if compare_tension:
+        ours, md_T = np.array(ours), np.array(md_T)
+        rms = np.sqrt(np.mean((ours - md_T) ** 2, axis=0))
+        assert (rms <= 0.02 * md_T.mean(axis=0)).all(), (rms, md_T.mean(axis=0))
+
+
+@pytest.mark.parametrize("field, value", [("EA", 0.0), ("EA", -1e5), ("w", 0.0), ("w", -0.006), ("d", 0.0),
+                                          ("d", -0.003), ("EA", float("nan")), ("BA", -1.0), ("C_dn", -0.1)])
+def test_a_meaningless_line_type_is_refused_by_name(field, value):
+    with pytest.raises(TetheredUAVError, match=f"'dyneema_3mm': {field} = "):
+        dataclasses.replace(line_type("dyneema_3mm"), **{field: value})
+
+
+@pytest.mark.parametrize("n, message", [(0, "integer >= 2"), (-4, "integer >= 2"), (1, "integer >= 2"), (2.5, "integer"),
+                                        (True, "integer"), (7, "was not generated; sizes")])
+def test_a_bad_segment_count_is_refused(n, message):
+    with pytest.raises(TetheredUAVError, match=message):
+        Line("dyneema_3mm", 7.0, n)
+
+
+def test_a_bad_length_or_an_unknown_line_type_is_refused():
+    for length in (0.0, -7.0, float("inf")):
+        with pytest.raises(TetheredUAVError, match="line length"):
+            Line("dyneema_3mm", length)
+    with pytest.raises(TetheredUAVError, match="unknown line type 'kevlar'; known: dyneema_3mm, power_tether"):
+        Line("kevlar")
+
+
+def test_the_hinge_forces_are_the_virtual_work_of_the_end_forces(still):
+    """In still water (the buoy level, so the reduced kinematics are exact): Q = J_b^T F_b + J_u^T F_u with
+    J the hinges' Jacobian in the reduced slack coordinates by central differences, the hinge velocities
+    J q_dot, and the hinges r_GH from the centres of gravity."""
+    _, env, P = still
+    p = load().param_vector({"x_GH_u": 0.05, "y_GH_u": -0.02, "z_GH_u": -0.1})
+    f = Line().functions
+    rng = np.random.default_rng(26)
+    for _ in range(5):
+        x = np.concatenate([rng.uniform(-1, 1, 3), [rng.uniform(0.2, 1.3)], rng.uniform(-3, 3, 5), [rng.uniform(5, 7)],
+                            rng.uniform(-1, 1, 10)])
+        F_b, F_u = rng.normal(size=3), rng.normal(size=3)
+        H_b, v_b, H_u, v_u = (np.asarray(o).ravel() for o in f["hinges"](x, p, 0.0, env))
+        J = np.zeros((6, 10))
+        for i in range(10):
+            d = np.zeros(20)
+            d[i] = 1e-6
+            hi, lo = (np.concatenate([np.asarray(o).ravel() for o in f["hinges"](x + sgn * d, p, 0.0, env)[::2]])
+                      for sgn in (1, -1))
+            J[:, i] = (hi - lo) / 2e-6
+        Q = np.asarray(f["hinge_forces"](x, F_b, F_u, p, 0.0, env)).ravel()
+        np.testing.assert_allclose(Q, J.T @ np.concatenate([F_b, F_u]), atol=1e-7)
+        np.testing.assert_allclose(np.concatenate([v_b, v_u]), J @ x[10:], atol=1e-7)
+        R_b = np.asarray(load()["body_rotation"]([0.0, 0.0, x[8]]))              # level buoy, yaw psi_b
+        np.testing.assert_allclose(H_b, x[:3] + R_b @ [P["x_GH_b"], P["y_GH_b"], P["z_GH_b"]], atol=1e-12)
+
+
+def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether():
+    """The bodies and a taut Dyneema line stepped together (``step_lumped``, 20 RK4 steps per 2 ms), the
+    hinges at the centres of gravity as in the rigid model's kinematics: over 0.5 s of a constant pull
+    the buoy and the tether's angle follow the rigid taut plant to 2 mm and 2 mrad, and the line's pull on
+    the UAV averages the rigid tether's tension to 2 % (the UAV bounces on the line's stretch, EA / l =
+    36 kN/m against 5 kg, at 85 rad/s, +-10 N, barely damped)."""
+    plant = Plant(params={"x_GH_b": 0.0})
+    line = Line("dyneema_3mm", plant.params["l"], 10)
+    x0 = plant.state(alpha=1.0)
+    x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
+    u = np.array([75.0, 0.0, 0.0, 0.0])
+    n_steps, dt, env = 250, plant.dt, plant._env0
+    rigid = plant.rollout(x0, u, n_steps, taut=True)
+    n_sub = TL.substeps(line, dt)
+    assert n_sub == 20
+    step, hinges = TL.step_lumped(line, dt, n_sub), line.functions["hinges"]
+    H_b, _, H_u, _ = (np.asarray(o).ravel() for o in hinges(x0, plant.p, 0.0, env))
+    z, y = np.concatenate([x0, u]), TL.line_state(line.straight(H_b, H_u))
+    ir = plant.names.index("r")
+    taut = [i for i in range(20) if i not in (ir, 19)]
+    lumped, pull, T_rigid = [], [], []
+    for k in range(n_steps):
+        t = (k + 1) * dt
+        z, y = (np.asarray(o).ravel() for o in step(z, y, u, line.vector, plant.p, k * dt, env, plant.act))
+        lumped.append(z[:20])
+        X, V = TL.split_state(y, line.n)
+        pull.append(np.linalg.norm(np.asarray(line.rhs(X, V, *hinges(z[:20], plant.p, t, env), line.vector, plant.p,
+                                                      t, env)[2])))
+        T_rigid.append(float(plant.model["f_taut"](rigid[k][taut], u, plant.p, t, env)[1]))
+    lumped = np.array(lumped)
+    for name, tol in (("x_b", 2e-3), ("y_b", 1e-9), ("z_b", 2e-3), ("alpha", 2e-3), ("varphi", 1e-9)):
+        i = plant.names.index(name)
+        assert np.abs(lumped[:, i] - rigid[:, i]).max() < tol, name
+    assert abs(np.mean(pull) - np.mean(T_rigid)) < 0.02 * np.mean(T_rigid)
+    assert 0 < lumped[-1, ir] - plant.params["l"] < 2 * max(T_rigid) * plant.params["l"] / line.type.EA   # stretched
