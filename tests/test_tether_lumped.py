@@ -16,7 +16,7 @@ from tethered_uav.model.tether_lumped import Line, LineType, line_type
 from tethered_uav.sim import tether_lumped as TL
 from tethered_uav.sim.plant import Plant
 
-# a soft, heavy line: 20 % stretch under its own weight, so that the elastic term of the catenary matters
+# a soft, heavy line: 8 % mean stretch hung as below (11 % at the top), so that the elastic term of the catenary matters
 SOFT = LineType("soft", w=0.1, d=0.003, EA=50.0, BA=2.0, C_dn=1.2, C_dt=0.01)
 # a line in water that stays stretched when its ends are moved (MoorDyn's damping also acts on slack segments)
 SUBMERGED = LineType("submerged", w=0.5, d=0.01, EA=2000.0, BA=11.0, C_dn=1.2, C_dt=0.5)
@@ -31,9 +31,9 @@ def still():
 
 
 @pytest.mark.parametrize("kind, length, a, b, settle", [
-    ("power_tether", 7.0, (0.0, 0.0, 10.0), (5.0, 0.0, 13.0), 6.0),        # in air, 0.9 m of sag
-    (SUBMERGED, 7.0, (0.0, 0.0, -20.0), (5.0, 0.0, -17.0), 6.0),           # under water: buoyancy, 1.5 % stretch
-    (SOFT, 10.0, (0.0, 0.0, 10.0), (8.0, 0.0, 11.0), 15.0),                 # 20 % stretch
+    ("power_tether", 7.0, (0.0, 0.0, 10.0), (5.0, 0.0, 13.0), 6.0),        # in air, 0.6 m below its lower end
+    (SUBMERGED, 7.0, (0.0, 0.0, -20.0), (5.0, 0.0, -17.0), 6.0),           # under water: buoyancy, 0.65 % stretch
+    (SOFT, 10.0, (0.0, 0.0, 10.0), (8.0, 0.0, 11.0), 15.0),                 # 8 % mean stretch
 ])
 def test_a_hanging_line_relaxes_to_the_elastic_catenary(still, kind, length, a, b, settle):
     """Relaxed to rest from a swung-out start by integrating with damping, the 20-segment line's nodes lie on
@@ -147,9 +147,9 @@ def test_the_line_follows_moordyn_with_driven_ends(still, tmp_path, kind, compar
     p, env, _ = still
     line = Line(kind, 7.0, 10)
     a0, b0 = np.array([0.0, 0.0, -20.0]), np.array([5.0, 0.0, -16.0])
-    dt = 0.01                                          # MoorDyn moves its coupled ends linearly within dt
+    dt, every = 1e-3, 10                    # MoorDyn's coupling step (its ends' motion within it is its own), samples
     sub = int(np.ceil(dt / (TL.STEP_FRACTION * line.rk4_step_limit)))
-    h, n = dt / sub, 2000
+    h, n = dt / sub, 20000
     ends_np, ends_ca = _driven_ends(a0, b0)
     system = _moordyn(moordyn, tmp_path, kind, a0, b0, line.n, line.length, h)
     try:
@@ -160,18 +160,21 @@ def test_the_line_follows_moordyn_with_driven_ends(still, tmp_path, kind, compar
         for k in range(n):
             a, av, b, bv = ends_np(k * dt)
             f = moordyn.Step(system, [*a, *b], [*av, *bv], k * dt, dt)
+            if (k + 1) % every:
+                continue
             md_X.append(np.array([moordyn.GetLineNodePos(md_line, i) for i in range(1, line.n)]).T)
             md_T.append([np.linalg.norm(moordyn.GetLineNodeTen(md_line, i)) for i in (0, line.n)]
                         + [np.linalg.norm(f[:3]), np.linalg.norm(f[3:])])
     finally:
         moordyn.Close(system)
-    ys = TL.rollout(line, TL.line_state(X0), h, n * sub, p, env, ends_ca)[:, sub - 1::sub]
+    ys = TL.rollout(line, TL.line_state(X0), h, n * sub, p, env, ends_ca)[:, every * sub - 1::every * sub]
     ours = []
-    for k in range(n):
-        X, V = TL.split_state(ys[:, k], line.n)
+    for k, y in enumerate(ys.T):
+        X, V = TL.split_state(y, line.n)
         assert np.linalg.norm(X - md_X[k], axis=0).max() < 0.02
-        a, av, b, bv = ends_np((k + 1) * dt)
-        _, F_a, F_b, T = line.rhs(X, V, a, av, b, bv, line.vector, p, (k + 1) * dt, env)
+        t = (k + 1) * every * dt
+        a, av, b, bv = ends_np(t)
+        _, F_a, F_b, T = line.rhs(X, V, a, av, b, bv, line.vector, p, t, env)
         ours.append([float(T[0]), float(T[-1]), float(ca.norm_2(F_a)), float(ca.norm_2(F_b))])
     if compare_tension:
         ours, md_T = np.array(ours), np.array(md_T)
