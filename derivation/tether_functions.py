@@ -2,9 +2,10 @@
 
 Written by ``generate`` into generated/ beside the other groups, with its own manifest
 ``tether_lumped.json`` (the line's sizes, parameters and state layout), so that the files of the
-paper's model are untouched. N is a generation-time size; every function exists for each N of
-``SIZES`` (suffix ``_N{N}``). The segment and node terms are translated from SymPy once and
-assembled along the line here (the sums of Newton's law at the nodes, no physics of their own).
+paper's model are untouched. N is a generation-time size; the line's functions exist for each N of
+``SIZES`` (suffix ``_N{N}``), the coupled step for those of ``STEP_SIZES``. The segment and node
+terms are translated from SymPy once and assembled along the line here (the sums of Newton's law at
+the nodes, no physics of their own).
 
 - ``line_rhs_N{N}(nodes, node_vel, end_a, end_a_vel, end_b, end_b_vel, line, p, t, env)
   -> (node_acc, F_end_a, F_end_b, T_seg)``: nodes, node_vel, node_acc 3 x (N - 1) (a column per
@@ -35,6 +36,7 @@ from .to_casadi import to_casadi
 GROUP = "tether_lumped"
 SIZES = (5, 10, 20, 40)
 DEFAULT_N = 10
+STEP_SIZES = (10, 20)      # the sizes with a generated coupled step (MODEL.md, "Lumped-mass tether")
 
 
 class LineInputs:
@@ -158,7 +160,7 @@ def functions() -> list[ca.Function]:
     for N in SIZES:
         rhs, energy = line_functions(N, I, terms)
         out += [rhs, energy]
-        if N == DEFAULT_N:
+        if N in STEP_SIZES:
             out.append(step_function(N, rhs, hinges, forces, f))
     return out
 
@@ -168,4 +170,4 @@ def manifest(funcs: list[ca.Function]) -> dict:
     return {"groups": {GROUP: [f.name() for f in funcs]}, "sizes": list(SIZES), "default_n": DEFAULT_N,
             "line_params": list(TL.LINE_PARAM_NAMES), "ends": {"a": "buoy hinge", "b": "UAV hinge"},
             "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
-            "step_lumped": [f"step_lumped_N{DEFAULT_N}"]}
+            "step_lumped": [f"step_lumped_N{N}" for N in STEP_SIZES]}

@@ -197,6 +197,24 @@ int line_energy_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_in
 #define line_energy_N20_SZ_RES 3
 #define line_energy_N20_SZ_IW 0
 #define line_energy_N20_SZ_W 0
+int step_lumped_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int step_lumped_N20_checkout(void);
+void step_lumped_N20_release(int mem);
+void step_lumped_N20_incref(void);
+void step_lumped_N20_decref(void);
+casadi_int step_lumped_N20_n_in(void);
+casadi_int step_lumped_N20_n_out(void);
+casadi_real step_lumped_N20_default_in(casadi_int i);
+const char* step_lumped_N20_name_in(casadi_int i);
+const char* step_lumped_N20_name_out(casadi_int i);
+const casadi_int* step_lumped_N20_sparsity_in(casadi_int i);
+const casadi_int* step_lumped_N20_sparsity_out(casadi_int i);
+int step_lumped_N20_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int step_lumped_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define step_lumped_N20_SZ_ARG 19
+#define step_lumped_N20_SZ_RES 6
+#define step_lumped_N20_SZ_IW 0
+#define step_lumped_N20_SZ_W 1279
 int line_rhs_N40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int line_rhs_N40_checkout(void);
 void line_rhs_N40_release(int mem);

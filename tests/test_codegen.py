@@ -141,7 +141,7 @@ def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
-@pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms"])
+@pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms", "tether_lumped"])
 def test_generated_c_builds_with_strict_warnings(tmp_path, group):
     cmd = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O3", "-c", str(GEN / f"{group}.c"),
            "-o", str(tmp_path / f"{group}.o")]

@@ -231,21 +231,21 @@ def test_the_hinge_forces_are_the_virtual_work_of_the_end_forces(still):
         np.testing.assert_allclose(H_b, x[:3] + R_b @ [P["x_GH_b"], P["y_GH_b"], P["z_GH_b"]], atol=1e-12)
 
 
-def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether():
-    """The bodies and a taut Dyneema line stepped together (``step_lumped``, 20 RK4 steps per 2 ms), the
+@pytest.mark.parametrize("n, n_sub", [(10, 20), (20, 37)])
+def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether(n, n_sub):
+    """The bodies and a taut Dyneema line stepped together (``step_lumped``, n_sub RK4 steps per 2 ms), the
     hinges at the centres of gravity as in the rigid model's kinematics: over 0.5 s of a constant pull
     the buoy and the tether's angle follow the rigid taut plant to 2 mm and 2 mrad, and the line's pull on
     the UAV averages the rigid tether's tension to 2 % (the UAV bounces on the line's stretch, EA / l =
     36 kN/m against 5 kg, at 85 rad/s, +-10 N, barely damped)."""
     plant = Plant(params={"x_GH_b": 0.0})
-    line = Line("dyneema_3mm", plant.params["l"], 10)
+    line = Line("dyneema_3mm", plant.params["l"], n)
     x0 = plant.state(alpha=1.0)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     u = np.array([75.0, 0.0, 0.0, 0.0])
     n_steps, dt, env = 250, plant.dt, plant._env0
     rigid = plant.rollout(x0, u, n_steps, taut=True)
-    n_sub = TL.substeps(line, dt)
-    assert n_sub == 20
+    assert TL.substeps(line, dt) == n_sub
     step, hinges = TL.step_lumped(line, dt, n_sub), line.functions["hinges"]
     H_b, _, H_u, _ = (np.asarray(o).ravel() for o in hinges(x0, plant.p, 0.0, env))
     z, y = np.concatenate([x0, u]), TL.line_state(line.straight(H_b, H_u))

@@ -109,10 +109,6 @@ class Line:
         """``line_energy_N{n}``: (nodes, node_vel, end_a, end_b, line, p, t, env) -> (K, U_elastic, U_gravity)."""
         return self.functions[f"line_energy_N{self.n}"]
 
-    def casadi(self, name: str) -> ca.Function:
-        """A function of the group as its serialized graph (for building larger functions)."""
-        return ca.Function.load(str(_require(self.dir / f"{name}.casadi")))
-
     @property
     def segment_length(self) -> float:
         return self.length / self.n
