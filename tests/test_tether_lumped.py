@@ -84,9 +84,9 @@ def test_energy_is_conserved_without_drag_and_damping(still):
     assert np.abs(total - total[0]).max() < 1e-6 * (K.max() - K.min())
 
 
-def _moordyn(moordyn, folder, kind: LineType, a0, b0, N: int, length: float, h: float):
+def _moordyn(moordyn, folder, kind: LineType, a0, b0, N: int, length: float, h: float, P: dict):
     """A MoorDyn (v2) system of one line of ``kind`` between two coupled points, RK4 with step h, no
-    added mass, no bending stiffness, water of our rho_w and g, 100 m deep."""
+    added mass, no bending stiffness, the plant's g and rho_w, 100 m deep."""
     text = f"""--------------------- MoorDyn Input File ------------------------------------
 tethered_uav's lumped-mass line, for comparison
 ----------------------- LINE TYPES ------------------------------------------
@@ -105,8 +105,8 @@ ID    LineType   AttachA  AttachB  UnstrLen  NumSegs  LineOutputs
 ---------------------- OPTIONS -----------------------------------------
 {h:.12g}  dtM
 RK4  tScheme
-9.81  g
-1000  rho
+{P["g"]}  g
+{P["rho_w"]}  rho
 100  WtrDpth
 0  writeLog
 1  disableOutput
@@ -144,14 +144,14 @@ def test_the_line_follows_moordyn_with_driven_ends(still, tmp_path, kind, compar
     (strains of 1e-5, slack in any motion) only the nodes are compared, without internal damping."""
     moordyn = pytest.importorskip("moordyn", reason="MoorDyn is the independent lumped-mass code (`pip install moordyn`, "
                                                     "in the dev extra)")
-    p, env, _ = still
+    p, env, P = still
     line = Line(kind, 7.0, 10)
     a0, b0 = np.array([0.0, 0.0, -20.0]), np.array([5.0, 0.0, -16.0])
     dt, every = 1e-3, 10                    # MoorDyn's coupling step (its ends' motion within it is its own), samples
     sub = int(np.ceil(dt / (TL.STEP_FRACTION * line.rk4_step_limit)))
     h, n = dt / sub, 20000
     ends_np, ends_ca = _driven_ends(a0, b0)
-    system = _moordyn(moordyn, tmp_path, kind, a0, b0, line.n, line.length, h)
+    system = _moordyn(moordyn, tmp_path, kind, a0, b0, line.n, line.length, h, P)
     try:
         moordyn.Init(system, [*a0, *b0], [0.0] * 6)                   # MoorDyn's static start
         md_line = moordyn.GetLine(system, 1)
