@@ -11,6 +11,7 @@ import pytest
 from formulas import elastic_catenary
 
 from tethered_uav.errors import TetheredUAVError
+from tethered_uav.model.environment import Waves
 from tethered_uav.model.generated import load
 from tethered_uav.model.tether_lumped import Line, LineType, line_type
 from tethered_uav.sim import tether_lumped as TL
@@ -180,6 +181,32 @@ def test_the_line_follows_moordyn_with_driven_ends(still, tmp_path, kind, compar
         ours, md_T = np.array(ours), np.array(md_T)
         rms = np.sqrt(np.mean((ours - md_T) ** 2, axis=0))
         assert (rms <= 0.02 * md_T.mean(axis=0)).all(), (rms, md_T.mean(axis=0))
+
+
+def test_each_node_takes_the_medium_on_its_side_of_the_waves():
+    """A slack, straight line through a wave's surface, in a current and a wind: a node moving with the
+    medium at it (the generated ``water_velocity`` below the surface ``sea_surface``, the wind above) has
+    no drag, only weight and buoyancy of that medium's density; moved across the line by delta besides, it
+    gets -1/2 rho C_dn d |delta| delta per length, rho of its side (written out here)."""
+    m = load()
+    p = m.param_vector()
+    P = dict(zip(m.manifest["params"], p))
+    env = m.env_vector(Waves(A=(0.75,), T=(5.7,), psi_w=(0.4,), sigma=(0.0,)), U_1=0.5, psi_1=1.0, wind=(-5.0, 1.0))
+    line, t = Line("dyneema_3mm", 7.0, 10), 1.3
+    a, b = np.array([0.0, 0.0, -1.0]), np.array([5.0, 0.0, 1.0])          # 5.4 m apart: every segment slack
+    X = line.straight(a, b)
+    wet = np.array([X[2, k] < float(m["sea_surface"](X[:, k], t, p, env)) for k in range(line.n - 1)])
+    assert wet.any() and not wet.all()
+    U = np.column_stack([np.asarray(m["water_velocity"](X[:, k], t, p, env)).ravel() if wet[k]
+                         else [env[-2], env[-1], 0.0] for k in range(line.n - 1)])
+    rho = np.where(wet, P["rho_w"], P["rho_a"])
+    kind = line.type
+    still = np.vstack([0 * rho, 0 * rho, -P["g"] + rho * P["g"] * np.pi * kind.d ** 2 / 4 / kind.w])
+    delta = np.array([0.0, 0.3, 0.0])                                       # normal to the line
+    for V, want in ((U, still), (U + delta[:, None],
+                                 still - 0.5 * rho * kind.C_dn * kind.d * np.linalg.norm(delta) * delta[:, None] / kind.w)):
+        acc = np.asarray(line.rhs(X, V, a, 0 * a, b, 0 * b, line.vector, p, t, env)[0])
+        np.testing.assert_allclose(acc, want, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize("field, value", [("EA", 0.0), ("EA", -1e5), ("w", 0.0), ("w", -0.006), ("d", 0.0),
