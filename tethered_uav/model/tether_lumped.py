@@ -24,6 +24,7 @@ from .generated import generated_dir
 
 GROUP = "tether_lumped"
 
+
 class LineError(TetheredUAVError):
     """A line type or a line that is physically meaningless, or a size the generated code lacks."""
 
