@@ -50,17 +50,17 @@ BAD_TOML = "BAD_TOML"
     (["run", "C1", "--set", "schedule.u_b=3"], "unknown key 'u_b'"),
     (["run", "C1", "--set", "parameters.l.x=3"], "'l' is a value, not a table"),
     (["run", "C1", "--set", "paramters.l=3"], "unknown key 'paramters' (did you mean 'parameters'?)"),
-    (["run", "C1", "--set", "parameters.l=abc"], "parameters.l: expected a finite number, got 'abc'"),
+    (["run", "C1", "--set", "parameters.l=abc"], "parameters.l: expected a finite number of m in (0, 100], got 'abc'"),
     (["run", "C1", "--set", "noise=3"], "noise: expected bool, got 3"),
     (["run", "C1", "--set", "parameters.m_b=60"], "a buoy heavier than the water it displaces sinks"),
     (["run", "C1", "--set", "system=S3"], "system 'S3' is unknown"),
     (["run", "C1", "--config", "/nonexistent.toml"], "no such scenario file"),
     (["run", "C1", "--set", "nmpc.qp_solver=foo"], "C1.toml: nmpc.qp_solver 'foo' is unknown"),   # not the controller
-    (["run", "C1", "--set", "nmpc.N=1"], "C1.toml: nmpc.N = 1 is out of range"),                  # in charge, still checked
-    (["run", "S1_survey", "--set", "path.lookahead=0"], "path.lookahead must be positive, got 0"),
-    (["run", "S1_survey", "--set", "path.k_i=-1"], "path.k_i must be >= 0, got -1"),
-    (["run", "C2", "--set", "nmpc.hang_margin=1"], "C2.toml: nmpc.hang_margin = 1.0 is out of range"),
-    (["run", "C2", "--set", "nmpc.weights.u_b=-3"], "C2.toml: nmpc.weights.u_b = -3.0 must be a finite number >= 0"),
+    (["run", "C1", "--set", "nmpc.N=1"], "C1.toml: nmpc.N: expected an integer in [2, 100], got 1"),   # not in charge, checked
+    (["run", "S1_survey", "--set", "path.lookahead=0"], "path.lookahead: expected a finite number of m in (0, 1000], got 0"),
+    (["run", "S1_survey", "--set", "path.k_i=-1"], "path.k_i: expected a finite number in [0, 10], got -1"),
+    (["run", "C2", "--set", "nmpc.hang_margin=1"], "C2.toml: nmpc.hang_margin: expected a finite number in [0, 1), got 1"),
+    (["run", "C2", "--set", "nmpc.weights.u_b=-3"], "C2.toml: nmpc.weights.u_b: expected a finite number in [0, 1e+06], got -3"),
     (["figures", "/nonexistent-folder"], "no runs"),
     (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
 ])

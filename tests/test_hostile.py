@@ -15,10 +15,11 @@ import pytest
 
 import tethered_uav as tu
 from tethered_uav import cli
+from tethered_uav.control import references
 from tethered_uav.errors import OutputError, ResultsFileError, TetheredUAVError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model.parameters import ParameterError
-from tethered_uav.scenarios import config, montecarlo
+from tethered_uav.scenarios import config, montecarlo, ranges
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 UNWRITABLE = "/proc/tethered-uav-test"          # even root cannot create files in /proc
@@ -116,7 +117,8 @@ SETS = [
     ("environment.waves=3", "environment.waves"),
     ("environment.waves=[" + ",".join(["{A=1,T=5,psi=0,sigma=0}"] * 9) + "]", "environment.waves: 9 waves"),
     ("environment.current_speed=-1", "environment.current_speed"), ("environment.wind=[1]", "environment.wind"),
-    ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"), ("parameters.l=-7", "parameter l"),
+    ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"),
+    ("parameters.l=-7", "parameters.l: expected a finite number of m in (0, 100], got -7"),
     ("parameters=3", "parameters"), ("parameters.l", "--set 'parameters.l'"), ("=3", "--set '=3'"),
 ]
 
@@ -283,11 +285,22 @@ def test_second_run_says_what_it_replaces(tmp_path, capsys):
     assert sorted(files(out)) == ["C1.csv", "C1.json"] and RunResult.load(out, "C1")["t"][-1] == pytest.approx(1.98)
 
 
+@pytest.fixture
+def nan_references(monkeypatch):
+    """Every schedule's u_b reference NaN from t = 0.5 s on (no setting in range reaches a NaN now)."""
+    real = references.Schedule.run
+
+    def run(self, ts, *args, **kwargs):
+        out = real(self, ts, *args, **kwargs)
+        out["u_b_ref"] = np.where(np.asarray(ts) >= 0.5, np.nan, out["u_b_ref"])
+        return out
+    monkeypatch.setattr(references.Schedule, "run", run)
+
+
 @pytest.mark.parametrize("engine", [[], ["--stepped"]])
-def test_non_finite_references_stop_the_run(engine, tmp_path, capsys):
+def test_non_finite_references_stop_the_run(engine, tmp_path, capsys, nan_references):
     out = tmp_path / "out"
-    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", "--set", "schedule.u_filter=[3,1e9]",
-                         *engine], capsys)
+    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", *engine], capsys)
     assert_one_line(code, err, 3, "run stopped: non-finite u_b_ref")
     res = RunResult.load(out, "C1")                           # the rows before it are written, all finite
     assert not res.completed and res.status.startswith("non-finite u_b_ref = nan at t = ")
@@ -295,10 +308,9 @@ def test_non_finite_references_stop_the_run(engine, tmp_path, capsys):
     assert res["t"][-1] < float(res.status.split("t = ")[1].split(" s")[0])
 
 
-def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys):
-    scenario = tmp_path / "nan.toml"
-    scenario.write_text((config.FILES / "C1.toml").read_text().replace("[schedule]", "[schedule]\nu_filter = [3, 1e9]"))
-    assert config.read(scenario)["schedule"]["u_filter"] == [3, 1e9]
+def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys, nan_references):
+    scenario = tmp_path / "nan.toml"               # a scenario of its own: not a Monte Carlo context cached before
+    scenario.write_text((config.FILES / "C1.toml").read_text())
     out = tmp_path / "mc"
     code, err, _ = main(["montecarlo", scenario, "--runs", "2", "--duration", "1", "--out", out, "--quiet"], capsys)
     assert_one_line(code, err, 3, "2 of 2 runs stopped")
@@ -389,3 +401,101 @@ def test_good_files_from_other_editors_pass(tmp_path, c1_run, capsys):
     scenario = tmp_path / "c1.toml"
     scenario.write_bytes(b"\xef\xbb\xbf" + (config.FILES / "C1.toml").read_bytes().replace(b"\n", b"\r\n"))
     assert config.load(scenario).data == config.load("C1").data
+
+
+# ---- round two (issue 25): the ranges of every table ------------------------------------------------
+
+def _numbers(kind, where: str = ""):
+    """(dotted key, Number) of every number in a SCHEMA kind (pairs and filters included)."""
+    if isinstance(kind, dict):
+        for k, v in kind.items():
+            yield from _numbers(v, f"{where}.{k}".lstrip("."))
+    elif isinstance(kind, config.Number):
+        yield where, kind
+    elif isinstance(kind, tuple):
+        yield where, kind[1]
+
+
+NUMBER_KEYS = [(k, n) for k, n in _numbers(config.SCHEMA) if k not in ("duration", "seed")]
+PATH_KIND = {k: kind for kind, keys in config.PATH_KEYS.items() for k in keys}
+
+
+def _assign(key: str, value: str) -> list[str]:
+    """--set assignments of value to key (a [path] key with its kind, a pair's both values)."""
+    table, _, last = key.partition(".")
+    text = f"[{value}, 0]" if key in ("path.start", "path.center", "environment.wind") else value
+    if table == "path":
+        kind = PATH_KIND.get(last, "waypoints")
+        extra = ", points = [[0, 0], [10, 0]]" if kind == "waypoints" and last != "points" else ""
+        return [f'path = {{kind = "{kind}"{extra}, {last} = {text}}}']
+    return [f"{key}={text}"]
+
+
+def test_every_number_has_a_range_with_a_reason():
+    assert len(NUMBER_KEYS) > 100
+    for key, n in NUMBER_KEYS:
+        assert n.why and n.hi < np.inf and n.lo > -np.inf, key          # both bounds, and why
+        assert n.off == "" or n.describe().endswith(f"or inf ({n.off})"), key
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e300", "-1e300", '"5"', "true"])
+def test_every_number_refuses_what_is_out_of_range(value):
+    for key, n in NUMBER_KEYS:
+        if value == "inf" and n.off:
+            continue
+        with pytest.raises(config.ConfigError) as caught:
+            config.load("C1", _assign(key, value))
+        assert f"{key}: expected" in str(caught.value) and f"({n.why})" in str(caught.value), (key, caught.value)
+
+
+def test_inf_means_off_where_it_is_allowed():
+    off = {k for k, n in NUMBER_KEYS if n.off}
+    assert off == {"controller.du_max", "controller.windup_band"}
+    sc = config.load("C1", ["controller.du_max=inf", "controller.windup_band=inf"])
+    assert sc.settings["controller"]["du_max"] == np.inf
+    assert "no rate limit" in ranges.RANGES["controller.du_max"].describe()
+
+
+ROUND_TWO_RANGES = [
+    ("controller.rate_hz=inf", "controller.rate_hz: expected a finite number of Hz in [10, 500], got inf"),
+    ("controller.rate_hz=0.001", "controller.rate_hz"), ("controller.rate_hz=0", "controller.rate_hz"),
+    ("controller.rate_hz=300", "controller.rate_hz: expected"), ("controller.blend_time=0", "controller.blend_time"),
+    ("controller.tau_z=0", "controller.tau_z"), ("controller.du_max=0", "controller.du_max"),
+    ("sensors.bias_fraction=1", "sensors.bias_fraction"), ("nmpc.N=100000", "nmpc.N: expected an integer in [2, 100]"),
+    ("nmpc.substeps=1000", "nmpc.substeps"), ("nmpc.horizon=1e300", "nmpc.horizon"),
+    ('path={kind="circle", turns=1e9}', "path.turns"), ('path={kind="lawnmower", legs=100000}', "path.legs"),
+    ('path={kind="waypoints", points=[[0, 0], [0, 0]]}', "path.points[1]: the same point as path.points[0]"),
+    ('path={kind="waypoints", points=[[0, 0], [5, 5], [5, 5]]}', "path.points[2]: the same point"),
+    ('path={kind="circle", points=[[0, 0], [5, 5]]}', "path.points does not apply to a circle path"),
+    ('path={kind="waypoints", radius=5}', "path.radius does not apply to a waypoints path"),
+    ('path={kind="waypoints"}', "path.points: missing"), ('path={kind="spiral"}', "path.kind 'spiral' is unknown"),
+    ("parameters.l=1e300", "parameters.l: expected a finite number of m in (0, 100]"),
+    ("plant.l=1e300", "plant.l"), ("parameters.m_u=1e6", "parameters.m_u"),
+    ("schedule.u_b_setpoint=1e300", "schedule.u_b_setpoint: expected a finite number of m/s in [0, 10]"),
+    ("schedule.t_couple=-1", "schedule.t_couple"), ("schedule.u_filter=[3,1e9]", "schedule.u_filter omega_n"),
+    ("environment.current_speed=1e300", "environment.current_speed"), ("environment.wind=[0, 1e300]", "environment.wind"),
+    ("environment.waves=[{A=1e300,T=5,psi=0,sigma=0}]", "environment.waves[0].A"),
+]
+
+
+@pytest.mark.parametrize("assignment, fragment", ROUND_TWO_RANGES, ids=[s for s, _ in ROUND_TWO_RANGES])
+def test_round_two_ranges_on_the_command_line(assignment, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, stdout = main(["run", "C1", "--duration", "1", "--out", out, "--set", assignment], capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and stdout == ""
+
+
+def test_model_md_lists_the_ranges():
+    text = (Path(__file__).resolve().parents[1] / "MODEL.md").read_text()
+    assert "## Ranges of the settings" in text and ranges.markdown() in text
+
+
+def test_the_schedule_follows_the_plants_tether():
+    """--set plant.l (or a preset's plant.l) moves the approach and the pull as parameters.l does."""
+    for assignment in ("plant.l=20", "parameters.l=20"):
+        sc = config.load("C1", [assignment])
+        assert (sc.schedule.r_approach, sc.schedule.r_pull) == (pytest.approx(19.7), 20.0), assignment
+    sc = config.load("C1", ["parameters.l=12", "plant.l=20"])           # the plant's tether is the one that runs
+    assert sc.schedule.r_pull == 20.0
+    assert config.load("C1", ["plant.l=20", "schedule.r_pull=18"]).schedule.r_pull == 18.0    # unless set

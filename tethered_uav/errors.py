@@ -3,7 +3,7 @@
 the command line prints it as ``tethered-uav: MESSAGE`` and exits with 2.
 
 Subclasses: ``ConfigError`` (scenario files, ``--set``, options and API arguments,
-``scenarios.config``), ``ParameterError`` (physical parameters, ``model.parameters``),
+``scenarios.config`` and ``scenarios.ranges``), ``ParameterError`` (physical parameters, ``model.parameters``),
 ``OutputError`` (a place results cannot be written to), ``ResultsFileError`` (a results or
 reference file that is cut, malformed or inconsistent) and ``CacheError`` (a compiled library
 that cannot be loaded even after one rebuild).
@@ -13,6 +13,10 @@ from __future__ import annotations
 
 class TetheredUAVError(ValueError):
     """Bad input or a bad file: one line that names what and where."""
+
+
+class ConfigError(TetheredUAVError):
+    """A scenario file, override, option or argument that is malformed, unknown or out of range."""
 
 
 class OutputError(TetheredUAVError):

@@ -15,102 +15,67 @@ import dataclasses
 import difflib
 import functools
 import json
-import math
-import numbers
 import tomllib
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..control import guidance
 from ..control.nmpc import Settings as NMPCSettings
 from ..control.nmpc import Weights as NMPCWeights
 from ..control.references import ScheduleC1Params
-from ..errors import TetheredUAVError
+from ..errors import ConfigError
 from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
 from ..sim.hybrid import IMMERSIONS
-from . import presets
+from . import presets, ranges
+from .ranges import MAX_DURATION, Number
 
 FILES = Path(__file__).parent / "files"
 
-# A run keeps about 4 kB per 20 ms control step in memory (the rollout's states, rows and
-# events, the references and sensor errors, the columns; 2000 s of C1 peak at 474 MB against
-# 62 MB for 10 s): 10^4 s are about 2 GB.
-MAX_DURATION = 1.0e4
-
-
-class ConfigError(TetheredUAVError):
-    """A scenario file, override, option or argument that is malformed, unknown or out of range."""
-
-
-@dataclass(frozen=True)
-class Number:
-    """A finite real number (an integer if ``integer``; +-inf too if ``infinite``) in [lo, hi], lo
-    excluded if ``above``. NaN never passes."""
-    lo: float = -math.inf
-    hi: float = math.inf
-    above: bool = False
-    integer: bool = False
-    unit: str = ""
-    infinite: bool = False
-
-    def describe(self) -> str:
-        what = ("an integer" if self.integer else ("a number (or inf)" if self.infinite else "a finite number")
-                + (f" of {self.unit}" if self.unit else ""))
-        lo, hi = (f"{int(b)}" if self.integer and math.isfinite(b) else f"{b:g}" for b in (self.lo, self.hi))
-        if self.lo > -math.inf and self.hi < math.inf:
-            return f"{what} in {'(' if self.above else '['}{lo}, {hi}]"
-        if self.lo > -math.inf:
-            return f"{what} {'>' if self.above else '>='} {lo}"
-        return what
-
-    def check(self, value: Any, where: str) -> float | int:
-        ok_type = isinstance(value, numbers.Integral if self.integer else numbers.Real) and not isinstance(value, bool)
-        if not ok_type or not (isinstance(value, numbers.Integral) or math.isfinite(value)
-                               or (self.infinite and not math.isnan(value))):
-            raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
-        if not (value > self.lo if self.above else value >= self.lo) or value > self.hi:
-            raise ConfigError(f"{where}: expected {self.describe()}, got {value!r}")
-        return int(value) if self.integer else float(value)
-
-
-_NUMBER = Number()
-DURATION = Number(0.0, MAX_DURATION, above=True, unit="seconds")
+DURATION = Number(0.0, MAX_DURATION, above=True, unit="seconds",
+                  why="a run keeps about 4 kB per 20 ms control step: 10^4 s are about 2 GB")
 SEED = Number(0, 2**64 - 1, integer=True)
-_POSITIVE = Number(0.0, above=True)
-_NON_NEGATIVE = Number(0.0)
 _ORDER = Number(1, 10, integer=True)
 NAME = "name"                         # an identifier: it becomes a file name
-_SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else _NUMBER)
+
+
+def _numeric(defaults: dict, table: dict[str, Number]) -> dict[str, Any]:
+    """The kinds of a table's keys: bool and str as they are, every number its range (KeyError: a
+    number without one)."""
+    return {k: type(v) if isinstance(v, (bool, str)) else table[k] for k, v in defaults.items()}
+
+
+_SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else ranges.SCHEDULE[f.name])
              for f in dataclasses.fields(ScheduleC1Params)}
-_EXTENDED = Number(infinite=True)
-_KIND = lambda v: bool if isinstance(v, bool) else str if isinstance(v, str) else _EXTENDED   # noqa: E731
+_NMPC = {f.name: f.default for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")}
 SCHEMA: dict[str, Any] = {
     "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
     "immersion": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
-    "plant": {k: _NUMBER for k in TABLE1 if k != "wet"},
-    "controller": {k: _KIND(v) for k, v in presets.CONTROLLER.items()},
-    "sensors": {k: _KIND(v) for k, v in presets.SENSORS.items()},
-    "environment": {"current_speed": _NON_NEGATIVE, "current_heading": _NUMBER, "wind": "pair",
-                    "waves": "waves"},
-    "parameters": {k: _NUMBER for k in TABLE1 if k != "wet"},     # the hull's wetting is the plant's mode
+    "plant": ranges.PARAMETERS,
+    "controller": _numeric(presets.CONTROLLER, ranges.CONTROLLER),
+    "sensors": _numeric(presets.SENSORS, ranges.SENSORS),
+    "environment": {"current_speed": ranges.ENVIRONMENT["current_speed"],
+                    "current_heading": ranges.ENVIRONMENT["current_heading"],
+                    "wind": ("pair", ranges.ENVIRONMENT["wind"]), "waves": "waves"},
+    "parameters": ranges.PARAMETERS,     # the hull's wetting is the plant's mode
     "schedule": _SCHEDULE,
     "control": str,                       # the towing controller: "dsvcs" or "nmpc" ([controller]: the DSVCS's options)
-    "nmpc": {f.name: {bool: bool, str: str, int: int}.get(type(f.default), _NUMBER)
-             for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")},
+    "nmpc": {**_numeric(_NMPC, ranges.NMPC),
+             "weights": {f.name: ranges.NMPC_WEIGHT for f in dataclasses.fields(NMPCWeights)}},
+    "path": {"kind": str, "start": ("pair", ranges.PATH["coordinate"]), "center": ("pair", ranges.PATH["coordinate"]),
+             "points": "points", **{k: v for k, v in ranges.PATH.items() if k != "coordinate"}},
 }
-SCHEMA["nmpc"]["weights"] = {f.name: _NUMBER for f in dataclasses.fields(NMPCWeights)}
-SCHEMA["path"] = {"kind": str, "legs": int, "length": _NUMBER, "spacing": _NUMBER, "lead_in": _NUMBER,
-                  "start": "pair", "center": "pair", "radius": _NUMBER, "turns": _NUMBER, "points": "points",
-                  "speed": _NUMBER, "lookahead": _NUMBER, "k_i": _NUMBER}
+# the [path] keys of each kind (besides kind, speed, lookahead and k_i): a key of another kind would be ignored
+PATH_KEYS = {"waypoints": ("points",), "lawnmower": ("legs", "length", "spacing", "lead_in", "start"),
+             "circle": ("center", "radius", "turns")}
 CONTROLLERS = ("dsvcs", "nmpc")
-_WAVE = {"A": _NON_NEGATIVE, "T": _POSITIVE, "psi": _NUMBER, "sigma": _NUMBER}
+_WAVE = ranges.WAVES
 
 
-@dataclass(frozen=True)
+@dataclasses.dataclass(frozen=True)
 class ScenarioConfig:
     """One scenario, validated: what ``scenarios.simulate`` needs to run it."""
     name: str
@@ -164,21 +129,27 @@ def check(value: Any, kind: Any, where: str) -> Any:
         if type(value) is not kind:
             raise ConfigError(f"{where}: expected {kind.__name__}, got {value!r}")
         return value
-    if kind == "pair":
+    if isinstance(kind, tuple) and kind[0] == "pair":
         if not (isinstance(value, list) and len(value) == 2):
             raise ConfigError(f"{where}: expected two numbers [x, y], got {value!r}")
-        return [check(v, _NUMBER, where) for v in value]
+        return [check(v, kind[1], where) for v in value]
     if kind == "points":
-        if not (isinstance(value, list) and len(value) >= 2):
-            raise ConfigError(f"{where}: expected at least two [x, y] points, got {value!r}")
-        return [check(v, "pair", f"{where}[{i}]") for i, v in enumerate(value)]
+        if not (isinstance(value, list) and 2 <= len(value) <= ranges.MAX_POINTS):
+            raise ConfigError(f"{where}: expected 2 to {ranges.MAX_POINTS} [x, y] points, got "
+                              f"{value!r:.80}")
+        points = [check(v, ("pair", ranges.PATH["coordinate"]), f"{where}[{i}]") for i, v in enumerate(value)]
+        for i in range(1, len(points)):
+            if points[i] == points[i - 1]:
+                raise ConfigError(f"{where}[{i}]: the same point as {where}[{i - 1}] (a segment of zero length "
+                                  "has no direction)")
+        return points
     if kind == "filter":
         if not (isinstance(value, (list, tuple)) and len(value) in (2, 3)):
             raise ConfigError(f"{where}: expected [order, omega_n] or [order, omega_n, zeta], got {value!r}")
         if len(value) == 3 and value[2] is None:        # (order, omega_n, None) of validated data
             value = value[:2]
         order = check(value[0], _ORDER, f"{where} order")
-        omega, *zeta = (check(v, _POSITIVE, f"{where} {n}") for v, n in zip(value[1:], ("omega_n", "zeta")))
+        omega, *zeta = (check(v, ranges.FILTER[n], f"{where} {n}") for v, n in zip(value[1:], ("omega_n", "zeta")))
         return (order, omega, zeta[0] if zeta else None)        # None: critically damped
     if kind == "waves":
         if not isinstance(value, list):
@@ -287,15 +258,36 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     except ValueError as err:
         raise ConfigError(f"{source}: {err}") from None
     params = d.get("parameters", {})
-    schedule = ScheduleC1Params(**{**_length_defaults({**SYSTEMS[system], **params}), **d.get("schedule", {})})
     try:
         settings = presets.resolve(preset, d.get("plant"), d.get("controller"), d.get("sensors"))
     except presets.PresetError as err:
         raise ConfigError(f"{source}: {err}") from None
+    # the schedule's distances follow the tether of the plant that runs: parameters, then the plant table
+    plant = {**SYSTEMS[system], **params, **settings["plant"]}
+    schedule = ScheduleC1Params(**{**_length_defaults(plant), **d.get("schedule", {})})
+    if d.get("path"):
+        _check_path(d["path"], source)
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
                           immersion, d.get("strict", presets.PRESETS[preset].strict), preset, settings, control,
                           d.get("nmpc", {}), d.get("path", {}))
+
+
+def _check_path(table: dict, source: str) -> None:
+    """A [path] whose keys belong to its kind and that ``guidance.from_table`` builds."""
+    kind = table.get("kind", "waypoints")
+    if kind not in PATH_KEYS:
+        raise ConfigError(f"{source}: path.kind {kind!r} is unknown (known: {', '.join(PATH_KEYS)})")
+    foreign = [k for k in table if any(k in keys for other, keys in PATH_KEYS.items() if other != kind)]
+    if foreign:
+        raise ConfigError(f"{source}: path.{foreign[0]} does not apply to a {kind} path (it takes "
+                          f"{', '.join(PATH_KEYS[kind])}, speed, lookahead and k_i) and would be ignored")
+    if kind == "waypoints" and "points" not in table:
+        raise ConfigError(f"{source}: path.points: missing (a waypoints path needs at least two points)")
+    try:
+        guidance.from_table(table, ranges.PLANT_DT)
+    except ValueError as err:
+        raise ConfigError(f"{source}: {err}") from None
 
 
 def _length_defaults(params: dict) -> dict:
