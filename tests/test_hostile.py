@@ -496,6 +496,79 @@ def test_the_schedule_follows_the_plants_tether():
     for assignment in ("plant.l=20", "parameters.l=20"):
         sc = config.load("C1", [assignment])
         assert (sc.schedule.r_approach, sc.schedule.r_pull) == (pytest.approx(19.7), 20.0), assignment
-    sc = config.load("C1", ["parameters.l=12", "plant.l=20"])           # the plant's tether is the one that runs
-    assert sc.schedule.r_pull == 20.0
+    with pytest.raises(config.ConfigError, match="--set parameters.l: the plant takes plant.l = 20"):
+        config.load("C1", ["plant.l=20", "parameters.l=12"])          # parameters.l would be ignored
     assert config.load("C1", ["plant.l=20", "schedule.r_pull=18"]).schedule.r_pull == 18.0    # unless set
+
+
+# ---- round two: settings that were ignored ----------------------------------------------------------
+
+IGNORED = [
+    (["run", "C1", "--preset", "authors", "--set", "preset=paper"], "--set preset: --preset sets it too"),
+    (["run", "C1", "--system", "S1", "--set", "system=S2"], "--set system: --system sets it too"),
+    (["run", "C1", "--strict", "--set", "strict=false"], "--set strict: --strict sets it too"),
+    (["run", "C1", "--controller", "nmpc", "--set", "control=dsvcs"], "--set control: --controller sets it too"),
+    (["run", "C1", "--set", "parameters.l=8", "--set", "parameters.l=9"], "--set parameters.l: given twice"),
+    (["run", "C1", "--preset", "authors", "--set", "parameters.b33=30"],
+     "--set parameters.b33: the plant takes plant.b33 = 25.5254"),
+    (["montecarlo", "C1", "--runs", "2", "--spread", "l=normal:0.01", "--spread", "l=uniform:6:7"],
+     "--spread l: given twice"),
+    (["montecarlo", "C1", "--runs", "2", "--spread", "wet=uniform:0:1"], "spread of 'wet': no such parameter"),
+    (["run", "C1", "--config", ""], "run: argument --config: expected a value, got ''"),
+    (["run", "C1", "--out", ""], "run: argument --out: expected a value"),
+    (["run", "C1", "--set", ""], "run: argument --set: expected a value"),
+    (["montecarlo", "C1", "--runs", "2", "--preset", ""], "montecarlo: argument --preset: expected a value"),
+    (["montecarlo", "C1", "--runs", "2", "--dask", ""], "montecarlo: argument --dask: expected a value"),
+    (["compare", "C1", "--reference", ""], "compare: argument --reference: expected a value"),
+    (["compare", "C1", "--write", ""], "compare: argument --write: expected a value"),
+    (["figures", ""], "figures: argument run: expected a value"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", IGNORED, ids=[" ".join(a) for a, _ in IGNORED])
+def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, stdout = main([*argv, "--out", out] if argv[0] in ("run", "montecarlo") and "--out" not in argv
+                             else argv, capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and stdout == ""
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"preset": ""}, "unknown preset ''"), ({"engine": ""}, "argument engine: unknown engine ''"),
+    ({"preset": "paper", "set": ["preset='authors'"]}, "argument preset: 'paper' and set=['preset=...']"),
+    ({"set": ["seed=1", "seed=2"]}, "--set seed: given twice"),
+])
+def test_api_settings_that_would_be_ignored(kwargs, fragment):
+    with pytest.raises(TetheredUAVError) as caught:
+        tu.run("C1", duration=1, **kwargs)
+    assert fragment in str(caught.value)
+    with pytest.raises(TetheredUAVError, match="argument dask"):
+        montecarlo.run("C1", 2, dask="", duration=1)
+
+
+def test_montecarlo_checks_every_draw_before_the_first_run(tmp_path, capsys, monkeypatch):
+    """m_b drawn in [40, 55] kg: a draw over the 50 kg the hull displaces is named by its run and seed
+    before any batch runs."""
+    monkeypatch.setattr(montecarlo, "run_batch", lambda batch: pytest.fail("a batch ran"))
+    runs, seeds = 64, montecarlo.run_seeds(0, 64)
+    spreads = {"m_b": ("uniform", 40.0, 55.0)}
+    bad = next(i for i, s in enumerate(seeds) if montecarlo.draw_params(spreads, {"m_b": 12.5}, s)["m_b"] >= 50)
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", "C1", "--runs", runs, "--duration", "1", "--spread", "m_b=uniform:40:55",
+                         "--out", out], capsys)
+    assert_one_line(code, err, 2, f"C1.toml: run {bad} (seed {seeds[bad]}): drawn parameter m_b = ", "violates m_b <")
+    code, err, _ = main(["montecarlo", "C1", "--runs", runs, "--duration", "1", "--spread", "l=uniform:90:110",
+                         "--out", out], capsys)
+    assert_one_line(code, err, 2, "drawn parameters.l: expected a finite number of m in (0, 100]", "(seed ")
+    assert not out.exists()
+
+
+def test_montecarlo_draws_reach_the_plant_under_a_preset():
+    """A spread of b33, which the authors preset's plant table fixes, is drawn into the plant."""
+    mc = montecarlo.run(config.load("C1", ["preset='authors'"]), 2, spreads={"b33": ("uniform", 10.0, 11.0)},
+                        duration=0.2)
+    assert all(10 <= p["b33"] <= 11 for p in mc.params)
+    ctx = montecarlo._context(json.dumps(config.load("C1", ["preset='authors'"]).data, sort_keys=True), "C1.toml", 0.2)
+    run = montecarlo._setup(ctx, mc.seeds[0], mc.params[0])
+    assert run.plant.params["b33"] == mc.params[0]["b33"]

@@ -32,7 +32,11 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
     ``tethered_uav.errors``), one line naming the argument, file or key, before anything runs."""
     if set is not None and not isinstance(set, (list, tuple)):
         raise config.ConfigError(f"argument set: expected a list of 'KEY=VALUE' strings, got {set!r}")
-    sets = ([f"preset={preset!r}"] if preset else []) + list(set or [])
+    sets = list(set or [])
+    if preset is not None:
+        if any(a.partition("=")[0].strip() == "preset" for a in sets if isinstance(a, str)):
+            raise config.ConfigError(f"argument preset: {preset!r} and set=['preset=...'] both set the preset; give one")
+        sets.insert(0, f"preset={preset!r}")
     if isinstance(scenario, config.ScenarioConfig):
         sc = config.from_data(config.override(scenario.data, sets), scenario.source) if sets else scenario
     else:

@@ -57,15 +57,15 @@ class Progress:
 
 def _config(args) -> config.ScenarioConfig:
     """The scenario of a ``run``: name or file, then --config, then --system and --set."""
-    sets = list(args.set or [])
-    if args.system:
-        sets.insert(0, f"system={args.system}")
-    if args.strict:
-        sets.append("strict=true")
-    if args.preset:
-        sets.insert(0, f"preset={args.preset!r}")
-    if args.controller:
-        sets.insert(0, f"control={args.controller!r}")
+    options = {"system": ("--system", args.system), "strict": ("--strict", "true" if args.strict else None),
+               "preset": ("--preset", args.preset), "control": ("--controller", args.controller)}
+    sets = [f"{key}={value if key == 'strict' else repr(value)}" for key, (_, value) in options.items()
+            if value is not None]
+    for a in args.set or []:
+        key = a.partition("=")[0].strip()
+        if key in options and options[key][1] is not None:
+            raise config.ConfigError(f"--set {key}: {options[key][0]} sets it too; give one of them")
+        sets.append(a)
     extra = config.read(args.config) if args.config else None
     return config.load(args.scenario, sets, extra, str(args.config) if args.config else "")
 
@@ -363,6 +363,11 @@ COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "c
             "montecarlo": montecarlo.command}
 
 
+def _option(dest: str) -> str:
+    """The option of an argparse destination (a positional argument by its name)."""
+    return dest if dest in ("scenario", "run", "names") else "--" + dest.replace("_", "-")
+
+
 def _os_error(err: OSError) -> str:
     """``PATH: reason`` of an OS error (both paths of a rename)."""
     paths = [str(p) for p in (err.filename, err.filename2) if p is not None]
@@ -385,6 +390,11 @@ def main(argv: list[str] | None = None) -> int:
     """The command line: one line on stderr and exit 2 for any bad input or file, 3 for a stopped
     run, 130 when interrupted; never a traceback for what a user gave."""
     args = parser().parse_args(argv)
+    empty = next((k for k, v in vars(args).items() if v == "" or (isinstance(v, list) and "" in v)), None)
+    if empty is not None:
+        print(f"tethered-uav {args.command}: argument {_option(empty)}: expected a value, got '' (see tethered-uav "
+              f"{args.command} --help)", file=sys.stderr)
+        return 2
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings():   # non-finite values: checked in the results
             warnings.showwarning = _one_line_warnings()

@@ -203,12 +203,15 @@ def override(data: dict, assignments: list[str]) -> dict:
     """Apply ``key.sub=value`` assignments (TOML values) to a copy of the scenario data."""
     if isinstance(assignments, str) or not all(isinstance(a, str) for a in assignments):
         raise ConfigError(f"set: expected a list of 'KEY=VALUE' strings, got {assignments!r}")
-    out = copy.deepcopy(data)
+    out, given = copy.deepcopy(data), {}
     for a in assignments:
         key, sep, text = a.partition("=")
         key = key.strip()
         if not sep or not key:
             raise ConfigError(f"--set {a!r}: expected key=value, e.g. parameters.l=10")
+        if key in given:
+            raise ConfigError(f"--set {key}: given twice ({given[key]!r}, then {a!r}); give each key once")
+        given[key] = a
         *path, last = key.split(".")
         node, kind = out, SCHEMA
         for part in path:
@@ -344,9 +347,23 @@ def load(scenario: str | Path, overrides: list[str] | None = None, extra: dict |
     if as_run:
         data = compose(merged(raw, as_run))
     sc = from_data(data, (path.name if shipped else str(path)) + (f" + {extra_source}" if extra_source else ""))
+    _check_shadowed(sc, overrides or [])
     if as_run:
         sc.settings["scenario"] = copy.deepcopy(as_run)      # recorded with the settings in the results
     return sc
+
+
+def _check_shadowed(sc: ScenarioConfig, overrides: list[str]) -> None:
+    """Refuse ``--set parameters.K=...`` where the plant takes another value of K from its plant table
+    (a preset's or the scenario's): the override would be ignored."""
+    for a in overrides:
+        key = a.partition("=")[0].strip()
+        name = key.removeprefix("parameters.")
+        if key.startswith("parameters.") and name in sc.settings["plant"] \
+                and sc.settings["plant"][name] != sc.params.get(name):
+            raise ConfigError(f"--set {key}: the plant takes plant.{name} = {sc.settings['plant'][name]:g} (preset "
+                              f"{sc.preset!r} or the scenario's [plant]), so {key} would be ignored; "
+                              f"set plant.{name} instead")
 
 
 def merged(data: dict, over: dict) -> dict:

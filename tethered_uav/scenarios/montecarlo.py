@@ -5,8 +5,9 @@ errors of ``sensors.draw``) and, with ``spreads``, the parameters of every run f
 of its own seed. The closed-loop step is built and compiled once; its inputs (errors,
 references, parameters) are arguments, so the same library serves every run. The references
 depend on the schedule only: runs without spreads share one computation of them; a run with
-drawn parameters is set up from its own configuration, as ``--set parameters.NAME=VALUE`` would,
-references included (``l`` moves the schedule's approach and pull distances).
+drawn parameters is set up from its own configuration, as ``--set plant.NAME=VALUE`` would,
+references included (``l`` moves the schedule's approach and pull distances). Every run's draw is
+checked (its ranges, ``parameters.validate``) before the first batch; a bad one names its run and seed.
 
 Runs go in batches: one call into C per chunk of 50 control periods advances a whole batch
 (``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
@@ -39,11 +40,12 @@ from ..errors import TetheredUAVError
 from ..io import compare
 from ..io.results import check_folder, write_text
 from ..model.compiled import FastFunction
+from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
 from ..sim.plant import Plant
 from ..version import __version__
-from . import config
+from . import config, ranges
 from . import run as scenarios
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
@@ -53,6 +55,7 @@ SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per
 KINDS = {"normal": "relative std", "uniform": "lo, hi"}
 RUNS = config.Number(1, 10**7, integer=True)
 WORKERS = config.Number(1, 256, integer=True)
+BATCH_SIZE = config.Number(1, 1024, integer=True, why="runs of one batch are advanced together in memory")
 
 
 class DaskMissing(ImportError):
@@ -121,6 +124,19 @@ def draw_params(spreads: dict[str, tuple], base: dict[str, float], seed: int) ->
     return out
 
 
+def check_draws(source: str, base: dict[str, float], params: list[dict[str, float]], seeds: list[int]) -> None:
+    """Every run's drawn parameters in their ranges (``ranges.PARAMETERS``) and valid together
+    (``parameters.validate``), before the first run; one ConfigError names the run and its seed."""
+    for i, (drawn, seed) in enumerate(zip(params, seeds)):
+        where = f"{source}: run {i} (seed {seed})"
+        for name, value in drawn.items():
+            ranges.PARAMETERS[name].check(value, f"{where}: drawn parameters.{name}")
+        try:
+            validate({**base, **drawn})
+        except ParameterError as err:
+            raise config.ConfigError(f"{where}: drawn {err}") from None
+
+
 # ---- one batch of runs -------------------------------------------------------------------------
 
 class Batch(NamedTuple):
@@ -177,7 +193,7 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
     """A run's inputs: the shared ones for the scenario's parameters, its own for drawn ones."""
     if params:                       # the run's own configuration: parameters, and the schedule they set
         d = ctx.sc.data
-        sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
+        sc = config.from_data({**d, "plant": {**d.get("plant", {}), **params}}, ctx.sc.source)   # as --set plant.K
         plant, ctl, x0, hover, _ = scenarios.setup(sc, seed=seed, duration=ctx.duration)
         z0, errors = cl.initial_state(plant, ctl, x0, hover), ctl.errors
     else:
@@ -356,6 +372,8 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
                                  f"control = {sc.control!r}{' and a [path]' if sc.path else ''} would be ignored")
     duration = config.arguments(duration=duration)["duration"]
+    if dask is not None and not (isinstance(dask, str) and dask.strip()):
+        raise config.ConfigError(f"argument dask: expected a scheduler address (tcp://HOST:PORT), got {dask!r}")
     runs, seed = (RUNS.check(runs, "argument runs"), config.SEED.check(seed, "argument seed"))
     workers = WORKERS.check(workers, "argument workers")
     periods = round((sc.duration if duration is None else duration) / DSVCS.dt)
@@ -365,13 +383,15 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
                                  f"{MEMORY / 1024**3:g} GiB); use fewer runs or a shorter duration")
     key = (json.dumps(sc.data, sort_keys=True), sc.source, duration)
     ctx = _context(*key)
-    spreads = check_spreads(spreads or {}, ctx.plant.params)
+    spreads = check_spreads(spreads or {}, {k: v for k, v in ctx.plant.params.items() if k in ranges.PARAMETERS})
     seeds = run_seeds(seed, runs)
     params = [draw_params(spreads, ctx.plant.params, s) for s in seeds]
-    batch = batch or (BATCH if dask else max(1, min(BATCH, -(-runs // (4 * workers)))))
+    check_draws(sc.source, ctx.plant.params, params, seeds)
+    batch = BATCH_SIZE.check(batch, "argument batch") if batch is not None else (
+        BATCH if dask is not None else max(1, min(BATCH, -(-runs // (4 * workers)))))
     batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
-    for res in (_dask(batches, dask) if dask else _local(batches, workers)):
+    for res in (_dask(batches, dask) if dask is not None else _local(batches, workers)):
         outcomes += res
         if progress:
             progress(len(outcomes), runs)
@@ -402,14 +422,20 @@ def add_parser(sub) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """``tethered-uav montecarlo``: run, write montecarlo.json and .png, print the aggregate."""
-    spreads = dict(parse_spread(s) for s in args.spread)
+    spreads: dict[str, tuple] = {}
+    for text in args.spread:
+        name, spec = parse_spread(text)
+        if name in spreads:
+            raise config.ConfigError(f"--spread {name}: given twice ({name}={':'.join(map(str, spreads[name]))}, "
+                                     f"then {text!r}); give each parameter once")
+        spreads[name] = spec
     check_folder(args.out, "--out")
     t0 = time.perf_counter()
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
                                  file=sys.stderr, flush=True)) if show else None
     try:
-        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset else [])
+        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
         mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
     except DaskMissing as err:
         print(f"tethered-uav: {err}", file=sys.stderr)

@@ -136,7 +136,7 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
     """A scenario's run and its metadata (``api.run``): compiled by default, stepped from Python
     with a controller of your own."""
     own = controller is not None or sc.control != "dsvcs" or bool(sc.path)
-    engine = engine or ("stepped" if own else "compiled")
+    engine = engine if engine is not None else ("stepped" if own else "compiled")
     checked = arguments(seed=seed, duration=duration, noise=noise)
     seed, duration, noise = checked["seed"], checked["duration"], checked["noise"]
     if engine not in ENGINES:
