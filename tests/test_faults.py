@@ -72,9 +72,9 @@ sys.exit(cli.main(sys.argv[1:]))
 """
 
 
-@pytest.mark.parametrize("sig, code", [("SIGTERM", -signal.SIGTERM), ("SIGINT", 130)])
+@pytest.mark.parametrize("sig, code", [("SIGTERM", -signal.SIGTERM), ("SIGINT", 130), ("SIGHUP", -signal.SIGHUP)])
 def test_signal_during_the_save_leaves_a_complete_result(previous, sig, code):
-    """SIGTERM and SIGINT are held until both files are in place: the new result is complete."""
+    """SIGTERM, SIGHUP and SIGINT are held until both files are in place: the new result is complete."""
     proc = tethered_uav(sig, "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME)
     assert proc.returncode == code, proc.stderr
     assert "Traceback" not in proc.stderr
@@ -223,3 +223,47 @@ def test_unusable_cache_folder_is_one_warning(tmp_path):
                                         "(File exists; set TETHERED_UAV_CACHE to a writable folder): the CasADi "
                                         "virtual machine is used instead (slower)"]
     assert RunResult.load(tmp_path / "out", "C1").completed and not_a_folder.read_text() == "x"
+
+
+# ---- round two (issue 25): signals and worker processes ----------------------------------------------
+
+CLI = "import sys; from tethered_uav import cli; sys.exit(cli.main(sys.argv[1:]))"
+
+
+def _parent(pid: int) -> int | None:
+    """The parent of a process, None if it is gone or a zombie (from /proc: psutil may be missing)."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except OSError:
+        return None
+    state, ppid = stat.rsplit(")", 1)[1].split()[:2]
+    return None if state == "Z" else int(ppid)
+
+
+def _descendants(pid: int) -> set[int]:
+    procs = {int(p.name): _parent(int(p.name)) for p in Path("/proc").iterdir() if p.name.isdigit()}
+    out, new = set(), {pid}
+    while new:
+        new = {c for c, ppid in procs.items() if ppid in new} - out
+        out |= new
+    return out
+
+
+@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("argv", [["montecarlo", "C1", "--runs", "8", "--workers", "2", "--duration", "30"],
+                                  ["sweep", "--jobs", "2", "--duration", "30"]], ids=["montecarlo", "sweep"])
+def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
+    proc = subprocess.Popen([sys.executable, "-c", CLI, *argv, "--out", str(tmp_path / "out"), "--quiet"], cwd=ROOT,
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    kids: set[int] = set()
+    for _ in range(6000):                            # until both workers run (at most 10 minutes, then fail)
+        kids = _descendants(proc.pid)
+        if len(kids) >= 2 or proc.poll() is not None:
+            break
+        subprocess.run(["sleep", "0.1"])
+    assert len(kids) >= 2, proc.communicate()
+    proc.send_signal(getattr(signal, sig))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == -getattr(signal, sig), err
+    assert err.strip().splitlines() == [f"tethered-uav: terminated by {sig}"]
+    assert [k for k in kids if _parent(k) is not None] == []         # no worker (nor its compiler) left

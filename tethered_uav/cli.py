@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import signal
 import subprocess
 import sys
 import time
@@ -25,7 +26,7 @@ from .errors import TetheredUAVError
 from .io import compare
 from .io.results import RunResult, check_file, check_folder, check_name, write_text
 from .model.parameters import SYSTEMS
-from .scenarios import config, montecarlo, presets, sweep
+from .scenarios import config, montecarlo, presets, sweep, workers
 from .sim import hybrid, trim
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,10 +130,9 @@ def _list(args) -> int:
 
 
 def _sweep(args) -> int:
-    from concurrent.futures import ProcessPoolExecutor
     out = check_folder(args.out, "--out")
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+    with workers.pool(args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
                    for n in sweep.CASES]
         status, excursions = {}, {}
@@ -396,9 +396,14 @@ def main(argv: list[str] | None = None) -> int:
               f"{args.command} --help)", file=sys.stderr)
         return 2
     try:
-        with np.errstate(all="ignore"), warnings.catch_warnings():   # non-finite values: checked in the results
-            warnings.showwarning = _one_line_warnings()
+        with np.errstate(all="ignore"), warnings.catch_warnings(), workers.on_signals():
+            warnings.showwarning = _one_line_warnings()          # non-finite values: checked in the results
             return COMMANDS[args.command](args)
+    except workers.Terminated as err:           # its workers ended: die by the signal, as Unix commands do
+        print(f"tethered-uav: terminated by {err}", file=sys.stderr)
+        sys.stderr.flush()
+        signal.raise_signal(err.signum)
+        return 128 + err.signum                 # where the signal's action is not to end the process
     except UnicodeDecodeError as err:
         print(f"tethered-uav: input is not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})",
               file=sys.stderr)

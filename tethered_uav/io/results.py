@@ -7,7 +7,7 @@ and how the run ended, and (written by ``save``) the CSV's rows, last time and S
 NumPy archive.
 
 Every file is written atomically: into a temporary file beside it, then renamed over it, with
-SIGINT and SIGTERM held back meanwhile (they act once the files are in place; SIGKILL cannot be
+SIGINT, SIGTERM and SIGHUP held back meanwhile (they act once the files are in place; SIGKILL cannot be
 held, and a kill between the two renames leaves a new CSV that its old JSON does not describe,
 which ``load`` reports). A full disk, an
 interruption or a kill therefore leaves either the previous complete result or the new one,
@@ -78,16 +78,21 @@ def check_file(path: str | Path, what: str = "") -> Path:
     return path
 
 
+HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals held back while files are renamed into place."""
+
+
 @contextlib.contextmanager
 def _held_signals() -> Iterator[None]:
-    """SIGINT and SIGTERM recorded, not acted on, until the block ends; then the first one is
-    raised again with the previous handlers back (a SIGTERM ends the process, a SIGINT raises
-    KeyboardInterrupt). Only the main thread can hold them; elsewhere the block runs as it is."""
+    """SIGINT, SIGTERM and SIGHUP recorded, not acted on, until the block ends; then the first one
+    is raised again with the previous handlers back (SIGTERM and SIGHUP end the process, or raise
+    ``Terminated`` in the command line; SIGINT raises KeyboardInterrupt). Only the main thread can
+    hold them; elsewhere the block runs as it is."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     caught: list[int] = []
-    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in (signal.SIGINT, signal.SIGTERM)}
+    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in HELD}
     try:
         yield
     finally:

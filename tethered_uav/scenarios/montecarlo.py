@@ -20,12 +20,12 @@ Per run: ``compare.metrics`` of its table and how it ended. ``MonteCarlo.aggrega
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import json
 import sys
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -47,6 +47,7 @@ from ..sim.plant import Plant
 from ..version import __version__
 from . import config, ranges
 from . import run as scenarios
+from .workers import pool as workers_pool
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
 MEMORY = 2 * 1024**3         # bytes the runs' kept series may take (8 bytes per value)
@@ -245,7 +246,7 @@ def _local(batches: list[Batch], workers: int) -> Iterator[list[Outcome]]:
     if workers <= 1:
         yield from map(run_batch, batches)
         return
-    with ProcessPoolExecutor(workers) as pool:
+    with workers_pool(workers) as pool:
         yield from pool.map(run_batch, batches)
 
 
@@ -391,10 +392,11 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         BATCH if dask is not None else max(1, min(BATCH, -(-runs // (4 * workers)))))
     batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
-    for res in (_dask(batches, dask) if dask is not None else _local(batches, workers)):
-        outcomes += res
-        if progress:
-            progress(len(outcomes), runs)
+    with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
+        for res in results:                      # closed (its workers ended) on any exception
+            outcomes += res
+            if progress:
+                progress(len(outcomes), runs)
     refs = ctx.ctl.refs
     return MonteCarlo(sc.name, seed, sc.duration if duration is None else duration, spreads, seeds, params,
                       [o.status for o in outcomes], [o.metrics for o in outcomes], ctx.k[:ctx.n] * ctx.ctl.dt,

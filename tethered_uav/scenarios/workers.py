@@ -1,0 +1,80 @@
+"""Worker processes that end with their command (``sweep --jobs``, ``montecarlo --workers``).
+
+``pool(n)`` is a ``ProcessPoolExecutor`` whose workers leave SIGINT to the command, each lead a
+process group of its own (with the compilers it starts), take SIGTERM and SIGHUP by their default action
+(a results file a worker is saving is still held whole, ``io.results``) and, on Linux, get
+SIGTERM when the command dies, even by SIGKILL (``PR_SET_PDEATHSIG``). When the command leaves the
+block by an exception (``Terminated``, ``KeyboardInterrupt``, an error), the pending work is
+cancelled and every worker's group is sent SIGTERM and the worker waited for, so none goes on
+writing after it.
+``on_signals`` turns SIGTERM and SIGHUP into ``Terminated`` in the command's main thread.
+"""
+from __future__ import annotations
+
+import contextlib
+import ctypes
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor
+
+SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+PR_SET_PDEATHSIG = 1
+
+
+class Terminated(BaseException):
+    """SIGTERM or SIGHUP arrived (``signum``): the command ends its workers, then dies by it."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise(signum: int, frame) -> None:
+    raise Terminated(signum)
+
+
+@contextlib.contextmanager
+def on_signals() -> Iterator[None]:
+    """SIGTERM and SIGHUP raise ``Terminated`` inside the block (main thread only; elsewhere as is)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    old = {s: signal.signal(s, _raise) for s in SIGNALS}
+    try:
+        yield
+    finally:
+        for s, handler in old.items():
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+
+
+def _start_worker(parent: int) -> None:
+    """A worker's first act: SIGINT to the command, SIGTERM and SIGHUP as the system's, gone with its parent."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.setpgid(0, 0)                    # a group of its own, with the compilers it starts: ended as one
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_DFL)
+    with contextlib.suppress(OSError, AttributeError):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    if os.getppid() != parent:          # the command died before the line above
+        os._exit(1)
+
+
+@contextlib.contextmanager
+def pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+    """``workers`` processes; on any exception out of the block, cancelled, terminated and reaped."""
+    ex = ProcessPoolExecutor(workers, initializer=_start_worker, initargs=(os.getpid(),))
+    try:
+        yield ex
+    except BaseException:
+        processes = list((getattr(ex, "_processes", None) or {}).values())
+        ex.shutdown(wait=False, cancel_futures=True)
+        for p in processes:
+            with contextlib.suppress(OSError, ValueError, TypeError):
+                os.killpg(p.pid, signal.SIGTERM)
+        for p in processes:
+            with contextlib.suppress(OSError, ValueError, AssertionError):
+                p.join()
+        raise
+    ex.shutdown(wait=True)
