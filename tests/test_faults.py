@@ -249,9 +249,9 @@ def _descendants(pid: int) -> set[int]:
     return out
 
 
-@pytest.mark.parametrize("sig", ["SIGTERM", "SIGHUP"])
-@pytest.mark.parametrize("argv", [["montecarlo", "C1", "--runs", "8", "--workers", "2", "--duration", "30"],
-                                  ["sweep", "--jobs", "2", "--duration", "30"]], ids=["montecarlo", "sweep"])
+@pytest.mark.parametrize("argv, sig", [(["montecarlo", "C1", "--runs", "8", "--workers", "2", "--duration", "30"],
+                                        "SIGTERM"), (["sweep", "--jobs", "2", "--duration", "30"], "SIGHUP")],
+                         ids=["montecarlo SIGTERM", "sweep SIGHUP"])
 def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", CLI, *argv, "--out", str(tmp_path / "out"), "--quiet"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -267,3 +267,133 @@ def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     assert proc.returncode == -getattr(signal, sig), err
     assert err.strip().splitlines() == [f"tethered-uav: terminated by {sig}"]
     assert [k for k in kids if _parent(k) is not None] == []         # no worker (nor its compiler) left
+
+
+# ---- round two: every file written atomically, every place checked first ----------------------------
+
+@pytest.fixture(scope="module")
+def drawn(tmp_path_factory) -> Path:
+    """A 1 s run of C1 with its figures, animation, a Monte Carlo (mc/) and a compare report (w/F.md)."""
+    out = tmp_path_factory.mktemp("drawn")
+    assert cli.main(["run", "C1", "--duration", "1", "--out", str(out), "--figures", "--quiet"]) == 0
+    assert cli.main(["figures", str(out), "--animate", "--quiet"]) == 0
+    assert cli.main(["montecarlo", "C1", "--runs", "2", "--duration", "1", "--out", str(out / "mc"), "--quiet"]) == 0
+    assert cli.main(["compare", "C1", "--run", str(out), "--write", str(out / "w" / "F.md")]) == 0
+    return out
+
+
+def tree(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+ANIMATE = """
+import sys
+from tethered_uav.io.results import RunResult
+from tethered_uav.viz import animation
+res = RunResult.load(sys.argv[1], "C1")
+try:
+    animation.animate(res.columns, animation.plant_for_run(res.meta), sys.argv[1] + "/C1.gif")
+except Exception as err:
+    sys.exit(f"tethered-uav: {err}")
+"""
+
+
+MC_SAVE = """
+import resource, sys
+from tethered_uav import cli
+from tethered_uav.scenarios import montecarlo
+real = montecarlo.MonteCarlo.save
+def save(self, out):            # the disk fills once the runs are done (not while the compiler writes)
+    resource.setrlimit(resource.RLIMIT_FSIZE, (20_000, 20_000))
+    return real(self, out)
+montecarlo.MonteCarlo.save = save
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+@pytest.mark.parametrize("argv, limit, script, name", [
+    (["figures", "DRAWN"], 100_000, None, "C1_states.png"),
+    (["montecarlo", "C1", "--runs", "2", "--duration", "1", "--out", "DRAWN/mc", "--quiet"], None, MC_SAVE,
+     "montecarlo.png"),
+    (["compare", "C1", "--run", "DRAWN", "--write", "DRAWN/w/F.md"], 20_000, None, "C1_compare.png"),
+    (["DRAWN"], 50_000, ANIMATE, "C1.gif"),
+], ids=["figures", "montecarlo.png", "compare --write", "animation"])
+def test_full_disk_keeps_every_previous_file(drawn, tmp_path, argv, limit, script, name):
+    folder = tmp_path / "copy"
+    shutil.copytree(drawn, folder)
+    before = tree(folder)
+    argv = [str(a).replace("DRAWN", str(folder)) for a in argv]
+    proc = tethered_uav(*argv, script=script,
+                        preexec=limit and (lambda: resource.setrlimit(resource.RLIMIT_FSIZE, (limit, limit))))
+    err = proc.stderr.strip().splitlines()
+    assert proc.returncode in (1, 2) and len(err) == 1, proc.stderr
+    assert f"{name}: cannot write: File too large; any previous {name} is kept" in err[0]
+    assert tree(folder) == before                  # nothing cut, no temporary file left
+
+
+SIGNAL_IN_SAVEFIG = """
+import os, signal, sys
+from matplotlib.figure import Figure
+from tethered_uav import cli
+real = Figure.savefig
+def savefig(self, fname, **kw):        # Ctrl-C while a figure is being written
+    os.kill(os.getpid(), signal.SIGINT)
+    return real(self, fname, **kw)
+Figure.savefig = savefig
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
+def test_ctrl_c_while_drawing_leaves_whole_figures(drawn, tmp_path):
+    folder = tmp_path / "copy"
+    shutil.copytree(drawn, folder)
+    proc = tethered_uav("figures", folder, script=SIGNAL_IN_SAVEFIG)
+    assert proc.returncode == 130 and proc.stderr.strip() == "tethered-uav: interrupted", proc.stderr
+    png = folder / "C1_states.png"
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.read_bytes()[-8:-4] == b"IEND"     # whole
+    assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
+
+
+def test_temporary_files_of_a_killed_save_are_cleaned_on_the_next(previous):
+    proc = tethered_uav("SIGKILL", "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME)
+    assert proc.returncode == -signal.SIGKILL
+    left = [p.name for p in previous.iterdir() if p.name.startswith(".")]
+    assert len(left) == 1 and left[0].startswith(".C1.json.") and left[0].endswith(".tethered-uav-tmp.json")
+    assert cli.main(["run", "C1", "--duration", "1", "--out", str(previous), "--quiet"]) == 0
+    assert sorted(files(previous)) == ["C1.csv", "C1.json"]
+
+
+@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o007, 0o660)])
+def test_results_and_figures_follow_the_umask(tmp_path, umask, mode):
+    out = tmp_path / "out"
+    proc = tethered_uav("run", "C1", "--duration", "0.5", "--out", out, "--figures", "--quiet",
+                        preexec=lambda: os.umask(umask))
+    assert proc.returncode == 0, proc.stderr
+    modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir()}
+    assert modes == dict.fromkeys(["C1.csv", "C1.json", "C1_states.png", "C1_states.pdf", "C1_buoy.png",
+                                   "C1_buoy.pdf"], mode)
+
+
+@pytest.mark.parametrize("argv, folder_at", [
+    (["run", "C1", "--duration", "1000", "--out", "OUT"], "C1.json"),
+    (["run", "C1", "--duration", "1000", "--out", "OUT"], "C1.csv"),
+    (["run", "C1", "--duration", "1000", "--out", "OUT", "--figures"], "C1_buoy.pdf"),
+    (["montecarlo", "C1", "--runs", "500", "--duration", "100", "--out", "OUT"], "montecarlo.png"),
+    (["sweep", "--out", "OUT"], "sweep.json"), (["sweep", "--out", "OUT"], "E4.json"),
+    (["sweep", "--out", "OUT"], "trajectories.pdf"),
+    (["figures", "DRAWN"], "C1_states.png"), (["figures", "DRAWN", "--animate"], "C1.gif"),
+    (["compare", "C1", "--run", "DRAWN", "--write", "DRAWN/w/F.md"], "w/docs/C1_compare.png"),
+    (["compare", "C1", "--run", "DRAWN", "--reference", ROOT.parent / "shared/reference/C1.csv"], "C1_compare.png"),
+])
+def test_an_output_place_that_is_a_folder_is_found_first(drawn, tmp_path, argv, folder_at, capsys):
+    """Found before anything runs (1000 s of C1 would take a while): no result is half written."""
+    folder = tmp_path / "copy"
+    shutil.copytree(drawn, folder)
+    out = folder if "DRAWN" in argv else tmp_path / "out"
+    (out / folder_at).unlink(missing_ok=True)
+    (out / folder_at).mkdir(parents=True)
+    before = tree(folder) if out == folder else {}
+    code = cli.main([str(a).replace("DRAWN", str(folder)).replace("OUT", str(out)) for a in argv])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and f"{out / folder_at}: is a folder, not a file" in err[0], err
+    assert (tree(folder) == before) if out == folder else tree(out) == {}

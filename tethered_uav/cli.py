@@ -24,7 +24,7 @@ import numpy as np
 from . import api
 from .errors import TetheredUAVError
 from .io import compare
-from .io.results import RunResult, check_file, check_folder, check_name, write_text
+from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, presets, sweep, workers
 from .sim import hybrid, trim
@@ -105,6 +105,7 @@ def _previous(folder: Path, name: str) -> str | None:
 def _run(args) -> int:
     sc = _config(args)
     check_folder(args.out, "--out")
+    check_files(_run_outputs(Path(args.out), sc.name, args.figures, bool(sc.path)), "--out")
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
                      "stepped" if args.stepped or sc.control != "dsvcs" or sc.path else "compiled")
     if args.figures:
@@ -113,6 +114,12 @@ def _run(args) -> int:
         print(f"tethered-uav: run stopped: {result.status}", file=sys.stderr)
         return STOPPED
     return 0
+
+
+def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False) -> list[Path]:
+    """What a run writes into folder: NAME.csv, NAME.json and, with ``figures``, its figures."""
+    from .viz.figures import run_figure_paths
+    return [*result_paths(folder, name), *(run_figure_paths(folder, name, path) if figures else [])]
 
 
 def _list(args) -> int:
@@ -130,7 +137,10 @@ def _list(args) -> int:
 
 
 def _sweep(args) -> int:
+    from .viz.figures import figure_paths
     out = check_folder(args.out, "--out")
+    check_files([p for n in sweep.CASES for p in _run_outputs(out, n, True)] + [out / "sweep.json"]
+                + figure_paths(out / "trajectories"), "--out")
     t0 = time.perf_counter()
     with workers.pool(args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
@@ -157,6 +167,9 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     from .viz import figures
     paths = []
     runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
+    check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta)]
+                + [folder / f"{n}.gif" for n in runs if animate]
+                + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
     for name, res in runs.items():
         paths += figures.run_figures(folder, name, res.columns)
         if animate:
@@ -198,6 +211,12 @@ def _compare(args) -> int:
     if args.write:
         check_file(args.write, "--write")
         check_folder(Path(args.write).parent / "docs", "--write")
+    docs = Path(args.write).parent / "docs" if args.write else None
+    figs_out = [f / f"{args.scenario}_compare.png" for f in folders] if args.reference else []
+    if docs:
+        figs_out += [docs / (f"{args.scenario}_compare.png" if len(folders) == 1 or not args.reference
+                             else f"{args.scenario}_{f.name}_compare.png") for f in folders]
+    check_files(figs_out, "compare")
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE) if args.reference else None
     loaded = {f.name: RunResult.load(f, args.scenario) for f in folders}     # columns checked against the JSON
     runs = {k: r.columns for k, r in loaded.items()}
@@ -221,12 +240,10 @@ def _compare(args) -> int:
         if args.write:
             doc = Path(args.write).parent / "docs" / (f"{args.scenario}_compare.png" if len(runs) == 1
                                                       else f"{args.scenario}_{label}_compare.png")
-            doc.parent.mkdir(exist_ok=True)
             figures.compare_figure(ours, ref, doc)
             figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
     if ref is None and args.write:      # no reference: the runs over each other, in one figure
         doc = Path(args.write).parent / "docs" / f"{args.scenario}_compare.png"
-        doc.parent.mkdir(exist_ok=True)
         figures.overlay_figure(runs, doc)
         print(f"wrote {doc}")
         figs.append((", ".join(runs), doc, ""))
@@ -243,11 +260,8 @@ def _compare(args) -> int:
                 else f"\n## {args.scenario}\n\n")
         out = (f"{head}Written by {cmd} from real runs; do not edit by hand. Windows: t in [30, 100] s (altitude "
                f"error: [20, 100] s) unless named.\n\n{text}\n\n{body}\n")
-        if args.append:
-            with Path(args.write).open("a") as fh:
-                fh.write(out)
-        else:
-            write_text(args.write, out)
+        before = Path(args.write).read_text(encoding="utf-8") if args.append and Path(args.write).is_file() else ""
+        write_text(args.write, before + out)            # appended or new, atomically
     return 0
 
 

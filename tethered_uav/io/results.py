@@ -6,25 +6,20 @@ and how the run ended, and (written by ``save``) the CSV's rows, last time and S
 ``load`` detects a CSV that is not the one its JSON describes. ``to_npz`` writes both into one
 NumPy archive.
 
-Every file is written atomically: into a temporary file beside it, then renamed over it, with
-SIGINT, SIGTERM and SIGHUP held back meanwhile (they act once the files are in place; SIGKILL cannot be
-held, and a kill between the two renames leaves a new CSV that its old JSON does not describe,
-which ``load`` reports). A full disk, an
-interruption or a kill therefore leaves either the previous complete result or the new one,
-never a cut file under the real name; ``save`` renames the CSV first and the JSON last.
+Every file is written atomically (``io.atomic``): into a temporary file beside it, then renamed
+over it, with SIGINT, SIGTERM and SIGHUP held back meanwhile (they act once the files are in
+place; SIGKILL cannot be held, and a kill between the two renames leaves a new CSV that its old
+JSON does not describe, which ``load`` reports). A full disk, an interruption or a kill
+therefore leaves either the previous complete result or the new one, never a cut file under the
+real name; ``save`` checks both places first, renames the CSV first and the JSON last.
 """
 from __future__ import annotations
 
-import contextlib
 import csv
 import hashlib
 import json
-import os
 import re
-import signal
-import tempfile
-import threading
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -33,6 +28,10 @@ import numpy as np
 
 from ..errors import OutputError, ResultsFileError
 from ..sim.columns import COLUMNS
+from .atomic import check_file, check_files, check_folder, commit, held_signals, temporary, write_text
+
+__all__ = ["NAME", "RunResult", "check_file", "check_files", "check_folder", "check_name", "read_table",
+           "result_paths", "write_text"]
 
 NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_-]{0,63}")
 """A name that becomes a file name: letters, digits, _ and -, starting with a letter or digit."""
@@ -44,100 +43,6 @@ def check_name(name: object, where: str = "name") -> str:
         raise OutputError(f"{where}: expected an identifier (letters, digits, _ and -, starting with a letter or "
                           f"digit, at most 64 characters: it names the results files), got {name!r}")
     return name
-
-
-def check_folder(folder: str | Path, what: str = "") -> Path:
-    """folder, if it is (or can be made as) a writable folder; else one OutputError line naming it
-    (after ``what``, e.g. the option). Only a probe file is created (and removed) in it or in its
-    nearest existing parent."""
-    folder = Path(folder)
-    where = f"{what} {folder}".strip()
-    probe = folder
-    while not probe.exists() and probe != probe.parent:
-        if probe.is_symlink():
-            raise OutputError(f"{where}: {probe} is a broken symbolic link, not a folder")
-        probe = probe.parent
-    if not probe.is_dir():
-        raise OutputError(f"{where}: {'it' if probe == folder else probe} is a file, not a folder")
-    try:
-        tempfile.TemporaryFile(dir=probe, prefix=".probe-").close()
-    except OSError as err:
-        raise OutputError(f"{where}: cannot write into {probe} ({err.strerror or err})") from None
-    return folder
-
-
-def check_file(path: str | Path, what: str = "") -> Path:
-    """path, if a file can be written there (``check_folder`` of its folder, not a folder itself)."""
-    path = Path(path)
-    where = f"{what} {path}".strip()
-    if path.is_dir():
-        raise OutputError(f"{where}: is a folder, not a file")
-    if path.exists() and not os.access(path, os.W_OK):
-        raise OutputError(f"{where}: is not writable")
-    check_folder(path.parent, f"{where}: its folder")
-    return path
-
-
-HELD = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-"""The signals held back while files are renamed into place."""
-
-
-@contextlib.contextmanager
-def _held_signals() -> Iterator[None]:
-    """SIGINT, SIGTERM and SIGHUP recorded, not acted on, until the block ends; then the first one
-    is raised again with the previous handlers back (SIGTERM and SIGHUP end the process, or raise
-    ``Terminated`` in the command line; SIGINT raises KeyboardInterrupt). Only the main thread can
-    hold them; elsewhere the block runs as it is."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    caught: list[int] = []
-    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in HELD}
-    try:
-        yield
-    finally:
-        for s, handler in old.items():
-            signal.signal(s, signal.SIG_DFL if handler is None else handler)
-        if caught:
-            signal.raise_signal(caught[0])
-
-
-def _temporary(path: Path, write: Callable[[IO], None], binary: bool = False) -> Path:
-    """write(file) into a temporary file beside path, flushed to disk; its path. A failure (a full
-    disk) removes it and raises one OutputError line."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
-            write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
-    except OSError as err:
-        os.unlink(tmp)
-        raise OutputError(f"{path}: cannot write: {err.strerror or err}; any previous {path.name} is kept") from None
-    except BaseException:
-        os.unlink(tmp)
-        raise
-    return Path(tmp)
-
-
-def _commit(pairs: Sequence[tuple[Path, Path]]) -> None:
-    """Rename each temporary file over its path, in order."""
-    try:
-        for tmp, path in pairs:
-            os.replace(tmp, path)
-    finally:
-        for tmp, _ in pairs:
-            if tmp.exists():
-                tmp.unlink()
-
-
-def write_text(path: str | Path, text: str) -> Path:
-    """text into path, atomically (as every results file)."""
-    path = check_file(path)
-    with _held_signals():
-        _commit([(_temporary(path, lambda fh: fh.write(text)), path)])
-    return path
 
 
 def _sha256(path: Path) -> str:
@@ -184,40 +89,40 @@ class RunResult:
 
     def to_csv(self, path: str | Path) -> Path:
         path = check_file(path)
-        with _held_signals():
-            _commit([(_temporary(path, self._write_csv), path)])
+        with held_signals():
+            commit([(temporary(path, self._write_csv), path)])
         return path
 
     def to_json(self, path: str | Path) -> Path:
         path = check_file(path)
-        with _held_signals():
-            _commit([(_temporary(path, lambda fh: fh.write(self._meta_text(self.meta))), path)])
+        with held_signals():
+            commit([(temporary(path, lambda fh: fh.write(self._meta_text(self.meta))), path)])
         return path
 
     def to_npz(self, path: str | Path) -> Path:
         path = check_file(path)
         write = lambda fh: np.savez_compressed(fh, meta=json.dumps(self.meta), **self.columns)   # noqa: E731
-        with _held_signals():
-            _commit([(_temporary(path, write, binary=True), path)])
+        with held_signals():
+            commit([(temporary(path, write, binary=True), path)])
         return path
 
     def save(self, folder: str | Path) -> Path:
         """NAME.csv, then NAME.json (with the CSV's ``rows``, ``t_end`` and ``csv_sha256``), into
         ``folder``; returns the CSV path."""
         folder = check_folder(folder)
-        name = check_name(self.name, "scenario name")
-        csv_path, json_path = folder / f"{name}.csv", folder / f"{name}.json"
+        csv_path, json_path = result_paths(folder, check_name(self.name, "scenario name"))
+        check_files((csv_path, json_path))              # both places, before either file is written
         t = self.columns.get("t", ())
-        with _held_signals():
-            tmp_csv = _temporary(csv_path, self._write_csv)
+        with held_signals():
+            tmp_csv = temporary(csv_path, self._write_csv)
             meta = {**self.meta, "rows": len(t), "t_end": float(f"{t[-1]:.6g}") if len(t) else None,
                     "csv_sha256": _sha256(tmp_csv)}
             try:
-                tmp_json = _temporary(json_path, lambda fh: fh.write(self._meta_text(meta)))
+                tmp_json = temporary(json_path, lambda fh: fh.write(self._meta_text(meta)))
             except BaseException:
                 tmp_csv.unlink()
                 raise
-            _commit([(tmp_csv, csv_path), (tmp_json, json_path)])
+            commit([(tmp_csv, csv_path), (tmp_json, json_path)])
         return csv_path
 
     @classmethod
@@ -246,6 +151,11 @@ class RunResult:
             raise ResultsFileError(f"{csv_path}: its content differs from the one {json_path.name} records "
                                    "(csv_sha256): edited, cut or replaced")
         return cls(columns, {k: v for k, v in meta.items() if k not in FILE_KEYS})
+
+
+def result_paths(folder: str | Path, name: str) -> tuple[Path, Path]:
+    """NAME.csv and NAME.json in folder."""
+    return Path(folder) / f"{name}.csv", Path(folder) / f"{name}.json"
 
 
 def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, np.ndarray]:

@@ -38,7 +38,7 @@ from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
 from ..errors import TetheredUAVError
 from ..io import compare
-from ..io.results import check_folder, write_text
+from ..io.atomic import check_files, check_folder, save_figure, write_text
 from ..model.compiled import FastFunction
 from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
@@ -322,7 +322,7 @@ class MonteCarlo:
     def save(self, out: Path) -> tuple[Path, Path]:
         """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
         out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
+        check_files(outputs(out))
         path = write_text(out / "montecarlo.json", json.dumps(self.to_json(), indent=1) + "\n")
         return path, self.figure(out / "montecarlo.png")
 
@@ -347,8 +347,7 @@ class MonteCarlo:
                           + (f", {self.stopped} stopped" if self.stopped else ""))
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        return Path(path)
+        return save_figure(fig, path, dpi=110)
 
 
 def _finite(x):
@@ -404,6 +403,11 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
                       {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])})
 
 
+def outputs(out: Path) -> tuple[Path, Path]:
+    """The files ``MonteCarlo.save`` writes into out."""
+    return out / "montecarlo.json", out / "montecarlo.png"
+
+
 # ---- command line ---------------------------------------------------------------------------------
 
 def add_parser(sub) -> None:
@@ -432,6 +436,7 @@ def command(args: argparse.Namespace) -> int:
                                      f"then {text!r}); give each parameter once")
         spreads[name] = spec
     check_folder(args.out, "--out")
+    check_files(outputs(Path(args.out)), "--out")
     t0 = time.perf_counter()
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",

@@ -17,6 +17,7 @@ from matplotlib.animation import FFMpegWriter, PillowWriter
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from ..io.atomic import atomic_path
 from ..scenarios import config
 from ..sim.plant import Plant
 
@@ -165,8 +166,7 @@ def animate(cols: Mapping[str, np.ndarray], plant: Plant, path: Path | str, fps:
     sea = np.concatenate([f.sea_z.ravel() for f in geometry])
     z_range = (min(sea.min(), np.min(cols["z_b"])) - 0.5, max(np.max(cols["z_u"]), sea.max()) + 1.0)
     scene = Scene(cols, window, z_range)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    with writer.saving(scene.fig, str(path), dpi=scene.fig.dpi):
+    with atomic_path(path) as tmp, writer.saving(scene.fig, str(tmp), dpi=scene.fig.dpi):
         for f in geometry:
             scene.draw(f)
             writer.grab_frame()

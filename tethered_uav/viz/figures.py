@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
+from ..io.atomic import save_figure
 from ..io.compare import load_csv
 
 Cols = Mapping[str, np.ndarray]
@@ -149,10 +150,22 @@ def save(fig: Figure, stem: Path | str) -> list[Path]:
     """Write ``<stem>.png`` and ``<stem>.pdf``; returns their paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
-    paths = [stem.with_name(stem.name + ext) for ext in (".png", ".pdf")]
+    paths = figure_paths(stem)
     for p in paths:
-        fig.savefig(p, dpi=120)
+        save_figure(fig, p, dpi=120)
     return paths
+
+
+def figure_paths(stem: Path | str) -> list[Path]:
+    """``<stem>.png`` and ``<stem>.pdf``: what ``save`` writes."""
+    stem = Path(stem)
+    return [stem.with_name(stem.name + ext) for ext in (".png", ".pdf")]
+
+
+def run_figure_paths(folder: Path | str, name: str, path: bool = False) -> list[Path]:
+    """What ``run_figures`` writes for the run ``name`` (``path``: a run on a world-frame path)."""
+    kinds = ("states", "buoy") + (("path",) if path else ())
+    return [p for k in kinds for p in figure_paths(Path(folder) / f"{name}_{k}")]
 
 
 def states_and_inputs(cols: Cols, stem: Path | str) -> list[Path]:
@@ -232,8 +245,7 @@ def nmpc_comparison(runs: Mapping, path: Path) -> Path:
         a.grid(alpha=0.3)
     fig.tight_layout()
     Path(path).parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    return save_figure(fig, path, dpi=110)
 
 
 def compare_figure(ours: Mapping, ref: Mapping, path: Path) -> Path:
@@ -264,5 +276,4 @@ def overlay_figure(runs: Mapping[str, Mapping], path: Path, colors: tuple[str, .
     ax.set_aspect("equal")
     axes.flat[7].set_ylabel("v_b (m/s)")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    return Path(path)
+    return save_figure(fig, path, dpi=110)
