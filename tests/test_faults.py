@@ -271,14 +271,19 @@ def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
 
 # ---- round two: every file written atomically, every place checked first ----------------------------
 
+PREVIOUS = ("C1_states.png", "C1_states.pdf", "C1_buoy.png", "C1_buoy.pdf", "C1.gif", "mc/montecarlo.json",
+            "mc/montecarlo.png", "w/F.md", "w/docs/C1_compare.png")
+
+
 @pytest.fixture(scope="module")
 def drawn(tmp_path_factory) -> Path:
-    """A 1 s run of C1 with its figures, animation, a Monte Carlo (mc/) and a compare report (w/F.md)."""
+    """A 0.5 s run of C1 and the files a previous figures, --animate, montecarlo and compare --write
+    left (their content: b"previous NAME")."""
     out = tmp_path_factory.mktemp("drawn")
-    assert cli.main(["run", "C1", "--duration", "1", "--out", str(out), "--figures", "--quiet"]) == 0
-    assert cli.main(["figures", str(out), "--animate", "--quiet"]) == 0
-    assert cli.main(["montecarlo", "C1", "--runs", "2", "--duration", "1", "--out", str(out / "mc"), "--quiet"]) == 0
-    assert cli.main(["compare", "C1", "--run", str(out), "--write", str(out / "w" / "F.md")]) == 0
+    assert cli.main(["run", "C1", "--duration", "0.5", "--out", str(out), "--quiet"]) == 0
+    for name in PREVIOUS:
+        (out / name).parent.mkdir(parents=True, exist_ok=True)
+        (out / name).write_bytes(f"previous {name}".encode())
     return out
 
 
@@ -349,8 +354,9 @@ def test_ctrl_c_while_drawing_leaves_whole_figures(drawn, tmp_path):
     shutil.copytree(drawn, folder)
     proc = tethered_uav("figures", folder, script=SIGNAL_IN_SAVEFIG)
     assert proc.returncode == 130 and proc.stderr.strip() == "tethered-uav: interrupted", proc.stderr
-    png = folder / "C1_states.png"
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.read_bytes()[-8:-4] == b"IEND"     # whole
+    png = folder / "C1_states.png"                  # the new one, whole (the signal acted once it was in place)
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.read_bytes()[-8:-4] == b"IEND"
+    assert (folder / "C1_states.pdf").read_bytes() == b"previous C1_states.pdf"     # not begun: the previous one
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
 
 
@@ -363,15 +369,28 @@ def test_temporary_files_of_a_killed_save_are_cleaned_on_the_next(previous):
     assert sorted(files(previous)) == ["C1.csv", "C1.json"]
 
 
-@pytest.mark.parametrize("umask, mode", [(0o022, 0o644), (0o007, 0o660)])
-def test_results_and_figures_follow_the_umask(tmp_path, umask, mode):
-    out = tmp_path / "out"
-    proc = tethered_uav("run", "C1", "--duration", "0.5", "--out", out, "--figures", "--quiet",
-                        preexec=lambda: os.umask(umask))
-    assert proc.returncode == 0, proc.stderr
-    modes = {p.name: p.stat().st_mode & 0o777 for p in out.iterdir()}
-    assert modes == dict.fromkeys(["C1.csv", "C1.json", "C1_states.png", "C1_states.pdf", "C1_buoy.png",
-                                   "C1_buoy.pdf"], mode)
+def test_results_and_figures_follow_the_umask(tmp_path):
+    from matplotlib.figure import Figure
+
+    from tethered_uav.io import atomic
+    res = RunResult.load(_one_run(tmp_path), "C1")
+    for umask, mode in ((0o022, 0o644), (0o007, 0o660)):
+        out = tmp_path / f"out{umask:o}"
+        old = os.umask(umask)
+        try:
+            res.save(out)
+            atomic.save_figure(Figure(figsize=(1, 1)), out / "f.png")
+            atomic.write_text(out / "F.md", "x")
+        finally:
+            os.umask(old)
+        assert {p.name: p.stat().st_mode & 0o777 for p in out.iterdir()} == dict.fromkeys(
+            ["C1.csv", "C1.json", "f.png", "F.md"], mode)
+
+
+def _one_run(tmp_path: Path) -> Path:
+    out = tmp_path / "run"
+    assert cli.main(["run", "C1", "--duration", "0.2", "--out", str(out), "--quiet"]) == 0
+    return out
 
 
 @pytest.mark.parametrize("argv, folder_at", [

@@ -163,6 +163,22 @@ def write_file(path: str | Path, write: Callable[[IO], None], binary: bool = Fal
     return path
 
 
+def write_all(items: Sequence[tuple[Path, Callable[[IO], None], bool]]) -> None:
+    """(path, write, binary) of files that belong together: all written to temporary files, then
+    all renamed into place (a failure of any keeps every previous one)."""
+    check_files(p for p, _, _ in items)
+    with held_signals():
+        done: list[tuple[Path, Path]] = []
+        try:
+            for path, write, binary in items:
+                done.append((temporary(path, write, binary), path))
+        except BaseException:
+            for tmp, _ in done:
+                tmp.unlink(missing_ok=True)
+            raise
+        commit(done)
+
+
 def write_text(path: str | Path, text: str) -> Path:
     """text into path, atomically (as every results file)."""
     return write_file(path, lambda fh: fh.write(text))

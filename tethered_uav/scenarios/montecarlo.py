@@ -38,7 +38,7 @@ from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
 from ..errors import TetheredUAVError
 from ..io import compare
-from ..io.atomic import check_files, check_folder, save_figure, write_text
+from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
 from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
@@ -321,12 +321,18 @@ class MonteCarlo:
 
     def save(self, out: Path) -> tuple[Path, Path]:
         """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
-        out = Path(out)
-        check_files(outputs(out))
-        path = write_text(out / "montecarlo.json", json.dumps(self.to_json(), indent=1) + "\n")
-        return path, self.figure(out / "montecarlo.png")
+        paths = outputs(Path(out))
+        check_files(paths)
+        text, fig = json.dumps(self.to_json(), indent=1) + "\n", self.plot()
+        write_all([(paths[0], lambda fh: fh.write(text), False),          # both or neither
+                   (paths[1], lambda fh: fig.savefig(fh, format="png", dpi=110), True)])
+        return paths
 
     def figure(self, path: Path) -> Path:
+        """``plot`` into path."""
+        return save_figure(self.plot(), path, dpi=110)
+
+    def plot(self):
         """u_b, alpha, varphi and T over time: median and 5-95 % band, references dashed."""
         from matplotlib.figure import Figure
         panels = [("u_b", "u_b (m/s)", self.references["u_b_ref"]),
@@ -347,7 +353,7 @@ class MonteCarlo:
                           + (f", {self.stopped} stopped" if self.stopped else ""))
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
-        return save_figure(fig, path, dpi=110)
+        return fig
 
 
 def _finite(x):
