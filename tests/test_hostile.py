@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -572,3 +573,70 @@ def test_montecarlo_draws_reach_the_plant_under_a_preset():
     ctx = montecarlo._context(json.dumps(config.load("C1", ["preset='authors'"]).data, sort_keys=True), "C1.toml", 0.2)
     run = montecarlo._setup(ctx, mc.seeds[0], mc.params[0])
     assert run.plant.params["b33"] == mc.params[0]["b33"]
+
+
+# ---- round two: readers ----------------------------------------------------------------------------------
+
+WRONG_TYPES = [("t_end", "abc", 't_end = "abc" is not a number of seconds'), ("rows", "50", 'rows = "50" is not'),
+               ("rows", True, "rows = true is not a count"), ("status", 3, "status = 3 is not a string"),
+               ("scenario", ["C1"], 'scenario = ["C1"] is not a string'),
+               ("csv_sha256", 5, "csv_sha256 = 5 is not a SHA-256"),
+               ("parameters", {"l": "7"}, 'parameters = {"l": "7"} is not a table of numbers'),
+               ("excursions", [], "excursions = [] is not a table"), ("warnings", "x", 'warnings = "x" is not a list'),
+               ("scenario_file", 3, "scenario_file = 3 is not a table")]
+
+
+@pytest.mark.parametrize("key, value, fragment", WRONG_TYPES, ids=[f"{k}={v!r}" for k, v, _ in WRONG_TYPES])
+def test_a_results_json_with_a_wrong_type_is_one_line(key, value, fragment, tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    meta = json.loads((folder / "C1.json").read_text())
+    (folder / "C1.json").write_text(json.dumps({**meta, key: value}))
+    before = files(folder)
+    for argv in (["figures", folder], ["compare", "C1", "--run", folder], ["figures", folder, "--animate"]):
+        code, err, _ = main(argv, capsys)
+        assert_one_line(code, err, 2, f"{folder / 'C1.json'}: {fragment}")
+    assert files(folder) == before
+
+
+def test_a_results_json_of_another_scenario_is_noticed(tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    for ext in ("csv", "json"):                      # C1's run under C2's name
+        (folder / f"C1.{ext}").rename(folder / f"C2.{ext}")
+    for argv in (["figures", folder], ["compare", "C2", "--run", folder]):
+        code, err, _ = main(argv, capsys)
+        assert_one_line(code, err, 2, f"{folder / 'C2.json'}: records the run of scenario 'C1', not 'C2'")
+    code, err, _ = main(["compare", "C1", "--run", folder], capsys)          # compare's scenario: not there
+    assert_one_line(code, err, 2, "C1.csv: cannot read: No such file")
+    code, err, _ = main(["figures", folder, "--animate"], capsys)
+    assert_one_line(code, err, 2, "records the run of scenario 'C1'")
+
+
+def test_a_json_whose_scenario_file_is_out_of_range_names_the_file(tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    meta = json.loads((folder / "C1.json").read_text())
+    meta["scenario_file"]["parameters"] = {"l": 1e300}
+    (folder / "C1.json").write_text(json.dumps(meta))
+    code, err, _ = main(["figures", folder, "--animate"], capsys)
+    assert_one_line(code, err, 2, f"{folder / 'C1.json'}: its scenario or parameters do not make a plant",
+                    "parameters.l")
+
+
+@pytest.mark.parametrize("argv", [["list"], ["compare", "C1", "--run", "RUN", "--write", "OUT/F.md"]],
+                         ids=["list", "compare --write"])
+def test_a_closed_pipe_ends_quietly_and_the_files_are_written(argv, tmp_path, c1_run):
+    """``list | head -1``: the reader is gone before the first line; exit 0, nothing on stderr."""
+    import subprocess
+    import sys
+    read, write = os.pipe()
+    os.close(read)
+    argv = [str(a).replace("RUN", str(c1_run)).replace("OUT", str(tmp_path)) for a in argv]
+    proc = subprocess.run([sys.executable, "-c", "import sys; from tethered_uav import cli; sys.exit(cli.main())",
+                           *argv], stdout=write, stderr=subprocess.PIPE, text=True, timeout=300)
+    os.close(write)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    if "--write" in argv:
+        assert (tmp_path / "F.md").read_text().startswith("# Fidelity: C1")
+        assert (tmp_path / "docs" / "C1_compare.png").is_file()

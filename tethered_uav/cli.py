@@ -12,6 +12,7 @@ from __future__ import annotations
 import argparse
 import importlib.util
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -22,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .errors import TetheredUAVError
+from .errors import ResultsFileError, TetheredUAVError
 from .io import compare
 from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
@@ -178,8 +179,12 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
                 cols = {k: v[keep] for k, v in cols.items()}
-            paths.append(animation.animate(cols, animation.plant_for_run(res.meta), folder / f"{name}.gif",
-                                           fps=fps, speedup=speedup))
+            try:
+                plant = animation.plant_for_run(res.meta)
+            except TetheredUAVError as err:
+                raise ResultsFileError(f"{folder / f'{name}.json'}: its scenario or parameters do not make a plant "
+                                       f"({err})") from None
+            paths.append(animation.animate(cols, plant, folder / f"{name}.gif", fps=fps, speedup=speedup))
     if overlay:
         paths += figures.trajectories({n: r.columns for n, r in runs.items()}, folder / "trajectories")
     if not quiet:
@@ -388,6 +393,44 @@ def _os_error(err: OSError) -> str:
     return ": ".join([" -> ".join(paths)] if paths else []) + (": " if paths else "") + (err.strerror or str(err))
 
 
+class QuietPipe:
+    """stdout that, once its reader has gone (``list | head -1``: a BrokenPipeError), drops what is
+    written, as Unix tools end quietly on SIGPIPE, while the command goes on writing its files."""
+
+    def __init__(self, stream):
+        self.stream, self.closed_pipe = stream, False
+
+    def write(self, text: str) -> int:
+        if not self.closed_pipe:
+            try:
+                self.stream.write(text)
+                self.stream.flush()
+            except BrokenPipeError:
+                self._close()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.closed_pipe:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self._close()
+
+    def _close(self) -> None:
+        """Point the pipe's descriptor at /dev/null, so that no flush at exit fails again."""
+        self.closed_pipe = True
+        try:
+            fd = self.stream.fileno()
+        except (OSError, ValueError):
+            return
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
+
+
 def _one_line_warnings():
     """A ``warnings.showwarning``: each warning once, as one line ``tethered-uav: warning: ...``."""
     seen = set()
@@ -409,6 +452,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"tethered-uav {args.command}: argument {_option(empty)}: expected a value, got '' (see tethered-uav "
               f"{args.command} --help)", file=sys.stderr)
         return 2
+    stdout, sys.stdout = sys.stdout, QuietPipe(sys.stdout)
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings(), workers.on_signals():
             warnings.showwarning = _one_line_warnings()          # non-finite values: checked in the results
@@ -432,6 +476,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tethered-uav: interrupted", file=sys.stderr)
         return 130
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":

@@ -19,7 +19,7 @@ import csv
 import hashlib
 import json
 import re
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO
@@ -140,6 +140,10 @@ class RunResult:
             raise ResultsFileError(f"{json_path}: malformed JSON ({err})") from None
         if not isinstance(meta, dict) or "status" not in meta or "scenario" not in meta:
             raise ResultsFileError(f"{json_path}: not a run's metadata (no 'scenario' and 'status')")
+        check_meta(meta, json_path)
+        if meta["scenario"] != name:
+            raise ResultsFileError(f"{json_path}: records the run of scenario {meta['scenario']!r}, not {name!r} "
+                                   "(renamed or copied from another run)")
         rows, t = len(columns["t"]), columns["t"]
         if "rows" in meta and meta["rows"] != rows:
             raise ResultsFileError(f"{csv_path}: {rows} rows, but {json_path.name} records {meta['rows']}: "
@@ -151,6 +155,31 @@ class RunResult:
             raise ResultsFileError(f"{csv_path}: its content differs from the one {json_path.name} records "
                                    "(csv_sha256): edited, cut or replaced")
         return cls(columns, {k: v for k, v in meta.items() if k not in FILE_KEYS})
+
+
+def _real(v: object) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool)
+
+
+#: what the readers take from a results JSON: each key's test and, in words, what it must be
+META: dict[str, tuple[Callable[[object], bool], str]] = {
+    "scenario": (lambda v: isinstance(v, str), "a string"), "status": (lambda v: isinstance(v, str), "a string"),
+    "rows": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0, "a count of rows"),
+    "t_end": (lambda v: v is None or _real(v), "a number of seconds (or null)"),
+    "csv_sha256": (lambda v: isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) is not None, "a SHA-256"),
+    "parameters": (lambda v: isinstance(v, dict) and all(_real(x) for x in v.values()), "a table of numbers"),
+    "excursions": (lambda v: isinstance(v, dict), "a table"), "settings": (lambda v: isinstance(v, dict), "a table"),
+    "scenario_file": (lambda v: isinstance(v, dict), "a table"), "switches": (lambda v: isinstance(v, list), "a list"),
+    "warnings": (lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of strings"),
+    "coupling": (lambda v: isinstance(v, str), "a string"), "path": (lambda v: isinstance(v, dict), "a table"),
+}
+
+
+def check_meta(meta: dict, where: Path) -> None:
+    """One ResultsFileError naming the file and the key whose value a reader could not use."""
+    for key, (ok, what) in META.items():
+        if key in meta and not ok(meta[key]):
+            raise ResultsFileError(f"{where}: {key} = {json.dumps(meta[key])[:60]} is not {what}")
 
 
 def result_paths(folder: str | Path, name: str) -> tuple[Path, Path]:
