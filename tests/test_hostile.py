@@ -640,3 +640,53 @@ def test_a_closed_pipe_ends_quietly_and_the_files_are_written(argv, tmp_path, c1
     if "--write" in argv:
         assert (tmp_path / "F.md").read_text().startswith("# Fidelity: C1")
         assert (tmp_path / "docs" / "C1_compare.png").is_file()
+
+
+# ---- round two: the plug-in controller API ---------------------------------------------------------
+
+class Hover:
+    """Thrust at the UAV's weight, no torques (every 20 ms)."""
+    dt = 0.02
+
+    def __init__(self, plant, sc):
+        self.u = np.array([plant.params["m_u"] * plant.params["g"], 0.0, 0.0, 0.0])
+
+    def __call__(self, t, x, taut):
+        return self.u
+
+
+def _variant(name: str, **attrs) -> type:
+    return type(name, (Hover,), attrs)
+
+
+BAD_CONTROLLERS = [
+    (_variant("ZeroDt", dt=0.0), "controller ZeroDt: dt = 0.0: expected its period in seconds"),
+    (_variant("NegativeDt", dt=-0.02), "controller NegativeDt: dt = -0.02"),
+    (_variant("TextDt", dt="0.02"), "controller TextDt: dt = '0.02'"),
+    (_variant("NanDt", dt=float("nan")), "controller NanDt: dt = nan"), (_variant("BoolDt", dt=True), "BoolDt: dt = True"),
+    (_variant("OffGrid", dt=0.003), "controller OffGrid: dt = 0.003: expected its period in seconds, a whole number"),
+    (_variant("Slow", dt=5.0), "controller Slow: dt = 5.0"), (_variant("NoDt", dt=None), "controller NoDt: dt = None"),
+    (_variant("Short", __call__=lambda self, t, x, taut: [1.0, 0.0]), "controller Short: returned shape (2,) at t = 0"),
+    (_variant("Matrix", __call__=lambda self, t, x, taut: np.zeros((4, 1))), "controller Matrix: returned shape (4, 1)"),
+    (_variant("Words", __call__=lambda self, t, x, taut: ["a", "b", "c", "d"]), "controller Words: returned ['a'"),
+    (_variant("Nothing", __call__=lambda self, t, x, taut: None), "controller Nothing: returned shape ()"),
+    (_variant("BadReport", report=lambda self, n: {"u_b_reff": np.zeros(n)}), "BadReport: report(50) has the unknown"),
+    (_variant("ShortReport", report=lambda self, n: {"u_b_ref": [1.0]}), "ShortReport: report(50) column 'u_b_ref'"),
+    (_variant("ListReport", report=lambda self, n: [1]), "ListReport: report(50) returned list"),
+    (_variant("NotMethod", report=3), "controller NotMethod: report = 3 is not a method"),
+    (lambda plant, sc: None, "controller <lambda>: built NoneType, which is not callable"),
+    (lambda plant: Hover(plant, None), "controller <lambda>: cannot be built as controller(plant, sc)"),
+]
+
+
+@pytest.mark.parametrize("factory, fragment", BAD_CONTROLLERS, ids=[f for _, f in BAD_CONTROLLERS])
+def test_a_bad_plug_in_controller_is_named(factory, fragment):
+    with pytest.raises(TetheredUAVError) as caught:
+        tu.run("C1", duration=1, controller=factory)
+    assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_good_plug_in_controller_runs_at_its_rate():
+    for dt, rows in ((0.02, 50), (0.002, 50), (0.1, 10)):
+        res = tu.run("C1", duration=1, controller=_variant("Rate", dt=dt))
+        assert res.completed and len(res["t"]) == rows and res["t"][1] == pytest.approx(max(dt, 0.02))

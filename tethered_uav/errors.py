@@ -5,7 +5,9 @@ the command line prints it as ``tethered-uav: MESSAGE`` and exits with 2.
 Subclasses: ``ConfigError`` (scenario files, ``--set``, options and API arguments,
 ``scenarios.config`` and ``scenarios.ranges``), ``ParameterError`` (physical parameters, ``model.parameters``),
 ``OutputError`` (a place results cannot be written to), ``ResultsFileError`` (a results or
-reference file that is cut, malformed or inconsistent) and ``CacheError`` (a compiled library
+reference file that is cut, malformed or inconsistent), ``ControllerError`` (a plug-in controller
+whose period, command or report is not what the simulator takes; it names the controller's class)
+and ``CacheError`` (a compiled library
 that cannot be loaded even after one rebuild).
 """
 from __future__ import annotations
@@ -25,6 +27,10 @@ class OutputError(TetheredUAVError):
 
 class ResultsFileError(TetheredUAVError):
     """A results or reference file that is missing columns, cut mid-row or inconsistent with its JSON."""
+
+
+class ControllerError(TetheredUAVError):
+    """A plug-in controller (``control.base.Controller``) with a bad period, command or report."""
 
 
 class CacheError(TetheredUAVError):

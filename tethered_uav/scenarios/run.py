@@ -14,7 +14,7 @@ from typing import Callable
 import numpy as np
 
 from ..control import guidance
-from ..control.base import Controller, ControllerFactory
+from ..control.base import Controller, ControllerFactory, build
 from ..control.dsvcs import DSVCS
 from ..control.handover import NMPCController
 from ..control.nmpc import Settings as NMPCSettings
@@ -73,7 +73,7 @@ def simulate(name: str | Path | ScenarioConfig, seed: int | None = None, noise: 
     if path is not None:
         ctl = guidance.Guided(ctl, path, ctl.schedule.p.t_couple)
     if controller is not None:
-        ctl = controller(plant, sc)
+        ctl = build(controller, plant, sc)
     elif sc.control == "nmpc":
         ctl = NMPCController(ctl, NMPCSettings(**sc.nmpc), u_a0=hover, path=path)
     return plant, ctl, plant.run(x0, ctl, T_end, control_dt=ctl.dt, u_a0=hover, progress=progress)

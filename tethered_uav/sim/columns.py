@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..errors import ControllerError
 from .plant import Plant, Result
 
 #: the columns of the authors' reference file (../shared/reference/C1.csv), and ours: those and airborne
@@ -55,10 +56,28 @@ def table(plant: Plant, ctl, res: Result) -> dict[str, np.ndarray]:
     ``report(n)`` if it has one."""
     n = max(len(res.t) - 1, 0)
     aux = {k: res.series(k)[:n] for k in AUX_COLUMNS}
-    reported = ctl.report(n) if hasattr(ctl, "report") else {}
+    reported = _reported(ctl, n) if hasattr(ctl, "report") else {}
     return columns(plant, np.array(res.t[:n]), np.array(res.x[:n])[:, :len(plant.names)], aux,
                    np.array(res.u_c[:n]), np.array(res.T[:n]), np.array(res.taut[:n]), reported,
                    np.array(res.wet[:n]))
+
+
+def _reported(ctl, n: int) -> dict[str, np.ndarray]:
+    """``ctl.report(n)`` checked: a table of CONTROLLER_COLUMNS, each n numbers."""
+    name, out = type(ctl).__name__, ctl.report(n)
+    if not isinstance(out, dict):
+        raise ControllerError(f"controller {name}: report({n}) returned {type(out).__name__}, not a dict of columns")
+    for k, v in out.items():
+        if k not in CONTROLLER_COLUMNS:
+            raise ControllerError(f"controller {name}: report({n}) has the unknown column {k!r} "
+                                  f"(known: {', '.join(CONTROLLER_COLUMNS)})")
+        try:
+            shape = np.asarray(v, dtype=float).shape
+        except (TypeError, ValueError):
+            shape = None
+        if shape is None or len(shape) != 1 or shape[0] < n:
+            raise ControllerError(f"controller {name}: report({n}) column {k!r} is not {n} numbers")
+    return out
 
 
 #: tilt commands: NaN where the controller in charge commands the torques directly (the NMPC)

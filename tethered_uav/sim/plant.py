@@ -16,7 +16,7 @@ from functools import lru_cache
 
 import numpy as np
 
-from ..control.base import Controller
+from ..control.base import Controller, command
 from ..model.compiled import FastFunction, compile_function
 from ..model.environment import Actuators, Environment
 from ..model.generated import Model, load
@@ -205,7 +205,7 @@ class Plant:
         T, u_c = 0.0, np.zeros(4)
         for k in range(hybrid.n_periods(t_end, n, self.dt)):
             t = k * n * self.dt
-            u_c = np.asarray(controller(t, z[:nx], taut), float)
+            u_c = command(controller, t, z[:nx], taut)
             if progress:
                 progress(t)
             self._record(res, t, z, u_c, T, taut, wet)
