@@ -20,7 +20,7 @@ from tethered_uav.control import references
 from tethered_uav.errors import OutputError, ResultsFileError, TetheredUAVError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model.parameters import ParameterError
-from tethered_uav.scenarios import config, montecarlo, ranges
+from tethered_uav.scenarios import config, montecarlo, outcome, ranges
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 UNWRITABLE = "/proc/tethered-uav-test"          # even root cannot create files in /proc
@@ -690,3 +690,38 @@ def test_a_good_plug_in_controller_runs_at_its_rate():
     for dt, rows in ((0.02, 50), (0.002, 50), (0.1, 10)):
         res = tu.run("C1", duration=1, controller=_variant("Rate", dt=dt))
         assert res.completed and len(res["t"]) == rows and res["t"][1] == pytest.approx(max(dt, 0.02))
+
+
+# ---- round two: "completed" that is not ------------------------------------------------------------------
+
+@pytest.mark.parametrize("sets, duration, fragment", [
+    (["schedule.r_pull=5"], 16, "never coupled: the tether was not taut once after the pull began at t = 10 s"),
+    (["schedule.u_b_setpoint=9", "schedule.t_azimuth=12"], 30, "thrust pinned at its limit u1_max = 108 N for "),
+], ids=["never coupled", "thrust pinned"])
+def test_a_lost_tow_is_named_on_the_command_line_and_in_the_json(sets, duration, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, _ = main(["run", "C1", "--duration", duration, "--out", out, "--quiet",
+                         *[a for s in sets for a in ("--set", s)]], capsys)
+    assert_one_line(code, err, 0, f"tethered-uav: warning: C1: {fragment}")
+    res = RunResult.load(out, "C1")
+    assert res.completed and len(res.meta["warnings"]) == 1 and fragment in res.meta["warnings"][0]
+    assert (res.meta["thrust_at_limit_s"] >= 2.0) == ("pinned" in fragment)
+
+
+def test_a_tow_as_planned_has_no_warnings_and_a_lost_one_is_named():
+    res = tu.run("C1", duration=20)
+    assert res.meta["warnings"] == [] and 0 <= res.meta["thrust_at_limit_s"] < 0.5
+    cols = dict(res.columns)
+    cols["coupled"] = np.where(cols["t"] > 13.0, 0.0, cols["coupled"])         # the tether slack from 13 s on
+    found = outcome.warnings(cols, 10.0, 108.0)
+    assert len(found) == 1 and found[0].startswith("tow lost: the tether slack from t = 1")
+
+
+def test_montecarlo_records_each_runs_warnings(tmp_path, capsys):
+    scenario = tmp_path / "short_pull.toml"
+    scenario.write_text((config.FILES / "C1.toml").read_text().replace("[schedule]", "[schedule]\nr_pull = 5.0"))
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", scenario, "--runs", "2", "--duration", "16", "--out", out, "--quiet"], capsys)
+    assert_one_line(code, err, 0, "warning: 2 of 2 completed runs have warnings, e.g. never coupled")
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["warned"] == 2 and all(r["warnings"][0].startswith("never coupled") for r in summary["per_run"])

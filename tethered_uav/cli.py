@@ -5,7 +5,9 @@ Exit codes: 0 done; 2 usage or input error (one line ``tethered-uav: ...`` namin
 file or key; nothing simulated when it is found before the run); 3 a run stopped by a validity
 violation or a non-finite value (its reason printed, its data up to there written): a non-finite
 state, the UAV in the sea, or with ``--strict`` the buoy leaving the water (otherwise its excursions
-out of the water are recorded and the run goes on).
+out of the water are recorded and the run goes on). A completed run whose tow was lost on the way
+(never coupled, the tether slack at the end, the thrust pinned at its limit: ``scenarios.outcome``)
+exits 0 with one line ``tethered-uav: warning: NAME: ...`` each, also in its JSON's ``warnings``.
 """
 from __future__ import annotations
 
@@ -88,7 +90,14 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
         print(f"{sc.name}: {result.status}; {hybrid.summary(result.meta['excursions'])}; "
               f"{t_end:.2f} s simulated in {wall:.1f} s "
               f"({t_end / wall:.0f}x real time, {engine}); wrote {path} and {path.with_suffix('.json')}")
+    _warn(sc.name, result.meta["warnings"])
     return result
+
+
+def _warn(name: str, found: list[str]) -> None:
+    """A run's warnings (``scenarios.outcome``), one line each on stderr, even with --quiet."""
+    for w in found:
+        print(f"tethered-uav: warning: {name}: {w}", file=sys.stderr)
 
 
 def _previous(folder: Path, name: str) -> str | None:
@@ -146,15 +155,16 @@ def _sweep(args) -> int:
     with workers.pool(args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
                    for n in sweep.CASES]
-        status, excursions = {}, {}
+        status, excursions, found = {}, {}, {}
         for f in futures:
-            name, st, exc = f.result()
+            name, st, exc, found[name] = f.result()
             status[name], excursions[name] = st, exc
             if not args.quiet:
                 print(f"{name}: {st}; {hybrid.summary(exc)} ({time.perf_counter() - t0:.0f} s)")
+            _warn(name, found[name])
     drift = sweep.added_drift(out)
-    write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions},
-                                              indent=1) + "\n")
+    write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions,
+                                               "warnings": found}, indent=1) + "\n")
     paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "

@@ -45,7 +45,7 @@ from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
 from ..sim.plant import Plant
 from ..version import __version__
-from . import config, ranges
+from . import config, outcome, ranges
 from . import run as scenarios
 from .workers import pool as workers_pool
 
@@ -151,10 +151,12 @@ class Batch(NamedTuple):
 
 
 class Outcome(NamedTuple):
-    """One run: how it ended, its metrics and the SERIES (NaN after a stop)."""
+    """One run: how it ended, its metrics, the SERIES (NaN after a stop) and its warnings
+    (``scenarios.outcome``)."""
     status: str
     metrics: dict[str, float]
     series: dict[str, np.ndarray]
+    warnings: list[str]
 
 
 @dataclass
@@ -226,7 +228,8 @@ def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outc
     if why and status == "completed":
         n, status, table = finite, why, {k: v[:finite] for k, v in table.items()}
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
-    return Outcome(status, compare.metrics(table), series)
+    found = outcome.warnings(table, run.ctl.schedule.p.t_velocity, scenarios.u1_limit(run.plant, run.ctl))
+    return Outcome(status, compare.metrics(table), series, found)
 
 
 def run_batch(batch: Batch) -> list[Outcome]:
@@ -283,6 +286,7 @@ class MonteCarlo:
     t: np.ndarray
     series: dict[str, np.ndarray]
     references: dict[str, np.ndarray]
+    warnings: list[list[str]]            # per run (``scenarios.outcome``)
 
     @property
     def runs(self) -> int:
@@ -315,9 +319,15 @@ class MonteCarlo:
         """What ``montecarlo.json`` holds (NaN as null)."""
         return _finite({"scenario": self.scenario, "runs": self.runs, "seed": self.seed, "duration": self.duration,
                         "spreads": {k: list(v) for k, v in self.spreads.items()}, "stopped": self.stopped,
-                        "aggregate": self.aggregate, "package_version": __version__,
-                        "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m} for s, p, st, m in
-                                    zip(self.seeds, self.params, self.status, self.metrics)]})
+                        "aggregate": self.aggregate, "package_version": __version__, "warned": self.warned,
+                        "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m, "warnings": w}
+                                    for s, p, st, m, w in zip(self.seeds, self.params, self.status, self.metrics,
+                                                              self.warnings)]})
+
+    @property
+    def warned(self) -> int:
+        """Completed runs with warnings (a tow lost on the way)."""
+        return sum(bool(w) and s == "completed" for s, w in zip(self.status, self.warnings))
 
     def save(self, out: Path) -> tuple[Path, Path]:
         """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
@@ -406,7 +416,8 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
     return MonteCarlo(sc.name, seed, sc.duration if duration is None else duration, spreads, seeds, params,
                       [o.status for o in outcomes], [o.metrics for o in outcomes], ctx.k[:ctx.n] * ctx.ctl.dt,
                       {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
-                      {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])})
+                      {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
+                      [o.warnings for o in outcomes])
 
 
 def outputs(out: Path) -> tuple[Path, Path]:
@@ -463,6 +474,9 @@ def command(args: argparse.Namespace) -> int:
         for k, a in mc.aggregate.items():
             print(f"| {k} | {fmt(a['mean'])} | {fmt(a['p5'])} | {fmt(a['p95'])} |")
         print(f"wrote {paths[0]} and {paths[1]}")
+    if mc.warned:
+        print(f"tethered-uav: warning: {mc.warned} of {mc.runs} completed runs have warnings, e.g. "
+              f"{next(w for w in mc.warnings if w)[0]} (montecarlo.json has each run's)", file=sys.stderr)
     if mc.stopped:
         print(f"tethered-uav: {mc.stopped} of {mc.runs} runs stopped (montecarlo.json has each reason)", file=sys.stderr)
         return 3

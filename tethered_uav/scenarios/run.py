@@ -3,7 +3,9 @@
 A run writes ``DIR/NAME.csv`` with the columns, units and meanings of the authors' reference
 file (``../shared/reference/C1.csv``) but in the paper's frame (z = 0 at mean sea level), one row
 per control step (50 Hz), and ``DIR/NAME.json`` with the scenario, parameters, seed, package
-version and how the run ended. The data computed before a validity stop are written too.
+version and how the run ended (``status``: "completed" once it reached its end time with every value
+finite; ``warnings``: what a completed run did not do, e.g. never coupled, ``scenarios.outcome``).
+The data computed before a validity stop are written too.
 """
 from __future__ import annotations
 
@@ -24,7 +26,7 @@ from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
 from ..sim.plant import Plant, Result
 from ..version import __version__
-from . import presets
+from . import outcome, presets
 from .config import ConfigError, ScenarioConfig, arguments, load
 
 # The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
@@ -108,11 +110,26 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine, "preset": sc.preset, "settings": sc.settings,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
+            **_outcome(columns, sc, plant, ctl),
             **({"solver": ctl.solver_stats()} if hasattr(ctl, "solver_stats") else {}),
             **({"path": path_record(ctl)} if isinstance(getattr(ctl, "path", None) or getattr(ctl, "guidance", None),
                                                        guidance.Guidance) else {}),
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
     return RunResult(columns, meta)
+
+
+def u1_limit(plant: Plant, ctl) -> float:
+    """The thrust command's limit: the actuator's, or the controller's gains' if lower."""
+    gains = getattr(getattr(ctl, "dsvcs", ctl), "gains", None)
+    return float(min(plant.act[1], getattr(gains, "u1_max", np.inf)))
+
+
+def _outcome(columns: dict[str, np.ndarray], sc: ScenarioConfig, plant: Plant, ctl) -> dict:
+    """``warnings`` and ``thrust_at_limit_s`` of the results JSON (``scenarios.outcome``)."""
+    limit = u1_limit(plant, ctl)
+    dt = float(columns["t"][1] - columns["t"][0]) if len(columns["t"]) > 1 else 0.0
+    return {"warnings": outcome.warnings(columns, sc.schedule.t_velocity, limit),
+            "thrust_at_limit_s": round(float(outcome.thrust_at_limit(columns, limit).sum() * dt), 3)}
 
 
 def path_record(ctl) -> dict:

@@ -14,12 +14,12 @@ WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same cu
 
 
 def run_case(name: str, out: str | Path, seed: int | None = None, duration: float | None = None,
-             strict: bool = False) -> tuple[str, str, dict]:
+             strict: bool = False) -> tuple[str, str, dict, list[str]]:
     """Run one case (``strict``: stop when its buoy leaves the water) and write NAME.csv and
-    NAME.json into out; returns (name, status, excursions)."""
+    NAME.json into out; returns (name, status, excursions, warnings)."""
     result = run(config.load(name, ["strict=true"] if strict else None), seed=seed, duration=duration)
     result.save(Path(out))
-    return name, result.status, result.meta["excursions"]
+    return name, result.status, result.meta["excursions"], result.meta["warnings"]
 
 
 def added_drift(folder: Path) -> dict[str, float]:
