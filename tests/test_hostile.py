@@ -523,16 +523,32 @@ IGNORED = [
     (["compare", "C1", "--reference", ""], "compare: argument --reference: expected a value"),
     (["compare", "C1", "--write", ""], "compare: argument --write: expected a value"),
     (["figures", ""], "figures: argument run: expected a value"),
+    (["run", "C1", "--seed", "3", "--set", "seed=4"], "--set seed: --seed sets it too"),
+    (["run", "C1", "--duration", "3", "--set", "duration=4"], "--set duration: --duration sets it too"),
+    (["run", "C1", "--no-noise", "--set", "noise=true"], "--set noise: --no-noise sets it too"),
+    (["run", "C1", "--set", "nmpc.N=20"], "--set nmpc.N: the NMPC does not run (control = 'dsvcs'"),
+    (["run", "C1", "--set", "nmpc.weights.u_b=2"], "--set nmpc.weights.u_b: the NMPC does not run"),
+    (["compare", "C1", "--run", "RUN", "--run", "RUN"], "labelled 'c1"),
+    (["compare", "C1", "--run", "RUN", "--append"], "compare --append: appends to the --write file"),
+    (["figures", "RUN", "--clip", "0", "1"], "figures --clip: applies to the animation only"),
+    (["figures", "RUN", "--fps", "5"], "figures --fps: applies to the animation only"),
+    (["figures", "RUN", "--speedup", "2"], "figures --speedup: applies to the animation only"),
+    (["trim", "--u-b", "3", "--alpha", "45", "--set", "parameters.l=1e300"], "parameters.l: expected a finite number"),
+    (["trim", "--u-b", "1e300", "--alpha", "45"], "argument --u-b: expected a finite number of m/s in [0, 10]"),
+    (["trim", "--u-b", "3", "--alpha", "90"], "argument --alpha: expected a finite number of deg in (0, 90)"),
+    (["trim", "--u-b", "3", "--alpha", "45", "--current", "1e300", "0"], "trim --current speed: expected"),
+    (["figures", "RUN", "--animate", "--speedup", "1e300"], "argument --speedup: expected a finite number in (0, 1000]"),
 ]
 
 
 @pytest.mark.parametrize("argv, fragment", IGNORED, ids=[" ".join(a) for a, _ in IGNORED])
-def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, capsys):
-    out = tmp_path / "out"
+def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, c1_run, capsys):
+    out, before = tmp_path / "out", files(c1_run)
+    argv = [c1_run if a == "RUN" else a for a in argv]
     code, err, stdout = main([*argv, "--out", out] if argv[0] in ("run", "montecarlo") and "--out" not in argv
                              else argv, capsys)
     assert_one_line(code, err, 2, fragment)
-    assert not out.exists() and stdout == ""
+    assert not out.exists() and stdout == "" and files(c1_run) == before
 
 
 @pytest.mark.parametrize("kwargs, fragment", [
@@ -619,9 +635,11 @@ def test_a_json_whose_scenario_file_is_out_of_range_names_the_file(tmp_path, c1_
     meta = json.loads((folder / "C1.json").read_text())
     meta["scenario_file"]["parameters"] = {"l": 1e300}
     (folder / "C1.json").write_text(json.dumps(meta))
+    before = files(folder)
     code, err, _ = main(["figures", folder, "--animate"], capsys)
     assert_one_line(code, err, 2, f"{folder / 'C1.json'}: its scenario or parameters do not make a plant",
                     "parameters.l")
+    assert files(folder) == before                         # found before any figure is drawn
 
 
 @pytest.mark.parametrize("argv", [["list"], ["compare", "C1", "--run", "RUN", "--write", "OUT/F.md"]],

@@ -216,10 +216,15 @@ def test_cli_prints_the_report(capsys):
     assert "tension T = 16.67" in out and "u_r = 4.0000 m/s" in out and "modes of A" in out
 
 
-@pytest.mark.parametrize("alpha, message", [("95", "alpha = 95 deg"), ("89.9", "did not converge")])
+@pytest.mark.parametrize("alpha, message", [("95", "argument --alpha: expected a finite number of deg in (0, 90)"),
+                                            ("89.9", "did not converge")])
 def test_cli_bad_input_gives_one_line_and_exit_2(alpha, message, capfd):
     """capfd: CasADi's own warnings (printed from C++) would show here too."""
-    assert cli.main(["trim", "--u-b", "3", "--alpha", alpha]) == 2
+    try:
+        code = cli.main(["trim", "--u-b", "3", "--alpha", alpha])
+    except SystemExit as exit_:            # argparse's range check
+        code = exit_.code
+    assert code == 2
     out, err = capfd.readouterr()
     assert out == "" and len(err.strip().splitlines()) == 1 and message in err
 

@@ -29,12 +29,11 @@ from .errors import ResultsFileError, TetheredUAVError
 from .io import compare
 from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
-from .scenarios import config, montecarlo, presets, sweep, workers
+from .scenarios import config, montecarlo, presets, ranges, sweep, workers
 from .sim import hybrid, trim
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
-POSITIVE = config.Number(0.0, above=True)
 JOBS = config.Number(1, 256, integer=True)
 
 
@@ -65,10 +64,12 @@ def _config(args) -> config.ScenarioConfig:
                "preset": ("--preset", args.preset), "control": ("--controller", args.controller)}
     sets = [f"{key}={value if key == 'strict' else repr(value)}" for key, (_, value) in options.items()
             if value is not None]
+    also = {**options, "seed": ("--seed", args.seed), "duration": ("--duration", args.duration),
+            "noise": ("--no-noise", True if args.no_noise else None)}
     for a in args.set or []:
         key = a.partition("=")[0].strip()
-        if key in options and options[key][1] is not None:
-            raise config.ConfigError(f"--set {key}: {options[key][0]} sets it too; give one of them")
+        if key in also and also[key][1] is not None:
+            raise config.ConfigError(f"--set {key}: {also[key][0]} sets it too; give one of them")
         sets.append(a)
     extra = config.read(args.config) if args.config else None
     return config.load(args.scenario, sets, extra, str(args.config) if args.config else "")
@@ -181,6 +182,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta)]
                 + [folder / f"{n}.gif" for n in runs if animate]
                 + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
+    plants = {name: _plant(folder, name, res.meta) for name, res in runs.items()} if animate else {}
     for name, res in runs.items():
         paths += figures.run_figures(folder, name, res.columns)
         if animate:
@@ -189,12 +191,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
                 cols = {k: v[keep] for k, v in cols.items()}
-            try:
-                plant = animation.plant_for_run(res.meta)
-            except TetheredUAVError as err:
-                raise ResultsFileError(f"{folder / f'{name}.json'}: its scenario or parameters do not make a plant "
-                                       f"({err})") from None
-            paths.append(animation.animate(cols, plant, folder / f"{name}.gif", fps=fps, speedup=speedup))
+            paths.append(animation.animate(cols, plants[name], folder / f"{name}.gif", fps=fps, speedup=speedup))
     if overlay:
         paths += figures.trajectories({n: r.columns for n, r in runs.items()}, folder / "trajectories")
     if not quiet:
@@ -203,26 +200,45 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     return paths
 
 
+def _plant(folder: Path, name: str, meta: dict):
+    """The plant of a run's JSON, for its animation (one ResultsFileError line naming the file)."""
+    from .viz import animation
+    try:
+        return animation.plant_for_run(meta)
+    except TetheredUAVError as err:
+        raise ResultsFileError(f"{folder / f'{name}.json'}: its scenario or parameters do not make a plant "
+                               f"({err})") from None
+
+
 def _figures(args) -> int:
     folder = Path(args.run)
     if args.clip and not args.clip[0] < args.clip[1]:
         raise config.ConfigError(f"figures --clip {args.clip[0]:g} {args.clip[1]:g}: START must be below END")
+    unused = [o for o, v in (("--clip", args.clip), ("--speedup", args.speedup), ("--fps", args.fps)) if v is not None]
+    if unused and not args.animate:
+        raise config.ConfigError(f"figures {unused[0]}: applies to the animation only; add --animate")
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: no runs (no such folder)")
     check_folder(folder, "figures")
     names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
     if not names:
         raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
-    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1, clip=args.clip, speedup=args.speedup,
-          fps=args.fps)
+    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1, clip=args.clip,
+          speedup=5.0 if args.speedup is None else args.speedup, fps=10.0 if args.fps is None else args.fps)
     return 0
 
 
 def _compare(args) -> int:
     from .viz import figures
     folders = [Path(f) for f in (args.run or ["out"])]
-    for f in folders:
+    for i, f in enumerate(folders):
         check_folder(f, "--run")
+        twin = next((g for g in folders[:i] if g.name == f.name), None)
+        if twin is not None:
+            raise config.ConfigError(f"--run {f}: labelled {f.name!r} as --run {twin} is; one would replace the "
+                                     "other (give folders of different names)")
+    if args.append and not args.write:
+        raise config.ConfigError("compare --append: appends to the --write file; give --write FILE")
     if args.write:
         check_file(args.write, "--write")
         check_folder(Path(args.write).parent / "docs", "--write")
@@ -301,9 +317,10 @@ def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """The ``trim`` subcommand (angles in degrees)."""
     t = sub.add_parser("trim", help="steady towing: trim, linearisation and modes")
     real = config.option(config.Number())
-    t.add_argument("--u-b", type=real, required=True, help="buoy surge over the ground, m/s")
-    t.add_argument("--alpha", type=real, required=True, help="tether elevation, deg")
-    t.add_argument("--varphi", type=real, default=0.0, help="tether azimuth, deg (default 0)")
+    t.add_argument("--u-b", type=config.option(ranges.TRIM["u_b"]), required=True, help="buoy surge over the ground, m/s")
+    t.add_argument("--alpha", type=config.option(ranges.TRIM["alpha"]), required=True, help="tether elevation, deg")
+    t.add_argument("--varphi", type=config.option(ranges.TRIM["varphi"]), default=0.0,
+                   help="tether azimuth, deg (default 0)")
     t.add_argument("--system", choices=list(SYSTEMS), default="table1", help="system variant (Section 4.4)")
     t.add_argument("--current", nargs=2, type=real, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
                    help="current speed m/s and direction rad (16)")
@@ -318,9 +335,11 @@ def _trim(args: argparse.Namespace) -> int:
     other = [a for a in args.set if not a.strip().startswith("parameters.")]
     if other:
         raise config.ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
-    params = config.override({"parameters": {}}, args.set)["parameters"]
+    params = config.check(config.override({"parameters": {}}, args.set), config.SCHEMA, "")["parameters"]
+    U_1, psi_1 = (ranges.TRIM[k].check(v, f"trim --current {k.replace('current_', '')}")
+                  for k, v in zip(("current_speed", "current_heading"), args.current))
     print(trim.trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system, params or None,
-               current=tuple(args.current), coupling=args.coupling).report())
+               current=(U_1, psi_1), coupling=args.coupling).report())
     return 0
 
 
@@ -367,11 +386,11 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("run", help="folder with NAME.csv and NAME.json")
     f.add_argument("names", nargs="*", help="runs to draw (default: all in the folder)")
     f.add_argument("--animate", action="store_true", help="also write a 3D animation NAME.gif")
-    f.add_argument("--clip", nargs=2, type=config.option(config.Number(0.0)), metavar=("START", "END"),
+    f.add_argument("--clip", nargs=2, type=config.option(ranges.FIGURES["clip"]), metavar=("START", "END"),
                    help="animate only t in [START, END] s")
-    f.add_argument("--speedup", type=config.option(POSITIVE), default=5.0, help="simulated seconds per second of animation")
-    f.add_argument("--fps", type=config.option(config.Number(0.0, 100.0, above=True)), default=10.0,
-                   help="frames per second of animation")
+    f.add_argument("--speedup", type=config.option(ranges.FIGURES["speedup"]),
+                   help="simulated seconds per second of animation (default 5)")
+    f.add_argument("--fps", type=config.option(ranges.FIGURES["fps"]), help="frames per second of animation (default 10)")
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")

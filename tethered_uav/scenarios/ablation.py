@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from ..io import compare
+from ..io.atomic import write_text
 from ..model.parameters import TABLE1
 from . import config, presets
 from . import run as scenarios
@@ -99,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     text = markdown(rows(Path(a.reference), a.seed), a.seed)
     print(text)
     if a.write:
-        Path(a.write).write_text(text)
+        write_text(a.write, text)                # atomically, as every file
     return 0
 
 

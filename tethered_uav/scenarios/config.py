@@ -347,17 +347,20 @@ def load(scenario: str | Path, overrides: list[str] | None = None, extra: dict |
     if as_run:
         data = compose(merged(raw, as_run))
     sc = from_data(data, (path.name if shipped else str(path)) + (f" + {extra_source}" if extra_source else ""))
-    _check_shadowed(sc, overrides or [])
+    _check_ignored(sc, overrides or [])
     if as_run:
         sc.settings["scenario"] = copy.deepcopy(as_run)      # recorded with the settings in the results
     return sc
 
 
-def _check_shadowed(sc: ScenarioConfig, overrides: list[str]) -> None:
-    """Refuse ``--set parameters.K=...`` where the plant takes another value of K from its plant table
-    (a preset's or the scenario's): the override would be ignored."""
+def _check_ignored(sc: ScenarioConfig, overrides: list[str]) -> None:
+    """Refuse an override that would be ignored: ``--set parameters.K=...`` where the plant takes another
+    value of K from its plant table (a preset's or the scenario's), ``--set nmpc.*`` while the DSVCS tows."""
     for a in overrides:
         key = a.partition("=")[0].strip()
+        if key.startswith("nmpc") and sc.control != "nmpc":
+            raise ConfigError(f"--set {key}: the NMPC does not run (control = {sc.control!r}: the DSVCS tows), so it "
+                              "would be ignored; add --controller nmpc (control = 'nmpc')")
         name = key.removeprefix("parameters.")
         if key.startswith("parameters.") and name in sc.settings["plant"] \
                 and sc.settings["plant"][name] != sc.params.get(name):

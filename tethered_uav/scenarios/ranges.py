@@ -171,6 +171,18 @@ WAVES = {
     "T": Number(0.5, 100.0, unit="s", why="a wave period; below 0.5 s the wave is shorter than the 0.8 m hull"),
     "psi": _ANGLE, "sigma": _ANGLE,
 }
+TRIM = {
+    "u_b": Number(0.0, 10.0, unit="m/s", why="the buoy's surge, as schedule.u_b_setpoint"),
+    "alpha": Number(0.0, 90.0, above=True, below=True, unit="deg",
+                    why="the tether's elevation: steady towing needs the UAV above the buoy, below the vertical"),
+    "varphi": Number(-360.0, 360.0, unit="deg", why="the tether's azimuth, within a turn either way"),
+    "current_speed": ENVIRONMENT["current_speed"], "current_heading": ENVIRONMENT["current_heading"],
+}
+FIGURES = {
+    "clip": Number(0.0, MAX_DURATION, unit="s", why="a time within the longest run"),
+    "speedup": Number(0.0, 1000.0, above=True, why="simulated seconds per second of animation"),
+    "fps": Number(0.0, 100.0, above=True, why="frames per second of animation"),
+}
 _HINGE = Number(-10.0, 10.0, unit="m", why="a hinge or buoyancy offset within 10 m of the body's centre")
 _PARAMETER_HI = {
     "m_u": (100.0, "kg", "a UAV of at most 100 kg"), "m_b": (1e3, "kg", "a buoy of at most a tonne"),
@@ -212,6 +224,8 @@ RANGES: dict[str, Number] = {
     **{f"environment.{k}": v for k, v in ENVIRONMENT.items()},
     **{f"environment.waves[].{k}": v for k, v in WAVES.items()},
     **{f"parameters.{k}": v for k, v in PARAMETERS.items()},
+    **{f"trim --{k.replace('_', '-')}": v for k, v in TRIM.items()},
+    **{f"figures --{k}": v for k, v in FIGURES.items()},
 }
 
 
