@@ -743,3 +743,10 @@ def test_montecarlo_records_each_runs_warnings(tmp_path, capsys):
     assert_one_line(code, err, 0, "warning: 2 of 2 completed runs have warnings, e.g. never coupled")
     summary = json.loads((out / "montecarlo.json").read_text())
     assert summary["warned"] == 2 and all(r["warnings"][0].startswith("never coupled") for r in summary["per_run"])
+
+
+def test_the_nmpc_prediction_step_has_a_range(tmp_path, capsys):
+    code, err, _ = main(["run", "C2", "--controller", "nmpc", "--duration", "0.5", "--out", tmp_path / "out",
+                         "--set", "nmpc.horizon=20", "--set", "nmpc.N=2", "--set", "nmpc.substeps=1"], capsys)
+    assert_one_line(code, err, 2, "nmpc.horizon / (nmpc.N * nmpc.substeps) = 10 s: the prediction's RK4 step")
+    assert not (tmp_path / "out").exists()

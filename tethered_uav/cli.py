@@ -251,7 +251,8 @@ def _compare(args) -> int:
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE) if args.reference else None
     loaded = {f.name: RunResult.load(f, args.scenario) for f in folders}     # columns checked against the JSON
     runs = {k: r.columns for k, r in loaded.items()}
-    status = {k: r.meta["status"] for k, r in loaded.items()}
+    status = {k: r.meta["status"] + "".join(f"; warning: {w}" for w in r.meta.get("warnings", []))
+              for k, r in loaded.items()}
     if ref is None:
         text = compare.side_by_side(runs)
     elif len(runs) == 1:

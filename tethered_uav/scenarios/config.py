@@ -257,9 +257,14 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     if control not in CONTROLLERS:
         raise ConfigError(f"{source}: control {control!r} is unknown (known: {', '.join(CONTROLLERS)})")
     try:
-        NMPCSettings(**d.get("nmpc", {}))           # checked whichever controller runs, so a typo shows at once
+        nmpc = NMPCSettings(**d.get("nmpc", {}))    # checked whichever controller runs, so a typo shows at once
     except ValueError as err:
         raise ConfigError(f"{source}: {err}") from None
+    step = nmpc.horizon / (nmpc.N * nmpc.substeps)
+    if step > ranges.NMPC_STEP:
+        raise ConfigError(f"{source}: nmpc.horizon / (nmpc.N * nmpc.substeps) = {step:g} s: the prediction's RK4 "
+                          f"step must be at most {ranges.NMPC_STEP:g} s (the UAV's attitude moves within tenths of "
+                          "a second); raise N or substeps")
     params = d.get("parameters", {})
     try:
         settings = presets.resolve(preset, d.get("plant"), d.get("controller"), d.get("sensors"))

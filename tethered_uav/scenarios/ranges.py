@@ -133,6 +133,7 @@ NMPC = {
     "z_u_offset_ramp": _lag("the ramp of the altitude offset"),
     "levenberg": Number(0.0, 1e6, why="added to the QP Hessian's diagonal; beyond 1e6 the steps vanish"),
 }
+NMPC_STEP = 0.25             # s, the largest RK4 step of the NMPC's prediction, horizon / (N * substeps)
 NMPC_WEIGHT = _WEIGHT         # every nmpc.weights.* key
 PATH = {
     "legs": Number(1, 100, integer=True, why="survey legs of a lawn-mower path (each 24 points of turn)"),
