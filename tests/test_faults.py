@@ -249,9 +249,13 @@ def _descendants(pid: int) -> set[int]:
     return out
 
 
-@pytest.mark.parametrize("argv, sig", [(["montecarlo", "C1", "--runs", "8", "--workers", "2", "--duration", "30"],
-                                        "SIGTERM"), (["sweep", "--jobs", "2", "--duration", "30"], "SIGHUP")],
-                         ids=["montecarlo SIGTERM", "sweep SIGHUP"])
+MONTECARLO = ["montecarlo", "C1", "--runs", "8", "--workers", "2", "--duration", "30"]
+SWEEP = ["sweep", "--jobs", "2", "--duration", "30"]
+
+
+@pytest.mark.parametrize("argv, sig", [(MONTECARLO, "SIGTERM"), (SWEEP, "SIGHUP"), (MONTECARLO, "SIGINT"),
+                                       (SWEEP, "SIGKILL")],
+                         ids=["montecarlo SIGTERM", "sweep SIGHUP", "montecarlo SIGINT", "sweep SIGKILL"])
 def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", CLI, *argv, "--out", str(tmp_path / "out"), "--quiet"], cwd=ROOT,
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
@@ -264,8 +268,16 @@ def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     assert len(kids) >= 2, proc.communicate()
     proc.send_signal(getattr(signal, sig))
     _, err = proc.communicate(timeout=300)
-    assert proc.returncode == -getattr(signal, sig), err
-    assert err.strip().splitlines() == [f"tethered-uav: terminated by {sig}"]
+    if sig == "SIGKILL":                 # nothing to hold it: the workers get SIGTERM as their parent dies
+        assert proc.returncode == -signal.SIGKILL
+        for _ in range(3000):            # until they are gone (at most 5 minutes, then fail)
+            if all(_parent(k) is None for k in kids):
+                break
+            subprocess.run(["sleep", "0.1"])
+    else:
+        code, line = (130, "interrupted") if sig == "SIGINT" else (-getattr(signal, sig), f"terminated by {sig}")
+        assert proc.returncode == code, err
+        assert err.strip().splitlines() == [f"tethered-uav: {line}"]
     assert [k for k in kids if _parent(k) is not None] == []         # no worker (nor its compiler) left
 
 

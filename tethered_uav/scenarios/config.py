@@ -1,11 +1,14 @@
 """Scenarios as TOML files: loading, validation and ``--set`` overrides by dotted name.
 
 A scenario file (see ``scenario_files/*.toml``) has the top-level keys of ``SCHEMA``; every
-value is checked for its key and declared kind (type, range, finiteness, an upper bound on the
-memory a run takes), and a bad file gives one ``ConfigError`` line that names the file and the
+value is checked for its key and declared kind (type; for a number its range with its reason,
+``scenarios.ranges``), and a bad file gives one ``ConfigError`` line that names the file and the
 key. The same kinds check the command line's options (``option``) and the API's arguments
-(``arguments``), so a key added to ``SCHEMA`` is checked everywhere. Parameters are validated by
-``parameters.validate`` when the plant is built.
+(``arguments``), so a key added to ``SCHEMA`` is checked everywhere (a number without a range is
+a KeyError at import). ``load`` also refuses overrides that would be ignored (a key given twice,
+``--set nmpc.*`` while the DSVCS tows, ``--set parameters.K`` where a plant table sets K); the
+schedule's distances follow the plant's tether length. The relations between parameters are
+checked by ``parameters.validate`` when the plant is built.
 """
 from __future__ import annotations
 
