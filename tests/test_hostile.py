@@ -530,6 +530,7 @@ IGNORED = [
     (["run", "C1", "--set", "nmpc.weights.u_b=2"], "--set nmpc.weights.u_b: the NMPC does not run"),
     (["compare", "C1", "--run", "RUN", "--run", "RUN"], "labelled 'c1"),
     (["compare", "C1", "--run", "RUN", "--append"], "compare --append: appends to the --write file"),
+    (["compare", "../C1", "--run", "RUN"], "compare SCENARIO: expected an identifier"),
     (["figures", "RUN", "--clip", "0", "1"], "figures --clip: applies to the animation only"),
     (["figures", "RUN", "--fps", "5"], "figures --fps: applies to the animation only"),
     (["figures", "RUN", "--speedup", "2"], "figures --speedup: applies to the animation only"),
@@ -555,6 +556,9 @@ def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, c1
     ({"preset": ""}, "unknown preset ''"), ({"engine": ""}, "argument engine: unknown engine ''"),
     ({"preset": "paper", "set": ["preset='authors'"]}, "argument preset: 'paper' and set=['preset=...']"),
     ({"set": ["seed=1", "seed=2"]}, "--set seed: given twice"),
+    ({"seed": 3, "set": ["seed=4"]}, "argument seed: 3 and set=['seed=...'] both set it"),
+    ({"noise": False, "set": ["noise=true"]}, "argument noise: False and set=['noise=...']"),
+    ({"duration": 2, "set": ["duration=3"]}, "argument duration: 2 and set=['duration=...']"),
 ])
 def test_api_settings_that_would_be_ignored(kwargs, fragment):
     with pytest.raises(TetheredUAVError) as caught:

@@ -33,6 +33,10 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
     if set is not None and not isinstance(set, (list, tuple)):
         raise config.ConfigError(f"argument set: expected a list of 'KEY=VALUE' strings, got {set!r}")
     sets = list(set or [])
+    keys = {a.partition("=")[0].strip() for a in sets if isinstance(a, str)}
+    for name, value in (("seed", seed), ("duration", duration), ("noise", noise)):
+        if value is not None and name in keys:
+            raise config.ConfigError(f"argument {name}: {value!r} and set=['{name}=...'] both set it; give one")
     if preset is not None:
         if any(a.partition("=")[0].strip() == "preset" for a in sets if isinstance(a, str)):
             raise config.ConfigError(f"argument preset: {preset!r} and set=['preset=...'] both set the preset; give one")

@@ -230,6 +230,7 @@ def _figures(args) -> int:
 
 def _compare(args) -> int:
     from .viz import figures
+    check_name(args.scenario, "compare SCENARIO")            # it names the files read and written
     folders = [Path(f) for f in (args.run or ["out"])]
     for i, f in enumerate(folders):
         check_folder(f, "--run")

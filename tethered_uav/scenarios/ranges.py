@@ -32,7 +32,7 @@ class Number:
     unit: str = ""
     why: str = ""
     off: str = ""
-    step: float = 0.0          # > 0: the value must divide PLANT_DT's rate (rate_hz) or be a multiple of it
+    step: float = 0.0          # > 0: a rate whose period 1 / value is a whole number of steps of this length
 
     @property
     def infinite(self) -> bool:
