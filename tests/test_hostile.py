@@ -562,7 +562,7 @@ def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, c1
 ])
 def test_api_settings_that_would_be_ignored(kwargs, fragment):
     with pytest.raises(TetheredUAVError) as caught:
-        tu.run("C1", duration=1, **kwargs)
+        tu.run("C1", **{"duration": 1, **kwargs})
     assert fragment in str(caught.value)
     with pytest.raises(TetheredUAVError, match="argument dask"):
         montecarlo.run("C1", 2, dask="", duration=1)
