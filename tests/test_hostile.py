@@ -754,3 +754,21 @@ def test_the_nmpc_prediction_step_has_a_range(tmp_path, capsys):
                          "--set", "nmpc.horizon=20", "--set", "nmpc.N=2", "--set", "nmpc.substeps=1"], capsys)
     assert_one_line(code, err, 2, "nmpc.horizon / (nmpc.N * nmpc.substeps) = 10 s: the prediction's RK4 step")
     assert not (tmp_path / "out").exists()
+
+
+def test_an_interrupted_montecarlo_keeps_the_runs_done(tmp_path, capsys, monkeypatch):
+    """Ctrl-C after the first batch (of two runs): exit 130, montecarlo.json with those two runs."""
+    real, calls = montecarlo.run_batch, []
+
+    def run_batch(batch):
+        calls.append(batch)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(batch)
+    monkeypatch.setattr(montecarlo, "run_batch", run_batch)
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", "C1", "--runs", "8", "--duration", "0.5", "--out", out, "--quiet"], capsys)
+    assert code == 130 and err == ["tethered-uav: interrupted"]
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["interrupted"] and summary["runs"] == 2 and summary["runs_requested"] == 8
+    assert [r["seed"] for r in summary["per_run"]] == montecarlo.run_seeds(0, 2) and (out / "montecarlo.png").is_file()

@@ -15,7 +15,8 @@ that many processes; with ``dask`` they go to the workers of a Dask distributed 
 result depends on its seed and parameters only, never on the batching or the workers.
 
 Per run: ``compare.metrics`` of its table and how it ended. ``MonteCarlo.aggregate``: mean and
-5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure.
+5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure (the
+command line also when interrupted, with the runs done: ``interrupted`` and ``runs_requested``).
 """
 from __future__ import annotations
 
@@ -47,6 +48,7 @@ from ..sim.plant import Plant
 from ..version import __version__
 from . import config, outcome, ranges
 from . import run as scenarios
+from .workers import Terminated
 from .workers import pool as workers_pool
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
@@ -287,6 +289,7 @@ class MonteCarlo:
     series: dict[str, np.ndarray]
     references: dict[str, np.ndarray]
     warnings: list[list[str]]            # per run (``scenarios.outcome``)
+    requested: int | None = None         # runs asked for (more than ``runs``: interrupted)
 
     @property
     def runs(self) -> int:
@@ -320,6 +323,8 @@ class MonteCarlo:
         return _finite({"scenario": self.scenario, "runs": self.runs, "seed": self.seed, "duration": self.duration,
                         "spreads": {k: list(v) for k, v in self.spreads.items()}, "stopped": self.stopped,
                         "aggregate": self.aggregate, "package_version": __version__, "warned": self.warned,
+                        "runs_requested": self.requested or self.runs,
+                        "interrupted": bool(self.requested and self.requested > self.runs),
                         "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m, "warnings": w}
                                     for s, p, st, m, w in zip(self.seeds, self.params, self.status, self.metrics,
                                                               self.warnings)]})
@@ -377,12 +382,14 @@ def _finite(x):
 
 def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, spreads: dict | None = None,
         workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int | None = None,
-        progress: Callable[[int, int], None] | None = None) -> MonteCarlo:
+        progress: Callable[[int, int], None] | None = None,
+        keep: Callable[[MonteCarlo], None] | None = None) -> MonteCarlo:
     """``runs`` copies of a scenario (name, TOML path or configuration) with seeds from
     ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
     ``batch`` runs (default: at most BATCH, and at least four batches per local worker) on
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
-    called after every batch. The results do not depend on ``batch``, ``workers`` or ``dask``."""
+    called after every batch; ``keep(mc)``, on an interruption (Ctrl-C, SIGTERM, SIGHUP), with the
+    runs done so far. The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
     if sc.control != "dsvcs" or sc.path:         # the compiled DSVCS loop is what runs here
         raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
@@ -407,17 +414,24 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         BATCH if dask is not None else max(1, min(BATCH, -(-runs // (4 * workers)))))
     batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
-    with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
-        for res in results:                      # closed (its workers ended) on any exception
-            outcomes += res
-            if progress:
-                progress(len(outcomes), runs)
     refs = ctx.ctl.refs
-    return MonteCarlo(sc.name, seed, sc.duration if duration is None else duration, spreads, seeds, params,
-                      [o.status for o in outcomes], [o.metrics for o in outcomes], ctx.k[:ctx.n] * ctx.ctl.dt,
-                      {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
-                      {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
-                      [o.warnings for o in outcomes])
+    collect = lambda: MonteCarlo(                                          # noqa: E731
+        sc.name, seed, sc.duration if duration is None else duration, spreads, seeds[:len(outcomes)],
+        params[:len(outcomes)], [o.status for o in outcomes], [o.metrics for o in outcomes],
+        ctx.k[:ctx.n] * ctx.ctl.dt, {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
+        {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
+        [o.warnings for o in outcomes], runs)
+    try:
+        with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
+            for res in results:                      # closed (its workers ended) on any exception
+                outcomes += res
+                if progress:
+                    progress(len(outcomes), runs)
+    except (KeyboardInterrupt, Terminated):
+        if keep is not None and outcomes:        # the runs done are results: kept, marked interrupted
+            keep(collect())
+        raise
+    return collect()
 
 
 def outputs(out: Path) -> tuple[Path, Path]:
@@ -460,7 +474,8 @@ def command(args: argparse.Namespace) -> int:
                                  file=sys.stderr, flush=True)) if show else None
     try:
         sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
-        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
+        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
+                 keep=lambda done: done.save(Path(args.out)))
     except DaskMissing as err:
         print(f"tethered-uav: {err}", file=sys.stderr)
         return 2
