@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import shutil
 import time
 from pathlib import Path
@@ -15,10 +16,11 @@ import pytest
 
 import tethered_uav as tu
 from tethered_uav import cli
+from tethered_uav.control import references
 from tethered_uav.errors import OutputError, ResultsFileError, TetheredUAVError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model.parameters import ParameterError
-from tethered_uav.scenarios import config, montecarlo
+from tethered_uav.scenarios import config, montecarlo, outcome, ranges
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 UNWRITABLE = "/proc/tethered-uav-test"          # even root cannot create files in /proc
@@ -116,7 +118,8 @@ SETS = [
     ("environment.waves=3", "environment.waves"),
     ("environment.waves=[" + ",".join(["{A=1,T=5,psi=0,sigma=0}"] * 9) + "]", "environment.waves: 9 waves"),
     ("environment.current_speed=-1", "environment.current_speed"), ("environment.wind=[1]", "environment.wind"),
-    ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"), ("parameters.l=-7", "parameter l"),
+    ("parameters.l=inf", "parameters.l"), ("parameters.l=nan", "parameters.l"),
+    ("parameters.l=-7", "parameters.l: expected a finite number of m in (0, 100], got -7"),
     ("parameters=3", "parameters"), ("parameters.l", "--set 'parameters.l'"), ("=3", "--set '=3'"),
 ]
 
@@ -283,11 +286,22 @@ def test_second_run_says_what_it_replaces(tmp_path, capsys):
     assert sorted(files(out)) == ["C1.csv", "C1.json"] and RunResult.load(out, "C1")["t"][-1] == pytest.approx(1.98)
 
 
+@pytest.fixture
+def nan_references(monkeypatch):
+    """Every schedule's u_b reference NaN from t = 0.5 s on (no setting in range reaches a NaN now)."""
+    real = references.Schedule.run
+
+    def run(self, ts, *args, **kwargs):
+        out = real(self, ts, *args, **kwargs)
+        out["u_b_ref"] = np.where(np.asarray(ts) >= 0.5, np.nan, out["u_b_ref"])
+        return out
+    monkeypatch.setattr(references.Schedule, "run", run)
+
+
 @pytest.mark.parametrize("engine", [[], ["--stepped"]])
-def test_non_finite_references_stop_the_run(engine, tmp_path, capsys):
+def test_non_finite_references_stop_the_run(engine, tmp_path, capsys, nan_references):
     out = tmp_path / "out"
-    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", "--set", "schedule.u_filter=[3,1e9]",
-                         *engine], capsys)
+    code, err, _ = main(["run", "C1", "--duration", "2", "--out", out, "--quiet", *engine], capsys)
     assert_one_line(code, err, 3, "run stopped: non-finite u_b_ref")
     res = RunResult.load(out, "C1")                           # the rows before it are written, all finite
     assert not res.completed and res.status.startswith("non-finite u_b_ref = nan at t = ")
@@ -295,10 +309,9 @@ def test_non_finite_references_stop_the_run(engine, tmp_path, capsys):
     assert res["t"][-1] < float(res.status.split("t = ")[1].split(" s")[0])
 
 
-def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys):
-    scenario = tmp_path / "nan.toml"
-    scenario.write_text((config.FILES / "C1.toml").read_text().replace("[schedule]", "[schedule]\nu_filter = [3, 1e9]"))
-    assert config.read(scenario)["schedule"]["u_filter"] == [3, 1e9]
+def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys, nan_references):
+    scenario = tmp_path / "nan.toml"               # a scenario of its own: not a Monte Carlo context cached before
+    scenario.write_text((config.FILES / "C1.toml").read_text())
     out = tmp_path / "mc"
     code, err, _ = main(["montecarlo", scenario, "--runs", "2", "--duration", "1", "--out", out, "--quiet"], capsys)
     assert_one_line(code, err, 3, "2 of 2 runs stopped")
@@ -389,3 +402,373 @@ def test_good_files_from_other_editors_pass(tmp_path, c1_run, capsys):
     scenario = tmp_path / "c1.toml"
     scenario.write_bytes(b"\xef\xbb\xbf" + (config.FILES / "C1.toml").read_bytes().replace(b"\n", b"\r\n"))
     assert config.load(scenario).data == config.load("C1").data
+
+
+# ---- round two (issue 25): the ranges of every table ------------------------------------------------
+
+def _numbers(kind, where: str = ""):
+    """(dotted key, Number) of every number in a SCHEMA kind (pairs and filters included)."""
+    if isinstance(kind, dict):
+        for k, v in kind.items():
+            yield from _numbers(v, f"{where}.{k}".lstrip("."))
+    elif isinstance(kind, config.Number):
+        yield where, kind
+    elif isinstance(kind, tuple):
+        yield where, kind[1]
+
+
+NUMBER_KEYS = [(k, n) for k, n in _numbers(config.SCHEMA) if k not in ("duration", "seed")]
+PATH_KIND = {k: kind for kind, keys in config.PATH_KEYS.items() for k in keys}
+
+
+def _assign(key: str, value: str) -> list[str]:
+    """--set assignments of value to key (a [path] key with its kind, a pair's both values)."""
+    table, _, last = key.partition(".")
+    text = f"[{value}, 0]" if key in ("path.start", "path.center", "environment.wind") else value
+    if table == "path":
+        kind = PATH_KIND.get(last, "waypoints")
+        extra = ", points = [[0, 0], [10, 0]]" if kind == "waypoints" and last != "points" else ""
+        return [f'path = {{kind = "{kind}"{extra}, {last} = {text}}}']
+    return [f"{key}={text}"]
+
+
+def test_every_number_has_a_range_with_a_reason():
+    assert len(NUMBER_KEYS) > 100
+    for key, n in NUMBER_KEYS:
+        assert n.why and n.hi < np.inf and n.lo > -np.inf, key          # both bounds, and why
+        assert n.off == "" or n.describe().endswith(f"or inf ({n.off})"), key
+
+
+@pytest.mark.parametrize("value", ["inf", "-inf", "nan", "1e300", "-1e300", '"5"', "true"])
+def test_every_number_refuses_what_is_out_of_range(value):
+    for key, n in NUMBER_KEYS:
+        if value == "inf" and n.off:
+            continue
+        with pytest.raises(config.ConfigError) as caught:
+            config.load("C1", _assign(key, value))
+        assert f"{key}: expected" in str(caught.value) and f"({n.why})" in str(caught.value), (key, caught.value)
+
+
+def test_inf_means_off_where_it_is_allowed():
+    off = {k for k, n in NUMBER_KEYS if n.off}
+    assert off == {"controller.du_max", "controller.windup_band"}
+    sc = config.load("C1", ["controller.du_max=inf", "controller.windup_band=inf"])
+    assert sc.settings["controller"]["du_max"] == np.inf
+    assert "no rate limit" in ranges.RANGES["controller.du_max"].describe()
+
+
+ROUND_TWO_RANGES = [
+    ("controller.rate_hz=inf", "controller.rate_hz: expected a finite number of Hz in [10, 500], got inf"),
+    ("controller.rate_hz=0.001", "controller.rate_hz"), ("controller.rate_hz=0", "controller.rate_hz"),
+    ("controller.rate_hz=300", "controller.rate_hz: expected"), ("controller.blend_time=0", "controller.blend_time"),
+    ("controller.tau_z=0", "controller.tau_z"), ("controller.du_max=0", "controller.du_max"),
+    ("sensors.bias_fraction=1", "sensors.bias_fraction"), ("nmpc.N=100000", "nmpc.N: expected an integer in [2, 100]"),
+    ("nmpc.substeps=1000", "nmpc.substeps"), ("nmpc.horizon=1e300", "nmpc.horizon"),
+    ('path={kind="circle", turns=1e9}', "path.turns"), ('path={kind="lawnmower", legs=100000}', "path.legs"),
+    ('path={kind="waypoints", points=[[0, 0], [0, 0]]}', "path.points[1]: the same point as path.points[0]"),
+    ('path={kind="waypoints", points=[[0, 0], [5, 5], [5, 5]]}', "path.points[2]: the same point"),
+    ('path={kind="circle", points=[[0, 0], [5, 5]]}', "path.points does not apply to a circle path"),
+    ('path={kind="waypoints", radius=5}', "path.radius does not apply to a waypoints path"),
+    ('path={kind="waypoints"}', "path.points: missing"), ('path={kind="spiral"}', "path.kind 'spiral' is unknown"),
+    ("parameters.l=1e300", "parameters.l: expected a finite number of m in (0, 100]"),
+    ("plant.l=1e300", "plant.l"), ("parameters.m_u=1e6", "parameters.m_u"),
+    ("schedule.u_b_setpoint=1e300", "schedule.u_b_setpoint: expected a finite number of m/s in [0, 10]"),
+    ("schedule.t_couple=-1", "schedule.t_couple"), ("schedule.u_filter=[3,1e9]", "schedule.u_filter omega_n"),
+    ("environment.current_speed=1e300", "environment.current_speed"), ("environment.wind=[0, 1e300]", "environment.wind"),
+    ("environment.waves=[{A=1e300,T=5,psi=0,sigma=0}]", "environment.waves[0].A"),
+]
+
+
+@pytest.mark.parametrize("assignment, fragment", ROUND_TWO_RANGES, ids=[s for s, _ in ROUND_TWO_RANGES])
+def test_round_two_ranges_on_the_command_line(assignment, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, stdout = main(["run", "C1", "--duration", "1", "--out", out, "--set", assignment], capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and stdout == ""
+
+
+def test_model_md_lists_the_ranges():
+    text = (Path(__file__).resolve().parents[1] / "MODEL.md").read_text()
+    assert "## Ranges of the settings" in text and ranges.markdown() in text
+
+
+def test_the_schedule_follows_the_plants_tether():
+    """--set plant.l (or a preset's plant.l) moves the approach and the pull as parameters.l does."""
+    for assignment in ("plant.l=20", "parameters.l=20"):
+        sc = config.load("C1", [assignment])
+        assert (sc.schedule.r_approach, sc.schedule.r_pull) == (pytest.approx(19.7), 20.0), assignment
+    with pytest.raises(config.ConfigError, match="--set parameters.l: the plant takes plant.l = 20"):
+        config.load("C1", ["plant.l=20", "parameters.l=12"])          # parameters.l would be ignored
+    assert config.load("C1", ["plant.l=20", "schedule.r_pull=18"]).schedule.r_pull == 18.0    # unless set
+
+
+# ---- round two: settings that were ignored ----------------------------------------------------------
+
+IGNORED = [
+    (["run", "C1", "--preset", "authors", "--set", "preset=paper"], "--set preset: --preset sets it too"),
+    (["run", "C1", "--system", "S1", "--set", "system=S2"], "--set system: --system sets it too"),
+    (["run", "C1", "--strict", "--set", "strict=false"], "--set strict: --strict sets it too"),
+    (["run", "C1", "--controller", "nmpc", "--set", "control=dsvcs"], "--set control: --controller sets it too"),
+    (["run", "C1", "--set", "parameters.l=8", "--set", "parameters.l=9"], "--set parameters.l: given twice"),
+    (["run", "C1", "--preset", "authors", "--set", "parameters.b33=30"],
+     "--set parameters.b33: the plant takes plant.b33 = 25.5254"),
+    (["montecarlo", "C1", "--runs", "2", "--spread", "l=normal:0.01", "--spread", "l=uniform:6:7"],
+     "--spread l: given twice"),
+    (["montecarlo", "C1", "--runs", "2", "--spread", "wet=uniform:0:1"], "spread of 'wet': no such parameter"),
+    (["run", "C1", "--config", ""], "run: argument --config: expected a value, got ''"),
+    (["run", "C1", "--out", ""], "run: argument --out: expected a value"),
+    (["run", "C1", "--set", ""], "run: argument --set: expected a value"),
+    (["montecarlo", "C1", "--runs", "2", "--preset", ""], "montecarlo: argument --preset: expected a value"),
+    (["montecarlo", "C1", "--runs", "2", "--dask", ""], "montecarlo: argument --dask: expected a value"),
+    (["compare", "C1", "--reference", ""], "compare: argument --reference: expected a value"),
+    (["compare", "C1", "--write", ""], "compare: argument --write: expected a value"),
+    (["figures", ""], "figures: argument run: expected a value"),
+    (["run", "C1", "--seed", "3", "--set", "seed=4"], "--set seed: --seed sets it too"),
+    (["run", "C1", "--duration", "3", "--set", "duration=4"], "--set duration: --duration sets it too"),
+    (["run", "C1", "--no-noise", "--set", "noise=true"], "--set noise: --no-noise sets it too"),
+    (["run", "C1", "--set", "nmpc.N=20"], "--set nmpc.N: the NMPC does not run (control = 'dsvcs'"),
+    (["run", "C1", "--set", "nmpc.weights.u_b=2"], "--set nmpc.weights.u_b: the NMPC does not run"),
+    (["compare", "C1", "--run", "RUN", "--run", "RUN"], "labelled 'c1"),
+    (["compare", "C1", "--run", "RUN", "--append"], "compare --append: appends to the --write file"),
+    (["compare", "../C1", "--run", "RUN"], "compare SCENARIO: expected an identifier"),
+    (["figures", "RUN", "--clip", "0", "1"], "figures --clip: applies to the animation only"),
+    (["figures", "RUN", "--fps", "5"], "figures --fps: applies to the animation only"),
+    (["figures", "RUN", "--speedup", "2"], "figures --speedup: applies to the animation only"),
+    (["trim", "--u-b", "3", "--alpha", "45", "--set", "parameters.l=1e300"], "parameters.l: expected a finite number"),
+    (["trim", "--u-b", "1e300", "--alpha", "45"], "argument --u-b: expected a finite number of m/s in [0, 10]"),
+    (["trim", "--u-b", "3", "--alpha", "90"], "argument --alpha: expected a finite number of deg in (0, 90)"),
+    (["trim", "--u-b", "3", "--alpha", "45", "--current", "1e300", "0"], "trim --current speed: expected"),
+    (["figures", "RUN", "--animate", "--speedup", "1e300"], "argument --speedup: expected a finite number in (0, 1000]"),
+]
+
+
+@pytest.mark.parametrize("argv, fragment", IGNORED, ids=[" ".join(a) for a, _ in IGNORED])
+def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, c1_run, capsys):
+    out, before = tmp_path / "out", files(c1_run)
+    argv = [c1_run if a == "RUN" else a for a in argv]
+    code, err, stdout = main([*argv, "--out", out] if argv[0] in ("run", "montecarlo") and "--out" not in argv
+                             else argv, capsys)
+    assert_one_line(code, err, 2, fragment)
+    assert not out.exists() and stdout == "" and files(c1_run) == before
+
+
+@pytest.mark.parametrize("kwargs, fragment", [
+    ({"preset": ""}, "unknown preset ''"), ({"engine": ""}, "argument engine: unknown engine ''"),
+    ({"preset": "paper", "set": ["preset='authors'"]}, "argument preset: 'paper' and set=['preset=...']"),
+    ({"set": ["seed=1", "seed=2"]}, "--set seed: given twice"),
+    ({"seed": 3, "set": ["seed=4"]}, "argument seed: 3 and set=['seed=...'] both set it"),
+    ({"noise": False, "set": ["noise=true"]}, "argument noise: False and set=['noise=...']"),
+    ({"duration": 2, "set": ["duration=3"]}, "argument duration: 2 and set=['duration=...']"),
+])
+def test_api_settings_that_would_be_ignored(kwargs, fragment):
+    with pytest.raises(TetheredUAVError) as caught:
+        tu.run("C1", **{"duration": 1, **kwargs})
+    assert fragment in str(caught.value)
+    with pytest.raises(TetheredUAVError, match="argument dask"):
+        montecarlo.run("C1", 2, dask="", duration=1)
+
+
+def test_montecarlo_checks_every_draw_before_the_first_run(tmp_path, capsys, monkeypatch):
+    """m_b drawn in [40, 55] kg: a draw over the 50 kg the hull displaces is named by its run and seed
+    before any batch runs."""
+    monkeypatch.setattr(montecarlo, "run_batch", lambda batch: pytest.fail("a batch ran"))
+    runs, seeds = 64, montecarlo.run_seeds(0, 64)
+    spreads = {"m_b": ("uniform", 40.0, 55.0)}
+    bad = next(i for i, s in enumerate(seeds) if montecarlo.draw_params(spreads, {"m_b": 12.5}, s)["m_b"] >= 50)
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", "C1", "--runs", runs, "--duration", "1", "--spread", "m_b=uniform:40:55",
+                         "--out", out], capsys)
+    assert_one_line(code, err, 2, f"C1.toml: run {bad} (seed {seeds[bad]}): drawn parameter m_b = ", "violates m_b <")
+    code, err, _ = main(["montecarlo", "C1", "--runs", runs, "--duration", "1", "--spread", "l=uniform:90:110",
+                         "--out", out], capsys)
+    assert_one_line(code, err, 2, "drawn parameters.l: expected a finite number of m in (0, 100]", "(seed ")
+    assert not out.exists()
+
+
+def test_montecarlo_draws_reach_the_plant_under_a_preset():
+    """A spread of b33, which the authors preset's plant table fixes, is drawn into the plant."""
+    mc = montecarlo.run(config.load("C1", ["preset='authors'"]), 2, spreads={"b33": ("uniform", 10.0, 11.0)},
+                        duration=0.2)
+    assert all(10 <= p["b33"] <= 11 for p in mc.params)
+    ctx = montecarlo._context(json.dumps(config.load("C1", ["preset='authors'"]).data, sort_keys=True), "C1.toml", 0.2)
+    run = montecarlo._setup(ctx, mc.seeds[0], mc.params[0])
+    assert run.plant.params["b33"] == mc.params[0]["b33"]
+
+
+# ---- round two: readers ----------------------------------------------------------------------------------
+
+WRONG_TYPES = [("t_end", "abc", 't_end = "abc" is not a number of seconds'), ("rows", "50", 'rows = "50" is not'),
+               ("rows", True, "rows = true is not a count"), ("status", 3, "status = 3 is not a string"),
+               ("scenario", ["C1"], 'scenario = ["C1"] is not a string'),
+               ("csv_sha256", 5, "csv_sha256 = 5 is not a SHA-256"),
+               ("parameters", {"l": "7"}, 'parameters = {"l": "7"} is not a table of numbers'),
+               ("excursions", [], "excursions = [] is not a table"), ("warnings", "x", 'warnings = "x" is not a list'),
+               ("scenario_file", 3, "scenario_file = 3 is not a table")]
+
+
+@pytest.mark.parametrize("key, value, fragment", WRONG_TYPES, ids=[f"{k}={v!r}" for k, v, _ in WRONG_TYPES])
+def test_a_results_json_with_a_wrong_type_is_one_line(key, value, fragment, tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    meta = json.loads((folder / "C1.json").read_text())
+    (folder / "C1.json").write_text(json.dumps({**meta, key: value}))
+    before = files(folder)
+    for argv in (["figures", folder], ["compare", "C1", "--run", folder], ["figures", folder, "--animate"]):
+        code, err, _ = main(argv, capsys)
+        assert_one_line(code, err, 2, f"{folder / 'C1.json'}: {fragment}")
+    assert files(folder) == before
+
+
+def test_a_results_json_of_another_scenario_is_noticed(tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    for ext in ("csv", "json"):                      # C1's run under C2's name
+        (folder / f"C1.{ext}").rename(folder / f"C2.{ext}")
+    for argv in (["figures", folder], ["compare", "C2", "--run", folder]):
+        code, err, _ = main(argv, capsys)
+        assert_one_line(code, err, 2, f"{folder / 'C2.json'}: records the run of scenario 'C1', not 'C2'")
+    code, err, _ = main(["compare", "C1", "--run", folder], capsys)          # compare's scenario: not there
+    assert_one_line(code, err, 2, "C1.csv: cannot read: No such file")
+    code, err, _ = main(["figures", folder, "--animate"], capsys)
+    assert_one_line(code, err, 2, "records the run of scenario 'C1'")
+
+
+def test_a_json_whose_scenario_file_is_out_of_range_names_the_file(tmp_path, c1_run, capsys):
+    folder = tmp_path / "run"
+    shutil.copytree(c1_run, folder)
+    meta = json.loads((folder / "C1.json").read_text())
+    meta["scenario_file"]["parameters"] = {"l": 1e300}
+    (folder / "C1.json").write_text(json.dumps(meta))
+    before = files(folder)
+    code, err, _ = main(["figures", folder, "--animate"], capsys)
+    assert_one_line(code, err, 2, f"{folder / 'C1.json'}: its scenario or parameters do not make a plant",
+                    "parameters.l")
+    assert files(folder) == before                         # found before any figure is drawn
+
+
+@pytest.mark.parametrize("argv", [["list"], ["compare", "C1", "--run", "RUN", "--write", "OUT/F.md"]],
+                         ids=["list", "compare --write"])
+def test_a_closed_pipe_ends_quietly_and_the_files_are_written(argv, tmp_path, c1_run):
+    """``list | head -1``: the reader is gone before the first line; exit 0, nothing on stderr."""
+    import subprocess
+    import sys
+    read, write = os.pipe()
+    os.close(read)
+    argv = [str(a).replace("RUN", str(c1_run)).replace("OUT", str(tmp_path)) for a in argv]
+    proc = subprocess.run([sys.executable, "-c", "import sys; from tethered_uav import cli; sys.exit(cli.main())",
+                           *argv], stdout=write, stderr=subprocess.PIPE, text=True, timeout=300)
+    os.close(write)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    if "--write" in argv:
+        assert (tmp_path / "F.md").read_text().startswith("# Fidelity: C1")
+        assert (tmp_path / "docs" / "C1_compare.png").is_file()
+
+
+# ---- round two: the plug-in controller API ---------------------------------------------------------
+
+class Hover:
+    """Thrust at the UAV's weight, no torques (every 20 ms)."""
+    dt = 0.02
+
+    def __init__(self, plant, sc):
+        self.u = np.array([plant.params["m_u"] * plant.params["g"], 0.0, 0.0, 0.0])
+
+    def __call__(self, t, x, taut):
+        return self.u
+
+
+def _variant(name: str, **attrs) -> type:
+    return type(name, (Hover,), attrs)
+
+
+BAD_CONTROLLERS = [
+    (_variant("ZeroDt", dt=0.0), "controller ZeroDt: dt = 0.0: expected its period in seconds"),
+    (_variant("NegativeDt", dt=-0.02), "controller NegativeDt: dt = -0.02"),
+    (_variant("TextDt", dt="0.02"), "controller TextDt: dt = '0.02'"),
+    (_variant("NanDt", dt=float("nan")), "controller NanDt: dt = nan"), (_variant("BoolDt", dt=True), "BoolDt: dt = True"),
+    (_variant("OffGrid", dt=0.003), "controller OffGrid: dt = 0.003: expected its period in seconds, a whole number"),
+    (_variant("Slow", dt=5.0), "controller Slow: dt = 5.0"), (_variant("NoDt", dt=None), "controller NoDt: dt = None"),
+    (_variant("Short", __call__=lambda self, t, x, taut: [1.0, 0.0]), "controller Short: returned shape (2,) at t = 0"),
+    (_variant("Matrix", __call__=lambda self, t, x, taut: np.zeros((4, 1))), "controller Matrix: returned shape (4, 1)"),
+    (_variant("Words", __call__=lambda self, t, x, taut: ["a", "b", "c", "d"]), "controller Words: returned ['a'"),
+    (_variant("Nothing", __call__=lambda self, t, x, taut: None), "controller Nothing: returned shape ()"),
+    (_variant("BadReport", report=lambda self, n: {"u_b_reff": np.zeros(n)}), "BadReport: report(50) has the unknown"),
+    (_variant("ShortReport", report=lambda self, n: {"u_b_ref": [1.0]}), "ShortReport: report(50) column 'u_b_ref'"),
+    (_variant("ListReport", report=lambda self, n: [1]), "ListReport: report(50) returned list"),
+    (_variant("NotMethod", report=3), "controller NotMethod: report = 3 is not a method"),
+    (lambda plant, sc: None, "controller <lambda>: built NoneType, which is not callable"),
+    (lambda plant: Hover(plant, None), "controller <lambda>: cannot be built as controller(plant, sc)"),
+]
+
+
+@pytest.mark.parametrize("factory, fragment", BAD_CONTROLLERS, ids=[f for _, f in BAD_CONTROLLERS])
+def test_a_bad_plug_in_controller_is_named(factory, fragment):
+    with pytest.raises(TetheredUAVError) as caught:
+        tu.run("C1", duration=1, controller=factory)
+    assert fragment in str(caught.value) and "\n" not in str(caught.value)
+
+
+def test_a_good_plug_in_controller_runs_at_its_rate():
+    for dt, rows in ((0.02, 50), (0.002, 50), (0.1, 10)):
+        res = tu.run("C1", duration=1, controller=_variant("Rate", dt=dt))
+        assert res.completed and len(res["t"]) == rows and res["t"][1] == pytest.approx(max(dt, 0.02))
+
+
+# ---- round two: "completed" that is not ------------------------------------------------------------------
+
+@pytest.mark.parametrize("sets, duration, fragment", [
+    (["schedule.r_pull=5"], 16, "never coupled: the tether was not taut once after the pull began at t = 10 s"),
+    (["schedule.u_b_setpoint=9", "schedule.t_azimuth=12"], 30, "thrust pinned at its limit u1_max = 108 N for "),
+], ids=["never coupled", "thrust pinned"])
+def test_a_lost_tow_is_named_on_the_command_line_and_in_the_json(sets, duration, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    code, err, _ = main(["run", "C1", "--duration", duration, "--out", out, "--quiet",
+                         *[a for s in sets for a in ("--set", s)]], capsys)
+    assert_one_line(code, err, 0, f"tethered-uav: warning: C1: {fragment}")
+    res = RunResult.load(out, "C1")
+    assert res.completed and len(res.meta["warnings"]) == 1 and fragment in res.meta["warnings"][0]
+    assert (res.meta["thrust_at_limit_s"] >= 2.0) == ("pinned" in fragment)
+
+
+def test_a_tow_as_planned_has_no_warnings_and_a_lost_one_is_named():
+    res = tu.run("C1", duration=20)
+    assert res.meta["warnings"] == [] and 0 <= res.meta["thrust_at_limit_s"] < 0.5
+    cols = dict(res.columns)
+    cols["coupled"] = np.where(cols["t"] > 13.0, 0.0, cols["coupled"])         # the tether slack from 13 s on
+    found = outcome.warnings(cols, 10.0, 108.0)
+    assert len(found) == 1 and found[0].startswith("tow lost: the tether slack from t = 1")
+
+
+def test_montecarlo_records_each_runs_warnings(tmp_path, capsys):
+    scenario = tmp_path / "short_pull.toml"
+    scenario.write_text((config.FILES / "C1.toml").read_text().replace("[schedule]", "[schedule]\nr_pull = 5.0"))
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", scenario, "--runs", "2", "--duration", "16", "--out", out, "--quiet"], capsys)
+    assert_one_line(code, err, 0, "warning: 2 of 2 completed runs have warnings, e.g. never coupled")
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["warned"] == 2 and all(r["warnings"][0].startswith("never coupled") for r in summary["per_run"])
+
+
+def test_the_nmpc_prediction_step_has_a_range(tmp_path, capsys):
+    code, err, _ = main(["run", "C2", "--controller", "nmpc", "--duration", "0.5", "--out", tmp_path / "out",
+                         "--set", "nmpc.horizon=20", "--set", "nmpc.N=2", "--set", "nmpc.substeps=1"], capsys)
+    assert_one_line(code, err, 2, "nmpc.horizon / (nmpc.N * nmpc.substeps) = 10 s: the prediction's RK4 step")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_interrupted_montecarlo_keeps_the_runs_done(tmp_path, capsys, monkeypatch):
+    """Ctrl-C after the first batch (of two runs): exit 130, montecarlo.json with those two runs."""
+    real, calls = montecarlo.run_batch, []
+
+    def run_batch(batch):
+        calls.append(batch)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(batch)
+    monkeypatch.setattr(montecarlo, "run_batch", run_batch)
+    out = tmp_path / "mc"
+    code, err, _ = main(["montecarlo", "C1", "--runs", "8", "--duration", "0.5", "--out", out, "--quiet"], capsys)
+    assert code == 130 and err == ["tethered-uav: interrupted"]
+    summary = json.loads((out / "montecarlo.json").read_text())
+    assert summary["interrupted"] and summary["runs"] == 2 and summary["runs_requested"] == 8
+    assert [r["seed"] for r in summary["per_run"]] == montecarlo.run_seeds(0, 2) and (out / "montecarlo.png").is_file()

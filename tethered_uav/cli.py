@@ -5,13 +5,17 @@ Exit codes: 0 done; 2 usage or input error (one line ``tethered-uav: ...`` namin
 file or key; nothing simulated when it is found before the run); 3 a run stopped by a validity
 violation or a non-finite value (its reason printed, its data up to there written): a non-finite
 state, the UAV in the sea, or with ``--strict`` the buoy leaving the water (otherwise its excursions
-out of the water are recorded and the run goes on).
+out of the water are recorded and the run goes on). A completed run whose tow was lost on the way
+(never coupled, the tether slack at the end, the thrust pinned at its limit: ``scenarios.outcome``)
+exits 0 with one line ``tethered-uav: warning: NAME: ...`` each, also in its JSON's ``warnings``.
 """
 from __future__ import annotations
 
 import argparse
 import importlib.util
 import json
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -21,16 +25,15 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .errors import TetheredUAVError
+from .errors import ResultsFileError, TetheredUAVError
 from .io import compare
-from .io.results import RunResult, check_file, check_folder, check_name, write_text
+from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
-from .scenarios import config, montecarlo, presets, sweep
+from .scenarios import config, montecarlo, presets, ranges, sweep, workers
 from .sim import hybrid, trim
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
-POSITIVE = config.Number(0.0, above=True)
 JOBS = config.Number(1, 256, integer=True)
 
 
@@ -57,15 +60,17 @@ class Progress:
 
 def _config(args) -> config.ScenarioConfig:
     """The scenario of a ``run``: name or file, then --config, then --system and --set."""
-    sets = list(args.set or [])
-    if args.system:
-        sets.insert(0, f"system={args.system}")
-    if args.strict:
-        sets.append("strict=true")
-    if args.preset:
-        sets.insert(0, f"preset={args.preset!r}")
-    if args.controller:
-        sets.insert(0, f"control={args.controller!r}")
+    options = {"system": ("--system", args.system), "strict": ("--strict", "true" if args.strict else None),
+               "preset": ("--preset", args.preset), "control": ("--controller", args.controller)}
+    sets = [f"{key}={value if key == 'strict' else repr(value)}" for key, (_, value) in options.items()
+            if value is not None]
+    also = {**options, "seed": ("--seed", args.seed), "duration": ("--duration", args.duration),
+            "noise": ("--no-noise", True if args.no_noise else None)}
+    for a in args.set or []:
+        key = a.partition("=")[0].strip()
+        if key in also and also[key][1] is not None:
+            raise config.ConfigError(f"--set {key}: {also[key][0]} sets it too; give one of them")
+        sets.append(a)
     extra = config.read(args.config) if args.config else None
     return config.load(args.scenario, sets, extra, str(args.config) if args.config else "")
 
@@ -86,7 +91,14 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
         print(f"{sc.name}: {result.status}; {hybrid.summary(result.meta['excursions'])}; "
               f"{t_end:.2f} s simulated in {wall:.1f} s "
               f"({t_end / wall:.0f}x real time, {engine}); wrote {path} and {path.with_suffix('.json')}")
+    _warn(sc.name, result.meta["warnings"])
     return result
+
+
+def _warn(name: str, found: list[str]) -> None:
+    """A run's warnings (``scenarios.outcome``), one line each on stderr, even with --quiet."""
+    for w in found:
+        print(f"tethered-uav: warning: {name}: {w}", file=sys.stderr)
 
 
 def _previous(folder: Path, name: str) -> str | None:
@@ -104,6 +116,7 @@ def _previous(folder: Path, name: str) -> str | None:
 def _run(args) -> int:
     sc = _config(args)
     check_folder(args.out, "--out")
+    check_files(_run_outputs(Path(args.out), sc.name, args.figures, bool(sc.path)), "--out")
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
                      "stepped" if args.stepped or sc.control != "dsvcs" or sc.path else "compiled")
     if args.figures:
@@ -112,6 +125,12 @@ def _run(args) -> int:
         print(f"tethered-uav: run stopped: {result.status}", file=sys.stderr)
         return STOPPED
     return 0
+
+
+def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False) -> list[Path]:
+    """What a run writes into folder: NAME.csv, NAME.json and, with ``figures``, its figures."""
+    from .viz.figures import run_figure_paths
+    return [*result_paths(folder, name), *(run_figure_paths(folder, name, path) if figures else [])]
 
 
 def _list(args) -> int:
@@ -129,21 +148,24 @@ def _list(args) -> int:
 
 
 def _sweep(args) -> int:
-    from concurrent.futures import ProcessPoolExecutor
+    from .viz.figures import figure_paths
     out = check_folder(args.out, "--out")
+    check_files([p for n in sweep.CASES for p in _run_outputs(out, n, True)] + [out / "sweep.json"]
+                + figure_paths(out / "trajectories"), "--out")
     t0 = time.perf_counter()
-    with ProcessPoolExecutor(max_workers=args.jobs) as pool:
+    with workers.pool(args.jobs) as pool:
         futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
                    for n in sweep.CASES]
-        status, excursions = {}, {}
+        status, excursions, found = {}, {}, {}
         for f in futures:
-            name, st, exc = f.result()
+            name, st, exc, found[name] = f.result()
             status[name], excursions[name] = st, exc
             if not args.quiet:
                 print(f"{name}: {st}; {hybrid.summary(exc)} ({time.perf_counter() - t0:.0f} s)")
+            _warn(name, found[name])
     drift = sweep.added_drift(out)
-    write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions},
-                                              indent=1) + "\n")
+    write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions,
+                                               "warnings": found}, indent=1) + "\n")
     paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
@@ -157,6 +179,10 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     from .viz import figures
     paths = []
     runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
+    check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta)]
+                + [folder / f"{n}.gif" for n in runs if animate]
+                + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
+    plants = {name: _plant(folder, name, res.meta) for name, res in runs.items()} if animate else {}
     for name, res in runs.items():
         paths += figures.run_figures(folder, name, res.columns)
         if animate:
@@ -165,8 +191,7 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
                 cols = {k: v[keep] for k, v in cols.items()}
-            paths.append(animation.animate(cols, animation.plant_for_run(res.meta), folder / f"{name}.gif",
-                                           fps=fps, speedup=speedup))
+            paths.append(animation.animate(cols, plants[name], folder / f"{name}.gif", fps=fps, speedup=speedup))
     if overlay:
         paths += figures.trajectories({n: r.columns for n, r in runs.items()}, folder / "trajectories")
     if not quiet:
@@ -175,33 +200,60 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     return paths
 
 
+def _plant(folder: Path, name: str, meta: dict):
+    """The plant of a run's JSON, for its animation (one ResultsFileError line naming the file)."""
+    from .viz import animation
+    try:
+        return animation.plant_for_run(meta)
+    except TetheredUAVError as err:
+        raise ResultsFileError(f"{folder / f'{name}.json'}: its scenario or parameters do not make a plant "
+                               f"({err})") from None
+
+
 def _figures(args) -> int:
     folder = Path(args.run)
     if args.clip and not args.clip[0] < args.clip[1]:
         raise config.ConfigError(f"figures --clip {args.clip[0]:g} {args.clip[1]:g}: START must be below END")
+    unused = [o for o, v in (("--clip", args.clip), ("--speedup", args.speedup), ("--fps", args.fps)) if v is not None]
+    if unused and not args.animate:
+        raise config.ConfigError(f"figures {unused[0]}: applies to the animation only; add --animate")
     if not folder.is_dir():
         raise FileNotFoundError(f"{folder}: no runs (no such folder)")
     check_folder(folder, "figures")
     names = args.names or sorted(p.stem for p in folder.glob("*.csv") if (folder / f"{p.stem}.json").is_file())
     if not names:
         raise FileNotFoundError(f"{folder}: no runs (NAME.csv with NAME.json) to draw")
-    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1, clip=args.clip, speedup=args.speedup,
-          fps=args.fps)
+    _draw(folder, names, args.animate, args.quiet, overlay=len(names) > 1, clip=args.clip,
+          speedup=5.0 if args.speedup is None else args.speedup, fps=10.0 if args.fps is None else args.fps)
     return 0
 
 
 def _compare(args) -> int:
     from .viz import figures
+    check_name(args.scenario, "compare SCENARIO")            # it names the files read and written
     folders = [Path(f) for f in (args.run or ["out"])]
-    for f in folders:
+    for i, f in enumerate(folders):
         check_folder(f, "--run")
+        twin = next((g for g in folders[:i] if g.name == f.name), None)
+        if twin is not None:
+            raise config.ConfigError(f"--run {f}: labelled {f.name!r} as --run {twin} is; one would replace the "
+                                     "other (give folders of different names)")
+    if args.append and not args.write:
+        raise config.ConfigError("compare --append: appends to the --write file; give --write FILE")
     if args.write:
         check_file(args.write, "--write")
         check_folder(Path(args.write).parent / "docs", "--write")
+    docs = Path(args.write).parent / "docs" if args.write else None
+    figs_out = [f / f"{args.scenario}_compare.png" for f in folders] if args.reference else []
+    if docs:
+        figs_out += [docs / (f"{args.scenario}_compare.png" if len(folders) == 1 or not args.reference
+                             else f"{args.scenario}_{f.name}_compare.png") for f in folders]
+    check_files(figs_out, "compare")
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE) if args.reference else None
     loaded = {f.name: RunResult.load(f, args.scenario) for f in folders}     # columns checked against the JSON
     runs = {k: r.columns for k, r in loaded.items()}
-    status = {k: r.meta["status"] for k, r in loaded.items()}
+    status = {k: r.meta["status"] + "".join(f"; warning: {w}" for w in r.meta.get("warnings", []))
+              for k, r in loaded.items()}
     if ref is None:
         text = compare.side_by_side(runs)
     elif len(runs) == 1:
@@ -221,12 +273,10 @@ def _compare(args) -> int:
         if args.write:
             doc = Path(args.write).parent / "docs" / (f"{args.scenario}_compare.png" if len(runs) == 1
                                                       else f"{args.scenario}_{label}_compare.png")
-            doc.parent.mkdir(exist_ok=True)
             figures.compare_figure(ours, ref, doc)
             figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
     if ref is None and args.write:      # no reference: the runs over each other, in one figure
         doc = Path(args.write).parent / "docs" / f"{args.scenario}_compare.png"
-        doc.parent.mkdir(exist_ok=True)
         figures.overlay_figure(runs, doc)
         print(f"wrote {doc}")
         figs.append((", ".join(runs), doc, ""))
@@ -243,11 +293,8 @@ def _compare(args) -> int:
                 else f"\n## {args.scenario}\n\n")
         out = (f"{head}Written by {cmd} from real runs; do not edit by hand. Windows: t in [30, 100] s (altitude "
                f"error: [20, 100] s) unless named.\n\n{text}\n\n{body}\n")
-        if args.append:
-            with Path(args.write).open("a") as fh:
-                fh.write(out)
-        else:
-            write_text(args.write, out)
+        before = Path(args.write).read_text(encoding="utf-8") if args.append and Path(args.write).is_file() else ""
+        write_text(args.write, before + out)            # appended or new, atomically
     return 0
 
 
@@ -272,9 +319,10 @@ def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
     """The ``trim`` subcommand (angles in degrees)."""
     t = sub.add_parser("trim", help="steady towing: trim, linearisation and modes")
     real = config.option(config.Number())
-    t.add_argument("--u-b", type=real, required=True, help="buoy surge over the ground, m/s")
-    t.add_argument("--alpha", type=real, required=True, help="tether elevation, deg")
-    t.add_argument("--varphi", type=real, default=0.0, help="tether azimuth, deg (default 0)")
+    t.add_argument("--u-b", type=config.option(ranges.TRIM["u_b"]), required=True, help="buoy surge over the ground, m/s")
+    t.add_argument("--alpha", type=config.option(ranges.TRIM["alpha"]), required=True, help="tether elevation, deg")
+    t.add_argument("--varphi", type=config.option(ranges.TRIM["varphi"]), default=0.0,
+                   help="tether azimuth, deg (default 0)")
     t.add_argument("--system", choices=list(SYSTEMS), default="table1", help="system variant (Section 4.4)")
     t.add_argument("--current", nargs=2, type=real, default=(0.0, 0.0), metavar=("U_1", "PSI_1"),
                    help="current speed m/s and direction rad (16)")
@@ -289,9 +337,11 @@ def _trim(args: argparse.Namespace) -> int:
     other = [a for a in args.set if not a.strip().startswith("parameters.")]
     if other:
         raise config.ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
-    params = config.override({"parameters": {}}, args.set)["parameters"]
+    params = config.check(config.override({"parameters": {}}, args.set), config.SCHEMA, "")["parameters"]
+    U_1, psi_1 = (ranges.TRIM[k].check(v, f"trim --current {k.replace('current_', '')}")
+                  for k, v in zip(("current_speed", "current_heading"), args.current))
     print(trim.trim(args.u_b, np.radians(args.alpha), np.radians(args.varphi), args.system, params or None,
-               current=tuple(args.current), coupling=args.coupling).report())
+               current=(U_1, psi_1), coupling=args.coupling).report())
     return 0
 
 
@@ -338,11 +388,11 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("run", help="folder with NAME.csv and NAME.json")
     f.add_argument("names", nargs="*", help="runs to draw (default: all in the folder)")
     f.add_argument("--animate", action="store_true", help="also write a 3D animation NAME.gif")
-    f.add_argument("--clip", nargs=2, type=config.option(config.Number(0.0)), metavar=("START", "END"),
+    f.add_argument("--clip", nargs=2, type=config.option(ranges.FIGURES["clip"]), metavar=("START", "END"),
                    help="animate only t in [START, END] s")
-    f.add_argument("--speedup", type=config.option(POSITIVE), default=5.0, help="simulated seconds per second of animation")
-    f.add_argument("--fps", type=config.option(config.Number(0.0, 100.0, above=True)), default=10.0,
-                   help="frames per second of animation")
+    f.add_argument("--speedup", type=config.option(ranges.FIGURES["speedup"]),
+                   help="simulated seconds per second of animation (default 5)")
+    f.add_argument("--fps", type=config.option(ranges.FIGURES["fps"]), help="frames per second of animation (default 10)")
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
     c.add_argument("scenario")
@@ -363,10 +413,53 @@ COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "c
             "montecarlo": montecarlo.command}
 
 
+def _option(dest: str) -> str:
+    """The option of an argparse destination (a positional argument by its name)."""
+    return dest if dest in ("scenario", "run", "names") else "--" + dest.replace("_", "-")
+
+
 def _os_error(err: OSError) -> str:
     """``PATH: reason`` of an OS error (both paths of a rename)."""
     paths = [str(p) for p in (err.filename, err.filename2) if p is not None]
     return ": ".join([" -> ".join(paths)] if paths else []) + (": " if paths else "") + (err.strerror or str(err))
+
+
+class QuietPipe:
+    """stdout that, once its reader has gone (``list | head -1``: a BrokenPipeError), drops what is
+    written, as Unix tools end quietly on SIGPIPE, while the command goes on writing its files."""
+
+    def __init__(self, stream):
+        self.stream, self.closed_pipe = stream, False
+
+    def write(self, text: str) -> int:
+        if not self.closed_pipe:
+            try:
+                self.stream.write(text)
+                self.stream.flush()
+            except BrokenPipeError:
+                self._close()
+        return len(text)
+
+    def flush(self) -> None:
+        if not self.closed_pipe:
+            try:
+                self.stream.flush()
+            except BrokenPipeError:
+                self._close()
+
+    def _close(self) -> None:
+        """Point the pipe's descriptor at /dev/null, so that no flush at exit fails again."""
+        self.closed_pipe = True
+        try:
+            fd = self.stream.fileno()
+        except (OSError, ValueError):
+            return
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, fd)
+        os.close(null)
+
+    def __getattr__(self, name: str):
+        return getattr(self.stream, name)
 
 
 def _one_line_warnings():
@@ -385,10 +478,21 @@ def main(argv: list[str] | None = None) -> int:
     """The command line: one line on stderr and exit 2 for any bad input or file, 3 for a stopped
     run, 130 when interrupted; never a traceback for what a user gave."""
     args = parser().parse_args(argv)
+    empty = next((k for k, v in vars(args).items() if v == "" or (isinstance(v, list) and "" in v)), None)
+    if empty is not None:
+        print(f"tethered-uav {args.command}: argument {_option(empty)}: expected a value, got '' (see tethered-uav "
+              f"{args.command} --help)", file=sys.stderr)
+        return 2
+    stdout, sys.stdout = sys.stdout, QuietPipe(sys.stdout)
     try:
-        with np.errstate(all="ignore"), warnings.catch_warnings():   # non-finite values: checked in the results
-            warnings.showwarning = _one_line_warnings()
+        with np.errstate(all="ignore"), warnings.catch_warnings(), workers.on_signals():
+            warnings.showwarning = _one_line_warnings()          # non-finite values: checked in the results
             return COMMANDS[args.command](args)
+    except workers.Terminated as err:           # its workers ended: die by the signal, as Unix commands do
+        print(f"tethered-uav: terminated by {err}", file=sys.stderr)
+        sys.stderr.flush()
+        signal.raise_signal(err.signum)
+        return 128 + err.signum                 # where the signal's action is not to end the process
     except UnicodeDecodeError as err:
         print(f"tethered-uav: input is not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})",
               file=sys.stderr)
@@ -403,6 +507,8 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tethered-uav: interrupted", file=sys.stderr)
         return 130
+    finally:
+        sys.stdout = stdout
 
 
 if __name__ == "__main__":

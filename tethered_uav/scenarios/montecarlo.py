@@ -5,8 +5,9 @@ errors of ``sensors.draw``) and, with ``spreads``, the parameters of every run f
 of its own seed. The closed-loop step is built and compiled once; its inputs (errors,
 references, parameters) are arguments, so the same library serves every run. The references
 depend on the schedule only: runs without spreads share one computation of them; a run with
-drawn parameters is set up from its own configuration, as ``--set parameters.NAME=VALUE`` would,
-references included (``l`` moves the schedule's approach and pull distances).
+drawn parameters is set up from its own configuration, as ``--set plant.NAME=VALUE`` would,
+references included (``l`` moves the schedule's approach and pull distances). Every run's draw is
+checked (its ranges, ``parameters.validate``) before the first batch; a bad one names its run and seed.
 
 Runs go in batches: one call into C per chunk of 50 control periods advances a whole batch
 (``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
@@ -14,17 +15,18 @@ that many processes; with ``dask`` they go to the workers of a Dask distributed 
 result depends on its seed and parameters only, never on the batching or the workers.
 
 Per run: ``compare.metrics`` of its table and how it ended. ``MonteCarlo.aggregate``: mean and
-5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure.
+5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure (the
+command line also when interrupted, with the runs done: ``interrupted`` and ``runs_requested``).
 """
 from __future__ import annotations
 
 import argparse
+import contextlib
 import difflib
 import json
 import sys
 import time
 import warnings
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -37,14 +39,17 @@ from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
 from ..errors import TetheredUAVError
 from ..io import compare
-from ..io.results import check_folder, write_text
+from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
+from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
 from ..sim.plant import Plant
 from ..version import __version__
-from . import config
+from . import config, outcome, ranges
 from . import run as scenarios
+from .workers import Terminated
+from .workers import pool as workers_pool
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
 MEMORY = 2 * 1024**3         # bytes the runs' kept series may take (8 bytes per value)
@@ -53,6 +58,7 @@ SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per
 KINDS = {"normal": "relative std", "uniform": "lo, hi"}
 RUNS = config.Number(1, 10**7, integer=True)
 WORKERS = config.Number(1, 256, integer=True)
+BATCH_SIZE = config.Number(1, 1024, integer=True, why="runs of one batch are advanced together in memory")
 
 
 class DaskMissing(ImportError):
@@ -121,6 +127,19 @@ def draw_params(spreads: dict[str, tuple], base: dict[str, float], seed: int) ->
     return out
 
 
+def check_draws(source: str, base: dict[str, float], params: list[dict[str, float]], seeds: list[int]) -> None:
+    """Every run's drawn parameters in their ranges (``ranges.PARAMETERS``) and valid together
+    (``parameters.validate``), before the first run; one ConfigError names the run and its seed."""
+    for i, (drawn, seed) in enumerate(zip(params, seeds)):
+        where = f"{source}: run {i} (seed {seed})"
+        for name, value in drawn.items():
+            ranges.PARAMETERS[name].check(value, f"{where}: drawn parameters.{name}")
+        try:
+            validate({**base, **drawn})
+        except ParameterError as err:
+            raise config.ConfigError(f"{where}: drawn {err}") from None
+
+
 # ---- one batch of runs -------------------------------------------------------------------------
 
 class Batch(NamedTuple):
@@ -134,10 +153,12 @@ class Batch(NamedTuple):
 
 
 class Outcome(NamedTuple):
-    """One run: how it ended, its metrics and the SERIES (NaN after a stop)."""
+    """One run: how it ended, its metrics, the SERIES (NaN after a stop) and its warnings
+    (``scenarios.outcome``)."""
     status: str
     metrics: dict[str, float]
     series: dict[str, np.ndarray]
+    warnings: list[str]
 
 
 @dataclass
@@ -177,7 +198,7 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
     """A run's inputs: the shared ones for the scenario's parameters, its own for drawn ones."""
     if params:                       # the run's own configuration: parameters, and the schedule they set
         d = ctx.sc.data
-        sc = config.from_data({**d, "parameters": {**d.get("parameters", {}), **params}}, ctx.sc.source)
+        sc = config.from_data({**d, "plant": {**d.get("plant", {}), **params}}, ctx.sc.source)   # as --set plant.K
         plant, ctl, x0, hover, _ = scenarios.setup(sc, seed=seed, duration=ctx.duration)
         z0, errors = cl.initial_state(plant, ctl, x0, hover), ctl.errors
     else:
@@ -209,7 +230,8 @@ def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outc
     if why and status == "completed":
         n, status, table = finite, why, {k: v[:finite] for k, v in table.items()}
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
-    return Outcome(status, compare.metrics(table), series)
+    found = outcome.warnings(table, run.ctl.schedule.p.t_velocity, scenarios.u1_limit(run.plant, run.ctl))
+    return Outcome(status, compare.metrics(table), series, found)
 
 
 def run_batch(batch: Batch) -> list[Outcome]:
@@ -229,7 +251,7 @@ def _local(batches: list[Batch], workers: int) -> Iterator[list[Outcome]]:
     if workers <= 1:
         yield from map(run_batch, batches)
         return
-    with ProcessPoolExecutor(workers) as pool:
+    with workers_pool(workers) as pool:
         yield from pool.map(run_batch, batches)
 
 
@@ -266,6 +288,8 @@ class MonteCarlo:
     t: np.ndarray
     series: dict[str, np.ndarray]
     references: dict[str, np.ndarray]
+    warnings: list[list[str]]            # per run (``scenarios.outcome``)
+    requested: int | None = None         # runs asked for (more than ``runs``: interrupted)
 
     @property
     def runs(self) -> int:
@@ -298,18 +322,32 @@ class MonteCarlo:
         """What ``montecarlo.json`` holds (NaN as null)."""
         return _finite({"scenario": self.scenario, "runs": self.runs, "seed": self.seed, "duration": self.duration,
                         "spreads": {k: list(v) for k, v in self.spreads.items()}, "stopped": self.stopped,
-                        "aggregate": self.aggregate, "package_version": __version__,
-                        "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m} for s, p, st, m in
-                                    zip(self.seeds, self.params, self.status, self.metrics)]})
+                        "aggregate": self.aggregate, "package_version": __version__, "warned": self.warned,
+                        "runs_requested": self.requested or self.runs,
+                        "interrupted": bool(self.requested and self.requested > self.runs),
+                        "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m, "warnings": w}
+                                    for s, p, st, m, w in zip(self.seeds, self.params, self.status, self.metrics,
+                                                              self.warnings)]})
+
+    @property
+    def warned(self) -> int:
+        """Completed runs with warnings (a tow lost on the way)."""
+        return sum(bool(w) and s == "completed" for s, w in zip(self.status, self.warnings))
 
     def save(self, out: Path) -> tuple[Path, Path]:
         """Write ``out/montecarlo.json`` and ``out/montecarlo.png``; returns both paths."""
-        out = Path(out)
-        out.mkdir(parents=True, exist_ok=True)
-        path = write_text(out / "montecarlo.json", json.dumps(self.to_json(), indent=1) + "\n")
-        return path, self.figure(out / "montecarlo.png")
+        paths = outputs(Path(out))
+        check_files(paths)
+        text, fig = json.dumps(self.to_json(), indent=1) + "\n", self.plot()
+        write_all([(paths[0], lambda fh: fh.write(text), False),          # both or neither
+                   (paths[1], lambda fh: fig.savefig(fh, format="png", dpi=110), True)])
+        return paths
 
     def figure(self, path: Path) -> Path:
+        """``plot`` into path."""
+        return save_figure(self.plot(), path, dpi=110)
+
+    def plot(self):
         """u_b, alpha, varphi and T over time: median and 5-95 % band, references dashed."""
         from matplotlib.figure import Figure
         panels = [("u_b", "u_b (m/s)", self.references["u_b_ref"]),
@@ -330,8 +368,7 @@ class MonteCarlo:
                           + (f", {self.stopped} stopped" if self.stopped else ""))
         axes[-1].set_xlabel("t (s)")
         fig.tight_layout()
-        fig.savefig(path, dpi=110)
-        return Path(path)
+        return fig
 
 
 def _finite(x):
@@ -345,17 +382,21 @@ def _finite(x):
 
 def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, spreads: dict | None = None,
         workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int | None = None,
-        progress: Callable[[int, int], None] | None = None) -> MonteCarlo:
+        progress: Callable[[int, int], None] | None = None,
+        keep: Callable[[MonteCarlo], None] | None = None) -> MonteCarlo:
     """``runs`` copies of a scenario (name, TOML path or configuration) with seeds from
     ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
     ``batch`` runs (default: at most BATCH, and at least four batches per local worker) on
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
-    called after every batch. The results do not depend on ``batch``, ``workers`` or ``dask``."""
+    called after every batch; ``keep(mc)``, on an interruption (Ctrl-C, SIGTERM, SIGHUP), with the
+    runs done so far. The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
     if sc.control != "dsvcs" or sc.path:         # the compiled DSVCS loop is what runs here
         raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
                                  f"control = {sc.control!r}{' and a [path]' if sc.path else ''} would be ignored")
     duration = config.arguments(duration=duration)["duration"]
+    if dask is not None and not (isinstance(dask, str) and dask.strip()):
+        raise config.ConfigError(f"argument dask: expected a scheduler address (tcp://HOST:PORT), got {dask!r}")
     runs, seed = (RUNS.check(runs, "argument runs"), config.SEED.check(seed, "argument seed"))
     workers = WORKERS.check(workers, "argument workers")
     periods = round((sc.duration if duration is None else duration) / DSVCS.dt)
@@ -365,21 +406,37 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
                                  f"{MEMORY / 1024**3:g} GiB); use fewer runs or a shorter duration")
     key = (json.dumps(sc.data, sort_keys=True), sc.source, duration)
     ctx = _context(*key)
-    spreads = check_spreads(spreads or {}, ctx.plant.params)
+    spreads = check_spreads(spreads or {}, {k: v for k, v in ctx.plant.params.items() if k in ranges.PARAMETERS})
     seeds = run_seeds(seed, runs)
     params = [draw_params(spreads, ctx.plant.params, s) for s in seeds]
-    batch = batch or (BATCH if dask else max(1, min(BATCH, -(-runs // (4 * workers)))))
+    check_draws(sc.source, ctx.plant.params, params, seeds)
+    batch = BATCH_SIZE.check(batch, "argument batch") if batch is not None else (
+        BATCH if dask is not None else max(1, min(BATCH, -(-runs // (4 * workers)))))
     batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
-    for res in (_dask(batches, dask) if dask else _local(batches, workers)):
-        outcomes += res
-        if progress:
-            progress(len(outcomes), runs)
     refs = ctx.ctl.refs
-    return MonteCarlo(sc.name, seed, sc.duration if duration is None else duration, spreads, seeds, params,
-                      [o.status for o in outcomes], [o.metrics for o in outcomes], ctx.k[:ctx.n] * ctx.ctl.dt,
-                      {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
-                      {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])})
+    collect = lambda: MonteCarlo(                                          # noqa: E731
+        sc.name, seed, sc.duration if duration is None else duration, spreads, seeds[:len(outcomes)],
+        params[:len(outcomes)], [o.status for o in outcomes], [o.metrics for o in outcomes],
+        ctx.k[:ctx.n] * ctx.ctl.dt, {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
+        {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
+        [o.warnings for o in outcomes], runs)
+    try:
+        with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
+            for res in results:                      # closed (its workers ended) on any exception
+                outcomes += res
+                if progress:
+                    progress(len(outcomes), runs)
+    except (KeyboardInterrupt, Terminated):
+        if keep is not None and outcomes:        # the runs done are results: kept, marked interrupted
+            keep(collect())
+        raise
+    return collect()
+
+
+def outputs(out: Path) -> tuple[Path, Path]:
+    """The files ``MonteCarlo.save`` writes into out."""
+    return out / "montecarlo.json", out / "montecarlo.png"
 
 
 # ---- command line ---------------------------------------------------------------------------------
@@ -402,15 +459,23 @@ def add_parser(sub) -> None:
 
 def command(args: argparse.Namespace) -> int:
     """``tethered-uav montecarlo``: run, write montecarlo.json and .png, print the aggregate."""
-    spreads = dict(parse_spread(s) for s in args.spread)
+    spreads: dict[str, tuple] = {}
+    for text in args.spread:
+        name, spec = parse_spread(text)
+        if name in spreads:
+            raise config.ConfigError(f"--spread {name}: given twice ({name}={':'.join(map(str, spreads[name]))}, "
+                                     f"then {text!r}); give each parameter once")
+        spreads[name] = spec
     check_folder(args.out, "--out")
+    check_files(outputs(Path(args.out)), "--out")
     t0 = time.perf_counter()
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
                                  file=sys.stderr, flush=True)) if show else None
     try:
-        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset else [])
-        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar)
+        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
+        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
+                 keep=lambda done: done.save(Path(args.out)))
     except DaskMissing as err:
         print(f"tethered-uav: {err}", file=sys.stderr)
         return 2
@@ -424,6 +489,9 @@ def command(args: argparse.Namespace) -> int:
         for k, a in mc.aggregate.items():
             print(f"| {k} | {fmt(a['mean'])} | {fmt(a['p5'])} | {fmt(a['p95'])} |")
         print(f"wrote {paths[0]} and {paths[1]}")
+    if mc.warned:
+        print(f"tethered-uav: warning: {mc.warned} of {mc.runs} completed runs have warnings, e.g. "
+              f"{next(w for w in mc.warnings if w)[0]} (montecarlo.json has each run's)", file=sys.stderr)
     if mc.stopped:
         print(f"tethered-uav: {mc.stopped} of {mc.runs} runs stopped (montecarlo.json has each reason)", file=sys.stderr)
         return 3
