@@ -381,10 +381,10 @@ class DSVCS:
         v_u = a["v_u"] + rate_err("x_u", "y_u", "z_u")
         r_b, v_b = model.casadi("buoy_from_uav")(r_u, v_u, X1, X2)                    # (9), (10)
         u_b = model.casadi("yaw_frame")(psi_b, v_b)[0]                               # (3)
-        vb_prev = ca.if_else(first, v_b, c["vb_prev"])
-        a_raw = (v_b - vb_prev) / dt
         if self.buoy_acceleration == "authors":
             a_raw = self._buoy_acceleration(c, new, a["v_u"], true("r_d", "alpha_d", "varphi_d"), X1, X2, rate_err)
+        else:
+            a_raw = (v_b - ca.if_else(first, v_b, c["vb_prev"])) / dt
         a_b = lowpass(c["a_b"], a_raw, dt, self.tau_a)
         new["a_b"], new["vb_prev"] = a_b, v_b
         new["vz_b"] = lowpass(c["vz_b"], v_b[2], dt, self.tau_heave)

@@ -75,7 +75,6 @@ def substep(model: Model, suffix: str, dt: float, fixed: Fixed = (), impact: str
     taut_f, slack_f = model.specialized("step_taut" + suffix, fx), model.specialized("step_slack" + suffix, fx)
     if impact not in IMPACTS:
         raise ValueError(f"impact must be one of {IMPACTS}, not {impact!r}")
-    plastic = model.specialized("impact", fx)
     z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nx + 4), ("z1", nx + 4), ("u_c", 4), ("t", 1), ("T", 1)))
     p, env, act = (ca.MX.sym(n, taut_f.size1_in(i)) for n, i in (("p", 2), ("env", 4), ("act", 6)))
     l = p[il]
@@ -94,7 +93,7 @@ def substep(model: Model, suffix: str, dt: float, fixed: Fixed = (), impact: str
     zc[ir] = l
     tc = t + s * dt
     if impact == "plastic":
-        zc = ca.vertcat(plastic(zc[:nx], p, tc, env), zc[nx:])
+        zc = ca.vertcat(model.specialized("impact", fx)(zc[:nx], p, tc, env), zc[nx:])
     zc[ird] = 0.0                          # taut: r_dot = 0 (the authors' restart: only that)
     zt, Tt = taut_f(zc, u, p, tc, env, (1 - s) * dt, act)
     one, zero = ca.MX(1.0), ca.MX(0.0)
