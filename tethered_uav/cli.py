@@ -243,12 +243,14 @@ def _compare(args) -> int:
     if args.write:
         check_file(args.write, "--write")
         check_folder(Path(args.write).parent / "docs", "--write")
+    # the figures written: each run's overlay on the reference (beside the run, and in docs/ with --write),
+    # or without a reference the runs over each other (in docs/ with --write)
     docs = Path(args.write).parent / "docs" if args.write else None
-    figs_out = [f / f"{args.scenario}_compare.png" for f in folders] if args.reference else []
-    if docs:
-        figs_out += [docs / (f"{args.scenario}_compare.png" if len(folders) == 1 or not args.reference
-                             else f"{args.scenario}_{f.name}_compare.png") for f in folders]
-    check_files(figs_out, "compare")
+    beside = {f.name: f / f"{args.scenario}_compare.png" for f in folders} if args.reference else {}
+    in_docs = {f.name: docs / (f"{args.scenario}_compare.png" if len(folders) == 1
+                               else f"{args.scenario}_{f.name}_compare.png") for f in folders} if docs and beside else {}
+    overlay = docs / f"{args.scenario}_compare.png" if docs and not args.reference else None
+    check_files([*beside.values(), *in_docs.values(), *([overlay] if overlay else [])], "compare")
     ref = compare.load_csv(Path(args.reference), compare.Z_OFFSET_REFERENCE) if args.reference else None
     loaded = {f.name: RunResult.load(f, args.scenario) for f in folders}     # columns checked against the JSON
     runs = {k: r.columns for k, r in loaded.items()}
@@ -267,19 +269,15 @@ def _compare(args) -> int:
     for f, (label, ours) in zip(folders, runs.items()):
         if ref is None:
             continue
-        fig = f / f"{args.scenario}_compare.png"
-        figures.compare_figure(ours, ref, fig)
-        print(f"wrote {fig}")
+        figures.compare_figure(ours, ref, beside[label])
+        print(f"wrote {beside[label]}")
         if args.write:
-            doc = Path(args.write).parent / "docs" / (f"{args.scenario}_compare.png" if len(runs) == 1
-                                                      else f"{args.scenario}_{label}_compare.png")
-            figures.compare_figure(ours, ref, doc)
-            figs.append((label, doc, (f / f"{args.scenario}.json").read_text()))
-    if ref is None and args.write:      # no reference: the runs over each other, in one figure
-        doc = Path(args.write).parent / "docs" / f"{args.scenario}_compare.png"
-        figures.overlay_figure(runs, doc)
-        print(f"wrote {doc}")
-        figs.append((", ".join(runs), doc, ""))
+            figures.compare_figure(ours, ref, in_docs[label])
+            figs.append((label, in_docs[label], (f / f"{args.scenario}.json").read_text()))
+    if overlay:
+        figures.overlay_figure(runs, overlay)
+        print(f"wrote {overlay}")
+        figs.append((", ".join(runs), overlay, ""))
         figs += [(label, None, (f / f"{args.scenario}.json").read_text()) for f, label in zip(folders, runs)]
     if args.write:
         cmd = (f"`tethered-uav compare {args.scenario}" + (f" --reference {args.reference}" if ref else "")
