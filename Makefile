@@ -68,7 +68,9 @@ gallery: $(STAMP)
 	$(BIN)/tethered-uav run C2 --out out/C2 --figures
 	$(BIN)/tethered-uav figures out/C2 --animate --clip 50 70 --speedup 4 --fps 5
 	$(BIN)/tethered-uav sweep --out out/sweep
-	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C2/C2_states.png out/C2/C2.gif out/sweep/trajectories.png docs/
+	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run out/C1 > /dev/null
+	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C1/C1_compare.png out/C2/C2_states.png out/C2/C2.gif \
+		out/sweep/trajectories.png docs/
 
 ## bench: the benchmarks of issues 3 and 7 in one run (C1 compiled / stepped / lambdify + solve_ivp, per-call cost,
 ## Monte Carlo, generate and first-use compile), written to BENCHMARKS.md
