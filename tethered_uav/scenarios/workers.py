@@ -73,6 +73,8 @@ def pool(workers: int) -> Iterator[ProcessPoolExecutor]:
         for p in processes:
             with contextlib.suppress(OSError, ValueError, TypeError):
                 os.killpg(p.pid, signal.SIGTERM)
+            with contextlib.suppress(OSError, ValueError, AttributeError):
+                p.terminate()           # one that has not yet made its own group (killpg found none)
         for p in processes:
             with contextlib.suppress(OSError, ValueError, AssertionError):
                 p.join()
