@@ -74,10 +74,27 @@ def unchecked(keys) -> list[str]:
 PAPER_PLANT = {P["wet"]: 1, **{P[k]: 0 for k in S.SWITCHES}}
 
 
+_PAPER_MEMO: dict[sp.Basic, sp.Basic] = {}
+
+
+def _paper(e: sp.Basic) -> sp.Basic:
+    """``e.xreplace(PAPER_PLANT)``, remembering every subexpression's result: the checks share the
+    model's large subexpressions, and rebuilding each of their Max/Min afresh took most of verify's time."""
+    hit = _PAPER_MEMO.get(e)
+    if hit is None:
+        if e in PAPER_PLANT:
+            hit = PAPER_PLANT[e]
+        else:
+            args = tuple(_paper(a) for a in e.args)
+            hit = e.func(*args) if any(a is not b for a, b in zip(args, e.args)) else e
+        _PAPER_MEMO[e] = hit
+    return hit
+
+
 def _m(x) -> sp.Matrix:
     """As a matrix of the paper's plant: the hull wet (W = 1: the paper's buoy never leaves the water,
     (32)) and the authors' plant switches off (a check that takes one on substitutes it before)."""
-    return (x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])).xreplace(PAPER_PLANT)
+    return (x if isinstance(x, sp.MatrixBase) else sp.Matrix([x])).applyfunc(_paper)
 
 
 @lru_cache(maxsize=None)
@@ -403,9 +420,10 @@ def _symbolic_zero(e: sp.Expr) -> bool:
     return sp.expand(sp.trigsimp(sp.expand_trig(e))) == 0 or sp.simplify(e) == 0
 
 
-def prove(c: Check, delta: sp.Matrix | None = None) -> tuple[bool, str]:
-    """printed + correction = derived: at N_POINTS random points (30 digits), and symbolically
-    entry by entry where SymPy manages. Returns (proved, how)."""
+def prove(c: Check, delta: sp.Matrix | None = None, symbolic: bool = True) -> tuple[bool, str]:
+    """printed + correction = derived: at N_POINTS random points (30 digits), and (``symbolic``)
+    symbolically entry by entry where SymPy manages. Returns (proved, how); the symbolic attempt
+    only adds to how, the verdict is the random points'."""
     delta = correction(c) if delta is None else delta
     a, b = _m(c.printed), _m(c.derived)
     if delta.shape != a.shape:
@@ -413,7 +431,7 @@ def prove(c: Check, delta: sp.Matrix | None = None) -> tuple[bool, str]:
     worst = max(entry_differences(a, b, add=delta), default=0.0)
     if not worst < mpmath.mpf(10) ** (-(DPS - 8)):
         return False, f"printed + correction - derived up to {worst:.2g} (relative)"
-    sym = all(_symbolic_zero(x + d - y) for x, d, y in zip(a, delta, b))
+    sym = symbolic and all(_symbolic_zero(x + d - y) for x, d, y in zip(a, delta, b))
     how = "symbolically and " if sym else ""
     return True, f"{how}at {N_POINTS} random points to {worst:.0e} (30 digits)"
 

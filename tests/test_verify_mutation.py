@@ -20,17 +20,17 @@ def all_checks(verify_checks):
     return verify_checks
 
 
-def _flip_one_term(M: sp.Matrix) -> sp.Matrix | None:
-    """Flip the sign of one additive term of the first nonzero entry; add a term if all are zero."""
+def _flip_one_term(M: sp.Matrix) -> tuple[int, sp.Expr]:
+    """(k, entry k of M with the sign of one additive term flipped): the first nonzero entry; entry 0
+    with a term added if all are zero. Every other entry is unchanged, so a check with the changed
+    matrix agrees exactly when its entry k does."""
     M = sp.Matrix(verify._m(M))
     for k, e in enumerate(M):
         if e == 0:
             continue
         e = sp.expand(e) if sp.count_ops(e) < 2000 else e
-        M[k] = e - 2 * e.args[0] if isinstance(e, sp.Add) else -e
-        return M
-    M[0] = sp.Integer(1)     # a zero vector ((D17)): any added term must show
-    return M
+        return k, (e - 2 * e.args[0] if isinstance(e, sp.Add) else -e)
+    return 0, sp.Integer(1)     # a zero vector ((D17)): any added term must show
 
 
 @pytest.mark.slow
@@ -40,8 +40,8 @@ def test_every_agreeing_check_fails_when_the_derived_term_changes(all_checks):
     survived = []
     for c in ok:
         assert verify.agrees(c), c.key
-        mutated = _flip_one_term(c.derived)
-        if verify.agrees(verify.Check(c.key, c.printed, mutated)):
+        k, mutated = _flip_one_term(c.derived)
+        if verify.agrees(verify.Check(c.key, sp.Matrix([verify._m(c.printed)[k]]), sp.Matrix([mutated]))):
             survived.append(c.key)
     assert not survived, f"checks that cannot see a changed term: {survived}"
 
@@ -53,7 +53,7 @@ def test_every_correction_is_needed_and_exact(all_checks):
     for c in bad:
         assert not verify.agrees(c), c.key
         delta = verify.correction(c)
-        assert verify.prove(c, delta)[0], c.key
+        assert verify.prove(c, delta, symbolic=False)[0], c.key     # symbolically too: test_derivation
         assert not verify.prove(c, delta * sp.Rational(1001, 1000))[0], f"{c.key}: scaled correction passes"
         e = paper.ERRATA[c.key]
         if len(e.parts) > 1:                      # each part is needed
@@ -89,7 +89,9 @@ def test_every_runtime_check_agrees_and_fails_when_the_printed_term_changes():
     survived = []
     for c in verify_runtime.checks():
         assert verify_runtime.agrees(c), c.key
-        if verify_runtime.agrees(c, _flip_one_term(c.printed)):
+        printed = sp.Matrix(verify._m(c.printed))
+        k, printed[k] = _flip_one_term(printed)
+        if verify_runtime.agrees(c, printed):
             survived.append(c.key)
     assert not survived, f"runtime checks that cannot see a changed term: {survived}"
 
