@@ -11,8 +11,6 @@ from functools import lru_cache
 
 import sympy as sp
 
-from .symbols import t
-
 
 def Rx(a: sp.Expr) -> sp.Matrix:
     return sp.Matrix([[1, 0, 0], [0, sp.cos(a), -sp.sin(a)], [0, sp.sin(a), sp.cos(a)]])
@@ -43,18 +41,19 @@ def skew(v: sp.Matrix) -> sp.Matrix:
 
 @lru_cache(maxsize=None)
 def _R2_generic() -> tuple[sp.Matrix, sp.Symbol, sp.Symbol]:
-    f = [sp.Function(n, real=True)(t) for n in ("phi", "theta", "psi")]
-    R = R1(*f)
-    omega = vee((R.T * R.diff(t)).applyfunc(sp.trigsimp))
-    W = omega.jacobian([fi.diff(t) for fi in f])
-    a, b = sp.symbols("a b", real=True)
-    return W.subs({f[0]: a, f[1]: b}).applyfunc(sp.trigsimp), a, b
+    """R_1^T dR_1/dt with the chain rule over angles a, b, c and their rates; linear in the rates, so its
+    Jacobian in them is R_2 exactly (simplified once, on the 3 x 3 result)."""
+    a, b, c = sp.symbols("a b c", real=True)
+    rates = sp.symbols("a_d b_d c_d", real=True)
+    R = R1(a, b, c)
+    omega = vee(R.T * sum((R.diff(x) * xd for x, xd in zip((a, b, c), rates)), sp.zeros(3, 3)))
+    return omega.jacobian(rates).applyfunc(sp.trigsimp), a, b
 
 
 def R2(phi: sp.Expr, theta: sp.Expr) -> sp.Matrix:
     """(2): Euler rates to body angular velocity, Omega = R_2 Xi_dot.
 
-    Derived from skew(Omega) = R_1^T dR_1/dt with the angles as functions of time.
+    Derived from skew(Omega) = R_1^T dR_1/dt, dR_1/dt by the chain rule over the angles.
     """
     W, a, b = _R2_generic()
     return W.subs({a: phi, b: theta}, simultaneous=True)
