@@ -664,6 +664,35 @@ def test_a_closed_pipe_ends_quietly_and_the_files_are_written(argv, tmp_path, c1
         assert (tmp_path / "docs" / "C1_compare.png").is_file()
 
 
+def _stderr_that_fails(kind: str):
+    """A stderr for a child: its reader gone (a pipe closed at the other end), a full device, or closed."""
+    if kind == "closed":
+        return None
+    if kind == "full":
+        return open("/dev/full", "w")
+    read, write = os.pipe()
+    os.close(read)
+    return os.fdopen(write, "w")
+
+
+@pytest.mark.parametrize("kind", ["broken pipe", "full", "closed"])
+def test_a_stderr_that_cannot_be_written_loses_neither_the_results_nor_the_exit_code(kind, tmp_path):
+    """``run C1 2>&1 | head -1``, ``2>/dev/full``, ``2>&-``: the run's files are written and it exits 0; a bad
+    scenario still exits 2 (it had exited 1, or written nothing with a closed stderr)."""
+    import subprocess
+    import sys
+    code = "import sys; from tethered_uav import cli; sys.exit(cli.main())"
+    for argv, rc in ((["run", "C1", "--duration", "1", "--out", str(tmp_path)], 0), (["run", "NOPE"], 2)):
+        err = _stderr_that_fails(kind)
+        closes = {"pass_fds": ()} if err else {"preexec_fn": lambda: os.close(2)}
+        proc = subprocess.run([sys.executable, "-c", code, *argv], stdout=subprocess.PIPE, text=True, timeout=300,
+                              stderr=err, **closes)
+        if err:
+            err.close()
+        assert proc.returncode == rc, (argv, proc.stdout)
+    assert (tmp_path / "C1.csv").is_file() and json.loads((tmp_path / "C1.json").read_text())["status"] == "completed"
+
+
 # ---- round two: the plug-in controller API ---------------------------------------------------------
 
 class Hover:

@@ -423,18 +423,26 @@ def _os_error(err: OSError) -> str:
 
 
 class QuietPipe:
-    """stdout that, once its reader has gone (``list | head -1``: a BrokenPipeError), drops what is
-    written, as Unix tools end quietly on SIGPIPE, while the command goes on writing its files."""
+    """stdout or stderr that, once it cannot be written (its reader gone, ``list | head -1``: a
+    BrokenPipeError; a full disk; a descriptor closed before the start, ``2>&-``), drops what is written,
+    as Unix tools end quietly on SIGPIPE, while the command goes on writing its files."""
 
-    def __init__(self, stream):
-        self.stream, self.closed_pipe = stream, False
+    def __init__(self, stream, fd: int):
+        self.closed_pipe = stream is None
+        if stream is None:          # the descriptor on /dev/null, for this process and the ones it starts
+            null = os.open(os.devnull, os.O_WRONLY)
+            if null != fd:
+                os.dup2(null, fd)
+                os.close(null)
+            stream = open(fd, "w", closefd=False)
+        self.stream = stream
 
     def write(self, text: str) -> int:
         if not self.closed_pipe:
             try:
                 self.stream.write(text)
                 self.stream.flush()
-            except BrokenPipeError:
+            except OSError:
                 self._close()
         return len(text)
 
@@ -442,11 +450,14 @@ class QuietPipe:
         if not self.closed_pipe:
             try:
                 self.stream.flush()
-            except BrokenPipeError:
+            except OSError:
                 self._close()
 
+    def isatty(self) -> bool:
+        return not self.closed_pipe and self.stream.isatty()
+
     def _close(self) -> None:
-        """Point the pipe's descriptor at /dev/null, so that no flush at exit fails again."""
+        """Point the stream's descriptor at /dev/null, so that no flush at exit fails again."""
         self.closed_pipe = True
         try:
             fd = self.stream.fileno()
@@ -475,13 +486,21 @@ def _one_line_warnings():
 def main(argv: list[str] | None = None) -> int:
     """The command line: one line on stderr and exit 2 for any bad input or file, 3 for a stopped
     run, 130 when interrupted; never a traceback for what a user gave."""
+    streams = sys.stdout, sys.stderr
+    sys.stdout, sys.stderr = QuietPipe(sys.stdout, 1), QuietPipe(sys.stderr, 2)
+    try:
+        return _main(argv)
+    finally:
+        sys.stdout, sys.stderr = streams
+
+
+def _main(argv: list[str] | None) -> int:
     args = parser().parse_args(argv)
     empty = next((k for k, v in vars(args).items() if v == "" or (isinstance(v, list) and "" in v)), None)
     if empty is not None:
         print(f"tethered-uav {args.command}: argument {_option(empty)}: expected a value, got '' (see tethered-uav "
               f"{args.command} --help)", file=sys.stderr)
         return 2
-    stdout, sys.stdout = sys.stdout, QuietPipe(sys.stdout)
     try:
         with np.errstate(all="ignore"), warnings.catch_warnings(), workers.on_signals():
             warnings.showwarning = _one_line_warnings()          # non-finite values: checked in the results
@@ -505,8 +524,6 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("tethered-uav: interrupted", file=sys.stderr)
         return 130
-    finally:
-        sys.stdout = stdout
 
 
 if __name__ == "__main__":
