@@ -47,3 +47,13 @@ def elastic_catenary(span: tuple[float, float], L: float, w: float, EA: float):
     assert np.abs(residual(u)).max() < 1e-9, "the elastic catenary did not solve"
     H, Va = float(np.exp(u[0])), float(u[1])
     return H, Va, lambda s: shape(s, H, Va)
+
+
+# Hulme, A. (1982), "The wave forces acting on a floating hemisphere undergoing forced periodic
+# oscillations", J. Fluid Mech. 121, 443-463: heave added mass A33 / (rho V) and damping B33 / (rho V omega),
+# V = 2/3 pi a^3, against K a = omega^2 a / g (deep water), as tabulated from the paper's heave table.
+HULME_HEAVE = np.array([  # K a, added mass, damping
+    (0.1, 0.8627, 0.1816), (0.2, 0.7938, 0.2793), (0.4, 0.6452, 0.3410), (0.6, 0.5381, 0.3271),
+    (0.8, 0.4698, 0.2899), (1.0, 0.4284, 0.2484), (1.4, 0.3924, 0.1756), (2.0, 0.3884, 0.1031),
+    (2.5, 0.3988, 0.0674), (3.0, 0.4111, 0.0452),
+])
