@@ -26,6 +26,7 @@ import numpy as np
 
 from . import api
 from .errors import ResultsFileError, TetheredUAVError
+from .hydro import command as hydro_command
 from .io import compare
 from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
@@ -403,12 +404,14 @@ def parser() -> argparse.ArgumentParser:
     sub.add_parser("bench", help="run the benchmarks and write BENCHMARKS.md")
     _trim_parser(sub)
     montecarlo.add_parser(sub)
+    hydro_command.add_parser(sub)
     return ap
 
 
 COMMANDS = {"list": _list, "run": _run, "sweep": _sweep, "figures": _figures, "compare": _compare,
             "generate": _generate, "bench": _bench, "trim": _trim,
-            "montecarlo": montecarlo.command}
+            "montecarlo": montecarlo.command,
+            "hydro": lambda args: hydro_command.command(args, hydro_command.command_line(args))}
 
 
 def _option(dest: str) -> str:

@@ -62,3 +62,48 @@ def infinite_frequency(body, rho: float = 1000.0) -> np.ndarray:
     ds = cpt.assemble_dataset(cpt.BEMSolver().solve_all(problems, progress_bar=False), hydrostatics=False)
     return ds.added_mass.sel(influenced_dof=list(body.dofs), radiating_dof=list(body.dofs)).values.reshape(
         len(body.dofs), len(body.dofs))
+
+
+def hull_body(l_b: float, h_b: float, draft: float, panel: float, mass: float):
+    """The buoy's hull (MODEL.md: a cuboid l_b × h_b × h_b, its centre of gravity at its centre) floating
+    at ``draft``: its wetted bottom and sides in panels of at most ``panel`` m (an even number along x and
+    y, for the two reflection symmetries), a lid at the waterplane against irregular frequencies, and the
+    six rigid-body modes about the centre of gravity."""
+    cpt = capytaine()
+    if not 0 < draft < h_b:
+        raise ConfigError(f"hydro --draft: {draft:g} m is outside the hull (0 < draft < h_b = {h_b:g} m)")
+    nx, ny = (2 * int(np.ceil(s / (2 * panel))) for s in (l_b, h_b))
+    nz = int(np.ceil(draft / panel))
+    hull = cpt.mesh_parallelepiped(size=(l_b, h_b, draft), center=(0, 0, -draft / 2), resolution=(nx, ny, nz),
+                                   missing_sides={"top"}, reflection_symmetry=True)
+    # capytaine's mesh_rectangle takes its size as (y, x) extents
+    lid = cpt.mesh_rectangle(size=(h_b, l_b), center=(0, 0, -LID_DEPTH * draft), normal=(0, 0, 1),
+                             resolution=(ny, nx), reflection_symmetry=True)
+    cg = (0.0, 0.0, h_b / 2 - draft)
+    return cpt.FloatingBody(mesh=hull, lid_mesh=lid, dofs=cpt.rigid_body_dofs(rotation_center=cg),
+                            center_of_mass=cg, mass=mass)
+
+
+def hull_tables(l_b: float, h_b: float, draft: float, mass: float, omega: np.ndarray, headings: np.ndarray,
+                panel: float, rho: float, g: float) -> dict[str, np.ndarray]:
+    """A(ω), B(ω), A(∞), the excitation per heading and the hydrostatic stiffness of the hull, with the
+    mesh's size and capytaine's version: the arrays of a hydro table (``hydro.tables``)."""
+    cpt = capytaine()
+    body = hull_body(l_b, h_b, draft, panel, mass)
+    check_resolution(body, float(np.max(omega)), g, "hydro --omega-max")
+    ds = solve(body, omega, headings, rho, g)
+    order = {"influenced_dof": list(DOFS), "radiating_dof": list(DOFS)}
+    return {
+        "omega": np.asarray(omega, float), "headings": np.asarray(headings, float),
+        "A": ds.added_mass.sel(**order).transpose("omega", "influenced_dof", "radiating_dof").values,
+        "B": ds.radiation_damping.sel(**order).transpose("omega", "influenced_dof", "radiating_dof").values,
+        "A_inf": infinite_frequency(body, rho),
+        "excitation": ds.excitation_force.sel(influenced_dof=list(DOFS)).transpose(
+            "omega", "wave_direction", "influenced_dof").values,
+        "stiffness": np.asarray(body.compute_hydrostatic_stiffness(rho=rho, g=g).sel(
+            influenced_dof=list(DOFS), radiating_dof=list(DOFS)).values, float),
+        "l_b": np.float64(l_b), "h_b": np.float64(h_b), "draft": np.float64(draft), "mass": np.float64(mass),
+        "rho": np.float64(rho), "g": np.float64(g), "panel": np.float64(panel),
+        "faces": np.int64(body.mesh.nb_faces), "lid_faces": np.int64(body.lid_mesh.nb_faces),
+        "capytaine": np.str_(cpt.__version__),
+    }
