@@ -20,7 +20,7 @@ def test_committed_fits_are_stable_passive_and_within_the_stated_error(system):
 
 def test_heave_impulse_response_against_the_inverse_transform_of_b():
     """K(t) = (2/π)∫B cos ωt dω of the table against C e^{At} B over the first 5 s, within 5 % of K(0):
-    the table stops at 15 rad/s, where B33 is still 8 % of its peak, which bounds the agreement (surge, sway
+    the table stops at 15 rad/s, where B33 is still 9 % of its peak, which bounds the agreement (surge, sway
     and yaw radiate mostly above the table's range, so their kernels are not determined by it)."""
     t = tables.load("table1")
     fit = radiation.fits(t)[2]

@@ -11,23 +11,19 @@ import numpy as np
 
 from ..io.atomic import check_files, check_folder, write_file
 from ..model.parameters import parameters
-from ..scenarios import config
+from ..scenarios import config, ranges
 from . import radiation, tables
-
-PANEL = config.Number(1e-3, 0.2, above=False, unit="m", why="the largest panel edge of the hull's mesh")
-OMEGA_MAX = config.Number(0.2, 100.0, unit="rad/s", why="the highest frequency of the table (from 0.2 rad/s by 0.2)")
-DRAFT = config.Number(unit="m", why="the hull's draft; default: the floating draft m_b / (rho_w l_b h_b)")
 
 
 def add_parser(sub) -> None:
     h = sub.add_parser("hydro", help="the buoy's added mass, radiation damping and excitation by BEM (capytaine)")
     h.add_argument("--system", choices=tables.SYSTEMS, default="table1", help="system variant (default: table1)")
     h.add_argument("--out", default="out/hydro", help="folder of hydro_SYSTEM.npz and .png (default: out/hydro)")
-    h.add_argument("--panel", type=config.option(PANEL), default=tables.PANEL,
+    h.add_argument("--panel", type=config.option(ranges.HYDRO["panel"]), default=tables.PANEL,
                    help=f"largest panel edge, m (default {tables.PANEL}, the committed tables')")
-    h.add_argument("--omega-max", type=config.option(OMEGA_MAX), default=float(tables.OMEGA[-1]),
+    h.add_argument("--omega-max", type=config.option(ranges.HYDRO["omega-max"]), default=float(tables.OMEGA[-1]),
                    help=f"highest frequency, rad/s (default {tables.OMEGA[-1]:g})")
-    h.add_argument("--draft", type=config.option(DRAFT), default=None, help="draft, m (default: floating)")
+    h.add_argument("--draft", type=config.option(ranges.HYDRO["draft"]), default=None, help="draft, m (default: floating)")
     h.add_argument("--quiet", action="store_true")
 
 

@@ -184,6 +184,11 @@ FIGURES = {
     "speedup": Number(0.0, 1000.0, above=True, why="simulated seconds per second of animation"),
     "fps": Number(0.0, 100.0, above=True, why="frames per second of animation"),
 }
+HYDRO = {
+    "panel": Number(1e-3, 0.2, unit="m", why="the largest panel edge of the hull's mesh"),
+    "omega-max": Number(0.2, 100.0, unit="rad/s", why="the table's highest frequency (from 0.2 rad/s by 0.2)"),
+    "draft": Number(unit="m", why="the hull's draft, checked against the hull: 0 < draft < h_b"),
+}
 _HINGE = Number(-10.0, 10.0, unit="m", why="a hinge or buoyancy offset within 10 m of the body's centre")
 _PARAMETER_HI = {
     "m_u": (100.0, "kg", "a UAV of at most 100 kg"), "m_b": (1e3, "kg", "a buoy of at most a tonne"),
@@ -227,6 +232,7 @@ RANGES: dict[str, Number] = {
     **{f"parameters.{k}": v for k, v in PARAMETERS.items()},
     **{f"trim --{k.replace('_', '-')}": v for k, v in TRIM.items()},
     **{f"figures --{k}": v for k, v in FIGURES.items()},
+    **{f"hydro --{k}": v for k, v in HYDRO.items()},
 }
 
 
