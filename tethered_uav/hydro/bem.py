@@ -8,6 +8,8 @@ added mass A(ω) and damping B(ω) are those of the radiation force −A ẍ −
 from __future__ import annotations
 
 import logging
+from types import ModuleType
+from typing import Any
 
 import numpy as np
 
@@ -18,7 +20,7 @@ PANELS_PER_WAVELENGTH = 8      # capytaine's own limit: a wavelength of at least
 LID_DEPTH = 0.01               # the irregular-frequency lid, as a share of the draft below the surface
 
 
-def capytaine():
+def capytaine() -> ModuleType:
     """The capytaine module, or one line naming the extra that provides it."""
     try:
         import capytaine as cpt
@@ -33,7 +35,7 @@ def wavelength(omega: float, g: float) -> float:
     return 2 * np.pi * g / omega ** 2
 
 
-def check_resolution(body, omega_max: float, g: float, where: str) -> None:
+def check_resolution(body: Any, omega_max: float, g: float, where: str) -> None:
     """Raise one line if the mesh cannot resolve the shortest wave of the range (capytaine's rule)."""
     shortest, needed = wavelength(omega_max, g), body.minimal_computable_wavelength
     if shortest < needed:
@@ -42,7 +44,8 @@ def check_resolution(body, omega_max: float, g: float, where: str) -> None:
                           "give a smaller --panel or a lower --omega-max")
 
 
-def solve(body, omega: np.ndarray, headings: np.ndarray = np.array([]), rho: float = 1000.0, g: float = 9.81):
+def solve(body: Any, omega: np.ndarray, headings: tuple[float, ...] | np.ndarray = (), rho: float = 1000.0,
+          g: float = 9.81) -> Any:
     """Radiation of every dof of ``body`` (and diffraction at ``headings``, rad) at each ω: an xarray
     dataset with added_mass, radiation_damping (omega, influenced_dof, radiating_dof) and, with headings,
     excitation_force (omega, wave_direction, influenced_dof) per unit wave amplitude."""
@@ -55,7 +58,7 @@ def solve(body, omega: np.ndarray, headings: np.ndarray = np.array([]), rho: flo
     return cpt.assemble_dataset(results, hydrostatics=False)
 
 
-def infinite_frequency(body, rho: float = 1000.0) -> np.ndarray:
+def infinite_frequency(body: Any, rho: float = 1000.0) -> np.ndarray:
     """A(∞), 6 × 6: the radiation problem at ω = ∞ (capytaine's free-surface condition φ = 0)."""
     cpt = capytaine()
     problems = [cpt.RadiationProblem(body=body, radiating_dof=dof, omega=np.inf, rho=rho) for dof in body.dofs]
@@ -64,7 +67,7 @@ def infinite_frequency(body, rho: float = 1000.0) -> np.ndarray:
         len(body.dofs), len(body.dofs))
 
 
-def hull_body(l_b: float, h_b: float, draft: float, panel: float, mass: float):
+def hull_body(l_b: float, h_b: float, draft: float, panel: float, mass: float) -> Any:
     """The buoy's hull (MODEL.md: a cuboid l_b × h_b × h_b, its centre of gravity at its centre) floating
     at ``draft``: its wetted bottom and sides in panels of at most ``panel`` m (an even number along x and
     y, for the two reflection symmetries), a lid at the waterplane against irregular frequencies, and the
