@@ -1,11 +1,13 @@
-"""Cummins' radiation memory as a small state-space model, fitted to a BEM table (numpy only).
+"""Cummins' radiation memory as a small state-space model, fitted to a BEM table (numpy; the fit's
+constrained numerator step uses scipy, of the ``[hydro]`` and dev extras; reading a fit needs numpy only).
 
 The radiation force of mode i is −A_ii(∞) ẍ_i − ∫ K_ii(t − τ) ẋ_i(τ) dτ, with the kernel's transfer
 function K(jω) = B(ω) + jω (A(ω) − A(∞)) (Ogilvie's relations) and K(t) = (2/π) ∫ B(ω) cos ωt dω. The fit
 K̂(s) = P(s)/Q(s) has a zero at s = 0 (K(0) = 0) and relative degree 1 (K(0⁺) finite), is made by
 Sanathanan–Koerner iterations of a linear least-squares fit of K(jω) over the table's range, its
 unstable poles reflected, and its order raised until B̂(ω) is within ``TOLERANCE`` of B(ω). The fitted
-system is checked stable (every pole in the left half-plane) and passive (B̂(ω) ≥ 0 at every frequency).
+system is checked stable (every pole in the left half-plane) and passive (B̂(ω) ≥ 0 at every frequency,
+to ``PASSIVE_SLACK``).
 """
 from __future__ import annotations
 
