@@ -74,3 +74,20 @@ def test_hydro_bad_input_gives_one_line_and_exit_2(argv, message, tmp_path, caps
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith(f"tethered-uav: {message}")
     assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.slow
+def test_hydro_command_writes_its_table_and_figure(tmp_path, capsys):
+    """A coarse, short table end to end: the NPZ with the command line, the mesh and the fits; the figure;
+    the comparison printed with Table 1's and the authors' columns."""
+    argv = ["hydro", "--out", str(tmp_path), "--omega-max", "2", "--panel", "0.05"]
+    assert cli.main(argv) == 0
+    t = tables.load("table1", tmp_path)
+    command = str(t["command"])
+    assert command.startswith("tethered-uav hydro --system table1") and all(
+        part in command for part in (f"--out {tmp_path}", "--omega-max 2", "--panel 0.05"))
+    assert float(t["panel"]) == 0.05 and t["omega"][-1] == 2.0 and int(t["faces"]) > 0
+    assert str(t["capytaine"]) == bem.capytaine().__version__
+    assert (tmp_path / "hydro_table1.png").stat().st_size > 10_000
+    out = capsys.readouterr().out
+    assert "| a22 | kg | 19.6 | 0.625 |" in out and "radiation fits" in out
