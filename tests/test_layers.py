@@ -1,5 +1,6 @@
 """The package's architecture as its folders show it: every import goes down the layers
-(version < errors < model < control < sim < io < scenarios < viz < api, cli), the runtime never imports the SymPy
+(version < errors < model < control < sim < io < scenarios < viz < hydro < api, cli; hydro, the BEM
+tables and their command, reads the systems of scenarios), the runtime never imports the SymPy
 derivation, and no module imports itself through others."""
 from __future__ import annotations
 
@@ -7,7 +8,7 @@ import ast
 from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "tethered_uav"
-LAYERS = ["version", "errors", "model", "control", "sim", "io", "scenarios", "viz", "api", "cli"]
+LAYERS = ["version", "errors", "model", "control", "sim", "io", "scenarios", "viz", "hydro", "api", "cli"]
 
 
 def _modules(package: Path) -> dict[str, Path]:
