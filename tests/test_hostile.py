@@ -539,6 +539,11 @@ IGNORED = [
     (["trim", "--u-b", "3", "--alpha", "90"], "argument --alpha: expected a finite number of deg in (0, 90)"),
     (["trim", "--u-b", "3", "--alpha", "45", "--current", "1e300", "0"], "trim --current speed: expected"),
     (["figures", "RUN", "--animate", "--speedup", "1e300"], "argument --speedup: expected a finite number in (0, 1000]"),
+    (["run", "C1", "--no-noise", "--set", "sensors.bias_fraction=0.2"],
+     "sensors.bias_fraction: the sensor errors are off (noise = false, or --no-noise)"),
+    (["run", "C1", "--set", "noise=false", "--set", "sensors.model=authors_chain"], "sensors.model: the sensor errors are off"),
+    (["run", "C1", "--set", "schedule.r_pull=7.5"], "schedule.r_pull = 7.5 m is longer than the tether (l = 7 m)"),
+    (["run", "C1", "--set", "plant.l=3"], "schedule.r_hover = 3.5 m is longer than the tether (l = 3 m)"),
 ]
 
 
@@ -550,6 +555,18 @@ def test_settings_that_would_be_ignored_are_refused(argv, fragment, tmp_path, c1
                              else argv, capsys)
     assert_one_line(code, err, 2, fragment)
     assert not out.exists() and stdout == "" and files(c1_run) == before
+
+
+def test_a_config_files_parameters_hidden_by_the_presets_plant_are_refused(tmp_path, capsys):
+    """``--config F`` with ``[parameters] b33`` under a preset whose plant table sets b33: refused, naming the
+    file; the same value as the preset's, or a key the preset leaves alone, runs."""
+    cfg = tmp_path / "mine.toml"
+    cfg.write_text("[parameters]\nb33 = 30.0\n")
+    code, err, _ = main(["run", "C1", "--preset", "authors", "--config", cfg, "--out", tmp_path / "o"], capsys)
+    assert_one_line(code, err, 2, f"{cfg}: parameters.b33: the plant takes plant.b33 = 25.5254")
+    assert not (tmp_path / "o").exists()
+    cfg.write_text("[parameters]\nm_u = 5.1\n")
+    assert config.load("C1", extra=config.read(cfg), extra_source=str(cfg)).params["m_u"] == 5.1
 
 
 @pytest.mark.parametrize("kwargs, fragment", [

@@ -6,8 +6,9 @@ value is checked for its key and declared kind (type; for a number its range wit
 key. The same kinds check the command line's options (``option``) and the API's arguments
 (``arguments``), so a key added to ``SCHEMA`` is checked everywhere (a number without a range is
 a KeyError at import). ``load`` also refuses overrides that would be ignored (a key given twice,
-``--set nmpc.*`` while the DSVCS tows, ``--set parameters.K`` where a plant table sets K); the
-schedule's distances follow the plant's tether length. The relations between parameters are
+``--set nmpc.*`` while the DSVCS tows, ``--set parameters.K`` or a ``--config`` file's ``[parameters] K``
+where a plant table sets K; ``scenarios.run.setup``: ``[sensors]`` with the sensor errors off); the
+schedule's distances follow the plant's tether length and must lie within it. The relations between parameters are
 checked by ``parameters.validate`` when the plant is built.
 """
 from __future__ import annotations
@@ -280,6 +281,7 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     # the schedule's distances follow the tether of the plant that runs: parameters, then the plant table
     plant = {**SYSTEMS[system], **params, **settings["plant"]}
     schedule = ScheduleC1Params(**{**_length_defaults(plant), **d.get("schedule", {})})
+    _check_reach(schedule, plant.get("l", TABLE1["l"]), source)
     if d.get("path"):
         _check_path(d["path"], source)
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
@@ -303,6 +305,16 @@ def _check_path(table: dict, source: str) -> None:
         guidance.from_table(table, ranges.PLANT_DT)
     except ValueError as err:
         raise ConfigError(f"{source}: {err}") from None
+
+
+def _check_reach(schedule: ScheduleC1Params, l: float, source: str) -> None:
+    """The schedule's distances within the tether's length: the UAV is never farther than l from the buoy
+    (r <= l, (30)), so a setpoint beyond it is never reached and the position law pulls against the tether."""
+    for key in ("r_hover", "r_approach", "r_pull"):
+        r = getattr(schedule, key)
+        if r > l:
+            raise ConfigError(f"{source}: schedule.{key} = {r:g} m is longer than the tether (l = {l:g} m): the UAV "
+                              "is never farther than l from the buoy, so the setpoint would never be reached")
 
 
 def _length_defaults(params: dict) -> dict:
@@ -359,26 +371,28 @@ def load(scenario: str | Path, overrides: list[str] | None = None, extra: dict |
     if as_run:
         data = compose(merged(raw, as_run))
     sc = from_data(data, (path.name if shipped else str(path)) + (f" + {extra_source}" if extra_source else ""))
-    _check_ignored(sc, overrides or [])
+    _check_ignored(sc, overrides or [], (extra or {}).get("parameters", {}), extra_source or "the --config file")
     if as_run:
         sc.settings["scenario"] = copy.deepcopy(as_run)      # recorded with the settings in the results
     return sc
 
 
-def _check_ignored(sc: ScenarioConfig, overrides: list[str]) -> None:
-    """Refuse an override that would be ignored: ``--set parameters.K=...`` where the plant takes another
-    value of K from its plant table (a preset's or the scenario's), ``--set nmpc.*`` while the DSVCS tows."""
+def _check_ignored(sc: ScenarioConfig, overrides: list[str], extra_parameters: dict, extra_source: str) -> None:
+    """Refuse a setting that would be ignored: ``--set parameters.K=...`` or a ``--config`` file's
+    ``[parameters] K`` where the plant takes another value of K from its plant table (a preset's or the
+    scenario's), ``--set nmpc.*`` while the DSVCS tows."""
+    given = [(f"--set {k}", k.removeprefix("parameters.")) for k in (a.partition("=")[0].strip() for a in overrides)
+             if k.startswith("parameters.")] + [(f"{extra_source}: parameters.{k}", k) for k in extra_parameters]
+    for where, name in given:
+        if name in sc.settings["plant"] and sc.settings["plant"][name] != sc.params.get(name):
+            raise ConfigError(f"{where}: the plant takes plant.{name} = {sc.settings['plant'][name]:g} (preset "
+                              f"{sc.preset!r} or the scenario's [plant]), so parameters.{name} would be ignored; "
+                              f"set plant.{name} instead")
     for a in overrides:
         key = a.partition("=")[0].strip()
         if key.startswith("nmpc") and sc.control != "nmpc":
             raise ConfigError(f"--set {key}: the NMPC does not run (control = {sc.control!r}: the DSVCS tows), so it "
                               "would be ignored; add --controller nmpc (control = 'nmpc')")
-        name = key.removeprefix("parameters.")
-        if key.startswith("parameters.") and name in sc.settings["plant"] \
-                and sc.settings["plant"][name] != sc.params.get(name):
-            raise ConfigError(f"--set {key}: the plant takes plant.{name} = {sc.settings['plant'][name]:g} (preset "
-                              f"{sc.preset!r} or the scenario's [plant]), so {key} would be ignored; "
-                              f"set plant.{name} instead")
 
 
 def merged(data: dict, over: dict) -> dict:

@@ -53,7 +53,12 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
     options = presets.controller_options(sc.settings)
-    sensors = presets.sensor_spec(sc.settings, sc.noise if noise is None else noise, 1.0 / options["dt"])
+    noise = sc.noise if noise is None else noise
+    given = sorted(sc.data.get("sensors", {}))
+    if given and not noise:
+        raise ConfigError(f"{sc.source}: sensors.{given[0]}: the sensor errors are off (noise = false, or --no-noise), "
+                          "so it would be ignored; drop it or turn the noise on")
+    sensors = presets.sensor_spec(sc.settings, noise, 1.0 / options["dt"])
     schedule = sc.schedule
     if schedule.z_u_pull is None:          # 45 deg above the floating buoy (Sec. 4.2)
         schedule = dataclasses.replace(schedule, z_u_pull=x0[plant.names.index("z_b")] + plant.params["l"] * np.sin(np.pi / 4))
