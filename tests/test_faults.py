@@ -328,13 +328,28 @@ sys.exit(cli.main(sys.argv[1:]))
 """
 
 
+PDF_FULL = """
+import errno, sys
+from matplotlib.figure import Figure
+from tethered_uav import cli
+real = Figure.savefig
+def savefig(self, fname, **kw):          # the disk is full once the PNG is written
+    if kw.get("format") == "pdf":
+        raise OSError(errno.EFBIG, "File too large")
+    return real(self, fname, **kw)
+Figure.savefig = savefig
+sys.exit(cli.main(sys.argv[1:]))
+"""
+
+
 @pytest.mark.parametrize("argv, limit, script, name", [
     (["figures", "DRAWN"], 100_000, None, "C1_states.png"),
+    (["figures", "DRAWN"], None, PDF_FULL, "C1_states.pdf"),      # the PNG was written: the pair is kept
     (["montecarlo", "C1", "--runs", "2", "--duration", "1", "--out", "DRAWN/mc", "--quiet"], None, MC_SAVE,
      "montecarlo.png"),
     (["compare", "C1", "--run", "DRAWN", "--write", "DRAWN/w/F.md"], 20_000, None, "C1_compare.png"),
     (["DRAWN"], 50_000, ANIMATE, "C1.gif"),
-], ids=["figures", "montecarlo.png", "compare --write", "animation"])
+], ids=["figures", "figures pdf", "montecarlo.png", "compare --write", "animation"])
 def test_full_disk_keeps_every_previous_file(drawn, tmp_path, argv, limit, script, name):
     folder = tmp_path / "copy"
     shutil.copytree(drawn, folder)
@@ -366,9 +381,10 @@ def test_ctrl_c_while_drawing_leaves_whole_figures(drawn, tmp_path):
     shutil.copytree(drawn, folder)
     proc = tethered_uav("figures", folder, script=SIGNAL_IN_SAVEFIG)
     assert proc.returncode == 130 and proc.stderr.strip() == "tethered-uav: interrupted", proc.stderr
-    png = folder / "C1_states.png"                  # the new one, whole (the signal acted once it was in place)
-    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.read_bytes()[-8:-4] == b"IEND"
-    assert (folder / "C1_states.pdf").read_bytes() == b"previous C1_states.pdf"     # not begun: the previous one
+    png, pdf = ((folder / f"C1_states.{ext}").read_bytes() for ext in ("png", "pdf"))
+    assert png[:8] == b"\x89PNG\r\n\x1a\n" and png[-8:-4] == b"IEND"     # the new pair, whole: the signal
+    assert pdf[:5] == b"%PDF-" and pdf.rstrip().endswith(b"%%EOF")        # acted once both were in place
+    assert (folder / "C1_buoy.pdf").read_bytes() == b"previous C1_buoy.pdf"            # not begun: the previous one
     assert sorted(p.name for p in folder.iterdir() if p.name.startswith(".")) == []
 
 

@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 from matplotlib.patches import Patch
 
-from ..io.atomic import save_figure
+from ..io.atomic import save_figure, write_all
 from ..io.compare import load_csv
 
 Cols = Mapping[str, np.ndarray]
@@ -147,12 +147,11 @@ def trajectories_figure(runs: Mapping[str, Cols], baseline: str | None = None) -
 
 
 def save(fig: Figure, stem: Path | str) -> list[Path]:
-    """Write ``<stem>.png`` and ``<stem>.pdf``; returns their paths."""
+    """Write ``<stem>.png`` and ``<stem>.pdf`` as a pair (both or neither replaced); returns their paths."""
     stem = Path(stem)
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = figure_paths(stem)
-    for p in paths:
-        save_figure(fig, p, dpi=120)
+    write_all([(p, lambda fh, fmt=p.suffix[1:]: fig.savefig(fh, format=fmt, dpi=120), True) for p in paths])
     return paths
 
 
