@@ -46,6 +46,8 @@ lint: $(STAMP)
 FID := out/fidelity
 # the authors' logged noise (the same in their C1 and C2 runs)
 REPLAY := ../shared/reference/C1_sensor_errors.csv.gz
+# their C1 run's state, from which the replay's GPS errors are recovered (sensors.replay_gps; the GPS too is the same in C2)
+STATE := ../shared/reference/C1.csv
 fidelity: $(STAMP)
 	$(BIN)/tethered-uav run C1 --out out/C1 --figures
 	for s in C1 C2; do for p in tuned authors paper; do \
@@ -53,11 +55,14 @@ fidelity: $(STAMP)
 		$(BIN)/tethered-uav run $$s --preset paper --set controller.gains=paper_corrected \
 			--out $(FID)/$$s/paper_corrected --quiet || test $$? = 3 || exit 1; \
 		$(BIN)/tethered-uav run $$s --preset authors --set sensors.replay=$(REPLAY) \
-			--out $(FID)/$$s/authors_replay --quiet || test $$? = 3 || exit 1; done
+			--out $(FID)/$$s/authors_replay --quiet || test $$? = 3 || exit 1; \
+		$(BIN)/tethered-uav run $$s --preset authors --set sensors.replay=$(REPLAY) --set sensors.replay_gps=$(STATE) \
+			--out $(FID)/$$s/authors_replay_gps --quiet || test $$? = 3 || exit 1; done
 	$(BIN)/tethered-uav compare C1 --reference ../shared/reference/C1.csv --run $(FID)/C1/tuned --run $(FID)/C1/authors \
-		--run $(FID)/C1/authors_replay --run $(FID)/C1/paper --run $(FID)/C1/paper_corrected --write FIDELITY.md
-	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/authors_replay --run $(FID)/C2/paper \
-		--run $(FID)/C2/paper_corrected --write FIDELITY.md --append
+		--run $(FID)/C1/authors_replay --run $(FID)/C1/authors_replay_gps --run $(FID)/C1/paper \
+		--run $(FID)/C1/paper_corrected --write FIDELITY.md
+	$(BIN)/tethered-uav compare C2 --run $(FID)/C2/tuned --run $(FID)/C2/authors --run $(FID)/C2/authors_replay \
+		--run $(FID)/C2/authors_replay_gps --run $(FID)/C2/paper --run $(FID)/C2/paper_corrected --write FIDELITY.md --append
 
 ## ablation: the authors preset on C1 with each group of its mechanisms turned off, into docs/authors_ablation.md
 ablation: $(STAMP)

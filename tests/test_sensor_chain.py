@@ -298,3 +298,48 @@ def test_cli_reports_a_bad_replay_file_with_exit_2(tmp_path, capsys):
                    "--set", "sensors.model=authors_chain", "--set", f"sensors.replay={path}"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err == f"tethered-uav: {path}: 5 rows, the run needs 500 at 500 Hz (to t = 0.998 s)"
+
+
+# --- the GPS part recovered from their e_x_b, e_y_b, e_z_b and their run's state ----------------------
+
+STATE = LOG.with_name("C1.csv")
+
+
+def test_the_gps_source_is_inverted_exactly():
+    """gps_source undoes the source's 0.5 LPF15(LPF15(.)) of a held draw, sample for sample."""
+    e, held = sc.primary_errors(3001, 5)[:, sc.PRIMARY.index("x_u")], sc.held_noise(3001, 5)[:, 2]
+    assert np.abs(sc.gps_source(e)[:-2] - held[:-2]).max() < 1e-12 * np.abs(held).max()
+
+
+@needs_log
+def test_their_gps_errors_recovered_from_the_buoy_estimate():
+    """The three axes' UAV position errors, from e_b less the tether's part and the one-step lag, are one
+    sequence (authors-code.md: one sample for x_u, y_u, z_u) to a tenth of its size (the lag left in: 2.6 times), and run back
+    through the source's filters it is held over every 20 Hz step (to 4 % of the source's spread): what the
+    chain's GPS source makes, of the size authors-code.md gives (about 0.004 m)."""
+    n = 50001
+    e = sc.gps_per_axis(LOG, STATE, n)
+    mav = np.abs(e).mean(axis=1)
+    assert np.all(np.abs(mav / 0.004 - 1) < 0.05), mav
+    assert max(np.abs(e[i] - e[j]).mean() for i, j in ((0, 1), (0, 2), (1, 2))) < mav.min() / 10
+    held = sc.gps_source(e.mean(axis=0))[:n - 1].reshape(-1, 25)
+    assert held.std(axis=1).mean() < 0.04 * held.mean(axis=1).std()
+    assert abs(held.mean(axis=1).std() / math.sqrt(5e-4) - 1) < 0.05            # n_g: variance 5e-4
+    g = sc.recover_gps(LOG, STATE, n)
+    assert np.abs(g + e.mean(axis=0)).mean() < 0.05 * np.abs(g).mean()           # ours measured minus true
+    errors = sc.columns(sc.authors_chain(n, 1 / FS, 0, LOG, replay_gps=STATE))
+    assert all(np.array_equal(errors[x], g) for x in ("x_u", "y_u", "z_u"))
+
+
+def test_bad_gps_recovery_settings(tmp_path):
+    with pytest.raises(config.ConfigError, match="sensors.replay_gps = 'x.csv' needs sensors.replay"):
+        config.load("C1", ["preset=authors", "sensors.replay_gps=x.csv"])
+    log = _write(tmp_path / "log.csv", "t,e_r,e_alpha,e_varphi,e_x_b,e_y_b,e_z_b\n"
+                 + "".join(f"{k / FS:g},0,0,0,0,0,0\n" for k in range(5)))
+    state = tmp_path / "state.csv"
+    state.write_text("t,r,alpha_deg\n0,7,45\n")
+    with pytest.raises(ResultsFileError, match="state.csv: missing columns varphi_deg, x_u, y_u, z_u"):
+        sc.recover_gps(log, state, 5)
+    state.write_text("t,r,alpha_deg,varphi_deg,x_u,y_u,z_u\n0,7,45,0,0,0,5\n0.004,7,45,0,0,0,5\n")
+    with pytest.raises(ResultsFileError, match="its t must increase from 0 to at least 0.008 s"):
+        sc.recover_gps(log, state, 5)

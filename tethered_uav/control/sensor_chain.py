@@ -28,8 +28,9 @@ and the chain (``chain_step``: primary errors in, every error out, ``CHAIN_SIGNA
 Sign: measured = true + error (the project's convention; their logged errors are true minus estimate,
 so ``read_replay`` flips them). Both steps are CasADi functions of one 500 Hz sample and their state,
 rolled over the sequence with ``mapaccum``. ``authors_chain`` is the entry point: own draws, or the
-replayed primary errors of r, alpha, varphi and the attitude with the GPS part drawn (their log has
-no clean GPS sequence: e_x_b etc. carry the buoy-position estimate's state-dependent parts).
+replayed primary errors of r, alpha, varphi and the attitude, with the GPS part drawn or, given their
+run's state, recovered from e_x_b, e_y_b, e_z_b (``recover_gps``: their log has no clean GPS sequence,
+e_x_b etc. carry the buoy-position estimate's state-dependent parts).
 """
 from __future__ import annotations
 
@@ -68,6 +69,10 @@ SOURCES: tuple[tuple[str, float, float, tuple[str, ...]], ...] = (
 #: the columns of the authors' log (``C1_sensor_errors.csv.gz``) that replay reads, with our primary error
 REPLAY_COLUMNS: dict[str, str] = {"e_r": "r", "e_alpha": "alpha", "e_varphi": "varphi",
                                   "e_phi_u": "phi_u", "e_theta_u": "theta_u", "e_psi_u": "psi_u"}
+#: the log's buoy-position errors, from which ``recover_gps`` takes the GPS part
+BUOY_COLUMNS = ("e_x_b", "e_y_b", "e_z_b")
+#: the columns of their run (``C1.csv``) that ``recover_gps`` reads: the true tether coordinates and UAV position
+STATE_COLUMNS = ("t", "r", "alpha_deg", "varphi_deg", "x_u", "y_u", "z_u")
 
 
 def _lpf(s, u, w: float):
@@ -220,6 +225,54 @@ def _malformed(path, opener, names: list[str], cols: list[int]) -> str | None:
     return None
 
 
+def _read_columns(path: str | Path, columns: tuple[str, ...], what: str) -> np.ndarray:
+    """The named columns of a CSV (gzip or not), all finite; a file that cannot be read, misses a column
+    or holds a non-number or a non-finite value raises ``ResultsFileError`` (one line naming the file)."""
+    path = Path(path)
+    opener = gzip.open if path.suffix == ".gz" else open
+    try:
+        with opener(path, "rt", encoding="utf-8") as f:
+            header = f.readline().strip()
+            if not header:
+                raise _bad(path, f"empty file, expected a header line {','.join(columns[:3])},...")
+            names = [h.strip() for h in header.split(",")]
+            missing = [c for c in columns if c not in names]
+            if missing:
+                raise _bad(path, f"missing column{'s' * (len(missing) > 1)} {', '.join(missing)} (has {', '.join(names)})")
+            cols = [names.index(c) for c in columns]
+            try:
+                data = np.loadtxt(f, delimiter=",", usecols=cols, ndmin=2)
+            except ValueError as err:
+                raise _bad(path, _malformed(path, opener, names, cols) or f"malformed: {err}") from None
+    except FileNotFoundError:
+        raise _bad(path, f"no such {what}") from None
+    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as err:
+        raise _bad(path, f"cannot read the {what}: {getattr(err, 'strerror', None) or err}") from None
+    bad = ~np.isfinite(data)
+    if bad.any():
+        i, j = np.argwhere(bad)[0]
+        at = f" (t = {data[i, 0]:g} s)" if j else ""
+        raise _bad(path, f"non-finite value {float(data[i, j])} in column {columns[j]}, data row {i + 1}{at}")
+    return data
+
+
+def _read_log(path: str | Path, columns: tuple[str, ...], n_samples: int) -> np.ndarray:
+    """The first n_samples rows (500 Hz from t = 0) of the log's columns, as logged (true minus estimate)."""
+    data = _read_columns(path, ("t", *columns), "sensor-error file")
+    if len(data) < n_samples:
+        raise _bad(path, f"{len(data)} rows, the run needs {n_samples} at {RATE_HZ:g} Hz "
+                    f"(to t = {(n_samples - 1) / RATE_HZ:g} s)")
+    t = data[:n_samples, 0]
+    if len(t) and abs(t[0]) > 1e-9:
+        raise _bad(path, f"t starts at {t[0]:g} s, expected 0")
+    step = np.diff(t)
+    off = np.flatnonzero(np.abs(step - 1 / RATE_HZ) > 1e-6)
+    if len(off):
+        i = int(off[0])
+        raise _bad(path, f"not at {RATE_HZ:g} Hz: t steps by {step[i]:g} s to data row {i + 2}, expected {1 / RATE_HZ:g} s")
+    return data[:n_samples, 1:]
+
+
 def read_replay(path: str | Path, n_samples: int) -> np.ndarray:
     """The first n_samples rows (500 Hz) of the authors' logged errors in ``path`` (a CSV, gzip or not,
     with at least the columns t and ``REPLAY_COLUMNS``), as our primary errors of those signals: shape
@@ -227,54 +280,66 @@ def read_replay(path: str | Path, n_samples: int) -> np.ndarray:
     minus estimate, ours measured minus true). A file that cannot be read, misses a column, is not at
     500 Hz from t = 0, holds a non-finite value or fewer than n_samples rows raises ``ResultsFileError``
     (one line naming the file)."""
-    path = Path(path)
-    opener = gzip.open if path.suffix == ".gz" else open
-    try:
-        with opener(path, "rt", encoding="utf-8") as f:
-            header = f.readline().strip()
-            if not header:
-                raise _bad(path, "empty file, expected a header line t,e_r,e_alpha,...")
-            names = [h.strip() for h in header.split(",")]
-            missing = [c for c in ("t", *REPLAY_COLUMNS) if c not in names]
-            if missing:
-                raise _bad(path, f"missing column{'s' * (len(missing) > 1)} {', '.join(missing)} (has {', '.join(names)})")
-            cols = [names.index(c) for c in ("t", *REPLAY_COLUMNS)]
-            try:
-                data = np.loadtxt(f, delimiter=",", usecols=cols, ndmin=2)
-            except ValueError as err:
-                raise _bad(path, _malformed(path, opener, names, cols) or f"malformed: {err}") from None
-    except FileNotFoundError:
-        raise _bad(path, "no such sensor-error file") from None
-    except (OSError, EOFError, zlib.error, UnicodeDecodeError) as err:
-        raise _bad(path, f"cannot read the sensor-error file: {getattr(err, 'strerror', None) or err}") from None
-    if len(data) < n_samples:
-        raise _bad(path, f"{len(data)} rows, the run needs {n_samples} at {RATE_HZ:g} Hz "
-                    f"(to t = {(n_samples - 1) / RATE_HZ:g} s)")
-    data = data[:n_samples]
-    bad = ~np.isfinite(data)
-    if bad.any():
-        i, j = np.argwhere(bad)[0]
-        at = f" (t = {data[i, 0]:g} s)" if j else ""
-        raise _bad(path, f"non-finite value {float(data[i, j])} in column {('t', *REPLAY_COLUMNS)[j]}, "
-                         f"data row {i + 1}{at}")
-    t = data[:, 0]
-    step = np.diff(t)
-    if len(t) and abs(t[0]) > 1e-9:
-        raise _bad(path, f"t starts at {t[0]:g} s, expected 0")
-    off = np.flatnonzero(np.abs(step - 1 / RATE_HZ) > 1e-6)
-    if len(off):
-        i = int(off[0])
-        raise _bad(path, f"not at {RATE_HZ:g} Hz: t steps by {step[i]:g} s to data row {i + 2}, expected {1 / RATE_HZ:g} s")
-    return -data[:, 1:]
+    return -_read_log(path, tuple(REPLAY_COLUMNS), n_samples)
+
+
+def gps_per_axis(path: str | Path, state: str | Path, n_samples: int) -> np.ndarray:
+    """The UAV position error of the authors' run per axis, 500 Hz, shape (3, n_samples) (theirs: true
+    minus estimate), from their log ``path`` and their run's state ``state`` (C1.csv, 50 Hz, interpolated).
+    Their buoy estimate is X_b = X_u - R_S2C [r, 0, 0] at the measured r, alpha, varphi (9), so per axis
+    e_u = e_b + arm(r, alpha, varphi) - arm(r - e_r, alpha - e_alpha, varphi - e_varphi) (arm from the
+    generated ``buoy_from_uav``); e_u also holds their UAV position's lag of one 500 Hz step, dt v_u (v_u
+    differenced from the state), which is removed."""
+    from ..model.generated import load
+    log = _read_log(path, ("e_r", "e_alpha", "e_varphi", *BUOY_COLUMNS), n_samples)
+    run = _read_columns(state, STATE_COLUMNS, "state file of the authors' run")
+    t = np.arange(n_samples) / RATE_HZ
+    if len(run) < 2 or run[0, 0] > 1e-9 or run[-1, 0] < t[-1] - 1e-9 or np.any(np.diff(run[:, 0]) <= 0):
+        raise _bad(state, f"its t must increase from 0 to at least {t[-1]:g} s (the run's length)")
+    at = lambda col: np.interp(t, run[:, 0], col)                                       # noqa: E731
+    s = np.vstack([at(run[:, 1]), np.radians(at(run[:, 2])), at(np.unwrap(np.radians(run[:, 3])))])
+    v_u = np.vstack([at(np.gradient(run[:, k], run[:, 0])) for k in (4, 5, 6)])
+    arm = load().casadi("buoy_from_uav").map(n_samples)
+    zeros, rates = np.zeros((3, n_samples)), np.zeros((3, n_samples))
+    minus_arm = lambda q: np.asarray(arm(zeros, zeros, q, rates)[0])                   # noqa: E731
+    return log[:, 3:].T + minus_arm(s - log[:, :3].T) - minus_arm(s) - v_u / RATE_HZ
+
+
+def recover_gps(path: str | Path, state: str | Path, n_samples: int) -> np.ndarray:
+    """The GPS position error of the authors' run, 500 Hz, shape (n_samples,) (ours: measured minus true;
+    one sample shared by x_u, y_u, z_u), from their log and their run's state (``gps_per_axis``). The three
+    axes agree to a tenth of the error (7.5 %, MODEL.md); their mean, run back through the source's two
+    low-passes (``gps_source``), is held over each 20 Hz step to within 4 % of the source's spread. The
+    recovered source samples are those steps' means, and the error returned is theirs through the
+    source's filters, as ``primary_errors`` forms it from a draw."""
+    held = gps_source(-gps_per_axis(path, state, n_samples).mean(axis=0))
+    N = round(RATE_HZ / SOURCES[2][2])
+    steps = -(-len(held) // N)
+    means = np.resize(held, steps * N).reshape(steps, N)
+    means[-1, len(held) - (steps - 1) * N:] = np.nan                # the last, partial step: its own samples
+    noise = np.zeros((n_samples, len(SOURCES)))
+    noise[:, 2] = np.repeat(np.nanmean(means, axis=1), N)[:n_samples]
+    return _roll("sources", noise)[:, PRIMARY.index("x_u")]
+
+
+def gps_source(e_p: np.ndarray) -> np.ndarray:
+    """The held GPS source n_g at 500 Hz whose 0.5 LPF15(LPF15(.)) is e_p (the inverse of ``_source_body``'s
+    GPS row, sample k of the result the held value at k; the last two, which e_p does not determine,
+    repeat the one before)."""
+    a = math.exp(-15.0 / RATE_HZ)
+    inverse = lambda y: (y[1:] - a * y[:-1]) / (1.0 - a)                              # noqa: E731
+    n = inverse(inverse(2.0 * np.asarray(e_p, float)))
+    return np.concatenate([n, np.repeat(n[-1:], len(e_p) - len(n))])
 
 
 def authors_chain(n_samples: int, dt: float, seed: int, replay: str | Path | None = None,
-                  enabled: bool = True, pad: int = 0) -> np.ndarray:
+                  enabled: bool = True, pad: int = 0, replay_gps: str | Path | None = None) -> np.ndarray:
     """The authors' sensor errors at every control period, shape (n_samples, len(CHAIN_SIGNALS)):
     row k is the chain's 500 Hz sample at t = k dt (dt a whole number of 500 Hz steps; at 500 Hz every
     sample, at 50 Hz every 10th), measured = true + error. ``replay``: the primary errors of r, alpha,
-    varphi and the attitude from the authors' log (``read_replay``), the GPS part drawn with ``seed``;
-    otherwise all drawn. The last ``pad`` rows may lie past the end of the replay file (they repeat its
+    varphi and the attitude from the authors' log (``read_replay``), the GPS part drawn with ``seed`` or,
+    with ``replay_gps`` (their run's state file), recovered from the log (``recover_gps``); otherwise all
+    drawn. The last ``pad`` rows may lie past the end of the replay file (they repeat its
     last row: periods drawn past the run, which the run does not use). Zeros if not ``enabled``."""
     n_samples, pad = int(n_samples), int(pad)
     if n_samples < 0 or pad < 0:
@@ -290,8 +355,12 @@ def authors_chain(n_samples: int, dt: float, seed: int, replay: str | Path | Non
     if replay:
         n_file = max((n_samples - pad - 1) * step + 1, 1)
         logged = read_replay(replay, n_file)
+        if replay_gps:
+            gps = recover_gps(replay, replay_gps, n_file)
+            logged = np.column_stack([logged, gps, gps, gps])
         logged = np.vstack([logged, np.repeat(logged[-1:], max(n_fast - n_file, 0), axis=0)])[:n_fast]
-        e[:, [PRIMARY.index(c) for c in REPLAY_COLUMNS.values()]] = logged
+        cols = [*REPLAY_COLUMNS.values(), *(("x_u", "y_u", "z_u") if replay_gps else ())]
+        e[:, [PRIMARY.index(c) for c in cols]] = logged
     return chain(e)[::step]
 
 

@@ -119,6 +119,7 @@ class SensorSpec:
     rate_noise: float = 0.0          # the rates and UAV velocity get this times the derivative of their
                                      # signal's error (the authors' chain; 0: the true rates, MODEL.md)
     replay: str = ""                 # model "authors_chain": the authors' logged errors from this file ("": off)
+    replay_gps: str = ""             # with replay: their run's state file, to recover the GPS errors ("": drawn)
     _std: tuple[float, ...] = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
@@ -134,8 +135,11 @@ class SensorSpec:
             raise ValueError("sample_rate_hz must be positive")
         if self.model not in MODELS:
             raise ValueError(f"sensors.model {self.model!r} is unknown (known: {', '.join(MODELS)})")
-        if not isinstance(self.replay, str):
-            raise ValueError(f"sensors.replay: expected a file path (a string), got {self.replay!r}")
+        for key in ("replay", "replay_gps"):
+            if not isinstance(getattr(self, key), str):
+                raise ValueError(f"sensors.{key}: expected a file path (a string), got {getattr(self, key)!r}")
+        if self.replay_gps and not self.replay:
+            raise ValueError("sensors.replay_gps needs sensors.replay")
         if self.replay and self.model != "authors_chain":
             raise ValueError(f"sensors.replay needs sensors.model = 'authors_chain' (got {self.model!r})")
         object.__setattr__(self, "mav", mav)
@@ -191,7 +195,7 @@ def draw(spec: SensorSpec, n_samples: int, seed: int, dt: float | None = None) -
         from . import sensor_chain
         # two periods beyond the run's ceil(t_end / dt) are drawn (DSVCS); a replay file need not cover them
         errors = sensor_chain.authors_chain(n_samples, spec.dt if dt is None else dt, seed, spec.replay or None,
-                                            spec.enabled, pad=min(2, n_samples))
+                                            spec.enabled, pad=min(2, n_samples), replay_gps=spec.replay_gps or None)
         return sensor_chain.to_signals(errors, COLUMNS)
     if spec.model == "authors_run":
         out = authors_run(n_samples, spec.dt if dt is None else dt, seed, spec.enabled)

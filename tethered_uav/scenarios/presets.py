@@ -45,7 +45,7 @@ _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
 INTEGRATOR_BOUNDS = {"none": None, "authors": (10.0, 2.0, 2.0, *np.radians([15.0, 15.0, 45.0]))}
-SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise": 0.0, "replay": ""}
+SENSORS: dict[str, Any] = {"model": "paper", "bias_fraction": 0.5, "rate_noise": 0.0, "replay": "", "replay_gps": ""}
 CHOICES = {"gains": tuple(GAINS), "tension_estimate": TENSION_ESTIMATES, "heave_filter": HEAVE_FILTERS,
            "integrator_bounds": tuple(INTEGRATOR_BOUNDS), "model": MODELS, "mode_blend": MODE_BLENDS,
            "reference_rates": REFERENCE_RATES, "attitude_ff": ATTITUDE_FF, "cp_terms": CP_TERMS,
@@ -164,6 +164,9 @@ def resolve(name: str, plant: dict | None = None, controller: dict | None = None
         out["plant"][k] = _check("plant", k, v, TABLE1[k])
     if not out["controller"]["rate_hz"] > 0:
         raise PresetError(f"controller.rate_hz = {out['controller']['rate_hz']!r} must be positive")
+    if out["sensors"]["replay_gps"] and not out["sensors"]["replay"]:
+        raise PresetError(f"sensors.replay_gps = {out['sensors']['replay_gps']!r} needs sensors.replay (the GPS errors "
+                          "are recovered from the replay file's e_x_b, e_y_b, e_z_b)")
     if out["sensors"]["replay"] and out["sensors"]["model"] != "authors_chain":
         raise PresetError(f"sensors.replay = {out['sensors']['replay']!r} needs sensors.model = 'authors_chain' "
                           f"(got {out['sensors']['model']!r})")
@@ -183,4 +186,4 @@ def sensor_spec(settings: dict, enabled: bool, rate_hz: float) -> SensorSpec:
     s = settings["sensors"]
     bias = tuple(0.0 if n == "psi_b" else s["bias_fraction"] for n in SIGNALS)      # no psi_b bias (MODEL.md)
     return SensorSpec(bias_fraction=bias, sample_rate_hz=rate_hz, enabled=enabled, model=s["model"],
-                      rate_noise=s["rate_noise"], replay=s["replay"])
+                      rate_noise=s["rate_noise"], replay=s["replay"], replay_gps=s["replay_gps"])
