@@ -66,6 +66,21 @@ def test_authors_preset_with_their_logged_noise(ref):
     assert tr["RMS u_b - u_b_ref / reference"] <= 1.15 and 0.7 <= tr["RMS alpha error / reference"] <= 0.9
 
 
+def test_authors_preset_with_their_logged_noise_and_gps(ref):
+    """The GPS part recovered too (sensors.replay_gps): the same targets met; pinned where it stands: psi_b
+    1.31 deg (drawn GPS 1.52), v_b 0.216 m/s, position RMS 1.95 m, RMS(u_b - u_b_ref) 1.18 and alpha 0.68 of
+    theirs: their noise in full leaves the gaps of the replay as they were."""
+    run = tu.run("C1", preset="authors", seed=0, set=[f"sensors.replay={REPLAY}",
+                                                       f"sensors.replay_gps={REFERENCE}"])
+    assert run.completed and run.meta["settings"]["sensors"]["replay_gps"] == str(REFERENCE)
+    tr = compare.trajectory(run.columns, ref)
+    assert abs(tr["first taut difference (s)"]) <= 0.05
+    assert abs(tr["tension mean / reference"] - 1) <= 0.05 and 0.9 <= tr["tension std / reference"] <= 1.1
+    assert tr["position error RMS [0, 100] s (m)"] <= 2.1 and tr["position error at the end (m)"] <= 3.1
+    assert tr["psi_b RMS error [12, 100] s (deg)"] <= 1.4 and tr["v_b RMS error [12, 100] s (m/s)"] <= 0.23
+    assert tr["RMS u_b - u_b_ref / reference"] <= 1.25 and 0.6 <= tr["RMS alpha error / reference"] <= 0.8
+
+
 def test_paper_preset_stops_with_its_reason():
     """Section 4.1 as printed: the UAV, its pitch swinging +-8 deg under the printed roll/pitch gains,
     reaches the sea surface at 11.48 s; with the erratum's alpha/varphi k_I, k_D the buoy is lifted
