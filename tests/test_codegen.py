@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import shutil
-import subprocess
 
 import casadi as ca
 import numpy as np
@@ -13,6 +12,7 @@ from derivation import symbols as S
 from derivation.generate import block_solve, drift
 from derivation.model import build
 from derivation.terms import reduced_residual
+from tethered_uav.model import compiled
 from tethered_uav.model.generated import Waves, generated_dir, load
 
 GEN = generated_dir()
@@ -140,13 +140,21 @@ def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(
 
 
 @pytest.mark.slow
-@pytest.mark.skipif(shutil.which("gcc") is None, reason="gcc not installed")
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
 @pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms", "tether_lumped"])
-def test_generated_c_builds_with_strict_warnings(tmp_path, group):
-    cmd = ["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-O3", "-c", str(GEN / f"{group}.c"),
-           "-o", str(tmp_path / f"{group}.o")]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
+def test_generated_c_builds_with_strict_warnings(group):
+    """The group's library, as the runtime builds it (-std=c99 -O3 -Wall -Wextra; from the compile cache when
+    the suite has built it already), was compiled without a single warning."""
+    lib = compiled.compile_library(GEN / f"{group}.c", group, compiled.default_cache_dir())
+    assert "-Wall" in compiled.CFLAGS and "-Wextra" in compiled.CFLAGS
+    assert compiled.compiler_warnings(lib) == ""
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_the_compilers_warnings_are_kept_beside_the_library(tmp_path):
+    source = tmp_path / "w.c"
+    source.write_text("int f(int a) { int unused; return a; }\n")
+    assert "unused" in compiled.compiler_warnings(compiled.compile_library(source, "w", tmp_path))
 
 
 def test_generated_files_say_do_not_edit():

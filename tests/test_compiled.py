@@ -137,7 +137,7 @@ def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:
         np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-300)
     assert len(libraries(cache)) == 1
     lib = libraries(cache)[0]
-    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256"]  # no temp leftovers
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256", lib.name + ".warnings"]  # nothing else
     assert verified(lib)
 
 

@@ -131,7 +131,7 @@ def test_damaged_library_is_rebuilt(tmp_path):
     assert compiled.verified(lib) and lib.stat().st_size == len(good)
     lib.with_name(lib.name + ".sha256").unlink()                     # a library without its hash
     assert _tiny(cache) == ("External", 7.0) and compiled.verified(lib)
-    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256"]
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256", lib.name + ".warnings"]
 
 
 def test_library_that_fails_to_load_is_rebuilt_once(tmp_path):

@@ -30,7 +30,9 @@ from ..errors import CacheError
 # -freciprocal-math lets the compiler divide once by a repeated denominator and multiply
 # (CasADi writes every x * (1/y) back as x / y): results move by rounding only, and f_taut
 # takes 304 -> 279 ns per C call.
-CFLAGS = ("-O3", "-freciprocal-math", "-fPIC", "-shared", "-std=c99")
+# -Wall -Wextra: the compiler's warnings are kept beside each library (``compiler_warnings``; the generated
+# groups have none, tests/test_codegen.py)
+CFLAGS = ("-O3", "-freciprocal-math", "-fPIC", "-shared", "-std=c99", "-Wall", "-Wextra")
 LDLIBS = ("-lm",)
 # CasADi's helpers (casadi_sq, casadi_copy, ...) static, so that the compiler inlines them instead of
 # calling them through the PLT of the -fPIC library (C1's rollout: 2-5 % of its time in such calls)
@@ -82,6 +84,15 @@ def _sidecar(lib: Path) -> Path:
     return lib.with_name(lib.name + ".sha256")
 
 
+def _warnings(lib: Path) -> Path:
+    return lib.with_name(lib.name + ".warnings")
+
+
+def compiler_warnings(lib: Path) -> str:
+    """What the compiler said on stderr when it built lib ("" if nothing)."""
+    return _warnings(lib).read_text()
+
+
 def verified(lib: Path) -> bool:
     """Whether lib exists and matches the size and hash recorded beside it."""
     try:
@@ -113,20 +124,23 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
         raise CacheUnusable(f"the compile cache {cache_dir} cannot be used ({err.strerror or err}; "
                             "set TETHERED_UAV_CACHE to a writable folder)") from None
     tmps = []
-    for suffix in (".so.tmp", ".sha256.tmp"):
+    for suffix in (".so.tmp", ".sha256.tmp", ".warnings.tmp"):
         fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=suffix, dir=cache_dir)
         os.close(fd)
         tmps.append(tmp)
-    tmp, tmp_sum = tmps
+    tmp, tmp_sum, tmp_warn = tmps
     try:
         cmd = [*compiler, *flags, str(source), "-o", tmp, *LDLIBS]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
         Path(tmp_sum).write_text(_digest(Path(tmp)) + "\n")
-        os.chmod(tmp_sum, 0o644)
+        Path(tmp_warn).write_text(proc.stderr)
+        for t in (tmp_sum, tmp_warn):
+            os.chmod(t, 0o644)
         # atomic renames: a loader sees a complete library, and a library without its matching
         # hash (between the renames, or from a concurrent build) only makes it build again
+        os.replace(tmp_warn, _warnings(lib))
         os.replace(tmp, lib)
         os.replace(tmp_sum, _sidecar(lib))
     finally:
