@@ -125,6 +125,21 @@ def test_a_local_dask_cluster_gives_the_same_results(base):
         assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address))
 
 
+@pytest.mark.slow
+def test_a_batch_lost_on_the_dask_cluster_is_one_line_and_the_runs_before_it_are_kept(base, monkeypatch):
+    """A worker that fails the second batch (as a killed one would): DaskLost names its runs; keep has the first."""
+    distributed = pytest.importorskip("dask.distributed")
+    real = mc.run_batch
+    monkeypatch.setattr(mc, "run_batch", lambda b: real(b) if b.seeds[0] == base.seeds[0] else 1 / 0)
+    kept = []
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+        with pytest.raises(mc.DaskLost, match=r"runs 5-6 did not come back \(ZeroDivisionError: division by zero\); "
+                                              "the runs before them are kept"):
+            mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address, keep=kept.append)
+    assert len(kept) == 1 and kept[0].runs == 4 and kept[0].requested == 6
+    assert kept[0].seeds == base.seeds[:4] and np.array_equal(kept[0].series["T"], base.series["T"][:4])
+
+
 def test_stopped_runs_are_counted_and_cut_as_simulate_compiled_cuts_them():
     run = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0)   # too heavy to fly
     ref = simulate_compiled(config.load("C1", ["parameters.m_u=15.0"]), seed=run.seeds[0], duration=3.0)

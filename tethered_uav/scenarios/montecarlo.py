@@ -69,6 +69,10 @@ class DaskUnavailable(TetheredUAVError):
     """No Dask scheduler answered at the address within ``DASK_TIMEOUT``."""
 
 
+class DaskLost(TetheredUAVError):
+    """A batch did not come back from the Dask cluster (a worker died, the scheduler went away, ...)."""
+
+
 # ---- seeds and parameter spreads -------------------------------------------------------------
 
 def run_seeds(seed: int, runs: int) -> list[int]:
@@ -267,8 +271,16 @@ def _dask(batches: list[Batch], address: str) -> Iterator[list[Outcome]]:
         raise DaskUnavailable(f"--dask {address}: no Dask scheduler answered within {DASK_TIMEOUT:g} s "
                               f"({str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__})") from None
     with client:
-        for future in client.map(run_batch, batches, pure=False):
-            yield future.result()
+        first = 1
+        for batch, future in zip(batches, client.map(run_batch, batches, pure=False)):
+            try:
+                outcomes = future.result()
+            except Exception as err:            # the cluster's failure, not a run's (a run's stop is its status)
+                reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+                raise DaskLost(f"--dask {address}: runs {first}-{first + len(batch.seeds) - 1} did not come back "
+                               f"({type(err).__name__}: {reason}); the runs before them are kept") from None
+            first += len(batch.seeds)
+            yield outcomes
 
 
 # ---- the Monte Carlo ------------------------------------------------------------------------------
@@ -388,8 +400,9 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
     ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
     ``batch`` runs (default: at most BATCH, and at least four batches per local worker) on
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
-    called after every batch; ``keep(mc)``, on an interruption (Ctrl-C, SIGTERM, SIGHUP), with the
-    runs done so far. The results do not depend on ``batch``, ``workers`` or ``dask``."""
+    called after every batch; ``keep(mc)``, on an interruption (Ctrl-C, SIGTERM, SIGHUP) or a batch
+    lost on the Dask cluster (``DaskLost``), with the runs done so far. The results do not depend on
+    ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
     if sc.control != "dsvcs" or sc.path:         # the compiled DSVCS loop is what runs here
         raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
@@ -427,7 +440,7 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
                 outcomes += res
                 if progress:
                     progress(len(outcomes), runs)
-    except (KeyboardInterrupt, Terminated):
+    except (KeyboardInterrupt, Terminated, DaskLost):
         if keep is not None and outcomes:        # the runs done are results: kept, marked interrupted
             keep(collect())
         raise
