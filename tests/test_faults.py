@@ -281,6 +281,31 @@ def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     assert [k for k in kids if _parent(k) is not None] == []         # no worker (nor its compiler) left
 
 
+def _deaf_worker() -> int:
+    """A task that will not end by SIGTERM (as one stuck in a call that holds it would)."""
+    import time
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    time.sleep(120)
+    return os.getpid()
+
+
+def test_a_worker_deaf_to_sigterm_is_killed_and_the_command_does_not_wait_for_it(monkeypatch):
+    import time
+
+    from tethered_uav.scenarios import workers
+    monkeypatch.setattr(workers, "TERM_WAIT", 1.0)
+    start = time.monotonic()
+    with pytest.raises(KeyboardInterrupt):
+        with workers.pool(1) as ex:
+            ex.submit(_deaf_worker)
+            pid = next(iter(ex._processes))
+            subprocess.run(["sleep", "1"])                      # the task has begun
+            raise KeyboardInterrupt
+    assert time.monotonic() - start < 60                       # not the task's 120 s
+    with pytest.raises(ProcessLookupError):
+        os.kill(pid, 0)
+
+
 # ---- round two: every file written atomically, every place checked first ----------------------------
 
 PREVIOUS = ("C1_states.png", "C1_states.pdf", "C1_buoy.png", "C1_buoy.pdf", "C1.gif", "mc/montecarlo.json",

@@ -5,8 +5,8 @@ process group of its own (with the compilers it starts), take SIGTERM and SIGHUP
 (a results file a worker is saving is still held whole, ``io.results``) and, on Linux, get
 SIGTERM when the command dies, even by SIGKILL (``PR_SET_PDEATHSIG``). When the command leaves the
 block by an exception (``Terminated``, ``KeyboardInterrupt``, an error), the pending work is
-cancelled and every worker's group is sent SIGTERM and the worker waited for, so none goes on
-writing after it.
+cancelled and every worker's group is sent SIGTERM and the worker waited for (``TERM_WAIT``, then
+SIGKILL), so none goes on writing after it and the command never waits for one that hangs.
 ``on_signals`` turns SIGTERM and SIGHUP into ``Terminated`` in the command's main thread.
 """
 from __future__ import annotations
@@ -20,6 +20,7 @@ from collections.abc import Iterator
 from concurrent.futures import ProcessPoolExecutor
 
 SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+TERM_WAIT = 10.0                        # s a worker has to end after SIGTERM before it is killed
 PR_SET_PDEATHSIG = 1
 
 
@@ -77,6 +78,11 @@ def pool(workers: int) -> Iterator[ProcessPoolExecutor]:
                 p.terminate()           # one that has not yet made its own group (killpg found none)
         for p in processes:
             with contextlib.suppress(OSError, ValueError, AssertionError):
-                p.join()
+                p.join(TERM_WAIT)
+                if p.is_alive():        # one that does not end by SIGTERM: killed, it and its group
+                    with contextlib.suppress(OSError):
+                        os.killpg(p.pid, signal.SIGKILL)
+                    p.kill()
+                    p.join()
         raise
     ex.shutdown(wait=True)
