@@ -18,10 +18,18 @@ the nodes, no physics of their own).
   on the slack state x = [RED, r, RED_d, r_d]: the hinge points of the slack model's kinematics with
   the offsets r_GH, and the generalized forces J^T F of forces there (``tether_lumped.reduced_hinges``).
 - ``f_slack_lumped(x, u, Q, p, t, env) -> xdot``: the slack runtime model (T = 0) with the generalized
-  force Q added to its rows.
+  force Q added to its rows; ``f_slack_lumped_paper`` the same with the paper's reduced coupling of the buoy.
 - ``step_lumped_N{N}(z, y, u_c, line, p, t, env, h, act) -> (z_next, y_next)``: one RK4 step of h of
   the bodies (z = [x, u_a] with the motor lag, as ``step_slack``) and the line (y = [nodes, node_vel],
   column-major), the line's end forces entering the bodies through ``hinge_forces``.
+- ``line_substep_N{N}(y, t, ends, line, p, env, h) -> y_next``: one semi-implicit (symplectic) Euler step of h
+  of the line alone from t (v += h a(x, v, t), then x += h v), its ends moving at constant velocity:
+  ends = [H_a, v_a, H_b, v_b, t_e], end a at H_a + (t - t_e) v_a.
+- ``body_step_lumped_N{N}(z, y0, y1, y2, u_c, line, p, t, env, h, act) -> z_next`` (``body_step_lumped_paper_N{N}``
+  with ``f_slack_lumped_paper``): one RK4 step of h of the
+  bodies with the motor lag (z as ``step_lumped``), the line's interior state given at t, t + h/2 and t + h
+  (y0, y1, y2): each stage's end forces from its own hinges and those nodes. With ``line_substep`` the
+  multirate step of the runtime (``sim.lumped``, MODEL.md "Lumped-mass tether").
 """
 from __future__ import annotations
 
@@ -105,8 +113,9 @@ def line_functions(N: int, I: LineInputs, terms: tuple) -> list[ca.Function]:
 
 
 def body_functions() -> list[ca.Function]:
-    """``hinges``, ``hinge_forces`` and ``f_slack_lumped`` on the slack state (module docstring)."""
-    from .generate import Inputs, block_solve
+    """``hinges``, ``hinge_forces``, ``f_slack_lumped`` and ``f_slack_lumped_paper`` on the slack state (module
+    docstring)."""
+    from .generate import Inputs
     I = Inputs(True)
     h, names = TL.reduced_hinges()
     F_b, F_u = ca.SX.sym("F_b", 3), ca.SX.sym("F_u", 3)
@@ -116,13 +125,19 @@ def body_functions() -> list[ca.Function]:
                          inames, ["H_b", "v_H_b", "H_u", "v_H_u"], {"cse": True})
     forces = ca.Function("hinge_forces", [I.x, F_b, F_u, I.p, I.t, I.env], [to_casadi(h["Q"], m)],
                          ["x", "F_b", "F_u", "p", "t", "env"], ["Q"], {"cse": True})
+    return [hinges, forces, slack_lumped(I, "full"), slack_lumped(I, "paper")]
+
+
+def slack_lumped(I, coupling: str) -> ca.Function:
+    """``f_slack_lumped`` (the full coupling) or ``f_slack_lumped_paper`` (the paper's reduced coupling of the
+    buoy, ``model.build``): the slack runtime model with the generalized force Q added."""
+    from .generate import block_solve
     Q = ca.SX.sym("Q", I.n)
-    R = I.cas(reduced_residual(True)[0]) - Q                      # (35) with the line's forces in tau
+    R = I.cas(reduced_residual(True, coupling)[0]) - Q            # (35) with the line's forces in tau
     A = ca.jacobian(R, I.qdd)
     z = block_solve(A, -ca.substitute(R, I.qdd, ca.SX.zeros(I.n)), I.n)
-    f = ca.Function("f_slack_lumped", [I.x, I.u, Q, I.p, I.t, I.env], [ca.vertcat(I.x[I.n:], z)],
-                    ["x", "u", "Q", "p", "t", "env"], ["xdot"], {"cse": True})
-    return [hinges, forces, f]
+    return ca.Function("f_slack_lumped" + ("" if coupling == "full" else "_paper"), [I.x, I.u, Q, I.p, I.t, I.env],
+                       [ca.vertcat(I.x[I.n:], z)], ["x", "u", "Q", "p", "t", "env"], ["xdot"], {"cse": True})
 
 
 def step_function(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function) -> ca.Function:
@@ -151,18 +166,63 @@ def step_function(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Func
                        ["z", "y", "u_c", "line", "p", "t", "env", "h", "act"], ["z_next", "y_next"])
 
 
+def line_substep(N: int, rhs: ca.Function) -> ca.Function:
+    """``line_substep_N{N}``: one semi-implicit (symplectic) Euler step of the line alone, its ends moving at
+    constant velocity (module docstring)."""
+    m = 3 * (N - 1)
+    y, t, ends, h = ca.MX.sym("y", 2 * m), ca.MX.sym("t"), ca.MX.sym("ends", 13), ca.MX.sym("h")
+    line, p, env = ca.MX.sym("line", rhs.size1_in(6)), ca.MX.sym("p", len(S.p)), ca.MX.sym("env", len(S.ENV))
+    H_a, v_a, H_b, v_b, t_e = ends[0:3], ends[3:6], ends[6:9], ends[9:12], ends[12]
+    acc = rhs(ca.reshape(y[:m], 3, N - 1), ca.reshape(y[m:], 3, N - 1), H_a + (t - t_e) * v_a, v_a,
+              H_b + (t - t_e) * v_b, v_b, line, p, t, env)[0]
+    v1 = y[m:] + h * ca.reshape(acc, m, 1)                  # the velocities first, then the positions with them
+    return ca.Function(f"line_substep_N{N}", [y, t, ends, line, p, env, h], [ca.vertcat(y[:m] + h * v1, v1)],
+                       ["y", "t", "ends", "line", "p", "env", "h"], ["y_next"])
+
+
+def body_step(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function,
+              suffix: str = "") -> ca.Function:
+    """``body_step_lumped{suffix}_N{N}`` (the bodies of ``f``): one RK4 step of the bodies and the motor lag,
+    the line's interior state given at the step's start, middle and end (module docstring)."""
+    nx, m = hinges.size1_in(0), 3 * (N - 1)
+    z, uc = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)
+    ys = [ca.MX.sym(n, 2 * m) for n in ("y0", "y1", "y2")]
+    line, p, t, env = ca.MX.sym("line", rhs.size1_in(6)), ca.MX.sym("p", len(S.p)), ca.MX.sym("t"), ca.MX.sym("env", len(S.ENV))
+    h, act = ca.MX.sym("h"), ca.MX.sym("act", 2)
+    sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])     # as step_slack: thrust in [0, u1_max]
+
+    def ode(zz, yy, tt):
+        x, u_a = zz[:nx], zz[nx:]
+        H_b, v_H_b, H_u, v_H_u = hinges(x, p, tt, env)
+        _, F_a, F_b, _ = rhs(ca.reshape(yy[:m], 3, N - 1), ca.reshape(yy[m:], 3, N - 1), H_b, v_H_b, H_u, v_H_u,
+                             line, p, tt, env)
+        Q = forces(x, F_a, F_b, p, tt, env)                   # end a on the buoy, end b on the UAV
+        return ca.vertcat(f(x, u_a, Q, p, tt, env), (sat - u_a) / act[0])
+
+    k1 = ode(z, ys[0], t)
+    k2 = ode(z + h / 2 * k1, ys[1], t + h / 2)
+    k3 = ode(z + h / 2 * k2, ys[1], t + h / 2)
+    k4 = ode(z + h * k3, ys[2], t + h)
+    return ca.Function(f"body_step_lumped{suffix}_N{N}", [z, *ys, uc, line, p, t, env, h, act],
+                       [z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)],
+                       ["z", "y0", "y1", "y2", "u_c", "line", "p", "t", "env", "h", "act"], ["z_next"])
+
+
 def functions() -> list[ca.Function]:
     """Every function of the group, in a fixed order."""
     I = LineInputs()
     terms = segment_and_node(I)
-    hinges, forces, f = body_functions()
+    hinges, forces, f, f_paper = body_functions()
     out = [hinges, forces, f]
+    steps = []
     for N in SIZES:
         rhs, energy = line_functions(N, I, terms)
         out += [rhs, energy]
         if N in STEP_SIZES:
             out.append(step_function(N, rhs, hinges, forces, f))
-    return out
+            steps += [line_substep(N, rhs), body_step(N, rhs, hinges, forces, f),
+                      body_step(N, rhs, hinges, forces, f_paper, "_paper")]
+    return out + [f_paper] + steps
 
 
 def manifest(funcs: list[ca.Function]) -> dict:
@@ -170,4 +230,4 @@ def manifest(funcs: list[ca.Function]) -> dict:
     return {"groups": {GROUP: [f.name() for f in funcs]}, "sizes": list(SIZES), "default_n": DEFAULT_N,
             "line_params": list(TL.LINE_PARAM_NAMES), "ends": {"a": "buoy hinge", "b": "UAV hinge"},
             "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
-            "step_lumped": [f"step_lumped_N{N}" for N in STEP_SIZES]}
+            "step_lumped": [f"step_lumped_N{N}" for N in STEP_SIZES], "step_sizes": list(STEP_SIZES)}

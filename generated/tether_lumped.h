@@ -251,6 +251,132 @@ int line_energy_N40_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_in
 #define line_energy_N40_SZ_RES 3
 #define line_energy_N40_SZ_IW 0
 #define line_energy_N40_SZ_W 0
+int f_slack_lumped_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int f_slack_lumped_paper_checkout(void);
+void f_slack_lumped_paper_release(int mem);
+void f_slack_lumped_paper_incref(void);
+void f_slack_lumped_paper_decref(void);
+casadi_int f_slack_lumped_paper_n_in(void);
+casadi_int f_slack_lumped_paper_n_out(void);
+casadi_real f_slack_lumped_paper_default_in(casadi_int i);
+const char* f_slack_lumped_paper_name_in(casadi_int i);
+const char* f_slack_lumped_paper_name_out(casadi_int i);
+const casadi_int* f_slack_lumped_paper_sparsity_in(casadi_int i);
+const casadi_int* f_slack_lumped_paper_sparsity_out(casadi_int i);
+int f_slack_lumped_paper_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int f_slack_lumped_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define f_slack_lumped_paper_SZ_ARG 6
+#define f_slack_lumped_paper_SZ_RES 1
+#define f_slack_lumped_paper_SZ_IW 0
+#define f_slack_lumped_paper_SZ_W 0
+int line_substep_N10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int line_substep_N10_checkout(void);
+void line_substep_N10_release(int mem);
+void line_substep_N10_incref(void);
+void line_substep_N10_decref(void);
+casadi_int line_substep_N10_n_in(void);
+casadi_int line_substep_N10_n_out(void);
+casadi_real line_substep_N10_default_in(casadi_int i);
+const char* line_substep_N10_name_in(casadi_int i);
+const char* line_substep_N10_name_out(casadi_int i);
+const casadi_int* line_substep_N10_sparsity_in(casadi_int i);
+const casadi_int* line_substep_N10_sparsity_out(casadi_int i);
+int line_substep_N10_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int line_substep_N10_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define line_substep_N10_SZ_ARG 17
+#define line_substep_N10_SZ_RES 5
+#define line_substep_N10_SZ_IW 0
+#define line_substep_N10_SZ_W 232
+int body_step_lumped_N10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_step_lumped_N10_checkout(void);
+void body_step_lumped_N10_release(int mem);
+void body_step_lumped_N10_incref(void);
+void body_step_lumped_N10_decref(void);
+casadi_int body_step_lumped_N10_n_in(void);
+casadi_int body_step_lumped_N10_n_out(void);
+casadi_real body_step_lumped_N10_default_in(casadi_int i);
+const char* body_step_lumped_N10_name_in(casadi_int i);
+const char* body_step_lumped_N10_name_out(casadi_int i);
+const casadi_int* body_step_lumped_N10_sparsity_in(casadi_int i);
+const casadi_int* body_step_lumped_N10_sparsity_out(casadi_int i);
+int body_step_lumped_N10_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_step_lumped_N10_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_step_lumped_N10_SZ_ARG 21
+#define body_step_lumped_N10_SZ_RES 5
+#define body_step_lumped_N10_SZ_IW 0
+#define body_step_lumped_N10_SZ_W 481
+int body_step_lumped_paper_N10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_step_lumped_paper_N10_checkout(void);
+void body_step_lumped_paper_N10_release(int mem);
+void body_step_lumped_paper_N10_incref(void);
+void body_step_lumped_paper_N10_decref(void);
+casadi_int body_step_lumped_paper_N10_n_in(void);
+casadi_int body_step_lumped_paper_N10_n_out(void);
+casadi_real body_step_lumped_paper_N10_default_in(casadi_int i);
+const char* body_step_lumped_paper_N10_name_in(casadi_int i);
+const char* body_step_lumped_paper_N10_name_out(casadi_int i);
+const casadi_int* body_step_lumped_paper_N10_sparsity_in(casadi_int i);
+const casadi_int* body_step_lumped_paper_N10_sparsity_out(casadi_int i);
+int body_step_lumped_paper_N10_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_step_lumped_paper_N10_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_step_lumped_paper_N10_SZ_ARG 21
+#define body_step_lumped_paper_N10_SZ_RES 5
+#define body_step_lumped_paper_N10_SZ_IW 0
+#define body_step_lumped_paper_N10_SZ_W 321
+int line_substep_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int line_substep_N20_checkout(void);
+void line_substep_N20_release(int mem);
+void line_substep_N20_incref(void);
+void line_substep_N20_decref(void);
+casadi_int line_substep_N20_n_in(void);
+casadi_int line_substep_N20_n_out(void);
+casadi_real line_substep_N20_default_in(casadi_int i);
+const char* line_substep_N20_name_in(casadi_int i);
+const char* line_substep_N20_name_out(casadi_int i);
+const casadi_int* line_substep_N20_sparsity_in(casadi_int i);
+const casadi_int* line_substep_N20_sparsity_out(casadi_int i);
+int line_substep_N20_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int line_substep_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define line_substep_N20_SZ_ARG 17
+#define line_substep_N20_SZ_RES 5
+#define line_substep_N20_SZ_IW 0
+#define line_substep_N20_SZ_W 342
+int body_step_lumped_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_step_lumped_N20_checkout(void);
+void body_step_lumped_N20_release(int mem);
+void body_step_lumped_N20_incref(void);
+void body_step_lumped_N20_decref(void);
+casadi_int body_step_lumped_N20_n_in(void);
+casadi_int body_step_lumped_N20_n_out(void);
+casadi_real body_step_lumped_N20_default_in(casadi_int i);
+const char* body_step_lumped_N20_name_in(casadi_int i);
+const char* body_step_lumped_N20_name_out(casadi_int i);
+const casadi_int* body_step_lumped_N20_sparsity_in(casadi_int i);
+const casadi_int* body_step_lumped_N20_sparsity_out(casadi_int i);
+int body_step_lumped_N20_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_step_lumped_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_step_lumped_N20_SZ_ARG 21
+#define body_step_lumped_N20_SZ_RES 5
+#define body_step_lumped_N20_SZ_IW 0
+#define body_step_lumped_N20_SZ_W 481
+int body_step_lumped_paper_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int body_step_lumped_paper_N20_checkout(void);
+void body_step_lumped_paper_N20_release(int mem);
+void body_step_lumped_paper_N20_incref(void);
+void body_step_lumped_paper_N20_decref(void);
+casadi_int body_step_lumped_paper_N20_n_in(void);
+casadi_int body_step_lumped_paper_N20_n_out(void);
+casadi_real body_step_lumped_paper_N20_default_in(casadi_int i);
+const char* body_step_lumped_paper_N20_name_in(casadi_int i);
+const char* body_step_lumped_paper_N20_name_out(casadi_int i);
+const casadi_int* body_step_lumped_paper_N20_sparsity_in(casadi_int i);
+const casadi_int* body_step_lumped_paper_N20_sparsity_out(casadi_int i);
+int body_step_lumped_paper_N20_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int body_step_lumped_paper_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define body_step_lumped_paper_N20_SZ_ARG 21
+#define body_step_lumped_paper_N20_SZ_RES 5
+#define body_step_lumped_paper_N20_SZ_IW 0
+#define body_step_lumped_paper_N20_SZ_W 336
 void tether_lumped_casadi_version(int* major, int* minor, int* patch);
 int tether_lumped_casadi_int_size(void);
 int tether_lumped_casadi_real_size(void);
