@@ -142,6 +142,15 @@ class Line:
             lo, hi = ((lo + hi) / 2, hi) if stable((lo + hi) / 2) else (lo, (lo + hi) / 2)
         return lo
 
+    @property
+    def euler_step_limit(self) -> float:
+        """The largest step h for which semi-implicit Euler (v += h a, then x += h v; ``line_substep``) is stable
+        on that mode: its update of x_dd + 2 zeta omega x_d + omega^2 x = 0 has the determinant 1 - 2 zeta omega h
+        and the trace 2 - (omega h)^2 - 2 zeta omega h, and both eigenvalues lie in the unit disc (Jury) for
+        omega h <= 2 (sqrt(zeta^2 + 1) - zeta) (2 / omega_max undamped)."""
+        z = self.zeta_max
+        return 2.0 * (math.sqrt(z * z + 1.0) - z) / self.omega_max
+
     def straight(self, end_a: np.ndarray, end_b: np.ndarray) -> np.ndarray:
         """Interior nodes evenly spaced on the chord from end_a to end_b (3 x (n - 1))."""
         s = np.arange(1, self.n) / self.n

@@ -33,7 +33,7 @@ from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
 from ..sim.hybrid import IMMERSIONS, IMPACTS
-from . import presets, ranges
+from . import presets, ranges, tether
 from .ranges import MAX_DURATION, Number
 
 FILES = Path(__file__).parent / "files"
@@ -70,6 +70,7 @@ SCHEMA: dict[str, Any] = {
              "weights": {f.name: ranges.NMPC_WEIGHT for f in dataclasses.fields(NMPCWeights)}},
     "path": {"kind": str, "start": ("pair", ranges.PATH["coordinate"]), "center": ("pair", ranges.PATH["coordinate"]),
              "points": "points", **{k: v for k, v in ranges.PATH.items() if k != "coordinate"}},
+    "tether": {"model": str, "line": str, **ranges.TETHER},      # scenarios.tether: rigid or the lumped line
 }
 # the [path] keys of each kind (besides kind, speed, lookahead and k_i): a key of another kind would be ignored
 PATH_KEYS = {"waypoints": ("points",), "lawnmower": ("legs", "length", "spacing", "lead_in", "start"),
@@ -101,6 +102,7 @@ class ScenarioConfig:
     nmpc: dict = dataclasses.field(default_factory=dict)    # control.nmpc.Settings overrides
     path: dict = dataclasses.field(default_factory=dict)    # a world-frame buoy path (control.guidance)
     impact: str = "plastic"     # sim.hybrid.IMPACTS: the rule at the tether's snap
+    tether: dict = dataclasses.field(default_factory=lambda: {"model": "rigid"})    # scenarios.tether.resolve
 
 
 def _suggest(key: str, known) -> str:
@@ -282,10 +284,14 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     schedule = ScheduleC1Params(**{**_length_defaults(plant), **d.get("schedule", {})})
     if d.get("path"):
         _check_path(d["path"], source)
+    line = tether.resolve(d.get("tether", {}), source)
+    if line["model"] == "lumped" and (control != "dsvcs" or d.get("path")):
+        raise ConfigError(f"{source}: tether.model = 'lumped' runs in the compiled closed loop of the DSVCS only "
+                          "(not with control = 'nmpc' or a [path])")
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
                           immersion, d.get("strict", presets.PRESETS[preset].strict), preset, settings, control,
-                          d.get("nmpc", {}), d.get("path", {}), impact)
+                          d.get("nmpc", {}), d.get("path", {}), impact, line)
 
 
 def _check_path(table: dict, source: str) -> None:

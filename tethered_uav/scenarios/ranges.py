@@ -184,6 +184,19 @@ FIGURES = {
     "speedup": Number(0.0, 1000.0, above=True, why="simulated seconds per second of animation"),
     "fps": Number(0.0, 100.0, above=True, why="frames per second of animation"),
 }
+# the [tether] table's numbers (MODEL.md, "Lumped-mass tether"): overrides of the line type's values
+TETHER = {
+    "N": Number(2, 40, integer=True, why="segments of the lumped line; the coupled step is generated for some "
+                                         "sizes only (step_lumped in generated/tether_lumped.json)"),
+    "w": Number(0.0, 10.0, above=True, unit="kg/m", why="the line's mass per length: positive (its nodes carry "
+                                                         "it), at most a 10 kg/m chain"),
+    "d": Number(0.0, 0.1, above=True, unit="m", why="the line's volume-equivalent diameter: positive, at most 10 cm"),
+    "EA": Number(0.0, 1e9, above=True, unit="N", why="the axial stiffness: positive (a line without it does not "
+                                                      "pull), at most a steel cable's 1e9 N"),
+    "BA": Number(0.0, 1e4, unit="N s", why="the internal damping, tension per strain rate: 0 none, at most 1e4"),
+    "C_dn": Number(0.0, 10.0, why="the normal drag coefficient on d: 0 none, at most 10"),
+    "C_dt": Number(0.0, 10.0, why="the tangential drag coefficient on pi d: 0 none, at most 10"),
+}
 _HINGE = Number(-10.0, 10.0, unit="m", why="a hinge or buoyancy offset within 10 m of the body's centre")
 _PARAMETER_HI = {
     "m_u": (100.0, "kg", "a UAV of at most 100 kg"), "m_b": (1e3, "kg", "a buoy of at most a tonne"),
@@ -225,6 +238,7 @@ RANGES: dict[str, Number] = {
     **{f"environment.{k}": v for k, v in ENVIRONMENT.items()},
     **{f"environment.waves[].{k}": v for k, v in WAVES.items()},
     **{f"parameters.{k}": v for k, v in PARAMETERS.items()},
+    **{f"tether.{k}": v for k, v in TETHER.items()},
     **{f"trim --{k.replace('_', '-')}": v for k, v in TRIM.items()},
     **{f"figures --{k}": v for k, v in FIGURES.items()},
 }

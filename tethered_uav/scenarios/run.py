@@ -24,6 +24,7 @@ from ..control.references import Schedule
 from ..io.results import RunResult
 from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
+from ..sim.lumped import LumpedPlant
 from ..sim.plant import Plant, Result
 from ..version import __version__
 from . import outcome, presets
@@ -47,8 +48,9 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
     the water). Arguments given here override the scenario's own."""
     T_end = sc.duration if duration is None else duration
-    plant = Plant({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
-                  coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact)
+    kind = (lambda *a, **k: LumpedPlant(sc.tether, *a, **k)) if sc.tether["model"] == "lumped" else Plant
+    plant = kind({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
+                 coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
@@ -107,7 +109,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
             "system": sc.system, "coupling": sc.coupling, "immersion": plant.immersion, "impact": plant.impact,
-            "strict": plant.strict,
+            "strict": plant.strict, "tether": sc.tether,
             "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine, "preset": sc.preset, "settings": sc.settings,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,

@@ -30,8 +30,9 @@ import numpy as np
 from ..control.base import CompiledController
 from ..model.compiled import FastFunction, compile_function
 from ..model.layout import Layout
-from . import hybrid
+from . import hybrid, lumped
 from .columns import columns
+from .lumped import LumpedPlant
 from .plant import Plant
 
 AUX_KEYS = ("r_u", "v_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
@@ -47,14 +48,18 @@ class Layouts:
 
 
 def layouts(plant: Plant, ctl: CompiledController) -> Layouts:
-    """The vectors of ``cl_step`` for one plant and controller."""
-    nx = 2 * plant.n
-    z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
+    """The vectors of ``cl_step`` for one plant and controller; a ``LumpedPlant`` adds the line's state y
+    to z, its parameters to q, and the buoy end's tension, the stretch and the interior nodes to the row."""
+    nx, lumped = 2 * plant.n, isinstance(plant, LumpedPlant)
+    line = (("y", 2 * plant.m),) if lumped else ()
+    z = Layout(("x", nx), ("u_a", 4), *line, ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
                ("c", ctl.state.size))
     w = Layout(("k0", 1), ("ctl", ctl.inputs(np.zeros(1, int)).shape[0]))
-    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
+    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)),
+               *((("line", len(plant.line.vector)),) if lumped else ()))
     row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
-                 ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size))
+                 ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size),
+                 *((("T_b", 1), ("stretch", 1), ("nodes", plant.m)) if lumped else ()))
     return Layouts(z, w, q, row)
 
 
@@ -66,15 +71,25 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"], q)
+    lumped_line = isinstance(plant, LumpedPlant)
+    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"],
+                                                 ca.vertcat(Q["p"], Q["env"], Q["act"]) if lumped_line else q)
     a = dict(zip(AUX_KEYS, hybrid.aux_outputs(plant.model, plant.fixed, AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
-    row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
-                           plant.impact)
-    zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
-                                                    Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
-                                                    ca.repmat(Q["env"], 1, n), Q["act"])
-    nx = 2 * plant.n
+    values = {"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row}
+    envs, nx = ca.repmat(Q["env"], 1, n), 2 * plant.n
+    if lumped_line:
+        T_u, T_b, stretch = lumped.line_outputs(plant)(Z["x"], Z["y"], Q["line"], Q["p"], t, Q["env"])[:3]
+        row = L.row.join({**values, "T": T_u, "T_b": T_b, "stretch": stretch, "nodes": Z["y"][:plant.m]})
+        zp, y, taut, wet, T, stop, t_stop, events = lumped.period(plant, n)(
+            ca.vertcat(Z["x"], Z["u_a"]), Z["y"], Z["taut"], Z["wet"], Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
+            envs, Q["act"], Q["line"])
+        Z["y"] = y
+    else:
+        row = L.row.join(values)
+        period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
+                               plant.impact)
+        zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
+                                                        Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"], envs, Q["act"])
     Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
     return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"],
                        {"cse": True})      # the aux call of the controller and of the row is made once
@@ -126,8 +141,11 @@ def initial_state(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: n
     Z = L.z.split(z)
     Z["x"][:], Z["u_a"][:], Z["c"][:] = x0, u_a0, ctl.initial_state()
     ir, ird, l = plant.names.index("r"), plant.names.index("r_d"), plant.params["l"]
-    Z["taut"][:] = float(x0[ir] >= l - 1e-9)
     Z["wet"][:] = float(plant.wet(x0))
+    if isinstance(plant, LumpedPlant):         # the line hanging at rest between the hinges, slack
+        Z["y"][:] = plant.start(x0)
+        return z
+    Z["taut"][:] = float(x0[ir] >= l - 1e-9)
     if Z["taut"][0]:
         Z["x"][ir], Z["x"][ird] = l, 0.0
     return z
@@ -140,8 +158,9 @@ def step_inputs(plant: Plant, ctl: CompiledController, k: np.ndarray, errors: np
 
 
 def constants(plant: Plant) -> np.ndarray:
-    """The input q: parameters, environment and actuator constants."""
-    return np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+    """The input q: parameters, environment and actuator constants (and a lumped line's parameters)."""
+    return np.concatenate([plant.p, plant.env_at(0.0), plant.act,
+                           plant.line.vector if isinstance(plant, LumpedPlant) else []])
 
 
 def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray,
@@ -221,4 +240,6 @@ def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray,
     aux = {k: R[k].T for k in AUX_KEYS}
     table = columns(plant, w[0, :n] * plant.dt, R["x"].T, aux, R["u"].T, R["T"][0], R["taut"][0],
                     ctl.columns(R["ctl"]), R["wet"][0])
+    if isinstance(plant, LumpedPlant):
+        table.update(T_b=R["T_b"][0], stretch=R["stretch"][0])
     return n, status, R, table

@@ -1,0 +1,119 @@
+"""The lumped-mass tether as the scenarios' plant (issue 26): the [tether] table and its bad input, the
+multirate plant step against the coupled RK4 step, the closed loop with the line, and its results."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from tethered_uav import cli
+from tethered_uav.errors import TetheredUAVError
+from tethered_uav.model.compiled import FastFunction, compile_function
+from tethered_uav.model.tether_lumped import LINE_TYPES
+from tethered_uav.scenarios import config, tether
+from tethered_uav.sim import lumped
+from tethered_uav.sim import tether_lumped as TL
+
+
+def lumped_plant(**params) -> lumped.LumpedPlant:
+    return lumped.LumpedPlant(tether.resolve({"model": "lumped"}, "test"), params)
+
+
+def test_the_tether_table_defaults_to_the_rigid_tether_and_fills_in_the_line():
+    assert config.load("C2").tether == {"model": "rigid"}
+    sc = config.load("C2", ["tether.model=lumped", "tether.line=power_tether", "tether.EA=2e5", "tether.N=20"])
+    kind = LINE_TYPES["power_tether"]
+    assert sc.tether == {"model": "lumped", "line": "power_tether", "N": 20, "w": kind.w, "d": kind.d, "EA": 2e5,
+                         "BA": kind.BA, "C_dn": kind.C_dn, "C_dt": kind.C_dt}
+    assert config.load("C2", ["tether.model=lumped"]).tether["N"] == 10        # the manifest's default
+
+
+BAD = [
+    ("tether.model=elastic", "tether.model 'elastic' is unknown (known: rigid, lumped)"),
+    ("tether.EA=0", "tether.EA: expected a finite number of N in (0, 1e+09], got 0"),
+    ("tether.EA=-2e5", "tether.EA: expected"), ("tether.w=0", "tether.w: expected"), ("tether.w=-0.1", "tether.w"),
+    ("tether.d=0", "tether.d: expected"), ("tether.N=0", "tether.N: expected an integer in [2, 40]"),
+    ("tether.N=-3", "tether.N"), ("tether.N=1.5", "tether.N"), ("tether.BA=-1", "tether.BA"),
+    ("tether.C_dn=-1", "tether.C_dn"), ("tether.N=5", "tether.N = 5: the lumped line's coupled step is generated for "
+                                                      "N = 10 and 20 only"),
+    ("tether.line=rope", "tether.line 'rope' is unknown (known: dyneema_3mm, power_tether)"),
+    ("tether.EA=1e9", "needs"),              # the line's highest mode needs too many steps per plant step
+    ("parameters.l=0.35", "parameter l = 0.35 violates l > |r_GH,b| + |r_GH,u| = 0.4"),
+    ("parameters.l=3", "tether: the hinges start 3.2"),          # shorter than the start's hinge distance
+]
+
+
+@pytest.mark.parametrize("assignment, fragment", BAD, ids=[b for b, _ in BAD])
+def test_bad_tether_input_is_one_line_and_exit_2(assignment, fragment, tmp_path, capsys):
+    out = tmp_path / "out"
+    sets = [] if assignment.startswith("tether.model") else ["--set", "tether.model=lumped"]
+    code = cli.main(["run", "C1", "--duration", "1", "--out", str(out), *sets, "--set", assignment])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2 and len(err) == 1 and err[0].startswith("tethered-uav: ") and fragment in err[0], err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("sets, fragment", [
+    (["tether.EA=2e5"], "tether.EA applies to the lumped tether only (tether.model = 'rigid'), so it would be ignored"),
+    (["tether.model=lumped", "control=nmpc"], "runs in the compiled closed loop of the DSVCS only"),
+])
+def test_tether_settings_that_would_be_ignored_are_refused(sets, fragment):
+    with pytest.raises(TetheredUAVError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
+        config.load("C1", sets)
+
+
+def test_the_euler_step_limit_is_the_highest_modes_stability_bound():
+    """Semi-implicit Euler on x_dd + 2 zeta omega x_d + omega^2 x = 0: the spectral radius of its update is 1 at
+    the limit (just below: at most 1, just above: more), for both line types and N = 10 and 20."""
+    for kind in LINE_TYPES:
+        for n in (10, 20):
+            line = TL.Line(kind, 7.0, n)
+            w, z = line.omega_max, line.zeta_max
+
+            def radius(h: float) -> float:
+                c = 2 * z * w * h
+                M = np.array([[1 - (w * h) ** 2, h * (1 - c)], [-h * w * w, 1 - c]])   # (x, v) -> (x, v) next
+                return max(abs(np.linalg.eigvals(M)))
+            h = line.euler_step_limit
+            assert radius(0.999 * h) <= 1 + 1e-9 and radius(1.001 * h) > 1 + 1e-6, (kind, n)
+
+
+@pytest.fixture(scope="module")
+def pulled():
+    """A lumped plant (Dyneema line, N = 10, the buoy's hinge 0.4 m ahead) from a state with the line slack,
+    its hinges 6.55 m apart, and 60 N of thrust tilted towards the tether's direction: the line snaps taut
+    within 0.2 s."""
+    plant = lumped_plant()
+    x0 = plant.state(alpha=0.9, r=7.0, theta_u=0.3)
+    x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
+    H_b, _, H_u, _ = plant.hinges(x0)
+    y0 = TL.line_state(plant.line.straight(H_b, H_u))
+    return plant, x0, y0, np.array([60.0, 0.0, 0.0, 0.0])
+
+
+def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
+    """The plant's multirate step (the line in n_sub Euler steps along the hinges' extrapolated paths, the
+    bodies in one RK4 step of 2 ms) against ``step_lumped`` (bodies and line in one RK4 system, 20 steps per
+    2 ms) over 0.5 s through the snap: the buoy within 0.5 mm, alpha within 0.1 mrad, r within 2 mm (the UAV
+    bounces on the line's stretch, EA / l = 36 kN/m: 1 mm is 36 N), the snap's peak tension at the UAV and
+    the mean tension within 2 %. (With the hinges extrapolated at constant velocity, as MoorDyn's coupling
+    moves a line's ends, the peak is 10 % low and the buoy 1 mm off.)"""
+    plant, x0, y0, u = pulled
+    dt, env, n_steps = plant.dt, plant.env_at(0.0), 250
+    exact = TL.step_lumped(plant.line, dt, TL.substeps(plant.line, dt))
+    multi = FastFunction(compile_function(lumped.plant_step(plant)))
+    out = lumped.line_outputs(plant)
+    za, ya, zb, yb = np.r_[x0, u], y0, np.r_[x0, u], y0
+    Ta, Tb, xa, xb = [], [], [], []
+    for k in range(n_steps):
+        za, ya = (np.asarray(o).ravel() for o in exact(za, ya, u, plant.line.vector, plant.p, k * dt, env, plant.act))
+        zb, yb = (o.copy() for o in multi(zb, yb, u, k * dt, plant.p, env, plant.act, plant.line.vector))
+        for z, y, T, xs in ((za, ya, Ta, xa), (zb, yb, Tb, xb)):
+            T.append(float(out(z[:20], y, plant.line.vector, plant.p, (k + 1) * dt, env)[0]))
+            xs.append(z[:20])
+    Ta, Tb, xa, xb = map(np.array, (Ta, Tb, xa, xb))
+    assert Ta.max() > 3 * Ta[:50].max() + 50          # it snapped
+    for name, tol in (("x_b", 5e-4), ("z_b", 5e-4), ("alpha", 1e-4), ("r", 2e-3)):
+        i = plant.names.index(name)
+        assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
+    assert abs(Ta.max() - Tb.max()) < 0.02 * Ta.max()
+    assert abs(Ta.mean() - Tb.mean()) < 0.02 * Ta.mean()

@@ -1,0 +1,204 @@
+"""The lumped-mass tether as the plant (issue 26, ``[tether] model = "lumped"``): the bodies of the slack
+model with the line's end forces as generalized forces (``f_slack_lumped``), no taut/slack switch.
+
+One plant step of dt (2 ms) is multirate, from the generated ``line_substep_N{N}`` and
+``body_step_lumped[_paper]_N{N}`` (MODEL.md, "Lumped-mass tether", "Integrator and step"):
+
+1. the hinges (``hinges``), their velocities and accelerations at t (``hinge_paths``);
+2. the line alone over [t, t + dt] in ``n_sub`` semi-implicit (symplectic) Euler steps of dt / n_sub
+   (``substeps``, even; one evaluation of the line per step, where RK4 takes four for a limit only 2.2
+   times larger), its ends moving on the parabolas of those positions, velocities and accelerations
+   (each Euler step from its start's position at its start's velocity);
+3. the bodies and the motor lag in one RK4 step of dt, each stage's end forces from the stage's own
+   hinges and the line's interior nodes at t, t + dt/2 and t + dt.
+
+The bodies' stiffest coupling mode (the UAV on the end segment, sqrt(EA / (L_s m_u)), 270 rad/s for the
+Dyneema line) is well inside RK4's region at 2 ms; the line's own highest mode sets n_sub. ``period``
+chains the plant steps of one control period with ``hybrid.after_step`` (the hull's wetting, the slam
+on entry with the tether slack, the validity codes), as ``hybrid.period`` does for the rigid tether.
+The tether counts as taut while the hinges are at least the line's length L apart (the chord is
+stretched: ``taut`` of the results and the controller's taut input).
+"""
+from __future__ import annotations
+
+import math
+
+import casadi as ca
+import numpy as np
+
+from ..errors import ConfigError
+from ..model.compiled import FastFunction, compile_function
+from ..model.tether_lumped import Line
+from ..scenarios.tether import line_type
+from . import hybrid
+from .plant import Plant
+from .tether_lumped import line_state
+
+STEP_FRACTION = 0.8      # of the semi-implicit Euler limit a line step may use (its bound is sharp for the linear mode)
+MAX_SUBSTEPS = 1000      # line steps per plant step: beyond, a run is slower than real time
+RELAX_TIME, RELAX_RATE, RELAX_CHUNK = 4.0, 5.0, 1000   # s, 1/s, steps per call: the line's start (``start``)
+
+
+def substeps(line: Line, dt: float) -> int:
+    """The line's Euler steps per plant step dt: the fewest, and even, with h <= STEP_FRACTION * euler_step_limit."""
+    return 2 * max(1, math.ceil(dt / (STEP_FRACTION * line.euler_step_limit) / 2))
+
+
+class LumpedPlant(Plant):
+    """``Plant`` with the lumped-mass line of the resolved [tether] table ``spec`` (``scenarios.tether``),
+    its length the plant's l; it runs in the compiled closed loop (``closed_loop``) only."""
+
+    def __init__(self, spec: dict, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.spec = spec
+        self.line = Line(line_type(spec), length=self.params["l"], n=spec["N"])
+        self.n_sub = substeps(self.line, self.dt)
+        if self.n_sub > MAX_SUBSTEPS:
+            raise ConfigError(f"tether: EA = {spec['EA']:g} N with w = {spec['w']:g} kg/m in {spec['N']} segments needs "
+                              f"{self.n_sub} steps of the line per {self.dt:g} s plant step (its highest mode, "
+                              f"{self.line.omega_max:.0f} rad/s); at most {MAX_SUBSTEPS}: lower EA or N, or raise w")
+        self.m = 3 * (spec["N"] - 1)
+
+    def run(self, *args, **kwargs):
+        raise ConfigError("tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)")
+
+    def start(self, x0: np.ndarray) -> np.ndarray:
+        """The line's state at t = 0: its nodes hanging at rest between the hinges of x0 (straight on the
+        chord, then RELAX_TIME s of the line alone with its ends held, its node velocities decaying at
+        RELAX_RATE besides: dynamic relaxation, a numerical device). A ConfigError if the hinges of x0 are
+        as far apart as the line is long or farther."""
+        H_b, _, H_u, _ = self.hinges(x0)
+        chord = float(np.linalg.norm(H_u - H_b))
+        if chord >= self.line.length:
+            raise ConfigError(f"tether: the hinges start {chord:.3f} m apart, not closer than the line's length "
+                              f"l = {self.line.length:g} m: it would start stretched; raise parameters.l")
+        h = self.dt / self.n_sub
+        n = int(round(RELAX_TIME / h / RELAX_CHUNK))
+        f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h))))
+        yt, ends, lp, p, env = f.inputs
+        yt[...] = np.r_[line_state(self.line.straight(H_b, H_u)), 0.0]
+        for buf, v in zip((ends, lp, p, env), (np.r_[H_b, 0, 0, 0, H_u, 0, 0, 0, 0], self.line.vector, self.p,
+                                               self.env_at(0.0))):
+            buf[...] = v[:, None]             # the same ends, line, p and env at every step
+        for _ in range(n):
+            f.eval()
+            yt[...] = f.outputs[0][:, -1]
+        return yt[:-1].copy()
+
+    def hinges(self, x: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, ...]:
+        """The generated ``hinges`` at the slack state x: H_b, v_H_b, H_u, v_H_u."""
+        f = self.line.functions["hinges"]
+        return tuple(np.asarray(v).ravel() for v in f(x, self.p, t, self.env_at(t)))
+
+
+def _specialized(plant: LumpedPlant, name: str, outputs: tuple[str, ...] | None = None) -> ca.Function:
+    return plant.model.specialized(name, dict(plant.fixed), outputs)
+
+
+def line_steps(plant: LumpedPlant, n: int, decay: float = 1.0) -> ca.Function:
+    """(yt, ends, line, p, env) -> yts: n generated ``line_substep`` of dt / n_sub from yt = [y, t] (``mapaccum``:
+    a column per step), the node velocities multiplied by ``decay`` after each (1: the line's own physics)."""
+    m, h = plant.m, plant.dt / plant.n_sub
+    sub = _specialized(plant, f"line_substep_N{plant.line.n}")
+    yt, ends = ca.SX.sym("yt", 2 * m + 1), ca.SX.sym("ends", 13)
+    lp, p, env = ca.SX.sym("line", len(plant.line.vector)), ca.SX.sym("p", len(plant.p)), ca.SX.sym("env", len(plant.env_at(0.0)))
+    y1 = sub(yt[:-1], yt[-1], ends, lp, p, env, h)
+    if decay != 1.0:
+        y1 = ca.vertcat(y1[:m], decay * y1[m:])
+    one = ca.Function("line_one", [yt, ends, lp, p, env], [ca.vertcat(y1, yt[-1] + h)], {"cse": True})
+    return one.mapaccum("line_steps", n)
+
+
+def plant_step(plant: LumpedPlant) -> ca.Function:
+    """(z, y, u_c, t, p, env, act, line) -> (z_next, y_next): one multirate plant step (module docstring)."""
+    N, m, nx, dt = plant.line.n, plant.m, 2 * plant.n, plant.dt
+    body = _specialized(plant, f"body_step_lumped{plant.suffix}_N{N}")
+    half = line_steps(plant, plant.n_sub // 2)
+    z, y, u, t = ca.MX.sym("z", nx + 4), ca.MX.sym("y", 2 * m), ca.MX.sym("u_c", 4), ca.MX.sym("t")
+    P, E, act, L = (ca.MX.sym(k, n) for k, n in (("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", 2),
+                                                 ("line", len(plant.line.vector))))
+    s = np.arange(plant.n_sub) * dt / plant.n_sub               # the line steps' starts after t
+    ends = ca.vertcat(hinge_paths(plant)(z, y, L, P, t, E, s), ca.DM(s).T + t)
+    k = plant.n_sub // 2
+    y1 = half(ca.vertcat(y, t), ends[:, :k], L, P, E)[:, -1]
+    y2 = half(y1, ends[:, k:], L, P, E)[:, -1]
+    z1 = body(z, y, y1[:-1], y2[:-1], u, L, P, t, E, dt, act)  # corrector: the line at t, t + dt/2, t + dt
+    return ca.Function("lumped_step", [z, y, u, t, P, E, act, L], [z1, y2[:-1]],
+                       ["z", "y", "u_c", "t", "p", "env", "act", "line"], ["z_next", "y_next"])
+
+
+def hinge_paths(plant: LumpedPlant) -> ca.Function:
+    """(z, y, line, p, t, env, s) -> the hinges' positions and velocities [H_b, v_b, H_u, v_u] at the times
+    t + s (a column each) on the parabolas of their position, velocity and acceleration at t. The
+    acceleration is the hinge velocity's derivative (CasADi's AD of the generated ``hinges``) along the
+    bodies' rates at t, those of ``f_slack_lumped`` with the line's end forces at t."""
+    N, m, nx = plant.line.n, plant.m, 2 * plant.n
+    hinges = _specialized(plant, "hinges")
+    rhs = _specialized(plant, f"line_rhs_N{N}", ("F_end_a", "F_end_b"))
+    forces = _specialized(plant, "hinge_forces")
+    f = _specialized(plant, "f_slack_lumped" + plant.suffix)
+    z, y, t = ca.SX.sym("z", nx + 4), ca.SX.sym("y", 2 * m), ca.SX.sym("t")
+    L, p, env = ca.SX.sym("line", len(plant.line.vector)), ca.SX.sym("p", len(plant.p)), ca.SX.sym("env", len(plant.env_at(0.0)))
+    s = ca.SX.sym("s", 1, plant.n_sub)
+    x = z[:nx]
+    H_b, v_b, H_u, v_u = hinges(x, p, t, env)
+    F_a, F_b = rhs(ca.reshape(y[:m], 3, N - 1), ca.reshape(y[m:], 3, N - 1), H_b, v_b, H_u, v_u, L, p, t, env)
+    xdot = f(x, z[nx:], forces(x, F_a, F_b, p, t, env), p, t, env)
+    v = ca.vertcat(v_b, v_u)
+    a = ca.jtimes(v, x, xdot) + ca.jacobian(v, t)                  # d/dt of the hinge velocities
+    H = ca.vertcat(H_b, H_u)
+    pos, vel = H + v @ s + 0.5 * a @ (s * s), v + a @ s
+    out = ca.vertcat(pos[0:3, :], vel[0:3, :], pos[3:6, :], vel[3:6, :])
+    return ca.Function("hinge_paths", [z, y, L, p, t, env, s], [out], {"cse": True})
+
+
+def line_outputs(plant: LumpedPlant) -> ca.Function:
+    """(x, y, line, p, t, env) -> (T, T_b, stretch, chord, taut): the tension of the end segments at the UAV
+    (T) and at the buoy (T_b), the line's stretch (its nodes' polyline over L, minus 1), the hinges' distance
+    and whether it reaches L."""
+    N, m, nx = plant.line.n, plant.m, 2 * plant.n
+    hinges = _specialized(plant, "hinges")
+    rhs = _specialized(plant, f"line_rhs_N{N}", ("T_seg",))
+    x, y, t = ca.MX.sym("x", nx), ca.MX.sym("y", 2 * m), ca.MX.sym("t")
+    L, p, env = ca.MX.sym("line", len(plant.line.vector)), ca.MX.sym("p", len(plant.p)), ca.MX.sym("env", len(plant.env_at(0.0)))
+    H_b, v_b, H_u, v_u = hinges(x, p, t, env)
+    X, V = ca.reshape(y[:m], 3, N - 1), ca.reshape(y[m:], 3, N - 1)
+    T = rhs(X, V, H_b, v_b, H_u, v_u, L, p, t, env)
+    pts = ca.horzcat(H_b, X, H_u)
+    length = sum(ca.norm_2(pts[:, k + 1] - pts[:, k]) for k in range(N))
+    chord = ca.norm_2(H_u - H_b)
+    l = L[plant.line.manifest["line_params"].index("L")]
+    return ca.Function("line_outputs", [x, y, L, p, t, env], [T[N - 1], T[0], length / l - 1, chord, chord >= l],
+                       ["x", "y", "line", "p", "t", "env"], ["T", "T_b", "stretch", "chord", "taut"])
+
+
+def period(plant: LumpedPlant, n: int) -> ca.Function:
+    """n plant steps from substep index k0, each followed by ``hybrid.after_step`` (the tether slack for its
+    slam), the plant frozen from the first violation on. (z, y, taut, wet, stop, t_stop, u_c, k0, p, envs, act,
+    line) -> (z, y, taut, wet, T, stop, t_stop, events), events one ``hybrid.EVENTS`` column per substep (the
+    taut flag's switches as the tether's)."""
+    step, out = plant_step(plant), line_outputs(plant)
+    after = hybrid.after_step(plant.model, plant.immersion, plant.strict, plant.fixed)
+    nx, m, dt = 2 * plant.n, plant.m, plant.dt
+    z0, y0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("y", 2 * m), ca.MX.sym("u_c", 4)
+    taut0, wet0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "wet", "stop", "t_stop", "k0"))
+    p, act, L = ca.MX.sym("p", len(plant.p)), ca.MX.sym("act", 2), ca.MX.sym("line", len(plant.line.vector))
+    envs = ca.MX.sym("envs", len(plant.env_at(0.0)), n)
+    zp, yp, taut, wet, T, stop, t_stop, events = z0, y0, taut0, wet0, ca.MX(0.0), stop0, t_stop0, []
+    for j in range(n):
+        env = envs[:, j]
+        pw = hybrid.with_wetting(plant.model, p, wet) if plant.immersion == "wetted" else p
+        z1, y1 = step(zp, yp, u_c, (k0 + j) * dt, pw, env, act, L)
+        t1 = (k0 + j + 1) * dt
+        x1, wet1, exit_, entry, clear, code = after(z1[:nx], 0.0, wet, t1, p, env)
+        T1, _, _, _, taut1 = out(x1, y1, L, p, t1, env)
+        live = stop == 0
+        to_slack, to_taut = live * taut * ca.logic_not(taut1), live * ca.logic_not(taut) * taut1
+        zp, yp = ca.if_else(live, ca.vertcat(x1, z1[nx:]), zp), ca.if_else(live, y1, yp)
+        T, taut, wet = ca.if_else(live, T1, T), ca.if_else(live, taut1, taut), ca.if_else(live, wet1, wet)
+        stop, t_stop = ca.if_else(live, code, stop), ca.if_else(live, t1, t_stop)
+        events.append(ca.vertcat(to_slack, to_taut, t1, live * exit_, live * entry, live * ca.logic_not(wet1), clear))
+    return ca.Function("lumped_period", [z0, y0, taut0, wet0, stop0, t_stop0, u_c, k0, p, envs, act, L],
+                       [zp, yp, taut, wet, T, stop, t_stop, ca.horzcat(*events)],
+                       ["z", "y", "taut", "wet", "stop", "t_stop", "u_c", "k0", "p", "envs", "act", "line"],
+                       ["z_next", "y_next", "taut_next", "wet_next", "T_next", "stop_next", "t_stop_next", "events"])
