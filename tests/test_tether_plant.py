@@ -5,8 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import tethered_uav as tu
 from tethered_uav import cli
 from tethered_uav.errors import TetheredUAVError
+from tethered_uav.io.results import RunResult
 from tethered_uav.model.compiled import FastFunction, compile_function
 from tethered_uav.model.tether_lumped import LINE_TYPES
 from tethered_uav.scenarios import config, tether
@@ -117,3 +119,50 @@ def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
         assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
     assert abs(Ta.max() - Tb.max()) < 0.02 * Ta.max()
     assert abs(Ta.mean() - Tb.mean()) < 0.02 * Ta.mean()
+
+
+@pytest.fixture(scope="module")
+def c2_lumped():
+    """C2 with the lumped Dyneema line for 25 s (the pull starts at 10 s), through the compiled closed loop."""
+    return tu.run("C2", duration=25.0, set=["tether.model=lumped"])
+
+
+def test_the_dsvcs_couples_and_tows_with_the_lumped_line(c2_lumped):
+    """The controller reads r, alpha, varphi of the bodies as they are: it couples, the line snaps taut (its
+    hinges L apart) and pulls the buoy up to speed; the tension at both ends is finite and positive while
+    taut, the stretch T / EA of the taut line to 10 %."""
+    r = c2_lumped
+    assert r.completed and r.meta["warnings"] == []
+    t, taut = r["t"], r["coupled"] > 0
+    first = t[np.argmax(taut)]
+    assert 10.0 < first < 16.0
+    late = t > 20.0
+    assert taut[late].all() and r["u_b"][late].mean() > 2.0
+    on = taut & late
+    assert np.all(r["T"][on] > 0) and np.all(r["T_b"][on] > 0)
+    EA, L = r.meta["tether"]["EA"], r.meta["parameters"]["l"]
+    assert abs(np.median(r["stretch"][on]) - np.median(r["T"][on]) / EA) < 0.1 * np.median(r["T"][on]) / EA
+    assert np.all(r["r"][on] > L)        # the buoy's hinge 0.4 m ahead: r, centre to centre, is longer than L
+
+
+def test_the_lumped_run_records_its_line_and_draws_it(c2_lumped, tmp_path):
+    """The JSON records every value of the line; NAME_tether.npz holds its polyline per row, from the buoy's
+    hinge to the UAV's (the UAV's centre when its hinge offset is 0); load reads it back and checks it;
+    figures draw NAME_tether.*."""
+    r = c2_lumped
+    spec = r.meta["tether"]
+    assert spec == {"model": "lumped", "line": "dyneema_3mm", "N": 10, **{k: getattr(LINE_TYPES["dyneema_3mm"], k)
+                                                                         for k in tether.VALUES}}
+    line = r.arrays["line"]
+    assert line.shape == (len(r["t"]), 3, 11)
+    np.testing.assert_allclose(line[:, :, -1], np.column_stack([r["x_u"], r["y_u"], r["z_u"]]), atol=1e-9)
+    seg = np.linalg.norm(np.diff(line, axis=2), axis=1).sum(axis=1)
+    np.testing.assert_allclose(seg / r.meta["parameters"]["l"] - 1, r["stretch"], atol=1e-9)
+    r.save(tmp_path)
+    back = RunResult.load(tmp_path, "C2")
+    np.testing.assert_array_equal(back.arrays["line"], line)
+    assert cli.main(["figures", str(tmp_path), "C2", "--quiet"]) == 0
+    assert (tmp_path / "C2_tether.png").is_file()
+    (tmp_path / "C2_tether.npz").write_bytes(b"not the line")
+    with pytest.raises(TetheredUAVError, match="C2_tether.npz: missing, or not the one C2.json records"):
+        RunResult.load(tmp_path, "C2")

@@ -27,7 +27,7 @@ import numpy as np
 from . import api
 from .errors import ResultsFileError, TetheredUAVError
 from .io import compare
-from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
+from .io.results import RunResult, arrays_path, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, presets, ranges, sweep, workers
 from .sim import hybrid, trim
@@ -116,7 +116,8 @@ def _previous(folder: Path, name: str) -> str | None:
 def _run(args) -> int:
     sc = _config(args)
     check_folder(args.out, "--out")
-    check_files(_run_outputs(Path(args.out), sc.name, args.figures, bool(sc.path)), "--out")
+    check_files(_run_outputs(Path(args.out), sc.name, args.figures, bool(sc.path), sc.tether["model"] == "lumped"),
+                "--out")
     result = run_one(sc, Path(args.out), args.seed, args.duration, False if args.no_noise else None, args.quiet,
                      "stepped" if args.stepped or sc.control != "dsvcs" or sc.path else "compiled")
     if args.figures:
@@ -127,10 +128,12 @@ def _run(args) -> int:
     return 0
 
 
-def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False) -> list[Path]:
-    """What a run writes into folder: NAME.csv, NAME.json and, with ``figures``, its figures."""
+def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False, line: bool = False) -> list[Path]:
+    """What a run writes into folder: NAME.csv, NAME.json, with a lumped tether NAME_tether.npz and, with
+    ``figures``, its figures."""
     from .viz.figures import run_figure_paths
-    return [*result_paths(folder, name), *(run_figure_paths(folder, name, path) if figures else [])]
+    return [*result_paths(folder, name), *([arrays_path(folder, name)] if line else []),
+            *(run_figure_paths(folder, name, path, line) if figures else [])]
 
 
 def _list(args) -> int:
@@ -179,15 +182,16 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     from .viz import figures
     paths = []
     runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
-    check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta)]
+    check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta,
+                                                                            "line" in r.arrays)]
                 + [folder / f"{n}.gif" for n in runs if animate]
                 + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
     plants = {name: _plant(folder, name, res.meta) for name, res in runs.items()} if animate else {}
     for name, res in runs.items():
-        paths += figures.run_figures(folder, name, res.columns)
+        paths += figures.run_figures(folder, name, res.columns, res.arrays.get("line"))
         if animate:
             from .viz import animation
-            cols = res.columns
+            cols = {**res.columns, **({"line": res.arrays["line"]} if "line" in res.arrays else {})}
             if clip:
                 keep = (cols["t"] >= clip[0]) & (cols["t"] <= clip[1])
                 cols = {k: v[keep] for k, v in cols.items()}

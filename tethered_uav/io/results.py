@@ -20,7 +20,7 @@ import hashlib
 import json
 import re
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import IO
 
@@ -53,15 +53,18 @@ def _sha256(path: Path) -> str:
     return h.hexdigest()
 
 
-FILE_KEYS = ("rows", "t_end", "csv_sha256")
-"""What ``save`` adds to NAME.json about its CSV (``load`` checks and drops them)."""
+FILE_KEYS = ("rows", "t_end", "csv_sha256", "npz_sha256")
+"""What ``save`` adds to NAME.json about its CSV and NPZ (``load`` checks and drops them)."""
 
 
 @dataclass
 class RunResult:
-    """One run: ``columns`` by name (``result["u_b"]``), ``meta`` as written to NAME.json."""
+    """One run: ``columns`` by name (``result["u_b"]``), ``meta`` as written to NAME.json, and ``arrays``
+    beyond the table (a lumped tether's ``line``: its polyline per row, shape (rows, 3, N + 1)), written to
+    NAME_tether.npz."""
     columns: dict[str, np.ndarray]
     meta: dict
+    arrays: dict[str, np.ndarray] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -111,18 +114,25 @@ class RunResult:
         ``folder``; returns the CSV path."""
         folder = check_folder(folder)
         csv_path, json_path = result_paths(folder, check_name(self.name, "scenario name"))
-        check_files((csv_path, json_path))              # both places, before either file is written
+        npz_path = arrays_path(folder, self.name)
+        check_files((csv_path, json_path, *((npz_path,) if self.arrays else ())))    # every place, first
         t = self.columns.get("t", ())
         with held_signals():
-            tmp_csv = temporary(csv_path, self._write_csv)
-            meta = {**self.meta, "rows": len(t), "t_end": float(f"{t[-1]:.6g}") if len(t) else None,
-                    "csv_sha256": _sha256(tmp_csv)}
+            tmps = []
             try:
-                tmp_json = temporary(json_path, lambda fh: fh.write(self._meta_text(meta)))
+                if self.arrays:
+                    tmps.append((temporary(npz_path, lambda fh: np.savez_compressed(fh, **self.arrays), binary=True),
+                                 npz_path))
+                tmps.append((temporary(csv_path, self._write_csv), csv_path))
+                meta = {**self.meta, "rows": len(t), "t_end": float(f"{t[-1]:.6g}") if len(t) else None,
+                        "csv_sha256": _sha256(tmps[-1][0]),
+                        **({"npz_sha256": _sha256(tmps[0][0])} if self.arrays else {})}
+                tmps.append((temporary(json_path, lambda fh: fh.write(self._meta_text(meta))), json_path))
             except BaseException:
-                tmp_csv.unlink()
+                for tmp, _ in tmps:
+                    tmp.unlink()
                 raise
-            commit([(tmp_csv, csv_path), (tmp_json, json_path)])
+            commit(tmps)
         return csv_path
 
     @classmethod
@@ -154,7 +164,14 @@ class RunResult:
         if "csv_sha256" in meta and meta["csv_sha256"] != _sha256(csv_path):
             raise ResultsFileError(f"{csv_path}: its content differs from the one {json_path.name} records "
                                    "(csv_sha256): edited, cut or replaced")
-        return cls(columns, {k: v for k, v in meta.items() if k not in FILE_KEYS})
+        arrays = {}
+        if "npz_sha256" in meta:
+            npz = arrays_path(folder, name)
+            if not npz.is_file() or meta["npz_sha256"] != _sha256(npz):
+                raise ResultsFileError(f"{npz}: missing, or not the one {json_path.name} records (npz_sha256)")
+            with np.load(npz) as data:
+                arrays = {k: data[k] for k in data.files}
+        return cls(columns, {k: v for k, v in meta.items() if k not in FILE_KEYS}, arrays)
 
 
 def _real(v: object) -> bool:
@@ -167,6 +184,7 @@ META: dict[str, tuple[Callable[[object], bool], str]] = {
     "rows": (lambda v: isinstance(v, int) and not isinstance(v, bool) and v >= 0, "a count of rows"),
     "t_end": (lambda v: v is None or _real(v), "a number of seconds (or null)"),
     "csv_sha256": (lambda v: isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) is not None, "a SHA-256"),
+    "npz_sha256": (lambda v: isinstance(v, str) and re.fullmatch(r"[0-9a-f]{64}", v) is not None, "a SHA-256"),
     "parameters": (lambda v: isinstance(v, dict) and all(_real(x) for x in v.values()), "a table of numbers"),
     "excursions": (lambda v: isinstance(v, dict), "a table"), "settings": (lambda v: isinstance(v, dict), "a table"),
     "scenario_file": (lambda v: isinstance(v, dict), "a table"), "switches": (lambda v: isinstance(v, list), "a list"),
@@ -185,6 +203,11 @@ def check_meta(meta: dict, where: Path) -> None:
 def result_paths(folder: str | Path, name: str) -> tuple[Path, Path]:
     """NAME.csv and NAME.json in folder."""
     return Path(folder) / f"{name}.csv", Path(folder) / f"{name}.json"
+
+
+def arrays_path(folder: str | Path, name: str) -> Path:
+    """NAME_tether.npz in folder: a run's ``arrays`` (a lumped tether's line)."""
+    return Path(folder) / f"{name}_tether.npz"
 
 
 def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, np.ndarray]:

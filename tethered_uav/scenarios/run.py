@@ -93,17 +93,20 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
-           switches: list[tuple[float, str]], engine: str, excursions: dict) -> RunResult:
-    """A run's columns and metadata (what NAME.csv and NAME.json hold), one row per OUTPUT_DT (a
-    controller faster than 50 Hz is written at 50 Hz, as the reference), with the hull's excursions
-    out of the water (``sim.hybrid.excursions``). A run is completed only if every value is finite:
-    else it stops at the first non-finite row (``finite_rows``)."""
+           switches: list[tuple[float, str]], engine: str, excursions: dict,
+           arrays: dict[str, np.ndarray] | None = None) -> RunResult:
+    """A run's columns, metadata and arrays (what NAME.csv, NAME.json and NAME_tether.npz hold; the arrays one
+    entry per row), one row per OUTPUT_DT (a controller faster than 50 Hz is written at 50 Hz, as the
+    reference), with the hull's excursions out of the water (``sim.hybrid.excursions``). A run is completed
+    only if every value is finite: else it stops at the first non-finite row (``finite_rows``)."""
     stride = max(1, int(round(OUTPUT_DT / getattr(ctl, "dt", OUTPUT_DT))))
     columns = {k: v[::stride] for k, v in columns.items()}
+    arrays = {k: v[::stride] for k, v in (arrays or {}).items()}
     n, why = finite_rows(columns)
     if why and status == "completed":
         t_bad = columns["t"][n]
         columns, status = {k: v[:n] for k, v in columns.items()}, why
+        arrays = {k: v[:n] for k, v in arrays.items()}
         switches = [s for s in switches if s[0] < t_bad]
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
@@ -118,7 +121,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             **({"path": path_record(ctl)} if isinstance(getattr(ctl, "path", None) or getattr(ctl, "guidance", None),
                                                        guidance.Guidance) else {}),
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
-    return RunResult(columns, meta)
+    return RunResult(columns, meta, arrays)
 
 
 def u1_limit(plant: Plant, ctl) -> float:
@@ -168,6 +171,7 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         if own:
             raise ConfigError("argument engine: a controller of your own or the NMPC runs with engine='stepped'")
         r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
-        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine, r.excursions)
+        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine, r.excursions,
+                      {"line": r.rows["line"]} if "line" in r.rows else None)
     plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)
     return result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine, res.excursions)

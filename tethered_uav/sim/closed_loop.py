@@ -59,7 +59,7 @@ def layouts(plant: Plant, ctl: CompiledController) -> Layouts:
                *((("line", len(plant.line.vector)),) if lumped else ()))
     row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
                  ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size),
-                 *((("T_b", 1), ("stretch", 1), ("nodes", plant.m)) if lumped else ()))
+                 *((("T_b", 1), ("stretch", 1), ("nodes", plant.m), ("ends", 6)) if lumped else ()))
     return Layouts(z, w, q, row)
 
 
@@ -78,8 +78,9 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     values = {"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row}
     envs, nx = ca.repmat(Q["env"], 1, n), 2 * plant.n
     if lumped_line:
-        T_u, T_b, stretch = lumped.line_outputs(plant)(Z["x"], Z["y"], Q["line"], Q["p"], t, Q["env"])[:3]
-        row = L.row.join({**values, "T": T_u, "T_b": T_b, "stretch": stretch, "nodes": Z["y"][:plant.m]})
+        T_u, T_b, stretch, _, _, H_b, H_u = lumped.line_outputs(plant)(Z["x"], Z["y"], Q["line"], Q["p"], t, Q["env"])
+        row = L.row.join({**values, "T": T_u, "T_b": T_b, "stretch": stretch, "nodes": Z["y"][:plant.m],
+                          "ends": ca.vertcat(H_b, H_u)})
         zp, y, taut, wet, T, stop, t_stop, events = lumped.period(plant, n)(
             ca.vertcat(Z["x"], Z["u_a"]), Z["y"], Z["taut"], Z["wet"], Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
             envs, Q["act"], Q["line"])
@@ -114,7 +115,9 @@ def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: i
 
 
 class Run(NamedTuple):
-    """A compiled run: the results columns (``columns.COLUMNS``), how it ended (``Result.status``),
+    """A compiled run: the results columns (``columns.COLUMNS``; with a lumped line also ``T_b`` and
+    ``stretch``, and ``line``: its polyline from the buoy's hinge to the UAV's, shape (n, 3, N + 1)),
+    how it ended (``Result.status``),
     the mode switches (``Result.switches``), the hull's excursions (``hybrid.excursions``) and the
     rows of ``cl_step`` by name, one per control step (``rows["x"]`` the state at the control
     instants, shape (n, 20); ``rows["ctl"]`` the controller's row)."""
@@ -227,7 +230,8 @@ def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.nda
                                   u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
-    return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, exc, plant, ctl)
+    return Run(table, status, switches(plant, ctl, w, events, n), {k: v if k == "line" else v.T for k, v in R.items()},
+               exc, plant, ctl)
 
 
 def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
@@ -242,4 +246,5 @@ def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray,
                     ctl.columns(R["ctl"]), R["wet"][0])
     if isinstance(plant, LumpedPlant):
         table.update(T_b=R["T_b"][0], stretch=R["stretch"][0])
+        R["line"] = lumped.polyline(R["ends"].T, R["nodes"].T)
     return n, status, R, table

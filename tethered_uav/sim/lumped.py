@@ -153,9 +153,9 @@ def hinge_paths(plant: LumpedPlant) -> ca.Function:
 
 
 def line_outputs(plant: LumpedPlant) -> ca.Function:
-    """(x, y, line, p, t, env) -> (T, T_b, stretch, chord, taut): the tension of the end segments at the UAV
-    (T) and at the buoy (T_b), the line's stretch (its nodes' polyline over L, minus 1), the hinges' distance
-    and whether it reaches L."""
+    """(x, y, line, p, t, env) -> (T, T_b, stretch, chord, taut, H_b, H_u): the tension of the end segments at
+    the UAV (T) and at the buoy (T_b), the line's stretch (its nodes' polyline over L, minus 1), the hinges'
+    distance, whether it reaches L, and the hinges."""
     N, m, nx = plant.line.n, plant.m, 2 * plant.n
     hinges = _specialized(plant, "hinges")
     rhs = _specialized(plant, f"line_rhs_N{N}", ("T_seg",))
@@ -168,8 +168,16 @@ def line_outputs(plant: LumpedPlant) -> ca.Function:
     length = sum(ca.norm_2(pts[:, k + 1] - pts[:, k]) for k in range(N))
     chord = ca.norm_2(H_u - H_b)
     l = L[plant.line.manifest["line_params"].index("L")]
-    return ca.Function("line_outputs", [x, y, L, p, t, env], [T[N - 1], T[0], length / l - 1, chord, chord >= l],
-                       ["x", "y", "line", "p", "t", "env"], ["T", "T_b", "stretch", "chord", "taut"])
+    return ca.Function("line_outputs", [x, y, L, p, t, env], [T[N - 1], T[0], length / l - 1, chord, chord >= l, H_b, H_u],
+                       ["x", "y", "line", "p", "t", "env"], ["T", "T_b", "stretch", "chord", "taut", "H_b", "H_u"])
+
+
+def polyline(ends: np.ndarray, nodes: np.ndarray) -> np.ndarray:
+    """The line from the buoy's hinge through its nodes to the UAV's, shape (n, 3, N + 1), from rows of the
+    hinges [H_b, H_u] (n, 6) and of the interior nodes (n, 3 (N - 1), column by column)."""
+    n = len(ends)
+    inner = nodes.reshape(n, -1, 3).transpose(0, 2, 1)
+    return np.concatenate([ends[:, :3, None], inner, ends[:, 3:, None]], axis=2)
 
 
 def period(plant: LumpedPlant, n: int) -> ca.Function:
@@ -191,7 +199,7 @@ def period(plant: LumpedPlant, n: int) -> ca.Function:
         z1, y1 = step(zp, yp, u_c, (k0 + j) * dt, pw, env, act, L)
         t1 = (k0 + j + 1) * dt
         x1, wet1, exit_, entry, clear, code = after(z1[:nx], 0.0, wet, t1, p, env)
-        T1, _, _, _, taut1 = out(x1, y1, L, p, t1, env)
+        T1, _, _, _, taut1, _, _ = out(x1, y1, L, p, t1, env)
         live = stop == 0
         to_slack, to_taut = live * taut * ca.logic_not(taut1), live * ca.logic_not(taut) * taut1
         zp, yp = ca.if_else(live, ca.vertcat(x1, z1[nx:]), zp), ca.if_else(live, y1, yp)

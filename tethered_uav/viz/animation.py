@@ -56,6 +56,7 @@ class Frame:
     buoy: np.ndarray     # (3,) buoy position
     hull: np.ndarray     # (16, 3) the buoy's box along _BOX_PATH, yawed by psi_b
     taut: bool
+    line: np.ndarray | None   # (3, N + 1) a lumped tether's polyline, buoy's hinge to UAV's (None: straight)
     sea_x: np.ndarray    # (N_GRID, N_GRID) sea-surface grid centred at the buoy ...
     sea_y: np.ndarray
     sea_z: np.ndarray    # ... and its elevation zeta (11)
@@ -89,7 +90,8 @@ def frames(cols: Mapping[str, np.ndarray], plant: Plant, fps: float = 10, speedu
         buoy = np.array([cols["x_b"][i], cols["y_b"][i], cols["z_b"][i]])
         R = body_to_world(plant, cols["phi_u"][i], cols["theta_u"][i], cols["psi_u"][i])
         out.append(Frame(float(cols["t"][i]), uav, ARM * window * R, buoy, _box(plant, buoy, cols["psi_b"][i]),
-                         bool(cols["coupled"][i] > 0.5), sx[j], sy[j], sz[j]))
+                         bool(cols["coupled"][i] > 0.5), cols["line"][i] if "line" in cols else None,
+                         sx[j], sy[j], sz[j]))
     return out
 
 
@@ -127,7 +129,7 @@ class Scene:
         past = self.path[self.path[:, 0] <= f.t, 1:]
         past = past[np.all(np.abs(past[:, :2] - f.buoy[:2]) <= half, axis=1)]
         self.trail.set_data_3d(*past.T)
-        self.tether.set_data_3d(*np.column_stack([f.buoy, f.uav]))
+        self.tether.set_data_3d(*(np.column_stack([f.buoy, f.uav]) if f.line is None else f.line))
         self.tether.set_linestyle("-" if f.taut else "--")
         self.tether.set_color("k" if f.taut else "0.5")
         for k, (line, axis) in enumerate(zip(self.body, f.axes.T)):     # arms x, y both ways; z up
@@ -158,7 +160,8 @@ def animate(cols: Mapping[str, np.ndarray], plant: Plant, path: Path | str, fps:
     ``plant`` gives the sea surface (11) and the buoy's size (``plant_for_run(meta)`` for a results
     JSON); one frame every ``speedup / fps`` simulated seconds; the view and the sea patch are
     ``window`` m wide, centred on the buoy. The UAV's body axes are drawn red (x, forward, both
-    ways), green (y, both ways) and blue (z, thrust); a slack tether is grey and dashed.
+    ways), green (y, both ways) and blue (z, thrust); a slack tether is grey and dashed, a lumped tether's
+    line (``cols["line"]``, rows x 3 x (N + 1)) drawn through its nodes.
     """
     path = Path(path)
     writer = _writer(path, fps)

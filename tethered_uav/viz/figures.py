@@ -162,9 +162,10 @@ def figure_paths(stem: Path | str) -> list[Path]:
     return [stem.with_name(stem.name + ext) for ext in (".png", ".pdf")]
 
 
-def run_figure_paths(folder: Path | str, name: str, path: bool = False) -> list[Path]:
-    """What ``run_figures`` writes for the run ``name`` (``path``: a run on a world-frame path)."""
-    kinds = ("states", "buoy") + (("path",) if path else ())
+def run_figure_paths(folder: Path | str, name: str, path: bool = False, line: bool = False) -> list[Path]:
+    """What ``run_figures`` writes for the run ``name`` (``path``: a run on a world-frame path; ``line``: a run
+    with a lumped tether's line)."""
+    kinds = ("states", "buoy") + (("path",) if path else ()) + (("tether",) if line else ())
     return [p for k in kinds for p in figure_paths(Path(folder) / f"{name}_{k}")]
 
 
@@ -183,10 +184,11 @@ def trajectories(runs: Mapping[str, Cols], stem: Path | str, baseline: str | Non
     return save(trajectories_figure(runs, baseline), stem)
 
 
-def run_figures(folder: Path | str, name: str, cols: Cols | None = None) -> list[Path]:
+def run_figures(folder: Path | str, name: str, cols: Cols | None = None, line: np.ndarray | None = None) -> list[Path]:
     """Figs. 6 and 7 of the run ``name`` in folder (its columns ``cols``, else those of
     ``folder/name.csv``, checked by ``load_csv``) as ``folder/name_states.*`` and ``folder/name_buoy.*``;
-    for a run on a world-frame path also ``folder/name_path.*`` (``path_figure``)."""
+    for a run on a world-frame path also ``folder/name_path.*`` (``path_figure``), for a run with a lumped
+    tether's ``line`` (rows, 3, N + 1) ``folder/name_tether.*`` (``tether_figure``)."""
     import json
     folder = Path(folder)
     cols = load_csv(folder / f"{name}.csv") if cols is None else cols
@@ -195,7 +197,36 @@ def run_figures(folder: Path | str, name: str, cols: Cols | None = None) -> list
     meta = json.loads(meta_file.read_text()) if meta_file.is_file() else {}
     if "path" in meta:
         out += save(path_figure(cols, meta["path"]), folder / f"{name}_path")
+    if line is not None:
+        out += save(tether_figure(cols, line), folder / f"{name}_tether")
     return out
+
+
+def tether_figure(cols: Cols, line: np.ndarray, shapes: int = 8) -> Figure:
+    """A lumped tether: its shape at ``shapes`` instants in the vertical plane of the hinges' chord (the
+    buoy's hinge at the origin, the sea's mean level dotted), and the tensions at both ends with the stretch."""
+    fig = Figure(figsize=(11, 4.5))
+    ax, ax2 = fig.subplots(1, 2, gridspec_kw={"width_ratios": [1, 1.3]})
+    t = cols["t"]
+    for k, i in enumerate(np.linspace(0, len(t) - 1, shapes).astype(int)):
+        pts = line[i] - line[i][:, :1]
+        chord = pts[:2, -1]
+        ax.plot(np.hypot(*pts[:2]) * np.sign(pts[:2].T @ chord + 1e-12), line[i][2], "-o", ms=2, lw=1,
+                color=f"C{k % 10}", label=f"t = {t[i]:.0f} s")
+    ax.axhline(0.0, color="0.5", ls=":", lw=0.8)
+    ax.set(xlabel="along the chord from the buoy's hinge (m)", ylabel=r"$z$ (m)")
+    ax.legend(fontsize=7, ncol=2)
+    ax.grid(alpha=0.3)
+    ax2.plot(t, cols["T"], lw=0.8, label=r"$T$ (UAV end)")
+    ax2.plot(t, cols["T_b"], lw=0.8, label=r"$T_b$ (buoy end)")
+    ax2.set(xlabel=r"$t$ (s)", ylabel="tension (N)")
+    ax2.grid(alpha=0.3)
+    ax3 = ax2.twinx()
+    ax3.plot(t, 100 * cols["stretch"], color="0.4", lw=0.6, label="stretch")
+    ax3.set(ylabel="stretch (%)", ylim=(-0.1, max(0.1, 1.2 * 100 * float(np.max(cols["stretch"])))))
+    ax2.legend(handles=ax2.get_lines() + ax3.get_lines(), fontsize=8, loc="upper left")
+    fig.tight_layout()
+    return fig
 
 
 def path_figure(cols: Cols, path: Mapping) -> Figure:
