@@ -1,4 +1,4 @@
-"""The benchmarks of issues 3, 7 and 18 in one run: ``python -m benchmarks.run [--write BENCHMARKS.md]``.
+"""The benchmarks of issues 3, 7, 18 and 26 in one run: ``python -m benchmarks.run [--write BENCHMARKS.md]``.
 
 Sections, all measured in the same run (ratios against baselines of this run):
 
@@ -10,6 +10,7 @@ Sections, all measured in the same run (ratios against baselines of this run):
 4. ``make generate`` wall time and the first-use compile time (``benchmarks.build``).
 5. The NMPC's solve time per control period on C2 and the closed loop's real-time factor, IPOPT on the
    same problems (``benchmarks.nmpc``, issue 18).
+6. C2 with the lumped-mass tether against the rigid one (``benchmarks.tether``, issue 26).
 
 Then the floors of both issues: measured value, met or not. ``--quick`` (and ``--skip``) are for
 development: a partial run says so at the top of what it writes.
@@ -36,7 +37,7 @@ import numpy as np
 from tethered_uav.model.compiled import CFLAGS
 from tethered_uav.model.generated import Waves, generated_dir, load
 
-from . import build, c1, mc, nmpc
+from . import build, c1, mc, nmpc, tether
 from .common import Floor, Section, fmt_load, loadavg, machine, say
 
 REPEATS = 5
@@ -329,6 +330,8 @@ def main(argv=None) -> None:
         sections.append(build.section("generate" not in skip, "compile" not in skip))
     if "nmpc" not in skip:
         sections.append(nmpc.section(ipopt_points=2 if args.quick else 5))
+    if "tether" not in skip:
+        sections.append(tether.section())
     la1, total = loadavg(), time.perf_counter() - t0
 
     floors = [f for s in sections for f in s.floors]
@@ -362,7 +365,7 @@ section:
 |---|---|
 {loads}
 
-## Floors (issues 3, 7 and 18), measured in this run
+## Floors (issues 3, 7, 18 and 26), measured in this run
 
 Reported, not asserted: a floor that is not met says so.
 
@@ -373,7 +376,7 @@ Reported, not asserted: a floor that is not met says so.
     say(f"\nwrote {args.write}")
 
 
-SECTIONS = ("c1", "stepped", "baseline", "percall", "mc", "generate", "compile", "nmpc")
+SECTIONS = ("c1", "stepped", "baseline", "percall", "mc", "generate", "compile", "nmpc", "tether")
 
 
 if __name__ == "__main__":
