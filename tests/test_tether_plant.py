@@ -79,27 +79,31 @@ def test_the_euler_step_limit_is_the_highest_modes_stability_bound():
             assert radius(0.999 * h) <= 1 + 1e-9 and radius(1.001 * h) > 1 + 1e-6, (kind, n)
 
 
-@pytest.fixture(scope="module")
-def pulled():
-    """A lumped plant (Dyneema line, N = 10, the buoy's hinge 0.4 m ahead) from a state with the line slack,
-    its hinges 6.55 m apart, and 60 N of thrust tilted towards the tether's direction: the line snaps taut
-    within 0.2 s."""
-    plant = lumped_plant()
+@pytest.fixture(scope="module", params=[(2.5e5, 0.02), (1e6, 0.06)], ids=["EA=2.5e5", "EA=1e6"])
+def pulled(request):
+    """A lumped plant (Dyneema line, N = 10, its EA or four times it, the buoy's hinge 0.4 m ahead) from a state
+    with the line slack, its hinges 6.55 m apart, and 60 N of thrust tilted towards the tether's direction:
+    the line snaps taut within 0.2 s."""
+    EA, mean_tol = request.param
+    plant = lumped.LumpedPlant(tether.resolve({"model": "lumped", "EA": EA}, "test"), {})
     x0 = plant.state(alpha=0.9, r=7.0, theta_u=0.3)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     H_b, _, H_u, _ = plant.hinges(x0)
     y0 = TL.line_state(plant.line.straight(H_b, H_u))
-    return plant, x0, y0, np.array([60.0, 0.0, 0.0, 0.0])
+    return plant, x0, y0, np.array([60.0, 0.0, 0.0, 0.0]), mean_tol
 
 
 def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
     """The plant's multirate step (the line in n_sub Euler steps along the hinges' extrapolated paths, the
-    bodies in one RK4 step of 2 ms) against ``step_lumped`` (bodies and line in one RK4 system, 20 steps per
-    2 ms) over 0.5 s through the snap: the buoy within 0.5 mm, alpha within 0.1 mrad, r within 2 mm (the UAV
-    bounces on the line's stretch, EA / l = 36 kN/m: 1 mm is 36 N), the snap's peak tension at the UAV and
-    the mean tension within 2 %. (With the hinges extrapolated at constant velocity, as MoorDyn's coupling
-    moves a line's ends, the peak is 10 % low and the buoy 1 mm off.)"""
-    plant, x0, y0, u = pulled
+    bodies in k_body RK4 steps per 2 ms: 2 and 3) against ``step_lumped`` (bodies and line in one RK4 system,
+    20 and 40 steps per 2 ms) over 0.5 s through the snap: the buoy within 0.5 mm, alpha within 0.1 mrad, r
+    within 2 mm (the UAV bounces on the line's stretch, EA / l = 36 kN/m: 1 mm is 36 N), the snap's peak
+    tension at the UAV within 2 % and the mean tension within 2 % and 6 % (measured 1.0 % and 5.1 %: the
+    phase of the UAV's bounce on the stiffer line). (One body step per
+    plant step and the hinges extrapolated at constant velocity, as MoorDyn's coupling moves a line's ends,
+    put the peak 10 % low and the buoy 1 mm off at EA = 2.5e5 N; one body step with the parabolic paths,
+    5 % low at EA = 1e6 N.)"""
+    plant, x0, y0, u, mean_tol = pulled
     dt, env, n_steps = plant.dt, plant.env_at(0.0), 250
     exact = TL.step_lumped(plant.line, dt, TL.substeps(plant.line, dt))
     multi = FastFunction(compile_function(lumped.plant_step(plant)))
@@ -118,7 +122,7 @@ def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
         i = plant.names.index(name)
         assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
     assert abs(Ta.max() - Tb.max()) < 0.02 * Ta.max()
-    assert abs(Ta.mean() - Tb.mean()) < 0.02 * Ta.mean()
+    assert abs(Ta.mean() - Tb.mean()) < mean_tol * Ta.mean()
 
 
 @pytest.fixture(scope="module")
@@ -128,9 +132,10 @@ def c2_lumped():
 
 
 def test_the_dsvcs_couples_and_tows_with_the_lumped_line(c2_lumped):
-    """The controller reads r, alpha, varphi of the bodies as they are: it couples, the line snaps taut (its
-    hinges L apart) and pulls the buoy up to speed; the tension at both ends is finite and positive while
-    taut, the stretch T / EA of the taut line to 10 %."""
+    """The controller reads r, alpha, varphi of the bodies as they are: it couples, the line snaps taut (it pulls
+    with more than its weight, straight within 1 %; it bounces slack and taut a few times within 6 s, the
+    stiff line's snaps) and pulls the buoy up to speed; the tension at both ends is positive while taut, the
+    stretch T / EA to 10 %."""
     r = c2_lumped
     assert r.completed and r.meta["warnings"] == []
     t, taut = r["t"], r["coupled"] > 0

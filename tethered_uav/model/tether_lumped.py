@@ -142,6 +142,11 @@ class Line:
             lo, hi = ((lo + hi) / 2, hi) if stable((lo + hi) / 2) else (lo, (lo + hi) / 2)
         return lo
 
+    def end_omega(self, mass: float) -> float:
+        """sqrt(EA / (L_s m)): a body of mass m on one segment held at its far end (rad/s), the stiffest
+        motion a body stepped against given interior nodes sees (``sim.lumped``)."""
+        return math.sqrt(self.type.EA / (self.segment_length * mass))
+
     @property
     def euler_step_limit(self) -> float:
         """The largest step h for which semi-implicit Euler (v += h a, then x += h v; ``line_substep``) is stable

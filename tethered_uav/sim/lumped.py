@@ -1,23 +1,29 @@
 """The lumped-mass tether as the plant (issue 26, ``[tether] model = "lumped"``): the bodies of the slack
 model with the line's end forces as generalized forces (``f_slack_lumped``), no taut/slack switch.
 
-One plant step of dt (2 ms) is multirate, from the generated ``line_substep_N{N}`` and
-``body_step_lumped[_paper]_N{N}`` (MODEL.md, "Lumped-mass tether", "Integrator and step"):
+One plant step of dt (2 ms) is ``k_body`` multirate steps of h = dt / k_body, from the generated
+``line_substep_N{N}`` and ``body_step_lumped[_paper]_N{N}`` (MODEL.md, "Lumped-mass tether", "The
+lumped plant"):
 
-1. the hinges (``hinges``), their velocities and accelerations at t (``hinge_paths``);
-2. the line alone over [t, t + dt] in ``n_sub`` semi-implicit (symplectic) Euler steps of dt / n_sub
-   (``substeps``, even; one evaluation of the line per step, where RK4 takes four for a limit only 2.2
-   times larger), its ends moving on the parabolas of those positions, velocities and accelerations
-   (each Euler step from its start's position at its start's velocity);
-3. the bodies and the motor lag in one RK4 step of dt, each stage's end forces from the stage's own
-   hinges and the line's interior nodes at t, t + dt/2 and t + dt.
+1. the hinges (``hinges``), their velocities and accelerations at the step's start (``hinge_paths``);
+2. the line alone over the step in n_sub / k_body semi-implicit (symplectic) Euler steps of dt / n_sub
+   (``substeps``, an even number per body step; one evaluation of the line per step, where RK4 takes four
+   for a limit only 2.2 times larger), its ends moving on the parabolas of those positions, velocities and
+   accelerations (each Euler step from its start's position at its start's velocity);
+3. the bodies and the motor lag in one RK4 step of h, each stage's end forces from the stage's own
+   hinges and the line's interior nodes at the step's start, middle and end.
 
-The bodies' stiffest coupling mode (the UAV on the end segment, sqrt(EA / (L_s m_u)), 270 rad/s for the
-Dyneema line) is well inside RK4's region at 2 ms; the line's own highest mode sets n_sub. ``period``
-chains the plant steps of one control period with ``hybrid.after_step`` (the hull's wetting, the slam
-on entry with the tether slack, the validity codes), as ``hybrid.period`` does for the rigid tether.
-The tether counts as taut while the hinges are at least the line's length L apart (the chord is
-stretched: ``taut`` of the results and the controller's taut input).
+Against given interior nodes a body of mass m feels one segment's stiffness, end_omega(m) =
+sqrt(EA / (L_s m)) (the UAV on the Dyneema line in 10 segments: 267 rad/s); k_body keeps end_omega(m_u) h
+at most BODY_FRACTION (``body_steps``: 2 for the Dyneema line, 3 with four times its EA). The line's own
+highest mode sets n_sub (``Line.euler_step_limit``). ``period`` chains the plant steps of one control
+period with ``hybrid.after_step`` (the hull's wetting, the slam on entry with the tether slack, the
+validity codes), as ``hybrid.period`` does for the rigid tether.
+The tether counts as taut while it pulls on the UAV with more than the whole line's weight w L g (more
+than it can hang from the UAV) and its hinges are within CHORD of L apart (the results' ``coupled`` and
+the controller's taut input). The chord alone, the hinges L apart, fails for a stiff line, whose sag
+under tension shortens the chord more than the tension stretches it; the tension alone counts a line
+settling after its start.
 """
 from __future__ import annotations
 
@@ -35,13 +41,22 @@ from .plant import Plant
 from .tether_lumped import line_state
 
 STEP_FRACTION = 0.8      # of the semi-implicit Euler limit a line step may use (its bound is sharp for the linear mode)
+CHORD = 0.01            # the share of L by which the hinges' distance may fall short of L on a taut line
+BODY_FRACTION = 0.5      # end_omega(m_u) h of a body step: the multirate step within 1 % of the coupled RK4 (tests)
 MAX_SUBSTEPS = 1000      # line steps per plant step: beyond, a run is slower than real time
+MAX_BODY_STEPS = 20      # body steps per plant step (EA 4e7 N on 10 segments with the 5 kg UAV)
 RELAX_TIME, RELAX_RATE, RELAX_CHUNK = 4.0, 5.0, 1000   # s, 1/s, steps per call: the line's start (``start``)
 
 
-def substeps(line: Line, dt: float) -> int:
-    """The line's Euler steps per plant step dt: the fewest, and even, with h <= STEP_FRACTION * euler_step_limit."""
-    return 2 * max(1, math.ceil(dt / (STEP_FRACTION * line.euler_step_limit) / 2))
+def body_steps(line: Line, mass: float, dt: float) -> int:
+    """The bodies' RK4 steps per plant step dt: the fewest with end_omega(mass) h <= BODY_FRACTION."""
+    return max(1, math.ceil(line.end_omega(mass) * dt / BODY_FRACTION))
+
+
+def substeps(line: Line, dt: float, k: int = 1) -> int:
+    """The line's Euler steps per plant step dt, in k body steps: the fewest with h <= STEP_FRACTION *
+    euler_step_limit and an even number per body step."""
+    return 2 * k * max(1, math.ceil(dt / (STEP_FRACTION * line.euler_step_limit) / (2 * k)))
 
 
 class LumpedPlant(Plant):
@@ -52,7 +67,13 @@ class LumpedPlant(Plant):
         super().__init__(*args, **kwargs)
         self.spec = spec
         self.line = Line(line_type(spec), length=self.params["l"], n=spec["N"])
-        self.n_sub = substeps(self.line, self.dt)
+        self.k_body = body_steps(self.line, self.params["m_u"], self.dt)
+        self.n_sub = substeps(self.line, self.dt, self.k_body)
+        if self.k_body > MAX_BODY_STEPS:
+            raise ConfigError(f"tether: EA = {spec['EA']:g} N in {spec['N']} segments is too stiff for the bodies' "
+                              f"step: {self.k_body} RK4 steps per {self.dt:g} s plant step against one segment "
+                              f"({self.line.end_omega(self.params['m_u']):.0f} rad/s with m_u); at most "
+                              f"{MAX_BODY_STEPS}: lower EA or N")
         if self.n_sub > MAX_SUBSTEPS:
             raise ConfigError(f"tether: EA = {spec['EA']:g} N with w = {spec['w']:g} kg/m in {spec['N']} segments needs "
                               f"{self.n_sub} steps of the line per {self.dt:g} s plant step (its highest mode, "
@@ -110,25 +131,29 @@ def line_steps(plant: LumpedPlant, n: int, decay: float = 1.0) -> ca.Function:
 
 
 def plant_step(plant: LumpedPlant) -> ca.Function:
-    """(z, y, u_c, t, p, env, act, line) -> (z_next, y_next): one multirate plant step (module docstring)."""
-    N, m, nx, dt = plant.line.n, plant.m, 2 * plant.n, plant.dt
+    """(z, y, u_c, t, p, env, act, line) -> (z_next, y_next): one plant step, ``k_body`` multirate steps
+    (module docstring)."""
+    N, m, nx, k = plant.line.n, plant.m, 2 * plant.n, plant.k_body
+    h, n = plant.dt / k, plant.n_sub // k                      # a body step and its line steps
     body = _specialized(plant, f"body_step_lumped{plant.suffix}_N{N}")
-    half = line_steps(plant, plant.n_sub // 2)
+    half, paths = line_steps(plant, n // 2), hinge_paths(plant, n)
     z, y, u, t = ca.MX.sym("z", nx + 4), ca.MX.sym("y", 2 * m), ca.MX.sym("u_c", 4), ca.MX.sym("t")
     P, E, act, L = (ca.MX.sym(k, n) for k, n in (("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", 2),
                                                  ("line", len(plant.line.vector))))
-    s = np.arange(plant.n_sub) * dt / plant.n_sub               # the line steps' starts after t
-    ends = ca.vertcat(hinge_paths(plant)(z, y, L, P, t, E, s), ca.DM(s).T + t)
-    k = plant.n_sub // 2
-    y1 = half(ca.vertcat(y, t), ends[:, :k], L, P, E)[:, -1]
-    y2 = half(y1, ends[:, k:], L, P, E)[:, -1]
-    z1 = body(z, y, y1[:-1], y2[:-1], u, L, P, t, E, dt, act)  # corrector: the line at t, t + dt/2, t + dt
-    return ca.Function("lumped_step", [z, y, u, t, P, E, act, L], [z1, y2[:-1]],
+    s = np.arange(n) * h / n                                    # the line steps' starts after a body step's
+    zk, yk = z, y
+    for j in range(k):
+        tj = t + j * h
+        ends = ca.vertcat(paths(zk, yk, L, P, tj, E, s), ca.DM(s).T + tj)
+        y1 = half(ca.vertcat(yk, tj), ends[:, :n // 2], L, P, E)[:, -1]
+        y2 = half(y1, ends[:, n // 2:], L, P, E)[:, -1]
+        zk, yk = body(zk, yk, y1[:-1], y2[:-1], u, L, P, tj, E, h, act), y2[:-1]
+    return ca.Function("lumped_step", [z, y, u, t, P, E, act, L], [zk, yk],
                        ["z", "y", "u_c", "t", "p", "env", "act", "line"], ["z_next", "y_next"])
 
 
-def hinge_paths(plant: LumpedPlant) -> ca.Function:
-    """(z, y, line, p, t, env, s) -> the hinges' positions and velocities [H_b, v_b, H_u, v_u] at the times
+def hinge_paths(plant: LumpedPlant, n: int) -> ca.Function:
+    """(z, y, line, p, t, env, s) -> the hinges' positions and velocities [H_b, v_b, H_u, v_u] at the n times
     t + s (a column each) on the parabolas of their position, velocity and acceleration at t. The
     acceleration is the hinge velocity's derivative (CasADi's AD of the generated ``hinges``) along the
     bodies' rates at t, those of ``f_slack_lumped`` with the line's end forces at t."""
@@ -139,7 +164,7 @@ def hinge_paths(plant: LumpedPlant) -> ca.Function:
     f = _specialized(plant, "f_slack_lumped" + plant.suffix)
     z, y, t = ca.SX.sym("z", nx + 4), ca.SX.sym("y", 2 * m), ca.SX.sym("t")
     L, p, env = ca.SX.sym("line", len(plant.line.vector)), ca.SX.sym("p", len(plant.p)), ca.SX.sym("env", len(plant.env_at(0.0)))
-    s = ca.SX.sym("s", 1, plant.n_sub)
+    s = ca.SX.sym("s", 1, n)
     x = z[:nx]
     H_b, v_b, H_u, v_u = hinges(x, p, t, env)
     F_a, F_b = rhs(ca.reshape(y[:m], 3, N - 1), ca.reshape(y[m:], 3, N - 1), H_b, v_b, H_u, v_u, L, p, t, env)
@@ -155,7 +180,7 @@ def hinge_paths(plant: LumpedPlant) -> ca.Function:
 def line_outputs(plant: LumpedPlant) -> ca.Function:
     """(x, y, line, p, t, env) -> (T, T_b, stretch, chord, taut, H_b, H_u): the tension of the end segments at
     the UAV (T) and at the buoy (T_b), the line's stretch (its nodes' polyline over L, minus 1), the hinges'
-    distance, whether it reaches L, and the hinges."""
+    distance, whether the line is taut (module docstring), and the hinges."""
     N, m, nx = plant.line.n, plant.m, 2 * plant.n
     hinges = _specialized(plant, "hinges")
     rhs = _specialized(plant, f"line_rhs_N{N}", ("T_seg",))
@@ -167,8 +192,12 @@ def line_outputs(plant: LumpedPlant) -> ca.Function:
     pts = ca.horzcat(H_b, X, H_u)
     length = sum(ca.norm_2(pts[:, k + 1] - pts[:, k]) for k in range(N))
     chord = ca.norm_2(H_u - H_b)
-    l = L[plant.line.manifest["line_params"].index("L")]
-    return ca.Function("line_outputs", [x, y, L, p, t, env], [T[N - 1], T[0], length / l - 1, chord, chord >= l, H_b, H_u],
+    names = plant.line.manifest["line_params"]
+    l, w = L[names.index("L")], L[names.index("w")]
+    weight = w * l * p[list(plant.params).index("g")]
+    return ca.Function("line_outputs", [x, y, L, p, t, env], [T[N - 1], T[0], length / l - 1, chord,
+                                                            ca.logic_and(T[N - 1] > weight, chord >= (1 - CHORD) * l),
+                                                            H_b, H_u],
                        ["x", "y", "line", "p", "t", "env"], ["T", "T_b", "stretch", "chord", "taut", "H_b", "H_u"])
 
 
