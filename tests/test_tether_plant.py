@@ -38,7 +38,8 @@ BAD = [
     ("tether.C_dn=-1", "tether.C_dn"), ("tether.N=5", "tether.N = 5: the lumped line's coupled step is generated for "
                                                       "N = 10 and 20 only"),
     ("tether.line=rope", "tether.line 'rope' is unknown (known: dyneema_3mm, power_tether)"),
-    ("tether.EA=1e9", "needs"),              # the line's highest mode needs too many steps per plant step
+    ("tether.EA=1e9", "too stiff for the bodies' step: 68 RK4 steps per 0.002 s plant step"),
+    ("tether.w=1e-5", "steps of the line per 0.002 s plant step"),   # its highest mode: too many steps
     ("parameters.l=0.35", "parameter l = 0.35 violates l > |r_GH,b| + |r_GH,u| = 0.4"),
     ("parameters.l=3", "tether: the hinges start 3.2"),          # shorter than the start's hinge distance
 ]
