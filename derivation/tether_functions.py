@@ -140,6 +140,23 @@ def slack_lumped(I, coupling: str) -> ca.Function:
                        [ca.vertcat(I.x[I.n:], z)], ["x", "u", "Q", "p", "t", "env"], ["xdot"], {"cse": True})
 
 
+def _rates(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function, uc: ca.MX,
+           line: ca.MX, p: ca.MX, env: ca.MX, act: ca.MX):
+    """(z, y, t) -> (z_dot, node_acc): the bodies' and motor lag's rates (thrust saturated as step_slack's, in
+    [0, u1_max]) with the line's end forces at its state y, and the line's node accelerations."""
+    nx, m = hinges.size1_in(0), 3 * (N - 1)
+    sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])
+
+    def rates(zz, yy, tt):
+        x, u_a = zz[:nx], zz[nx:]
+        H_b, v_H_b, H_u, v_H_u = hinges(x, p, tt, env)
+        acc, F_a, F_b, _ = rhs(ca.reshape(yy[:m], 3, N - 1), ca.reshape(yy[m:], 3, N - 1), H_b, v_H_b, H_u, v_H_u,
+                               line, p, tt, env)
+        Q = forces(x, F_a, F_b, p, tt, env)                   # end a on the buoy, end b on the UAV
+        return ca.vertcat(f(x, u_a, Q, p, tt, env), (sat - u_a) / act[0]), acc
+    return rates
+
+
 def step_function(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function) -> ca.Function:
     """``step_lumped_N{N}``: one RK4 step of bodies, motor lag and line together (module docstring)."""
     nx, m = hinges.size1_in(0), 3 * (N - 1)
@@ -147,15 +164,11 @@ def step_function(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Func
     z, y, uc = ca.MX.sym("z", nx + 4), ca.MX.sym("y", 2 * m), ca.MX.sym("u_c", 4)
     line, p, t, env = ca.MX.sym("line", rhs.size1_in(6)), ca.MX.sym("p", len(S.p)), ca.MX.sym("t"), ca.MX.sym("env", len(S.ENV))
     h, act = ca.MX.sym("h"), ca.MX.sym("act", 2)
-    sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])     # as step_slack: thrust in [0, u1_max]
+    rates = _rates(N, rhs, hinges, forces, f, uc, line, p, env, act)
 
     def ode(zz, yy, tt):
-        x, u_a = zz[:nx], zz[nx:]
-        H_b, v_H_b, H_u, v_H_u = hinges(x, p, tt, env)
-        acc, F_a, F_b, _ = rhs(ca.reshape(yy[:m], 3, N - 1), ca.reshape(yy[m:], 3, N - 1), H_b, v_H_b, H_u, v_H_u,
-                               line, p, tt, env)
-        Q = forces(x, F_a, F_b, p, tt, env)                   # end a on the buoy, end b on the UAV
-        return ca.vertcat(f(x, u_a, Q, p, tt, env), (sat - u_a) / act[0]), ca.vertcat(yy[m:], ca.reshape(acc, m, 1))
+        z_dot, acc = rates(zz, yy, tt)
+        return z_dot, ca.vertcat(yy[m:], ca.reshape(acc, m, 1))
 
     k1 = ode(z, y, t)
     k2 = ode(z + h / 2 * k1[0], y + h / 2 * k1[1], t + h / 2)
@@ -189,15 +202,10 @@ def body_step(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function
     ys = [ca.MX.sym(n, 2 * m) for n in ("y0", "y1", "y2")]
     line, p, t, env = ca.MX.sym("line", rhs.size1_in(6)), ca.MX.sym("p", len(S.p)), ca.MX.sym("t"), ca.MX.sym("env", len(S.ENV))
     h, act = ca.MX.sym("h"), ca.MX.sym("act", 2)
-    sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])     # as step_slack: thrust in [0, u1_max]
+    rates = _rates(N, rhs, hinges, forces, f, uc, line, p, env, act)
 
     def ode(zz, yy, tt):
-        x, u_a = zz[:nx], zz[nx:]
-        H_b, v_H_b, H_u, v_H_u = hinges(x, p, tt, env)
-        _, F_a, F_b, _ = rhs(ca.reshape(yy[:m], 3, N - 1), ca.reshape(yy[m:], 3, N - 1), H_b, v_H_b, H_u, v_H_u,
-                             line, p, tt, env)
-        Q = forces(x, F_a, F_b, p, tt, env)                   # end a on the buoy, end b on the UAV
-        return ca.vertcat(f(x, u_a, Q, p, tt, env), (sat - u_a) / act[0])
+        return rates(zz, yy, tt)[0]
 
     k1 = ode(z, ys[0], t)
     k2 = ode(z + h / 2 * k1, ys[1], t + h / 2)
