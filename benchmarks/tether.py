@@ -47,8 +47,8 @@ C2 with sensor noise on, seed 0, 100 s: the rigid tether's compiled rollout and,
 `--set tether.model=lumped` (the Dyneema line, {plant.line.n} segments of {plant.line.segment_length:g} m). Each of
 its 2 ms plant steps takes {plant.n_sub} semi-implicit Euler steps of the line ({1e6 * plant.dt / plant.n_sub:.1f} µs,
 0.8 of the limit {1e6 * plant.line.euler_step_limit:.1f} µs of its highest mode, {plant.line.omega_max:,.0f} rad/s, zeta
-{plant.line.zeta_max:.2f}) and one RK4 step of the bodies (`sim.lumped`); the rollout includes the line's
-start (4 s of dynamic relaxation, ends held). Each rollout after compilation, median of {REPEATS} calls.
+{plant.line.zeta_max:.2f}) and {plant.k_body} RK4 steps of the bodies (`sim.lumped`); the rollout includes the
+line's start (4 s of dynamic relaxation, ends held). Each rollout after compilation, median of {REPEATS} calls.
 
 {table}
 """

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import tethered_uav as tu
+from benchmarks.tether_rigid import STIFFER, lumped_sets, measures
 from tethered_uav import cli
 from tethered_uav.errors import TetheredUAVError
 from tethered_uav.io.results import RunResult
@@ -62,6 +63,11 @@ def test_bad_tether_input_is_one_line_and_exit_2(assignment, fragment, tmp_path,
 def test_tether_settings_that_would_be_ignored_are_refused(sets, fragment):
     with pytest.raises(TetheredUAVError, match=fragment.replace("(", r"\(").replace(")", r"\)")):
         config.load("C1", sets)
+
+
+def test_the_lumped_tether_is_refused_by_the_stepped_plant():
+    with pytest.raises(TetheredUAVError, match="runs in the compiled closed loop only"):
+        tu.run("C1", duration=1.0, engine="stepped", set=["tether.model=lumped"])
 
 
 def test_the_euler_step_limit_is_the_highest_modes_stability_bound():
@@ -172,3 +178,15 @@ def test_the_lumped_run_records_its_line_and_draws_it(c2_lumped, tmp_path):
     (tmp_path / "C2_tether.npz").write_bytes(b"not the line")
     with pytest.raises(TetheredUAVError, match="C2_tether.npz: missing, or not the one C2.json records"):
         RunResult.load(tmp_path, "C2")
+
+
+@pytest.mark.slow
+def test_a_light_thin_line_converges_to_the_rigid_tethers_slack_approach():
+    """C1's slack approach (12.6 s, before the rigid tether's first snap), the buoy's hinge at its centre as in
+    the rigid model's kinematics: as the line's mass and diameter shrink (w / 10, d / 3: its weight, buoyancy
+    and drag), the lumped run converges to the rigid one, the massless slack tether: the buoy's position RMS
+    difference falls from 6 cm (the Dyneema line, which the UAV drags through the water) below 1 cm."""
+    sets = ["parameters.x_GH_b=0"]
+    ref = tu.run("C1", duration=12.6, set=sets)
+    err = [measures(tu.run("C1", duration=12.6, set=sets + lumped_sets(*s)), ref)["buoy_rms"] for s in STIFFER[:2]]
+    assert 0.03 < err[0] < 0.1 and err[1] < 0.01 and err[1] < 0.2 * err[0]

@@ -190,6 +190,7 @@ META: dict[str, tuple[Callable[[object], bool], str]] = {
     "scenario_file": (lambda v: isinstance(v, dict), "a table"), "switches": (lambda v: isinstance(v, list), "a list"),
     "warnings": (lambda v: isinstance(v, list) and all(isinstance(x, str) for x in v), "a list of strings"),
     "coupling": (lambda v: isinstance(v, str), "a string"), "path": (lambda v: isinstance(v, dict), "a table"),
+    "tether": (lambda v: isinstance(v, dict), "a table"),
 }
 
 

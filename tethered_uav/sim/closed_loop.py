@@ -12,6 +12,10 @@ period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by 
 * ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
 * ``events``: per substep ``hybrid.EVENTS`` (tether switches, the hull's exits and entries).
 
+With a lumped-mass tether (``lumped.LumpedPlant``, ``[tether] model = "lumped"``) the period is
+``lumped.period`` (no taut/slack switch; the taut flag follows the line's pull), z carries the line's
+state, q its parameters and the row its end tensions, stretch, nodes and hinges.
+
 ``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk, on
 zero-copy buffers, for a run of any length. p, the environment and the inputs are arguments, so one
 library (compiled in a few seconds) serves every parameter set, sea and duration with the same plant

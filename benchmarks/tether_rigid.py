@@ -1,0 +1,161 @@
+"""The lumped-mass tether against the rigid one in the closed loop (issue 26): ``python -m benchmarks.tether_rigid``.
+
+1. C2 with the rigid tether and with the two line types at their defaults (N = 10): the buoy's and the
+   UAV's position RMS difference from the rigid run, the tension's mean and peak (at the UAV) while
+   towing, the slack time after the first taut instant, the first taut instant and the buoy's surge
+   tracking.
+2. C1 as the line stiffens and lightens (EA up, w and d down, BA keeping the highest mode's damping
+   ratio) against the rigid C1: the same measures; with the buoy's hinge at its centre
+   (``parameters.x_GH_b = 0``, the rigid model's kinematics) and at 0.4 m (the default), and over the
+   slack approach alone (the first 12.6 s, before the rigid tether's first snap).
+
+``--write docs/tether.md``: instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
+line types side by side, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
+"""
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+import numpy as np
+
+import tethered_uav as tu
+from tethered_uav.io.results import RunResult
+
+TOW = 30.0          # s, the towing phase's start for the tension measures (C1, C2: the pull starts at 10 s)
+# (EA, w, BA, d): the Dyneema line, then lighter and thinner (BA for zeta = 0.44 of the highest mode), then stiffer
+STIFFER = ((2.5e5, 0.006, 12.0, 0.003), (2.5e5, 0.0006, 3.8, 0.001), (1e6, 0.0006, 7.6, 0.001),
+           (4e6, 0.0006, 15.0, 0.001))
+
+
+def first_taut(r: RunResult) -> float:
+    """The first instant the tether counts as taut (``coupled``), NaN if never."""
+    c = r["coupled"] > 0
+    return float(r["t"][np.argmax(c)]) if c.any() else float("nan")
+
+
+def measures(r: RunResult, ref: RunResult) -> dict[str, float]:
+    """Position RMS differences from ``ref`` (buoy and UAV, over the rows both have), the tension's mean and
+    peak after TOW, the slack time after the first taut instant, the first taut instant's difference from
+    ref's, and the RMS of u_b - 5 m/s after 50 s."""
+    n = min(len(r["t"]), len(ref["t"]))
+    rms = {k: float(np.sqrt(np.mean(sum((r[f"{c}_{k}"][:n] - ref[f"{c}_{k}"][:n]) ** 2 for c in "xyz"))))
+           for k in ("b", "u")}
+    t, first = r["t"], first_taut(r)
+    slack = float(np.sum((r["coupled"] == 0) & (t > first)) * (t[1] - t[0]))
+    tow, late = t >= TOW, t >= 50.0
+    return {"buoy_rms": rms["b"], "uav_rms": rms["u"], "T_mean": float(np.mean(r["T"][tow])) if tow.any() else np.nan,
+            "T_peak": float(np.max(r["T"])), "slack": slack, "first": first, "d_first": first - first_taut(ref),
+            "u_b_rms": float(np.sqrt(np.mean((r["u_b"][late] - 5.0) ** 2))) if late.any() else np.nan}
+
+
+def row(name: str, m: dict[str, float]) -> str:
+    return (f"| {name} | {m['buoy_rms']:.2f} | {m['uav_rms']:.2f} | {m['T_mean']:.1f} | {m['T_peak']:.0f} | "
+            f"{m['slack']:.2f} | {m['first']:.2f} ({m['d_first']:+.2f}) | {m['u_b_rms']:.2f} |")
+
+
+HEADER = ("| run | buoy position, RMS difference (m) | UAV (m) | T mean after 30 s (N) | T peak (N) | "
+          "slack after first taut (s) | first taut (s) (difference) | RMS(u_b - 5 m/s) after 50 s |\n"
+          "|---|---:|---:|---:|---:|---:|---:|---:|")
+
+
+def lumped_sets(EA: float, w: float, BA: float, d: float) -> list[str]:
+    return ["tether.model=lumped", f"tether.EA={EA}", f"tether.w={w}", f"tether.BA={BA}", f"tether.d={d}"]
+
+
+def c2_table() -> str:
+    return scenario_table("C2")[0]
+
+
+def c1_table(hinge: float, duration: float | None = None) -> str:
+    sets = [f"parameters.x_GH_b={hinge}"]
+    ref = tu.run("C1", set=sets, duration=duration)
+    rows = [row("rigid", measures(ref, ref))]
+    for EA, w, BA, d in STIFFER:
+        r = tu.run("C1", set=sets + lumped_sets(EA, w, BA, d), duration=duration)
+        rows.append(row(f"EA {EA:.2g} N, w {w:g} kg/m, d {1e3 * d:g} mm", measures(r, ref)))
+    return "\n".join([HEADER, *rows])
+
+
+LINES = ("dyneema_3mm", "power_tether")
+PAGE = """# A tether with mass, stretch and drag
+
+The paper's tether is massless and inextensible: a rigid link while taut, nothing while slack, and a
+plastic impact when it snaps taut. `--set tether.model=lumped` replaces it by a lumped-mass line (the
+model of MoorDyn: N segments with axial stiffness and damping, weight, buoyancy and Morison drag in air
+and water), attached at the hinges of both bodies; the DSVCS runs unchanged. MODEL.md, "Lumped-mass
+tether", gives the model, the line types, the integrator and its checks.
+
+```sh
+tethered-uav run C2 --set tether.model=lumped                          # the Dyneema line, 10 segments
+tethered-uav run C2 --set tether.model=lumped --set tether.line=power_tether --figures
+tethered-uav run C2 --set tether.model=lumped --set tether.EA=1e6 --set tether.N=20
+```
+
+A lumped run writes the tension at both ends (`T` at the UAV, `T_b` at the buoy) and the stretch into its
+CSV, the line's nodes into NAME_tether.npz; `--figures` adds NAME_tether.png, and the animation draws
+the sagging line.
+
+Below, C1, C2 and E7 as shipped (seed 0) with the rigid tether and the two line types (generated by
+`python -m benchmarks.tether_rigid --write docs/tether.md`). Differences are from the rigid run; the
+slack time counts the samples after the first taut instant in which the tether is slack.
+
+{tables}
+
+![The tension at the UAV in the three scenarios](tether_tension.png)
+
+The snaps: the rigid tether's impact is plastic, the lines rebound (their tension peaks are set by EA,
+and the UAV bounces slack and taut a few times before the tow settles); once towing, the mean tension is
+within a few percent of the rigid one's, and the buoy end's tension `T_b` swings with the waves where
+the line near the buoy is washed over and dragged through the water:
+
+![The C2 run with the Dyneema line: shapes and tensions](tether_C2_shapes.png)
+"""
+
+
+def scenario_table(name: str) -> tuple[str, dict]:
+    """The rigid run and the two line types' of a shipped scenario, as a table; the runs by label."""
+    runs = {"rigid": tu.run(name)}
+    for line in LINES:
+        runs[line] = tu.run(name, set=["tether.model=lumped", f"tether.line={line}"])
+    rows = [row(k if k == "rigid" else f"lumped, {k}", measures(r, runs["rigid"])) for k, r in runs.items()]
+    return "\n".join([f"**{name}** ({runs['rigid'].meta['description']})", "", HEADER, *rows]), runs
+
+
+def write_page(path: Path) -> None:
+    """docs/tether.md and its two figures beside it."""
+    from tethered_uav.viz.figures import Figure, save_figure, tether_figure
+    tables, all_runs = [], {}
+    for name in ("C1", "C2", "E7"):
+        table, all_runs[name] = scenario_table(name)
+        tables.append(table)
+    fig = Figure(figsize=(11, 8))
+    for ax, (name, runs) in zip(fig.subplots(3, 1), all_runs.items()):
+        for k, r in runs.items():
+            ax.plot(r["t"], r["T"], lw=0.7, label=k)
+        ax.set(ylabel=f"{name}: T (N)", ylim=(0, 2.5 * max(np.percentile(r["T"], 99) for r in runs.values())))
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="upper right")
+    ax.set(xlabel="t (s)")
+    fig.tight_layout()
+    save_figure(fig, path.parent / "tether_tension.png", dpi=100)
+    c2 = all_runs["C2"]["dyneema_3mm"]
+    save_figure(tether_figure(c2.columns, c2.arrays["line"]), path.parent / "tether_C2_shapes.png", dpi=100)
+    path.write_text(PAGE.format(tables="\n\n".join(tables)))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--write", type=Path, help="write the docs page (docs/tether.md) and its figures instead")
+    args = ap.parse_args(argv)
+    if args.write:
+        write_page(args.write)
+        return
+    print("C2, the line types\n" + c2_table())
+    for hinge in (0.0, 0.4):
+        print(f"\nC1, x_GH_b = {hinge} m\n" + c1_table(hinge))
+    print("\nC1, x_GH_b = 0 m, the slack approach (12.6 s)\n" + c1_table(0.0, 12.6))
+
+
+if __name__ == "__main__":
+    main()
