@@ -37,16 +37,17 @@ def first_taut(r: RunResult) -> float:
 def measures(r: RunResult, ref: RunResult) -> dict[str, float]:
     """Position RMS differences from ``ref`` (buoy and UAV, over the rows both have), the tension's mean and
     peak after TOW, the slack time after the first taut instant, the first taut instant's difference from
-    ref's, and the RMS of u_b - 5 m/s after 50 s."""
+    ref's, and the RMS of u_b minus the scenario's setpoint after 50 s."""
     n = min(len(r["t"]), len(ref["t"]))
     rms = {k: float(np.sqrt(np.mean(sum((r[f"{c}_{k}"][:n] - ref[f"{c}_{k}"][:n]) ** 2 for c in "xyz"))))
            for k in ("b", "u")}
     t, first = r["t"], first_taut(r)
     slack = float(np.sum((r["coupled"] == 0) & (t > first)) * (t[1] - t[0]))
     tow, late = t >= TOW, t >= 50.0
+    u_set = r.meta["scenario_file"].get("schedule", {}).get("u_b_setpoint", 5.0)
     return {"buoy_rms": rms["b"], "uav_rms": rms["u"], "T_mean": float(np.mean(r["T"][tow])) if tow.any() else np.nan,
             "T_peak": float(np.max(r["T"])), "slack": slack, "first": first, "d_first": first - first_taut(ref),
-            "u_b_rms": float(np.sqrt(np.mean((r["u_b"][late] - 5.0) ** 2))) if late.any() else np.nan}
+            "u_b_rms": float(np.sqrt(np.mean((r["u_b"][late] - u_set) ** 2))) if late.any() else np.nan}
 
 
 def row(name: str, m: dict[str, float]) -> str:
@@ -55,7 +56,7 @@ def row(name: str, m: dict[str, float]) -> str:
 
 
 HEADER = ("| run | buoy position, RMS difference (m) | UAV (m) | T mean after 30 s (N) | T peak (N) | "
-          "slack after first taut (s) | first taut (s) (difference) | RMS(u_b - 5 m/s) after 50 s |\n"
+          "slack after first taut (s) | first taut (s) (difference) | RMS(u_b - setpoint) after 50 s (m/s) |\n"
           "|---|---:|---:|---:|---:|---:|---:|---:|")
 
 
@@ -104,10 +105,15 @@ slack time counts the samples after the first taut instant in which the tether i
 
 ![The tension at the UAV in the three scenarios](tether_tension.png)
 
+In E7 (system S2: 15 m of line, a 1.65 m wave) the lines bounce slack and taut far longer after their first
+snap than the rigid tether does, the heavier power tether longest, and the buoy's track departs from the
+rigid run's by metres; once towing, the speed still holds.
+
 The snaps: the rigid tether's impact is plastic, the lines rebound (their tension peaks are set by EA,
 and the UAV bounces slack and taut a few times before the tow settles); once towing, the mean tension is
-within a few percent of the rigid one's, and the buoy end's tension `T_b` swings with the waves where
-the line near the buoy is washed over and dragged through the water:
+within a few percent of the rigid one's. The buoy end's tension `T_b` swings about `T` (in C2 by 15 N
+RMS while towing): the line's nodes next to the buoy pass through the wave crests, and water drag is
+strong there (½ ρ_w C_dn d v² is 45 N per metre of the Dyneema line at 5 m/s, against 0.05 N in air):
 
 ![The C2 run with the Dyneema line: shapes and tensions](tether_C2_shapes.png)
 """
