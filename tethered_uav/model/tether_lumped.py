@@ -61,6 +61,14 @@ LINE_TYPES: dict[str, LineType] = {
 }
 
 
+VALUES = ("w", "d", "EA", "BA", "C_dn", "C_dt")        # a LineType's numbers
+
+
+def from_values(name: str, values: dict) -> LineType:
+    """A LineType named ``name`` with the numbers VALUES of ``values`` (e.g. a resolved [tether] table)."""
+    return LineType(name, **{k: values[k] for k in VALUES})
+
+
 def line_type(name: str) -> LineType:
     """A line type of LINE_TYPES by name."""
     if name not in LINE_TYPES:

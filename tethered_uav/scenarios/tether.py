@@ -12,11 +12,10 @@ from __future__ import annotations
 from dataclasses import asdict
 
 from ..errors import ConfigError
-from ..model.tether_lumped import LINE_TYPES, LineType, manifest
+from ..model.tether_lumped import LINE_TYPES, VALUES, manifest
 
 MODELS = ("rigid", "lumped")
 DEFAULT_LINE = "dyneema_3mm"
-VALUES = ("w", "d", "EA", "BA", "C_dn", "C_dt")      # a line type's numbers, each may be overridden
 
 
 def resolve(table: dict, source: str) -> dict:
@@ -41,8 +40,3 @@ def resolve(table: dict, source: str) -> dict:
                           f"{' and '.join(map(str, m['step_sizes']))} only (derivation/tether_functions.py, STEP_SIZES)")
     values = {**asdict(LINE_TYPES[name]), **{k: table[k] for k in VALUES if k in table}}
     return {"model": "lumped", "line": name, "N": n, **{k: float(values[k]) for k in VALUES}}
-
-
-def line_type(spec: dict) -> LineType:
-    """The LineType of a resolved lumped [tether] table (its name the line type's)."""
-    return LineType(spec["line"], **{k: spec[k] for k in VALUES})

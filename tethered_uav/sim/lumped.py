@@ -34,8 +34,7 @@ import numpy as np
 
 from ..errors import ConfigError
 from ..model.compiled import FastFunction, compile_function
-from ..model.tether_lumped import Line
-from ..scenarios.tether import line_type
+from ..model.tether_lumped import Line, from_values
 from . import hybrid
 from .plant import Plant
 from .tether_lumped import line_state
@@ -66,7 +65,7 @@ class LumpedPlant(Plant):
     def __init__(self, spec: dict, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.spec = spec
-        self.line = Line(line_type(spec), length=self.params["l"], n=spec["N"])
+        self.line = Line(from_values(spec["line"], spec), length=self.params["l"], n=spec["N"])
         self.k_body = body_steps(self.line, self.params["m_u"], self.dt)
         self.n_sub = substeps(self.line, self.dt, self.k_body)
         if self.k_body > MAX_BODY_STEPS:
