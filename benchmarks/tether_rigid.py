@@ -9,7 +9,8 @@
    (``parameters.x_GH_b = 0``, the rigid model's kinematics) and at 0.4 m (the default), and over the
    slack approach alone (the first 12.6 s, before the rigid tether's first snap).
 
-``--write docs/tether.md``: instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
+``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA (``sweep_table``). ``--write docs/tether.md``:
+instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
 line types side by side, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
 """
 from __future__ import annotations
@@ -150,12 +151,34 @@ def write_page(path: Path) -> None:
     path.write_text(PAGE.format(tables="\n\n".join(tables)))
 
 
+SWEEP_W, SWEEP_EA = (0.006, 0.05, 0.2), (5e4, 2.5e5, 1e6)     # kg/m, N: the Dyneema line's 0.006 and 2.5e5
+
+
+def sweep_table(name: str = "C2") -> str:
+    """The scenario with the Dyneema line's other values and each w and EA of SWEEP_W x SWEEP_EA: whether the
+    run completes and tows without a warning, its slack time after the first snap, its tension's mean and
+    peak and its surge tracking."""
+    rows = ["| w (kg/m) | EA (N) | status, warnings | slack after first taut (s) | T mean after 30 s (N) | T peak (N) | "
+            "RMS(u_b - setpoint) after 50 s (m/s) |", "|---:|---:|---|---:|---:|---:|---:|"]
+    for w in SWEEP_W:
+        for EA in SWEEP_EA:
+            r = tu.run(name, set=["tether.model=lumped", f"tether.w={w}", f"tether.EA={EA}"])
+            m = measures(r, r)
+            rows.append(f"| {w:g} | {EA:.2g} | {r.status}{', ' + '; '.join(r.meta['warnings']) if r.meta['warnings'] else ''}"
+                        f" | {m['slack']:.2f} | {m['T_mean']:.1f} | {m['T_peak']:.0f} | {m['u_b_rms']:.2f} |")
+    return "\n".join(rows)
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", type=Path, help="write the docs page (docs/tether.md) and its figures instead")
+    ap.add_argument("--sweep", action="store_true", help="the sweep of w and EA on C2 instead (sweep_table)")
     args = ap.parse_args(argv)
     if args.write:
         write_page(args.write)
+        return
+    if args.sweep:
+        print(sweep_table())
         return
     print("C2, the line types\n" + c2_table())
     for hinge in (0.0, 0.4):
