@@ -61,6 +61,14 @@ LINE_TYPES: dict[str, LineType] = {
 }
 
 
+VALUES = ("w", "d", "EA", "BA", "C_dn", "C_dt")        # a LineType's numbers
+
+
+def from_values(name: str, values: dict) -> LineType:
+    """A LineType named ``name`` with the numbers VALUES of ``values`` (e.g. a resolved [tether] table)."""
+    return LineType(name, **{k: values[k] for k in VALUES})
+
+
 def line_type(name: str) -> LineType:
     """A line type of LINE_TYPES by name."""
     if name not in LINE_TYPES:
@@ -141,6 +149,20 @@ class Line:
         for _ in range(60):
             lo, hi = ((lo + hi) / 2, hi) if stable((lo + hi) / 2) else (lo, (lo + hi) / 2)
         return lo
+
+    def end_omega(self, mass: float) -> float:
+        """sqrt(EA / (L_s m)): a body of mass m on one segment held at its far end (rad/s), the stiffest
+        motion a body stepped against given interior nodes sees (``sim.lumped``)."""
+        return math.sqrt(self.type.EA / (self.segment_length * mass))
+
+    @property
+    def euler_step_limit(self) -> float:
+        """The largest step h for which semi-implicit Euler (v += h a, then x += h v; ``line_substep``) is stable
+        on that mode: its update of x_dd + 2 zeta omega x_d + omega^2 x = 0 has the determinant 1 - 2 zeta omega h
+        and the trace 2 - (omega h)^2 - 2 zeta omega h, and both eigenvalues lie in the unit disc (Jury) for
+        omega h <= 2 (sqrt(zeta^2 + 1) - zeta) (2 / omega_max undamped)."""
+        z = self.zeta_max
+        return 2.0 * (math.sqrt(z * z + 1.0) - z) / self.omega_max
 
     def straight(self, end_a: np.ndarray, end_b: np.ndarray) -> np.ndarray:
         """Interior nodes evenly spaced on the chord from end_a to end_b (3 x (n - 1))."""

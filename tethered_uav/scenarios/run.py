@@ -24,6 +24,7 @@ from ..control.references import Schedule
 from ..io.results import RunResult
 from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
+from ..sim.lumped import LumpedPlant
 from ..sim.plant import Plant, Result
 from ..version import __version__
 from . import outcome, presets
@@ -47,8 +48,9 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     initial state (UAV at r = 3.5 m, alpha = 45 deg, yaw 45 deg; buoy at its draft, drifting with
     the water). Arguments given here override the scenario's own."""
     T_end = sc.duration if duration is None else duration
-    plant = Plant({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
-                  coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact)
+    kind = (lambda *a, **k: LumpedPlant(sc.tether, *a, **k)) if sc.tether["model"] == "lumped" else Plant
+    plant = kind({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
+                 coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
@@ -96,23 +98,26 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
 
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,
-           switches: list[tuple[float, str]], engine: str, excursions: dict) -> RunResult:
-    """A run's columns and metadata (what NAME.csv and NAME.json hold), one row per OUTPUT_DT (a
-    controller faster than 50 Hz is written at 50 Hz, as the reference), with the hull's excursions
-    out of the water (``sim.hybrid.excursions``). A run is completed only if every value is finite:
-    else it stops at the first non-finite row (``finite_rows``)."""
+           switches: list[tuple[float, str]], engine: str, excursions: dict,
+           arrays: dict[str, np.ndarray] | None = None) -> RunResult:
+    """A run's columns, metadata and arrays (what NAME.csv, NAME.json and NAME_tether.npz hold; the arrays one
+    entry per row), one row per OUTPUT_DT (a controller faster than 50 Hz is written at 50 Hz, as the
+    reference), with the hull's excursions out of the water (``sim.hybrid.excursions``). A run is completed
+    only if every value is finite: else it stops at the first non-finite row (``finite_rows``)."""
     stride = max(1, int(round(OUTPUT_DT / getattr(ctl, "dt", OUTPUT_DT))))
     columns = {k: v[::stride] for k, v in columns.items()}
+    arrays = {k: v[::stride] for k, v in (arrays or {}).items()}
     n, why = finite_rows(columns)
     if why and status == "completed":
         t_bad = columns["t"][n]
         columns, status = {k: v[:n] for k, v in columns.items()}, why
+        arrays = {k: v[:n] for k, v in arrays.items()}
         switches = [s for s in switches if s[0] < t_bad]
     meta = {"scenario": sc.name, "description": sc.description, "source": sc.source,
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
             "system": sc.system, "coupling": sc.coupling, "immersion": plant.immersion, "impact": plant.impact,
-            "strict": plant.strict,
+            "strict": plant.strict, "tether": sc.tether,
             "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine, "preset": sc.preset, "settings": sc.settings,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
@@ -121,7 +126,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             **({"path": path_record(ctl)} if isinstance(getattr(ctl, "path", None) or getattr(ctl, "guidance", None),
                                                        guidance.Guidance) else {}),
             "environment": repr(sc.env), "scenario_file": sc.data, "frame": "z = 0 at mean sea level"}
-    return RunResult(columns, meta)
+    return RunResult(columns, meta, arrays)
 
 
 def u1_limit(plant: Plant, ctl) -> float:
@@ -171,6 +176,7 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         if own:
             raise ConfigError("argument engine: a controller of your own or the NMPC runs with engine='stepped'")
         r = simulate_compiled(sc, seed=seed, noise=noise, duration=duration, progress=progress)
-        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine, r.excursions)
+        return result(sc, r.plant, r.ctl, r.table, r.status, r.switches, engine, r.excursions,
+                      {"line": r.rows["line"]} if "line" in r.rows else None)
     plant, ctl, res = simulate(sc, seed=seed, noise=noise, duration=duration, progress=progress, controller=controller)
     return result(sc, plant, ctl, table(plant, ctl, res), res.status, res.switches, engine, res.excursions)

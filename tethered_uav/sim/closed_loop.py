@@ -12,6 +12,10 @@ period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by 
 * ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
 * ``events``: per substep ``hybrid.EVENTS`` (tether switches, the hull's exits and entries).
 
+With a lumped-mass tether (``lumped.LumpedPlant``, ``[tether] model = "lumped"``) the period is
+``lumped.period`` (no taut/slack switch; the taut flag follows the line's pull), z carries the line's
+state, q its parameters and the row its end tensions, stretch, nodes and hinges.
+
 ``rollout`` calls ``compiled.compile_function(cl_step.mapaccum(CHUNK))`` chunk after chunk, on
 zero-copy buffers, for a run of any length. p, the environment and the inputs are arguments, so one
 library (compiled in a few seconds) serves every parameter set, sea and duration with the same plant
@@ -30,8 +34,9 @@ import numpy as np
 from ..control.base import CompiledController
 from ..model.compiled import FastFunction, compile_function
 from ..model.layout import Layout
-from . import hybrid
+from . import hybrid, lumped
 from .columns import columns
+from .lumped import LumpedPlant
 from .plant import Plant
 
 AUX_KEYS = ("r_u", "v_u", "uv_b", "Upsilon_im", "zeta_b", "tilt_b")
@@ -47,14 +52,18 @@ class Layouts:
 
 
 def layouts(plant: Plant, ctl: CompiledController) -> Layouts:
-    """The vectors of ``cl_step`` for one plant and controller."""
-    nx = 2 * plant.n
-    z = Layout(("x", nx), ("u_a", 4), ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
+    """The vectors of ``cl_step`` for one plant and controller; a ``LumpedPlant`` adds the line's state y
+    to z, its parameters to q, and the buoy end's tension, the stretch and the interior nodes to the row."""
+    nx, lumped = 2 * plant.n, isinstance(plant, LumpedPlant)
+    line = (("y", 2 * plant.m),) if lumped else ()
+    z = Layout(("x", nx), ("u_a", 4), *line, ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
                ("c", ctl.state.size))
     w = Layout(("k0", 1), ("ctl", ctl.inputs(np.zeros(1, int)).shape[0]))
-    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)))
+    q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)),
+               *((("line", len(plant.line.vector)),) if lumped else ()))
     row = Layout(("x", nx), ("r_u", 3), ("v_u", 3), ("uv_b", 2), ("Upsilon_im", 1), ("zeta_b", 1), ("tilt_b", 2),
-                 ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size))
+                 ("u", 4), ("T", 1), ("taut", 1), ("wet", 1), ("ctl", ctl.row.size),
+                 *((("T_b", 1), ("stretch", 1), ("nodes", plant.m), ("ends", 6)) if lumped else ()))
     return Layouts(z, w, q, row)
 
 
@@ -66,15 +75,26 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
     z, w, q = ca.MX.sym("z", L.z.size), ca.MX.sym("w", L.w.size), ca.MX.sym("q", L.q.size)
     Z, W, Q = L.z.split(z), L.w.split(w), L.q.split(q)
     t = W["k0"] * plant.dt
-    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"], q)
+    lumped_line = isinstance(plant, LumpedPlant)
+    u_c, c_next, ctl_row = _inlined(ctl.step())(t, Z["x"], Z["taut"], Z["c"], W["ctl"],
+                                                 ca.vertcat(Q["p"], Q["env"], Q["act"]) if lumped_line else q)
     a = dict(zip(AUX_KEYS, hybrid.aux_outputs(plant.model, plant.fixed, AUX_KEYS)(Z["x"], Q["p"], t, Q["env"])))
-    row = L.row.join({"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row})
-    period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
-                           plant.impact)
-    zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
-                                                    Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
-                                                    ca.repmat(Q["env"], 1, n), Q["act"])
-    nx = 2 * plant.n
+    values = {"x": Z["x"], **a, "u": u_c, "T": Z["T"], "taut": Z["taut"], "wet": Z["wet"], "ctl": ctl_row}
+    envs, nx = ca.repmat(Q["env"], 1, n), 2 * plant.n
+    if lumped_line:
+        T_u, T_b, stretch, _, _, H_b, H_u = lumped.line_outputs(plant)(Z["x"], Z["y"], Q["line"], Q["p"], t, Q["env"])
+        row = L.row.join({**values, "T": T_u, "T_b": T_b, "stretch": stretch, "nodes": Z["y"][:plant.m],
+                          "ends": ca.vertcat(H_b, H_u)})
+        zp, y, taut, wet, T, stop, t_stop, events = lumped.period(plant, n)(
+            ca.vertcat(Z["x"], Z["u_a"]), Z["y"], Z["taut"], Z["wet"], Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"],
+            envs, Q["act"], Q["line"])
+        Z["y"] = y
+    else:
+        row = L.row.join(values)
+        period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
+                               plant.impact)
+        zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
+                                                        Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"], envs, Q["act"])
     Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
     return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"],
                        {"cse": True})      # the aux call of the controller and of the row is made once
@@ -99,7 +119,9 @@ def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: i
 
 
 class Run(NamedTuple):
-    """A compiled run: the results columns (``columns.COLUMNS``), how it ended (``Result.status``),
+    """A compiled run: the results columns (``columns.COLUMNS``; with a lumped line also ``T_b`` and
+    ``stretch``, and ``line``: its polyline from the buoy's hinge to the UAV's, shape (n, 3, N + 1)),
+    how it ended (``Result.status``),
     the mode switches (``Result.switches``), the hull's excursions (``hybrid.excursions``) and the
     rows of ``cl_step`` by name, one per control step (``rows["x"]`` the state at the control
     instants, shape (n, 20); ``rows["ctl"]`` the controller's row)."""
@@ -126,8 +148,11 @@ def initial_state(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: n
     Z = L.z.split(z)
     Z["x"][:], Z["u_a"][:], Z["c"][:] = x0, u_a0, ctl.initial_state()
     ir, ird, l = plant.names.index("r"), plant.names.index("r_d"), plant.params["l"]
-    Z["taut"][:] = float(x0[ir] >= l - 1e-9)
     Z["wet"][:] = float(plant.wet(x0))
+    if isinstance(plant, LumpedPlant):         # the line hanging at rest between the hinges, slack
+        Z["y"][:] = plant.start(x0)
+        return z
+    Z["taut"][:] = float(x0[ir] >= l - 1e-9)
     if Z["taut"][0]:
         Z["x"][ir], Z["x"][ird] = l, 0.0
     return z
@@ -140,8 +165,9 @@ def step_inputs(plant: Plant, ctl: CompiledController, k: np.ndarray, errors: np
 
 
 def constants(plant: Plant) -> np.ndarray:
-    """The input q: parameters, environment and actuator constants."""
-    return np.concatenate([plant.p, plant.env_at(0.0), plant.act])
+    """The input q: parameters, environment and actuator constants (and a lumped line's parameters)."""
+    return np.concatenate([plant.p, plant.env_at(0.0), plant.act,
+                           plant.line.vector if isinstance(plant, LumpedPlant) else []])
 
 
 def rollout(chunk: ca.Function, plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray,
@@ -208,7 +234,8 @@ def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.nda
                                   u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
-    return Run(table, status, switches(plant, ctl, w, events, n), {k: v.T for k, v in R.items()}, exc, plant, ctl)
+    return Run(table, status, switches(plant, ctl, w, events, n), {k: v if k == "line" else v.T for k, v in R.items()},
+               exc, plant, ctl)
 
 
 def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray, rows: np.ndarray
@@ -221,4 +248,7 @@ def finish(plant: Plant, ctl: CompiledController, w: np.ndarray, zs: np.ndarray,
     aux = {k: R[k].T for k in AUX_KEYS}
     table = columns(plant, w[0, :n] * plant.dt, R["x"].T, aux, R["u"].T, R["T"][0], R["taut"][0],
                     ctl.columns(R["ctl"]), R["wet"][0])
+    if isinstance(plant, LumpedPlant):
+        table.update(T_b=R["T_b"][0], stretch=R["stretch"][0])
+        R["line"] = lumped.polyline(R["ends"].T, R["nodes"].T)
     return n, status, R, table
