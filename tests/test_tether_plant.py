@@ -41,8 +41,8 @@ BAD = [
     ("tether.line=rope", "tether.line 'rope' is unknown (known: dyneema_3mm, power_tether)"),
     ("tether.EA=1e9", "too stiff for the bodies' step: 68 RK4 steps per 0.002 s plant step"),
     ("tether.w=1e-5", "steps of the line per 0.002 s plant step"),   # its highest mode: too many steps
-    ("parameters.l=0.35", "parameter l = 0.35 violates l > |r_GH,b| + |r_GH,u| = 0.4"),
-    ("parameters.l=3", "tether: the hinges start 3.2"),          # shorter than the start's hinge distance
+    ("parameters.l=0.35 schedule.r_hover=0.3", "parameter l = 0.35 violates l > |r_GH,b| + |r_GH,u| = 0.4"),
+    ("parameters.l=3 schedule.r_hover=2.9", "tether: the hinges start 3.2"),   # shorter than the start's hinges
 ]
 
 
@@ -50,7 +50,8 @@ BAD = [
 def test_bad_tether_input_is_one_line_and_exit_2(assignment, fragment, tmp_path, capsys):
     out = tmp_path / "out"
     sets = [] if assignment.startswith("tether.model") else ["--set", "tether.model=lumped"]
-    code = cli.main(["run", "C1", "--duration", "1", "--out", str(out), *sets, "--set", assignment])
+    sets += [a for one in assignment.split() for a in ("--set", one)]
+    code = cli.main(["run", "C1", "--duration", "1", "--out", str(out), *sets])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and err[0].startswith("tethered-uav: ") and fragment in err[0], err
     assert not out.exists()
