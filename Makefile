@@ -72,9 +72,14 @@ gallery: $(STAMP)
 	cp out/C1/C1_states.png out/C1/C1_buoy.png out/C1/C1_compare.png out/C2/C2_states.png out/C2/C2.gif \
 		out/sweep/trajectories.png docs/
 
-## bench: the benchmarks of issues 3 and 7 in one run (C1 compiled / stepped / lambdify + solve_ivp, per-call cost,
-## Monte Carlo, generate and first-use compile), written to BENCHMARKS.md
-bench: $(STAMP)
+## bench: the benchmarks of issues 3, 7, 18 and 28 in one run (C1 compiled / stepped / lambdify + solve_ivp, per-call cost,
+## Monte Carlo, generate and first-use compile, NMPC, the peers PyDy / JAX / numba), written to BENCHMARKS.md
+BENCH_STAMP := $(VENV)/.installed-bench
+$(BENCH_STAMP): $(STAMP) pyproject.toml
+	$(BIN)/pip install -q -e '.[dev,bench]'
+	touch $(BENCH_STAMP)
+
+bench: $(BENCH_STAMP)
 	$(BIN)/python -m benchmarks.run --write BENCHMARKS.md
 
 ## docs: the documentation site into docs/_build/html (Sphinx + MyST-NB; the tutorials run, each in a fresh kernel;

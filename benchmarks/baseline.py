@@ -37,16 +37,27 @@ class Lambdified:
     t_lambdify: float
 
 
+@dataclass
+class LinearSystem:
+    """A z = b of one runtime model, z the accelerations (and T when taut), as SymPy matrices."""
+    A: object
+    b: object
+    args: list                     # [x, u, p, t, env]: x and the vectors as lists of symbols
+    names: tuple[str, ...]
+    t_build: float                 # reduced_residual
+    t_split: float                 # A and b from the residual
+
+
+_SYSTEMS: dict[tuple[bool, str], LinearSystem] = {}
 _CACHE: dict[tuple[bool, str], Lambdified] = {}
 
 
-def lambdified(slack: bool, coupling: str = "full") -> Lambdified:
-    """``lam(x, u, p, t, env) -> (A, b)`` of ``reduced_residual(slack, coupling)`` (cached per process)."""
+def linear_system(slack: bool, coupling: str = "full") -> LinearSystem:
+    """A = d(residual)/d(unknowns), b = -residual(unknowns = 0) of ``reduced_residual(slack, coupling)``
+    (the residual is linear in its unknowns); cached per process."""
     key = (slack, coupling)
-    if key in _CACHE:
-        return _CACHE[key]
-    import sympy as sp
-
+    if key in _SYSTEMS:
+        return _SYSTEMS[key]
     from derivation import symbols as S
     from derivation.terms import reduced_residual
 
@@ -56,11 +67,24 @@ def lambdified(slack: bool, coupling: str = "full") -> Lambdified:
     t0 = time.perf_counter()
     by = {s.name: s for s in (*S.q, *S.qd, S.r, S.r_d)}
     xs = [by[n] for n in names] + [by[n + "_d"] for n in names]
-    A = R.jacobian(unknowns)                 # the residual is linear in the unknowns
+    A = R.jacobian(unknowns)
     b = -R.xreplace({s: 0 for s in unknowns})
     args = [xs, [S.u1, S.u2, S.u3, S.u4], list(S.p), S.t, list(S.ENV)]
-    lam = sp.lambdify(args, [A, b], modules="numpy", cse=True)
-    _CACHE[key] = Lambdified(lam, tuple(names), t_build, time.perf_counter() - t0)
+    _SYSTEMS[key] = LinearSystem(A, b, args, tuple(names), t_build, time.perf_counter() - t0)
+    return _SYSTEMS[key]
+
+
+def lambdified(slack: bool, coupling: str = "full") -> Lambdified:
+    """``lam(x, u, p, t, env) -> (A, b)`` of ``linear_system(slack, coupling)`` (cached per process)."""
+    key = (slack, coupling)
+    if key in _CACHE:
+        return _CACHE[key]
+    import sympy as sp
+
+    sys_ = linear_system(slack, coupling)
+    t0 = time.perf_counter()
+    lam = sp.lambdify(sys_.args, [sys_.A, sys_.b], modules="numpy", cse=True)
+    _CACHE[key] = Lambdified(lam, sys_.names, sys_.t_build, sys_.t_split + time.perf_counter() - t0)
     return _CACHE[key]
 
 

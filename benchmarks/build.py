@@ -20,6 +20,7 @@ from .common import ROOT, Floor, Section, fmt_load, loadavg, run_process, say, s
 
 FLOOR_GENERATE = 120.0
 FLOOR_COMPILE = 60.0
+FLOOR_COMPILE_28 = 8.0   # s, issue 28
 
 _PROBE = r"""
 import json, time, warnings
@@ -98,6 +99,9 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
                             f"{sec(total)} (process {sec(wall)}; cold `tethered-uav run C1` {sec(wall_run)})",
                             total <= FLOOR_COMPILE,
                             "empty cache: `dynamics.load()` + C1's `build_step` + `compile_rollout`, one run"))
+        floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s", sec(total), total <= FLOOR_COMPILE_28,
+                            "as issue 7's; limit: `cc -O3` of the generated C groups (one after the other) and of "
+                            "the closed loop's mapaccum source (see the parts below)"))
         compiled = info["external"] == info["functions"] and info["rollout_class"] == "External"
         parts.append(
             f"- First-use compile, a fresh process with `TETHERED_UAV_CACHE` an empty temporary folder (one run): "
@@ -113,6 +117,7 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
                      f"(compiles everything, then runs C1 and writes its files): **{sec(wall_run)}** process wall time.")
     else:
         floors.append(Floor("7", "first-use compile ≤ 60 s", "not measured (skipped)", None, ""))
+        floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s", "not measured (skipped)", None, ""))
     md = f"""## 4. `make generate` and first-use compile
 
 Load average at the start of this section: {fmt_load(la)}.

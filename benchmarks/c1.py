@@ -33,6 +33,8 @@ FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
 FLOOR_RATIO = 50.0       # compiled vs the lambdify + solve_ivp baseline
 FLOOR_AUTHORS = 0.4      # s, C1 with the authors preset (500 Hz control) after compilation
+FLOOR_ROLLOUT_28 = 0.03  # s, issue 28: C1's compiled rollout
+FLOOR_PROCESS_28 = 0.3   # s, issue 28: the warm `tethered-uav run C1` process
 TOLERANCES = (("RK45", 1e-6, 1e-8), ("RK45", 1e-3, 1e-6))    # the second is solve_ivp's default
 
 
@@ -234,6 +236,14 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
     floors.append(Floor("7", "whole `tethered-uav run C1` process ≤ 2 s, warm cache",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS,
                         f"subprocess wall time, median of {len(t_proc)} runs after a warm-up"))
+    floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
+                        f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
+                        "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per run), "
+                        "and the DSVCS every 20 ms, both the generated code as it is (see the split below)"))
+    floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
+                        f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
+                        "as issue 7's process row; limit: interpreter start and the imports of numpy, CasADi and the "
+                        "package, the 5 generated libraries loaded, the step graph built and the rollout itself"))
 
     agree = [f"- compiled run: {run.status}, {len(run.switches)} mode switches "
              f"({', '.join(f'{t:.2f} s {k}' for t, k in run.switches)})."]

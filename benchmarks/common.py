@@ -11,6 +11,8 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -142,3 +144,18 @@ def machine() -> list[tuple[str, str]]:
         ("OPENBLAS_CORETYPE", os.environ.get("OPENBLAS_CORETYPE", "not set")),
         ("TETHERED_UAV_CACHE", os.environ.get("TETHERED_UAV_CACHE", "not set (~/.cache/tethered_uav)")),
     ]
+
+
+def test_point(m):
+    """The per-call test point (x, u, p, t, env) of the taut model: buoy at rest, tether at 0.78 rad, one wave."""
+    from tethered_uav.model.generated import Waves
+
+    names = m.manifest["state_taut"]
+    x = np.zeros(len(names))
+    x[names.index("z_b")] = 0.0625
+    x[names.index("alpha")] = 0.78
+    u = np.array([60.0, 0.0, 0.0, 0.0])
+    p = m.param_vector()
+    env = m.env_vector(Waves(A=(0.75,), T=(5.7,), psi_w=(0.0,), sigma=(0.0,)))
+    t = 0.3
+    return x, u, p, t, env

@@ -8,6 +8,7 @@ from tethered_uav.scenarios import montecarlo
 from .common import Floor, Section, fmt_load, loadavg, say, sec, timed
 
 FLOOR_1000 = 120.0     # s for 1000 runs of C1
+FLOOR_1000_28 = 12.0   # s, issue 28
 
 
 def _one(runs: int, workers: int, duration: float | None):
@@ -39,6 +40,9 @@ def section(runs: int = 100, direct: int | None = 1000, duration: float | None =
         measured, value = f"{sec(t_ex)} extrapolated from {runs} runs, 2 workers (not measured directly)", t_ex
     floors = [Floor("7", "1000 Monte Carlo runs of C1 in ≤ 120 s", measured, value <= FLOOR_1000,
                     f"`montecarlo.run(\"C1\", runs, workers=2)` wall time, C1 {D:g} s per run")]
+    floors.append(Floor("28", "1000 Monte Carlo runs of C1 in ≤ 12 s on 2 cores", measured, value <= FLOOR_1000_28,
+                        "as issue 7's; limit: the runs are one after the other in each worker (one compiled rollout "
+                        "call and its Python setup per run); runs batched into one compiled call are not built"))
     md = f"""## 3. Monte Carlo throughput
 
 Load average at the start of this section: {fmt_load(la)}.

@@ -1,4 +1,4 @@
-"""The benchmarks of issues 3, 7 and 18 in one run: ``python -m benchmarks.run [--write BENCHMARKS.md]``.
+"""The benchmarks of issues 3, 7, 18 and 28 in one run: ``python -m benchmarks.run [--write BENCHMARKS.md]``.
 
 Sections, all measured in the same run (ratios against baselines of this run):
 
@@ -10,6 +10,8 @@ Sections, all measured in the same run (ratios against baselines of this run):
 4. ``make generate`` wall time and the first-use compile time (``benchmarks.build``).
 5. The NMPC's solve time per control period on C2 and the closed loop's real-time factor, IPOPT on the
    same problems (``benchmarks.nmpc``, issue 18).
+6. The same taut model through PyDy, JAX, numba and the lambdify baseline beside ours (``benchmarks.peers``,
+   issue 28; the peers are the ``[bench]`` extra, a peer not installed is reported as not measured).
 
 Then the floors of both issues: measured value, met or not. ``--quick`` (and ``--skip``) are for
 development: a partial run says so at the top of what it writes.
@@ -34,32 +36,20 @@ import casadi as ca
 import numpy as np
 
 from tethered_uav.model.compiled import CFLAGS
-from tethered_uav.model.generated import Waves, generated_dir, load
+from tethered_uav.model.generated import generated_dir, load
 
-from . import build, c1, mc, nmpc
-from .common import Floor, Section, fmt_load, loadavg, machine, say
+from . import build, c1, mc, nmpc, peers
+from .common import Floor, Section, fmt_load, loadavg, machine, say, test_point
 
 REPEATS = 5
 MIN_TIME = 0.2          # seconds per repeat
 FLOOR_NS = 1000.0       # f_taut through the low-overhead path
+FLOOR_NS_28 = 500.0     # the same, issue 28
 FLOOR_SPEEDUP = 100.0   # f_taut vs lambdify
 ZC_ROW = "FastFunction zero-copy (all five inputs written, eval(), outputs)"
 ELL_ROW = "… the same, t written as `inputs[3][...] = t`"
 XT_ROW = "… zero-copy, writing only x and t (u, p, env unchanged)"
 EVAL_ROW = "… `eval()` only (inputs unchanged; ≈ the C evaluation)"
-
-
-# ----------------------------------------------------------------------------- test state
-def test_point(m):
-    names = m.manifest["state_taut"]
-    x = np.zeros(len(names))
-    x[names.index("z_b")] = 0.0625
-    x[names.index("alpha")] = 0.78
-    u = np.array([60.0, 0.0, 0.0, 0.0])
-    p = m.param_vector()
-    env = m.env_vector(Waves(A=(0.75,), T=(5.7,), psi_w=(0.0,), sigma=(0.0,)))
-    t = 0.3
-    return x, u, p, t, env
 
 
 # ----------------------------------------------------------------------------- sympy baseline
@@ -241,6 +231,10 @@ def percall() -> Section:
               f"inputs written)", zc_f <= FLOOR_NS * 1e-9, "`timeit`, best of 5 repeats of ≥ 0.2 s"),
         Floor("3", "`f_taut` ≥ 100× faster than lambdify", f"{lam_f / zc_f:,.0f}× (zero-copy vs lambdify + solve)",
               lam_f / zc_f >= FLOOR_SPEEDUP, "same run, same test point"),
+        Floor("28", "`f_taut` ≤ 0.5 µs through the low-overhead path",
+              f"{fmt(zc_f)} zero-copy; `eval()` alone {fmt(f_res[EVAL_ROW])}", zc_f <= FLOOR_NS_28 * 1e-9,
+              f"as issue 3's; limit: the generated code as it is ({vm['f_taut'].n_instructions():,} CasADi "
+              "instructions; not restructured in this run) plus the buffer writes from Python"),
     ]
     names = m.manifest["state_taut"]
     state = ", ".join(f"{n}={x[i]:g}" for i, n in enumerate(names) if x[i] != 0) + " (all else 0)"
@@ -329,6 +323,8 @@ def main(argv=None) -> None:
         sections.append(build.section("generate" not in skip, "compile" not in skip))
     if "nmpc" not in skip:
         sections.append(nmpc.section(ipopt_points=2 if args.quick else 5))
+    if "peers" not in skip:
+        sections.append(peers.section(batch_budget=1.0 if args.quick else peers.BATCH_BUDGET))
     la1, total = loadavg(), time.perf_counter() - t0
 
     floors = [f for s in sections for f in s.floors]
@@ -362,7 +358,7 @@ section:
 |---|---|
 {loads}
 
-## Floors (issues 3, 7 and 18), measured in this run
+## Floors (issues 3, 7, 18 and 28), measured in this run
 
 Reported, not asserted: a floor that is not met says so.
 
@@ -373,7 +369,7 @@ Reported, not asserted: a floor that is not met says so.
     say(f"\nwrote {args.write}")
 
 
-SECTIONS = ("c1", "stepped", "baseline", "percall", "mc", "generate", "compile", "nmpc")
+SECTIONS = ("c1", "stepped", "baseline", "percall", "mc", "generate", "compile", "nmpc", "peers")
 
 
 if __name__ == "__main__":
