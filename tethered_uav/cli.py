@@ -30,7 +30,7 @@ from .io import compare
 from .io.results import RunResult, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, presets, ranges, sweep, workers
-from .sim import hybrid, trim
+from .sim import hybrid
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
@@ -129,8 +129,10 @@ def _run(args) -> int:
 
 def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False) -> list[Path]:
     """What a run writes into folder: NAME.csv, NAME.json and, with ``figures``, its figures."""
+    if not figures:             # matplotlib (through viz.figures) only for a run that draws
+        return list(result_paths(folder, name))
     from .viz.figures import run_figure_paths
-    return [*result_paths(folder, name), *(run_figure_paths(folder, name, path) if figures else [])]
+    return [*result_paths(folder, name), *run_figure_paths(folder, name, path)]
 
 
 def _list(args) -> int:
@@ -332,6 +334,7 @@ def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def _trim(args: argparse.Namespace) -> int:
     """Print the trim's report."""
+    from .sim import trim  # imported by this command only
     other = [a for a in args.set if not a.strip().startswith("parameters.")]
     if other:
         raise config.ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
