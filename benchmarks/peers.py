@@ -170,26 +170,27 @@ def ours(m, cache_dir: Path | None) -> Peer:
     fx = lambda x, u, p, t, env: f(x, u, p, t, env)[0]      # noqa: E731
     step = ca.Function("rk4_taut", [xt, u, p, env],
                        [ca.vertcat(_rk4(fx, xt[:18], u, p, xt[18], env, H), xt[18] + H)])
-    compiled: dict[tuple[str, int], ca.Function] = {}
+    compiled: dict[tuple[int, int], ca.Function] = {}
     setup: dict[str, float] = {}
 
-    def get(kind: str, n: int) -> ca.Function:
-        if (kind, n) not in compiled:
+    def get(n: int, runs: int) -> ca.Function:
+        """The compiled n-step rollout of ``runs`` initial states at once (0: one state)."""
+        if (n, runs) not in compiled:
             t0 = time.perf_counter()
             roll = step.mapaccum(f"rk4_rollout_{n}", n)
             a = [ca.MX.sym(step.name_in(i), step.sparsity_in(i)) for i in range(4)]   # MX: the loop is not inlined
             last = ca.Function(f"rk4_last_{n}", a, [roll(*a)[:, -1]])
-            g = last if kind == "one" else last.map(f"rk4_batch_{n}", "serial", BATCH, [1, 2, 3], [])
-            compiled[kind, n] = compile_function(g, cache_dir)
-            setup[f"compile {kind} ({n} steps)"] = time.perf_counter() - t0
-        return compiled[kind, n]
+            g = last.map(f"rk4_batch_{n}_{runs}", "serial", runs, [1, 2, 3], []) if runs else last
+            compiled[n, runs] = compile_function(g, cache_dir)
+            setup[f"compile {'batch' if runs else 'one'} ({n} steps)"] = time.perf_counter() - t0
+        return compiled[n, runs]
 
     def rollout(x0, u, p, env, n):
-        return np.asarray(get("one", n)(np.r_[x0, 0.0], u, p, env)).ravel()[:18]
+        return np.asarray(get(n, 0)(np.r_[x0, 0.0], u, p, env)).ravel()[:18]
 
     def batch(X0, u, p, env, n):
         X = np.vstack([np.asarray(X0).T, np.zeros((1, len(X0)))])
-        return np.asarray(get("batch", n)(X, u, p, env))[:18].T
+        return np.asarray(get(n, len(X0))(X, u, p, env))[:18].T
 
     return Peer("ours (generated CasADi C)", rhs, jac, "generated `jac_f_taut`", rollout, batch, setup)
 
