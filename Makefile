@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-quick lint verify generate check-generated clean bench fidelity gallery docs ablation
+.PHONY: demo test test-quick lint verify generate check-generated clean bench scaling fidelity gallery docs ablation
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -81,6 +81,10 @@ $(BENCH_STAMP): $(STAMP) pyproject.toml
 
 bench: $(BENCH_STAMP)
 	$(BIN)/python -m benchmarks.run --write BENCHMARKS.md
+
+## scaling: issue 28's figure, wall time per simulated second against batch size (1 to 4096), ours and numba
+scaling: $(BENCH_STAMP)
+	$(BIN)/python -m benchmarks.scaling --out docs/scaling.png
 
 ## docs: the documentation site into docs/_build/html (Sphinx + MyST-NB; the tutorials run, each in a fresh kernel;
 ## warnings are errors). Open docs/_build/html/index.html
