@@ -31,7 +31,7 @@ from .io import compare
 from .io.results import RunResult, arrays_path, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
 from .scenarios import config, montecarlo, presets, ranges, sweep, workers
-from .sim import hybrid, trim
+from .sim import hybrid
 
 ROOT = Path(__file__).resolve().parents[1]
 STOPPED = 3
@@ -132,9 +132,11 @@ def _run(args) -> int:
 def _run_outputs(folder: Path, name: str, figures: bool, path: bool = False, line: bool = False) -> list[Path]:
     """What a run writes into folder: NAME.csv, NAME.json, with a lumped tether NAME_tether.npz and, with
     ``figures``, its figures."""
+    written = [*result_paths(folder, name), *([arrays_path(folder, name)] if line else [])]
+    if not figures:             # matplotlib (through viz.figures) only for a run that draws
+        return written
     from .viz.figures import run_figure_paths
-    return [*result_paths(folder, name), *([arrays_path(folder, name)] if line else []),
-            *(run_figure_paths(folder, name, path, line) if figures else [])]
+    return [*written, *run_figure_paths(folder, name, path, line)]
 
 
 def _list(args) -> int:
@@ -337,6 +339,7 @@ def _trim_parser(sub: argparse._SubParsersAction) -> argparse.ArgumentParser:
 
 def _trim(args: argparse.Namespace) -> int:
     """Print the trim's report."""
+    from .sim import trim  # imported by this command only
     other = [a for a in args.set if not a.strip().startswith("parameters.")]
     if other:
         raise config.ConfigError(f"trim --set {other[0]!r}: only parameters.NAME=VALUE applies to a trim")
