@@ -25,12 +25,22 @@ def files(folder: Path) -> dict[str, bytes]:
     return {p.name: p.read_bytes() for p in sorted(folder.iterdir())}
 
 
+def as_from_a_terminal(then=None):
+    """A child's preexec: SIGINT by its default action, as a command typed at a terminal has it (a suite
+    started in the background of a shell without job control inherits it ignored), then ``then``."""
+    def preexec() -> None:
+        signal.signal(signal.SIGINT, signal.SIG_DFL)
+        if then:
+            then()
+    return preexec
+
+
 def tethered_uav(*argv: object, env: dict | None = None, preexec=None, script: str | None = None
                  ) -> subprocess.CompletedProcess:
     """The command line (or a script that ends in it) in a fresh Python process."""
     code = script or "import sys; from tethered_uav import cli; sys.exit(cli.main(sys.argv[1:]))"
     return subprocess.run([sys.executable, "-c", code, *map(str, argv)], capture_output=True, text=True, cwd=ROOT,
-                          env={**os.environ, **(env or {})}, preexec_fn=preexec, timeout=300)
+                          env={**os.environ, **(env or {})}, preexec_fn=as_from_a_terminal(preexec), timeout=300)
 
 
 @pytest.fixture
@@ -258,7 +268,7 @@ SWEEP = ["sweep", "--jobs", "2", "--duration", "30"]
                          ids=["montecarlo SIGTERM", "sweep SIGHUP", "montecarlo SIGINT", "sweep SIGKILL"])
 def test_a_signal_ends_the_workers_with_the_command(argv, sig, tmp_path):
     proc = subprocess.Popen([sys.executable, "-c", CLI, *argv, "--out", str(tmp_path / "out"), "--quiet"], cwd=ROOT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, preexec_fn=as_from_a_terminal())
     kids: set[int] = set()
     for _ in range(6000):                            # until both workers run (at most 10 minutes, then fail)
         kids = _descendants(proc.pid)
