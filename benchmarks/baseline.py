@@ -67,11 +67,21 @@ def linear_system(slack: bool, coupling: str = "full") -> LinearSystem:
     t0 = time.perf_counter()
     by = {s.name: s for s in (*S.q, *S.qd, S.r, S.r_d)}
     xs = [by[n] for n in names] + [by[n + "_d"] for n in names]
-    A = R.jacobian(unknowns)
+    A = _coefficients(R, unknowns)
     b = -R.xreplace({s: 0 for s in unknowns})
     args = [xs, [S.u1, S.u2, S.u3, S.u4], list(S.p), S.t, list(S.ENV)]
     _SYSTEMS[key] = LinearSystem(A, b, args, tuple(names), t_build, time.perf_counter() - t0)
     return _SYSTEMS[key]
+
+
+def _coefficients(R, unknowns: list):
+    """``R.jacobian(unknowns)``, with every function and power free of the unknowns held as a symbol while
+    SymPy differentiates: its derivative is zero, and SymPy's test for that (the subtree's free symbols,
+    recomputed at every node) was most of the Jacobian's time on the Reynolds-number Min/Max and Piecewise."""
+    import sympy as sp
+    u = set(unknowns)
+    held = {a: sp.Dummy() for a in R.atoms(sp.Function, sp.Pow) if not a.free_symbols & u}
+    return R.xreplace(held).jacobian(unknowns).xreplace({d: a for a, d in held.items()})
 
 
 def lambdified(slack: bool, coupling: str = "full") -> Lambdified:

@@ -126,7 +126,7 @@ def uav_relative_rows(spherical_input: bool = False) -> sp.Matrix:
     else:
         res -= m.forces["thrust"]
     rows = sp.Matrix([res[m.index("r")], res[m.index("alpha")], res[m.index("varphi")] / sp.cos(S.alpha)])
-    return rows.applyfunc(lambda e: sp.simplify(sp.expand(e)))
+    return rows.applyfunc(lambda e: sp.trigsimp(sp.expand(e)))      # what simplify gave, in half the time
 
 
 def kinetic_form(rows: sp.Matrix, accels: list[sp.Symbol], inputs: list[sp.Symbol]) -> dict[str, sp.Matrix]:

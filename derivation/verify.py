@@ -456,8 +456,10 @@ def _tex(e: sp.Expr) -> str:
     return f"${tex}$" if len(tex) <= MAX_TEX else f"_({sp.count_ops(e)} operations, not shown)_"
 
 
+@lru_cache(maxsize=None)
 def _show(e: sp.Expr) -> sp.Expr:
-    """Expanded when small; trig-simplified when also free of roots, inverse functions and Min/Max."""
+    """Expanded when small; trig-simplified when also free of roots, inverse functions and Min/Max
+    (remembered: the checks show some entries more than once)."""
     if sp.count_ops(e) > 300:
         return e
     e = sp.expand(e)

@@ -14,7 +14,7 @@ from tethered_uav.io import compare
 
 @pytest.mark.slow
 def test_sweep_writes_every_case_and_reproduces_the_drift_ordering(tmp_path):
-    assert cli.main(["sweep", "--out", str(tmp_path), "--quiet"]) == 0
+    assert cli.main(["sweep", "--out", str(tmp_path), "--quiet", "--no-run-figures"]) == 0
     summary = json.loads((tmp_path / "sweep.json").read_text())
     runs = {f"E{i}": compare.load_csv(tmp_path / f"E{i}.csv") for i in range(1, 8)}
     for name, cols in runs.items():
@@ -25,6 +25,7 @@ def test_sweep_writes_every_case_and_reproduces_the_drift_ordering(tmp_path):
         assert meta["excursions"] == summary["excursions"][name]
         assert meta["excursions"]["water_exits"] >= (1 if name in ("E3", "E5") else 0)
     assert (tmp_path / "trajectories.png").stat().st_size > 10_000
+    assert not list(tmp_path.glob("E*_*.p*")), "--no-run-figures drew a run's figures"   # drawn by test_figures
     end = {n: np.array([c["x_b"][-1], c["y_b"][-1]]) for n, c in runs.items()}
     added = [np.linalg.norm(end[w] - end[c]) for w, c in (("E3", "E2"), ("E5", "E4"), ("E7", "E6"))]
     assert added[0] < added[1] < added[2]

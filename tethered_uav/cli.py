@@ -156,7 +156,7 @@ def _list(args) -> int:
 def _sweep(args) -> int:
     from .viz.figures import figure_paths
     out = check_folder(args.out, "--out")
-    check_files([p for n in sweep.CASES for p in _run_outputs(out, n, True)] + [out / "sweep.json"]
+    check_files([p for n in sweep.CASES for p in _run_outputs(out, n, not args.no_run_figures)] + [out / "sweep.json"]
                 + figure_paths(out / "trajectories"), "--out")
     t0 = time.perf_counter()
     with workers.pool(args.jobs) as pool:
@@ -172,7 +172,7 @@ def _sweep(args) -> int:
     drift = sweep.added_drift(out)
     write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions,
                                                "warnings": found}, indent=1) + "\n")
-    paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True)
+    paths = _draw(out, list(sweep.CASES), animate=False, quiet=True, overlay=True, each=not args.no_run_figures)
     if not args.quiet:
         print(f"added drift relative to the current-only case at t = {drift['t']:.1f} s: "
               + ", ".join(f"{k} {v:.2f} m" for k, v in drift.items() if k != "t"))
@@ -181,17 +181,19 @@ def _sweep(args) -> int:
 
 
 def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: bool = False,
-          clip: tuple[float, float] | None = None, speedup: float = 5.0, fps: float = 10.0) -> list[Path]:
+          clip: tuple[float, float] | None = None, speedup: float = 5.0, fps: float = 10.0,
+          each: bool = True) -> list[Path]:
     from .viz import figures
     paths = []
     runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
-    check_files([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta,
-                                                                            "line" in r.arrays)]
+    check_files([p for n, r in runs.items() if each for p in figures.run_figure_paths(folder, n, "path" in r.meta,
+                                                                                      "line" in r.arrays)]
                 + [folder / f"{n}.gif" for n in runs if animate]
                 + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
     plants = {name: _plant(folder, name, res.meta) for name, res in runs.items()} if animate else {}
     for name, res in runs.items():
-        paths += figures.run_figures(folder, name, res.columns, res.arrays.get("line"))
+        if each:
+            paths += figures.run_figures(folder, name, res.columns, res.arrays.get("line"))
         if animate:
             from .viz import animation
             cols = {**res.columns, **({"line": res.arrays["line"]} if "line" in res.arrays else {})}
@@ -389,6 +391,9 @@ def parser() -> argparse.ArgumentParser:
     s.add_argument("--seed", type=config.option(config.SEED), default=None)
     s.add_argument("--duration", type=config.option(config.DURATION), default=None)
     s.add_argument("--strict", action="store_true", help="stop each run when its buoy leaves the water (32)")
+    s.add_argument("--no-run-figures", action="store_true",
+                   help="draw the overlay of the trajectories only, not each run's figures (most of a sweep's time; "
+                        "draw them later with `tethered-uav figures OUT`)")
     s.add_argument("--quiet", action="store_true")
     f = sub.add_parser("figures", help="draw the figures of the runs in a folder")
     f.add_argument("run", help="folder with NAME.csv and NAME.json")

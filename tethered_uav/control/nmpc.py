@@ -230,22 +230,26 @@ class OCP:
         return ca.Function("nmpc_stage", [x, v, t, ref, q], [z, h, y], ["x", "v", "t", "ref", "q"],
                            ["x_next", "h", "y"])
 
-    def preparation(self) -> ca.Function:
+    def node_jac(self) -> ca.Function:
+        """(x, v, t, ref, q) -> ([h; y], d[h; y]/dx, d[h; y]/dv): ``node`` and its Jacobians by AD."""
+        nx, nv = self.nx, self.nv
+        xs, vs, ts, rs, qs = ca.SX.sym("x", nx), ca.SX.sym("v", nv), ca.SX.sym("t"), ca.SX.sym("r", NR), ca.SX.sym("q", self.nq)
+        hy = ca.vertcat(*self.node(xs, vs, ts, rs, qs))
+        return ca.Function("nmpc_node_jac", [xs, vs, ts, rs, qs], [hy, ca.jacobian(hy, xs), ca.jacobian(hy, vs)])
+
+    def preparation(self, rk4: ca.Function | None = None, node_jac: ca.Function | None = None) -> ca.Function:
         """The RTI's whole preparation as one function, (w, x_hat, t0, refs, q) ->
         (H, g, A, lba, M, m, h_soft): the Gauss-Newton QP at w condensed onto the decisions dV
         (dx_k = M_k dV + m_k from the linearised continuity, gaps included; the rows A dV >= lba
         the linearised soft constraints) and the soft residuals h without their slacks. The
-        stage Jacobians are AD of ``rk4`` and ``node``; each is called, not inlined, so that the
-        compiled code holds one copy of each."""
+        stage Jacobians are AD of ``rk4`` and ``node`` (``node_jac``), called, not inlined: given
+        compiled (``RTI``), the rest is a few hundred dense products."""
         o, s = self, self.s
         nx, nv, nu, N, nh = o.nx, o.nv, o.nu, s.N, o.nh
+        rk4, node_jac = rk4 or self.rk4, node_jac or self.node_jac()
         n = N * nv
         w, x_hat, t0 = ca.MX.sym("w", o.nw), ca.MX.sym("x_hat", nx), ca.MX.sym("t0")
         refs, q = ca.MX.sym("refs", NR, N + 1), ca.MX.sym("q", o.nq)
-        xs, vs, ts, rs, qs = ca.SX.sym("x", nx), ca.SX.sym("v", nv), ca.SX.sym("t"), ca.SX.sym("r", NR), ca.SX.sym("q", o.nq)
-        hy = ca.vertcat(*self.node(xs, vs, ts, rs, qs))
-        node_jac = ca.Function("nmpc_node_jac", [xs, vs, ts, rs, qs], [hy, ca.jacobian(hy, xs),
-                                                                        ca.jacobian(hy, vs)])
         X = [w[k * o.nz:k * o.nz + nx] for k in range(N + 1)]
         V = [w[k * o.nz + nx:(k + 1) * o.nz] for k in range(N)]
         W = s.weights
@@ -272,7 +276,7 @@ class OCP:
             hsoft.append(out[:nh] - ca.DM(o.S) @ V[k][nu:])
             z, Fx, Fu = X[k], ca.MX.eye(nx), ca.MX(nx, nu)
             for j in range(s.substeps):                 # the chain rule through the plant steps
-                z, Aj, Bj = self.rk4(z, V[k][:nu], t0 + k * o.h + j * hs, q)
+                z, Aj, Bj = rk4(z, V[k][:nu], t0 + k * o.h + j * hs, q)
                 Fx, Fu = Aj @ Fx, Aj @ Fu + Bj
             Mk = ca.horzcat(Fx @ Mk, Fu, ca.MX(nx, nv - nu))
             mk = Fx @ mk + z - X[k + 1]
@@ -404,7 +408,10 @@ class RTI:
 
     def __init__(self, ocp: OCP, dt: float, cache_dir=None):
         self.ocp, self.dt = ocp, dt
-        self.prep = FastFunction(compile_function(ocp.preparation(), cache_dir, opt="-O1"))
+        # the stage functions compiled (the plant step's, shared by every OCP of the plant and step), the
+        # condensing around them in CasADi's virtual machine: compiled too, it took 40 s of gcc and ran slower
+        rk4 = compile_function(ocp.rk4, cache_dir, opt="-O2")
+        self.prep = FastFunction(ocp.preparation(rk4, compile_function(ocp.node_jac(), cache_dir, opt="-O1")))
         self.n_rows = ocp.s.N * ocp.nh
         self._uba = np.full(self.n_rows, np.inf)
         self._lbv = np.tile(ocp.lbw[ocp.nx:ocp.nz], ocp.s.N)
@@ -420,6 +427,8 @@ class RTI:
         self.qp = ca.conic("nmpc_qp", self.ocp.s.qp_solver, {"h": ca.Sparsity.dense(n, n),
                                                               "a": ca.Sparsity.dense(self.n_rows, n)},
                            QP_OPTIONS[self.ocp.s.qp_solver])
+        self._qp = FastFunction(self.qp)            # on buffers: a dict call converted every matrix to a DM
+        self._qp_in = [self._qp.inputs[self.qp.index_in(k)] for k in ("h", "g", "a", "lba", "uba", "lbx", "ubx")]
 
     def shift(self) -> None:
         """The previous solution advanced by one control period (linear interpolation between
@@ -453,10 +462,12 @@ class RTI:
             self.status = "non-finite linearisation"
             return False, 0, 0.0
         t_qp = time.perf_counter()
-        sol = self.qp(h=H, g=g, a=A, lba=lba, uba=uba, lbx=lbv, ubx=ubv)
+        for buf, v in zip(self._qp_in, (H, g, A, lba, uba, lbv, ubv)):
+            buf[...] = v
+        self._qp.eval()
         ms = 1e3 * (time.perf_counter() - t_qp)
-        st = self.qp.stats()
-        dv = np.asarray(sol["x"]).ravel()
+        st = self._qp.stats()
+        dv = self._qp.outputs[self.qp.index_out("x")].copy()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dv)))
         self.status = st.get("return_status")
         if not ok:

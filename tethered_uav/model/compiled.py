@@ -271,6 +271,10 @@ class FastFunction:
         for flat, nz, idx in self._scatter:
             flat[idx] = nz
 
+    def stats(self) -> dict:
+        """The function's statistics of the last evaluation on these buffers (a solver's status, iterations)."""
+        return self._buffer.stats()
+
     def __call__(self, *args) -> tuple[np.ndarray, ...]:
         """Copy ``args`` into ``inputs``, evaluate, return copies of the outputs."""
         if len(args) != len(self.inputs):
