@@ -23,7 +23,7 @@ verify: $(STAMP)
 generate: $(STAMP)
 	$(BIN)/python -m derivation.generate --out generated
 
-## check-generated: regenerate (kept in .cache/fresh-generated for the tests) and fail if generated/ differs
+## check-generated: regenerate, with the verification's ERRATA.md (kept in .cache/fresh-generated for the tests), and fail if generated/ differs
 FRESH := .cache/fresh-generated
 check-generated: $(STAMP)
 	$(BIN)/python -m derivation.generate --check generated --keep $(FRESH)

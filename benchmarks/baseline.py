@@ -75,13 +75,25 @@ def linear_system(slack: bool, coupling: str = "full") -> LinearSystem:
 
 
 def _coefficients(R, unknowns: list):
-    """``R.jacobian(unknowns)``, with every function and power free of the unknowns held as a symbol while
-    SymPy differentiates: its derivative is zero, and SymPy's test for that (the subtree's free symbols,
-    recomputed at every node) was most of the Jacobian's time on the Reynolds-number Min/Max and Piecewise."""
+    """``R.jacobian(unknowns)``, proved free of the unknowns (R linear in them). Every function and power
+    free of the unknowns is held as a symbol while SymPy differentiates: its derivative is zero, and SymPy's
+    test for that (the subtree's free symbols, recomputed at every node) was most of the Jacobian's time,
+    on the Reynolds-number Min/Max and the Piecewise."""
     import sympy as sp
     u = set(unknowns)
-    held = {a: sp.Dummy() for a in R.atoms(sp.Function, sp.Pow) if not a.free_symbols & u}
-    return R.xreplace(held).jacobian(unknowns).xreplace({d: a for a, d in held.items()})
+    has: dict = {}                 # subexpression -> whether it holds an unknown (each shared one visited once)
+
+    def visit(e) -> bool:
+        if e not in has:
+            has[e] = e in u if not e.args else any([visit(a) for a in e.args])
+        return has[e]
+    for e in R:
+        visit(e)
+    held = {a: sp.Dummy() for a, h in has.items() if not h and isinstance(a, (sp.Function, sp.Pow))}
+    A = R.xreplace(held).jacobian(unknowns)
+    if A.free_symbols & u:      # exact: what is held has no unknowns, so A has none iff R is linear in them
+        raise ValueError("the residual is not linear in its unknowns")
+    return A.xreplace({d: a for a, d in held.items()})
 
 
 def lambdified(slack: bool, coupling: str = "full") -> Lambdified:

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import hashlib
+import io
 import json
 import random
 import re
@@ -471,10 +472,18 @@ def sources_digest() -> str:
     return h.hexdigest()
 
 
+VERDICTS = "verify.json"     # beside a regeneration's ERRATA.md: the keys of the agreeing and the differing checks
+
+
 def regenerate(out: Path) -> Path:
-    """A fresh regeneration in ``out`` (kept: ``out/.sources`` records ``sources_digest``)."""
+    """A fresh regeneration in ``out`` with the verification's ERRATA.md (``make verify`` writes it into
+    generated/) and its verdicts (``VERDICTS``); kept: ``out/.sources`` records ``sources_digest``."""
+    from . import verify
     out.mkdir(parents=True, exist_ok=True)
     write(out)
+    good, bad = verify.run(out / "ERRATA.md", out=io.StringIO())
+    (out / VERDICTS).write_text(json.dumps({"agreeing": sorted(c.key for c in good),
+                                            "differing": sorted(c.key for c in bad)}, indent=1) + "\n")
     (out / ".sources").write_text(sources_digest())
     return out
 
@@ -485,8 +494,8 @@ def drift(committed: Path, fresh: Path | None = None) -> list[str]:
     if fresh is None:
         with tempfile.TemporaryDirectory() as tmp:
             return drift(committed, regenerate(Path(tmp)))
-    made = {p.name: p.read_bytes() for p in fresh.iterdir() if p.name != ".sources"}
-    have = {p.name: p.read_bytes() for p in committed.iterdir() if p.name != "ERRATA.md"}
+    made = {p.name: p.read_bytes() for p in fresh.iterdir() if p.name not in (".sources", VERDICTS)}
+    have = {p.name: p.read_bytes() for p in committed.iterdir()}
     return sorted(n for n in made.keys() | have.keys() if made.get(n) != have.get(n))
 
 
@@ -501,7 +510,8 @@ def main() -> None:
         return
     bad = drift(args.check, regenerate(args.keep) if args.keep else None)
     if bad:
-        raise SystemExit(f"generate: {args.check} differs from a fresh regeneration in {bad}; run `make generate`")
+        raise SystemExit(f"generate: {args.check} differs from a fresh regeneration in {bad}; run `make generate`"
+                         + (" and `make verify` (ERRATA.md)" if "ERRATA.md" in bad else ""))
     print(f"generate: {args.check} matches a fresh regeneration")
 
 

@@ -11,7 +11,6 @@ import sympy as sp
 from derivation import symbols as S
 from derivation.generate import block_solve, drift
 from derivation.model import build
-from derivation.terms import reduced_residual
 from tethered_uav.model import compiled
 from tethered_uav.model.generated import Waves, generated_dir, load
 
@@ -57,14 +56,12 @@ def test_compiled_and_vm_agree(model, name):
             assert np.allclose(a, b, rtol=1e-12, atol=1e-12 * max(1.0, np.abs(b).max()))
 
 
-def _sympy_residual(slack: bool):
-    """The runtime model's residual from the derivation, lambdified (numpy; its common subexpressions
-    computed once: the same values to rounding, printed and evaluated in a tenth of the time)."""
-    R, names, unknowns = reduced_residual(slack)
-    by = {s.name: s for s in (*S.q, S.r, *S.qd, S.r_d)}
-    state = [by[n] for n in names] + [by[n + "_d"] for n in names]
-    args = state + [u for u in unknowns if u != S.T] + [S.T, S.u1, S.u2, S.u3, S.u4, S.t] + list(S.p) + list(S.ENV)
-    return sp.lambdify(args, R, "numpy", cse=True)
+def _sympy_system(slack: bool):
+    """(x, u, p, t, env) -> (A, b) of the runtime model's residual A z - b from the derivation (z the
+    accelerations, and T when taut; linear in z, proved by the split): SymPy's Jacobian and
+    substitution, lambdified, shared with the lambdify peer (``benchmarks.baseline``)."""
+    from benchmarks.baseline import lambdified
+    return lambdified(slack).f
 
 
 # the SymPy model built once, by the xdist worker of the verify checks (test_derivation)
@@ -76,18 +73,18 @@ SHARES_THE_SYMPY_MODEL = pytest.mark.xdist_group("verify")
 @pytest.mark.parametrize("slack", [False, True])
 def test_compiled_solution_satisfies_the_sympy_equations(model, slack):
     """xdot (and T) from the C code make the SymPy residual vanish, to 1e-12 relative."""
-    R = _sympy_residual(slack)
+    system = _sympy_system(slack)
     f = model["f_slack" if slack else "f_taut"]
     rng = np.random.default_rng(12)
     n = 10 if slack else 9
     for _ in range(N_STATES):
         x, u, p, t, env = _random_case(model, rng, slack)
         out = f.call([x, u, p, t, env])
-        qdd = np.asarray(out[0]).ravel()[n:]
-        T = 0.0 if slack else float(out[1])
-        res = np.asarray(R(*x, *qdd, T, *u, t, *p, *env), float).ravel()
-        zero = np.asarray(R(*x, *np.zeros(n), 0.0, *u, t, *p, *env), float).ravel()
-        assert np.abs(res).max() <= 1e-12 * max(1.0, np.abs(zero).max())
+        z = np.asarray(out[0]).ravel()[n:]
+        if not slack:
+            z = np.append(z, float(out[1]))
+        A, b = (np.asarray(a, float) for a in system(x, u, p, t, env))
+        assert np.abs(A @ z - b.ravel()).max() <= 1e-12 * max(1.0, np.abs(b).max())
 
 
 @pytest.mark.parametrize("name", ["f_taut", "f_slack"])
@@ -129,14 +126,17 @@ def test_terms_39_match_sympy(model):
 
 
 @pytest.mark.slow
+@SHARES_THE_SYMPY_MODEL          # and the regeneration, with test_derivation's verification
 def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(tmp_path, fresh_generated):
     copy = tmp_path / "generated"
     shutil.copytree(GEN, copy)
     with open(copy / "f_taut.casadi", "ab") as fh:
         fh.write(b"\n")
     (copy / "equations.md").write_text("edited by hand\n")
+    with open(copy / "ERRATA.md", "a") as fh:
+        fh.write("a judgement edited by hand\n")
     assert drift(GEN, fresh_generated) == []
-    assert drift(copy, fresh_generated) == ["equations.md", "f_taut.casadi"]
+    assert drift(copy, fresh_generated) == ["ERRATA.md", "equations.md", "f_taut.casadi"]
 
 
 @pytest.mark.slow

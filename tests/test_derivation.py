@@ -1,6 +1,7 @@
 """The derivation against itself, the paper and mechanics: structure, energy, errata."""
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -10,6 +11,7 @@ from scipy.integrate import solve_ivp
 
 from derivation import symbols as S
 from derivation import verify
+from derivation.generate import VERDICTS
 from derivation.model import build
 from tethered_uav.model.parameters import TABLE1
 
@@ -37,30 +39,30 @@ AGREEING = ["(1)", "(2)", "(3)", "(5)", "(C4)-(C5)", "(7)", "(C7b)", "(C8)", "(C
 
 
 @pytest.fixture(scope="module")
-def verification(tmp_path_factory, verify_checks):
-    path = tmp_path_factory.mktemp("errata") / "ERRATA.md"
-    good, bad = verify.run(path, out=open("/dev/null", "w"), built=verify_checks)
-    return {c.key for c in good}, {c.key for c in bad}, path.read_text()
+def verification(fresh_generated):
+    """The agreeing and the differing checks' keys and ERRATA.md of a fresh regeneration, which runs verify."""
+    verdicts = json.loads((fresh_generated / VERDICTS).read_text())
+    return set(verdicts["agreeing"]), set(verdicts["differing"]), (fresh_generated / "ERRATA.md").read_text()
 
 
-@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
+@pytest.mark.slow   # the module's verification fixture runs verify unless make check-generated kept its run
 @pytest.mark.parametrize("key", AGREEING)
 def test_printed_term_agrees_with_derivation(verification, key):
     assert key in verification[0]
 
 
-@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
+@pytest.mark.slow   # the module's verification fixture runs verify unless make check-generated kept its run
 @pytest.mark.parametrize("key", sorted(verify.JUDGEMENTS))
 def test_erratum_is_found(verification, key):
     assert key in verification[1]
 
 
-@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
+@pytest.mark.slow   # the module's verification fixture runs verify unless make check-generated kept its run
 def test_every_check_is_classified(verification):
     assert verification[0] | verification[1] == set(AGREEING) | set(verify.JUDGEMENTS)
 
 
-@pytest.mark.slow   # the module's verification fixture runs verify (about 2 min)
+@pytest.mark.slow   # the module's verification fixture runs verify unless make check-generated kept its run
 def test_errata_file_is_what_verification_writes(verification):
     assert (ROOT / "generated" / "ERRATA.md").read_text() == verification[2]
 

@@ -16,6 +16,10 @@ from tethered_uav.sim.trim import trim
 U_B, ALPHA, CURRENT = 3.0, np.radians(45.0), (1.0, np.pi)
 
 
+# the tests of the module's OCP on one xdist worker: its fixture (trim, OCP, IPOPT) built once
+SHARES_THE_PROBLEM = pytest.mark.xdist_group("nmpc_problem")
+
+
 @pytest.fixture(scope="module")
 def problem():
     """The OCP at a steady tow (Table 1, the paper's coupling, calm water with a current), the
@@ -43,6 +47,7 @@ def _u0(ocp, w):
 
 
 @pytest.mark.slow
+@SHARES_THE_PROBLEM
 def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
     """From the NLP's solution at the trim, one Gauss-Newton QP for a perturbed state gives the
     perturbed NLP's first command within 5 % of the NLP's own step; iterated, the QPs converge to
@@ -70,6 +75,7 @@ def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
 
 
 @pytest.mark.slow
+@SHARES_THE_PROBLEM
 def test_constraints_hold_at_the_limits(problem):
     """A surge reference beyond what the UAV can pull within its limits, from the trim: the QP's
     step puts the thrust on its bound, every bound holds exactly and the step satisfies each
@@ -205,6 +211,7 @@ def test_the_nmpc_runs_under_the_authors_preset():
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
 
 
+@SHARES_THE_PROBLEM
 def test_the_cross_track_residual_is_the_signed_distance_to_the_path_line(problem):
     """The node's cross-track row: the predicted buoy 1 m left of a line along +x through the buoy's
     trim position gives W e / sqrt(1 + (e / scale)^2) + W tau de/dt (de/dt the buoy's y velocity),
@@ -242,6 +249,7 @@ def test_the_nmpc_follows_the_survey_path_over_a_leg_and_a_turn():
     assert handover.violations(res.columns, res.meta, Actuators().u1_max) == []
 
 
+@SHARES_THE_PROBLEM
 def test_the_immersion_row_with_its_own_slack(problem):
     """``immersion_slack`` > 0: the immersion row (32) is (Upsilon_im - immersion_min v_f) / v_f
     (v_f = m_b / rho_w, the floating volume, Upsilon_im from the plant's own aux) relaxed by a second
@@ -304,6 +312,7 @@ def test_the_nmpc_keeps_e5s_buoy_wet_and_its_tether_taut_through_the_crests():
     assert res.columns["immersed_volume"][after].min() > 0 and res.columns["T"][after].min() > 0
 
 
+@SHARES_THE_PROBLEM
 def test_the_tilt_margin_and_the_altitude_offset(problem):
     """``tilt_margin``: the OCP's four tilt rows are tilt_max - margin -+ phi_u, -+ theta_u (margin 0: at tilt_max);
     ``z_u_offset``: the NMPC's z_u reference at every node is the DSVCS's z_u_bar plus the offset, the other
