@@ -112,7 +112,7 @@ def _run_58(v):
     X1, X2 = _X(v)
     a_b = [0, 0, v["z_b_dd"]]
     out = _laws()["outer"](X1, X2, v["u_b"], v["psi_b"], v["dv_b"], a_b, a_b, v["ref"], v["ref_u"], np.zeros(3),
-                           v["I_cp"], v["T_hat"], 1.0, 0.0, _p(v), 1.0, 1.0)
+                           v["I_cp"], v["T_hat"], 1.0, 0.0, _p(v), 1.0, 1.0, 0.0, 0.0)
     return np.array(out[3])
 
 

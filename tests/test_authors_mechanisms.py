@@ -103,7 +103,7 @@ def test_authors_cp_terms_drop_m_cps_off_diagonal_and_weight_h_cp1():
     for cp in ("derived", "authors"):
         f = L.laws(plant.model, L.AUTHORS, None, cp)["outer"]
         out[cp] = np.asarray(f(X1, X2, 4.0, 0.1, 0.0, np.zeros(3), np.zeros(3), R_, [5.0, 0.0], np.zeros(3),
-                               np.zeros(3), 20.0, 1.0, 0.0, plant.p, 1.0, 1.0)[3]).ravel()
+                               np.zeros(3), 20.0, 1.0, 0.0, plant.p, 1.0, 1.0, 0.0, 0.0)[3]).ravel()
     nu = np.linalg.solve(M, b @ out["derived"] + Phi * 20.0 + H)
     assert out["authors"] == pytest.approx(np.linalg.solve(b, np.diag(np.diag(M)) @ nu - Phi * 20.0 - H), rel=1e-9)
     with pytest.raises(ValueError, match="cp_terms"):
@@ -123,7 +123,7 @@ def test_authors_buoy_cp_terms_weight_only_h_cp1s_buoy_acceleration_terms():
 
     def u_r(cp, w_H, dv, a):
         return np.asarray(laws[cp](X1, X2, 4.0, 0.1, dv, a, a, R_, [5.0, 0.0], np.zeros(3), np.zeros(3), 20.0,
-                                   1.0, 0.0, plant.p, 1.0, w_H)[3]).ravel()
+                                   1.0, 0.0, plant.p, 1.0, w_H, 0.0, 0.0)[3]).ravel()
 
     assert u_r("authors_buoy", 1.0, dv_b, a_b) == pytest.approx(u_r("authors", 1.0, dv_b, a_b), rel=1e-12)
     assert u_r("authors_buoy", 0.0, 0.0, np.zeros(3)) == pytest.approx(u_r("authors_buoy", 1.0, 0.0, np.zeros(3)),
@@ -237,14 +237,14 @@ def test_a_body_rate_error_acts_as_that_much_more_true_rate_in_the_step():
 def test_the_authors_preset_sets_the_mechanisms_that_run_c1_and_each_has_an_off_value():
     s = presets.resolve("authors")
     assert {k: s["controller"][k] for k in ("mode_blend", "reference_rates", "cp_terms", "ub_filter_start",
-                                           "attitude_ff", "coupling_flags", "yaw_reference")} == {
+                                           "attitude_ff", "coupling_flags", "yaw_reference", "radial_hold")} == {
         "mode_blend": "authors", "reference_rates": "authors", "cp_terms": "authors_buoy", "ub_filter_start": "authors",
-        "attitude_ff": "authors", "coupling_flags": "authors", "yaw_reference": "measured"}
+        "attitude_ff": "authors", "coupling_flags": "authors", "yaw_reference": "measured", "radial_hold": True}
     assert s["sensors"]["rate_noise"] == 0.0
     t = presets.resolve("tuned")
     assert (t["controller"]["mode_blend"], t["controller"]["ub_filter_start"], t["sensors"]["rate_noise"],
-            t["controller"]["coupling_flags"], t["controller"]["yaw_reference"]) == (
-        "smoothstep", "schedule", 0.0, "state_machine", "azimuth_ref")
+            t["controller"]["coupling_flags"], t["controller"]["yaw_reference"], t["controller"]["radial_hold"]) == (
+        "smoothstep", "schedule", 0.0, "state_machine", "azimuth_ref", False)
     with pytest.raises(presets.PresetError, match="controller.attitude_ff"):
         presets.resolve("tuned", controller={"attitude_ff": "fast"})
 
@@ -275,6 +275,57 @@ def test_the_pulling_flag_rises_at_l_minus_0_1_m_once_active_and_the_plant_taut_
     # now the plant taut: T_hat is the authors' estimate, at least its smooth floor
     ctl(((k0 + len(r)) * ctl.dt), _state(plant), True)
     assert ctl.logged("T_hat")[-1] >= 3 * np.tanh((5.0 - 8.0) / 3) + 8 - 1e-12
+
+
+def test_the_pulling_flag_holds_the_radial_pid_of_the_position_law():
+    """authors-code.md, "Coupling, as coded": the pulling flag holds the radial PID. On a scripted r rising
+    2 mm a period (r_dot 0.1 m/s) from l - 0.2 m in velocity mode: before the flag, the PID is live,
+    -k_P e - k_I e_I - k_D e_dot of r (e against r_bar), its integrator taking the whole error; from the
+    flag on (r >= l - 0.1 m), its output and integrator stand at the last period's, while e moves on."""
+    ctl = _authors_ctl(radial_hold=True)
+    plant, k0, l, g = ctl.plant, int(round(20.0 / ctl.dt)), ctl.plant.params["l"], ctl.gains
+    ctl.k = k0
+    r = l - 0.201 + 0.002 * np.arange(80)
+    k_pull = int(np.argmax(r >= l - 0.1))
+    pid, I = [], []
+    for k, rk in enumerate(r):
+        x = _state(plant, r=rk)
+        x[plant.names.index("r_d")] = 0.1
+        I0 = float(ctl.state.split(ctl._c)["I_dc"][0])
+        ctl((k0 + k) * ctl.dt, x, False)
+        c = ctl.state.split(ctl._c)
+        pid.append(float(c["pid_r"][0]))
+        I.append(float(c["I_dc"][0]))
+        e, e_d = rk - ctl.refs["r_ref"][k0 + k], 0.1 - ctl.refs["r_dot"][k0 + k]
+        if k < k_pull:
+            assert pid[-1] == pytest.approx(-g.kP[0] * e - g.kI[0] * I0 - g.kD[0] * e_d, rel=1e-9)
+            assert I[-1] == pytest.approx(I0 + ctl.dt * e, rel=1e-9)
+    assert 0 < k_pull < len(r) - 10 and np.all(ctl.logged("w")[k_pull:] > 0.0)
+    assert np.all(np.array(pid[k_pull:]) == pid[k_pull - 1]) and np.all(np.array(I[k_pull:]) == I[k_pull - 1])
+
+
+def test_a_held_radial_pid_replaces_the_live_one_in_the_position_law():
+    """laws.outer with hold_r = 1 and w = 0: u_r = b_11^-1 (M_11 (r_bar_dd + pid_r_held) - Phi_1 T - H_1) of
+    (51)/(53), whatever the radial error; the other rows as with the live PID; hold_r = 0 is the live law."""
+    plant = Plant()
+    outer = L.laws(plant.model, L.AUTHORS)["outer"]
+    M, Phi, H, b = (np.asarray(o) for o in plant.model.casadi("terms_dc")(
+        [7.0, 0.8, 0.1], [0.3, 0.05, -0.02], np.zeros(3), plant.p))
+    X1, X2 = np.array([7.0, 0.8, 0.1]), np.array([0.3, 0.05, -0.02])
+
+    def U(hold, r_ref):
+        R_ = np.column_stack([[r_ref, 0.78, 0.1], [0.0, 0.0, 0.0], [0.4, 0.0, 0.0]])
+        out = outer(X1, X2, 4.0, 0.1, 0.0, np.zeros(3), np.zeros(3), R_, [0.0, 0.0], np.zeros(3), np.zeros(3), 20.0,
+                    0.0, 0.0, plant.p, 1.0, 0.0, hold, -1.5)
+        return np.asarray(out[3]).ravel(), float(out[4])
+
+    held, live = U(1.0, 6.9), U(0.0, 6.9)
+    assert held[0][0] == pytest.approx((M[0, 0] * (0.4 - 1.5) - Phi[0, 0] * 20.0 - H[0, 0]) / b[0, 0], rel=1e-9)
+    assert U(1.0, 6.5)[0] == pytest.approx(held[0], rel=1e-12)
+    assert held[0][1:] == pytest.approx(live[0][1:], rel=1e-12)
+    e, e_d = 7.0 - 6.9, 0.3
+    assert live[1] == pytest.approx(-L.AUTHORS.kP[0] * e - L.AUTHORS.kD[0] * e_d, rel=1e-12)
+    assert live[0][0] == pytest.approx((M[0, 0] * (0.4 + live[1]) - Phi[0, 0] * 20.0 - H[0, 0]) / b[0, 0], rel=1e-9)
 
 
 def test_the_authors_flags_are_inactive_before_the_request_and_at_short_r():

@@ -14,7 +14,7 @@ def _outer(L, pl, X1, X2, R, w, psi_u, psi_b=0.0, u_b=0.0, dv_b=0.0, a_b=np.zero
            out=0):
     a_b_raw = a_b if a_b_raw is None else a_b_raw
     res = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, R, [u_b, R[0, 2]], np.zeros(3), np.zeros(3), T_hat, w,
-                     psi_u, pl.p, 1.0, w)
+                     psi_u, pl.p, 1.0, w, 0.0, 0.0)
     return np.asarray(res[out]).ravel()
 
 

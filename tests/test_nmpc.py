@@ -194,9 +194,11 @@ def test_controller_key_and_option(capsys):
 @pytest.mark.slow
 def test_the_nmpc_runs_under_the_authors_preset():
     """Under ``--preset authors`` (their controller at 500 Hz, their sensors and plant options) the NMPC
-    takes over from the DSVCS and tows within its constraints (checked on the results)."""
+    takes over from the DSVCS and tows within its constraints (checked on the results): at 21.2 s, once the
+    DSVCS's law weight has stood at 1 with the tether taut for the warm-up (19.7 s before the preset held the
+    radial PID while pulling)."""
     sc = config.load("C1", ["preset='authors'", "control='nmpc'"])
-    res = scenarios.run(sc, duration=20.0)
+    res = scenarios.run(sc, duration=23.0)
     assert res.completed, res.status
     s = res.meta["solver"]
     assert s["handovers"] and s["handovers"][0][1] == "dsvcs->nmpc" and res.meta["preset"] == "authors"

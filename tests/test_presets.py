@@ -251,7 +251,7 @@ def test_clamps_bound_the_spherical_force_of_the_outer_law():
     for e in (-10.0, 10.0):                                  # far outside the error clamps
         R_ = np.column_stack([X1 + [e, e, e], np.zeros(3), np.zeros(3)])
         args = (X1, X2, 0.0, 0.0, 0.0, np.zeros(3), np.zeros(3), R_, [0, 0], np.zeros(3), np.zeros(3), 0.0, 0.0, 0.0,
-                plant.p, 1.0, 0.0)
+                plant.p, 1.0, 0.0, 0.0, 0.0)
         U, U_free = (np.asarray(f(*args)[3]).ravel() for f in (outer, free))
         assert U[0] >= c.u_r_min_dc * mg - 1e-9
         assert c.u_alpha[0] * mg - 1e-9 <= U[1] <= c.u_alpha[1] * mg + 1e-9 and abs(U[2]) <= c.u_varphi * mg + 1e-9
@@ -267,7 +267,7 @@ def test_the_gain_schedule_scales_only_the_surge_row():
     X1, X2 = np.array([7.0, 0.8, 0.1]), np.zeros(3)
     R_ = np.column_stack([X1, np.zeros(3), np.zeros(3)])
     U = {k: np.asarray(outer(X1, X2, 4.0, 0.1, 0.0, np.zeros(3), np.zeros(3), R_, [5.0, 0.0], np.zeros(3),
-                             np.zeros(3), 20.0, 1.0, 0.0, plant.p, k, 1.0)[3]).ravel() for k in (1.0, 2.5)}
+                             np.zeros(3), 20.0, 1.0, 0.0, plant.p, k, 1.0, 0.0, 0.0)[3]).ravel() for k in (1.0, 2.5)}
     M, Phi, H, b = (np.asarray(o) for o in terms(X1, X2, 0.1, 0.0, np.zeros(3), plant.p)[:4])
     nu = {k: np.linalg.solve(M, b @ U[k] + Phi.ravel() * 20.0 + H.ravel()) for k in U}
     assert nu[2.5][0] - nu[1.0][0] == pytest.approx(1.5 * -L.AUTHORS.kP_v[0] * (4.0 - 5.0), rel=1e-9)

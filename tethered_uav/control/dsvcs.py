@@ -31,7 +31,7 @@ STATE = (("I_dc", 3), ("I_cp", 3), ("I_att", 3), ("coupled", 1), ("ramp", 1), ("
 # the states of the optional mechanisms, carried only by a controller that uses them (``DSVCS.state``)
 OPTIONAL_STATE = {"heading": 3, "z_bar": 2, "ramp2": 1, "err_prev": len(SIGNALS), "abar_prev": 2, "vd_prev": 1,
                   "att_f": 6, "att_f_yaw": 3, "ub_f": 3, "ub_on": 1, "active": 1, "taut_f": 2, "x2_prev": 3,
-                  "vu_prev": 3}
+                  "vu_prev": 3, "pid_r": 1}
 INPUTS = Layout(("err", len(SIGNALS)), ("rate_err", len(RATE_SIGNALS)), ("ref", len(REF_KEYS)))
 # the signal whose rate each column of RATE_SIGNALS errs (the UAV's body rates taken as its Euler rates)
 RATE_OF = dict(zip(("r", "alpha", "varphi", "x_u", "y_u", "z_u", "phi_u", "theta_u", "psi_u"), RATE_SIGNALS))
@@ -121,6 +121,7 @@ class DSVCS:
     coupling_flags: str = "state_machine"
     yaw_reference: str = "azimuth_ref"
     buoy_acceleration: str = "differenced"
+    radial_hold: bool = False        # the pulling flag holds (53)'s radial PID (``_hold_radial``) [False]
     rows: list = field(default_factory=list)
 
     row = ROW
@@ -155,7 +156,8 @@ class DSVCS:
               "att_f_yaw": self.attitude_ff == "authors" and self.yaw_reference == "measured",
               "ub_f": self.ub_filter_start != "schedule", "ub_on": self.ub_filter_start != "schedule",
               "active": self.coupling_flags == "authors", "taut_f": self.coupling_flags == "authors",
-              "x2_prev": self.buoy_acceleration == "authors", "vu_prev": self.buoy_acceleration == "authors"}
+              "x2_prev": self.buoy_acceleration == "authors", "vu_prev": self.buoy_acceleration == "authors",
+              "pid_r": self.radial_hold}
         return Layout(*STATE, *((k, n) for k, n in OPTIONAL_STATE.items() if on[k]))
 
     def initial_state(self) -> np.ndarray:
@@ -239,6 +241,14 @@ class DSVCS:
         first = lowpass(f[0], taut, self.dt, self.blend_time)
         new["taut_f"] = ca.vertcat(first, lowpass(f[1], first, self.dt, self.blend_time))
         return ca.logic_and(new["active"], ca.logic_or(r >= l - PULL_MARGIN, taut > 0.5))
+
+    def _hold_radial(self, c: dict, new: dict, hold, pid_r, e_r) -> None:
+        """The pulling flag holds (53)'s radial PID (authors-code.md, "Coupling, as coded"): while ``hold``
+        its output keeps the value of the last period before (``c["pid_r"]``) and its integrator stands;
+        otherwise the PID is live, its integrator taking the whole error (not weighted by 1 - w)."""
+        new["pid_r"] = ca.if_else(hold, c["pid_r"], pid_r)
+        I_r = ca.if_else(hold, c["I_dc"][0], c["I_dc"][0] + self.dt * e_r)
+        new["I_dc"] = ca.vertcat(I_r, new["I_dc"][1:])
 
     def _estimate_tension(self, c: dict, new: dict, X1, psi_b, Xi, v_u, w, p, u_b, du_b, ref, v_b) -> None:
         """The tension estimate (``tension_estimate``). "uav": (66), second case, from the differenced
@@ -419,10 +429,14 @@ class DSVCS:
         # outer loop (53)/(58) blended, thrust and tilt (60), (62); integrators with anti-windup
         L = laws(model, self.gains, Clamps() if self.clamps else None, self.cp_terms)
         k_v = ca.fmin(ca.fmax(ref["u_b_ref"], 1.0), 5.0) * (0.5 + 0.5 * w_taut) if self.gain_schedule else 1.0
-        cmd, e_dc, e_cp = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw if self.radial_raw_accel else a_b, R,
-                                     ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]), c["I_dc"], c["I_cp"], new["T_hat"],
-                                     wgt, meas("psi_u"), p, k_v, w_taut)[:3]
+        hold = ca.logic_and(ref["velocity_mode"], new["coupled"]) if self.radial_hold else 0.0
+        cmd, e_dc, e_cp, _, pid_r = L["outer"](X1, X2, u_b, psi_b, dv_b, a_b, a_raw if self.radial_raw_accel else a_b,
+                                               R, ca.vertcat(ref["u_b_ref"], ref["u_b_dot"]), c["I_dc"], c["I_cp"],
+                                               new["T_hat"], wgt, meas("psi_u"), p, k_v, w_taut, hold,
+                                               c["pid_r"] if self.radial_hold else 0.0)
         new["I_dc"] = c["I_dc"] + dt * e_dc * (1 - wgt)
+        if self.radial_hold:
+            self._hold_radial(c, new, hold, pid_r, e_dc[0])
         if np.isfinite(self.windup_band):
             e_cp = ca.vertcat(ca.if_else(ca.fabs(e_cp[0]) > self.windup_band, 0.0, e_cp[0]), e_cp[1:])
         new["I_cp"] = c["I_cp"] + dt * e_cp * wgt

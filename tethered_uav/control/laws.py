@@ -96,7 +96,9 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     ``cp_terms`` "authors": (56)'s M_cp with its off-diagonal entries times 0 and H_cp,1 times the input
     w_H (their code: their smoothed coupling flag); "authors_buoy": the same M_cp, and only the terms of
     H_cp,1 in the buoy's acceleration times w_H (the rest, gravity and the UAV's own, in full);
-    "derived": as derived."""
+    "derived": as derived. While the input ``hold_r`` is 1, (53)'s radial PID output (-k_P e - k_I e_I - k_D
+    e_dot of r, output ``pid_r``) is replaced by the input ``pid_r_held`` (the authors' pulling flag holds it);
+    0: live."""
     if cp_terms not in CP_TERMS:
         raise ValueError(f"controller.cp_terms {cp_terms!r} is unknown (known: {', '.join(CP_TERMS)})")
     _vm = model.casadi
@@ -110,10 +112,13 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
 
     k_v = ca.SX.sym("k_v")              # gain schedule of the u_b row (authors' code), 1 without
     w_H = ca.SX.sym("w_H")              # H_cp,1's factor in the authors' (56): their smoothed taut flag
+    hold_r, pid_r_held = ca.SX.sym("hold_r"), ca.SX.sym("pid_r_held")   # the authors' hold of the radial PID
     M, Phi, H, b = _vm("terms_dc")(X1, X2, a_b, p)                                # (51)
     e = X1 - ref[:, 0]
     e_c, e_d = _clamp_errors(e, X2 - ref[:, 1], clamps)
     nu = _pid(e_c, I_dc, e_d, ref[:, 2], gains.kP, gains.kI, gains.kD)
+    pid_r = nu[0] - ref[0, 2]                       # (53)'s radial PID, its feedforward r_bar_dd apart
+    nu[0] = ref[0, 2] + ca.if_else(hold_r > 0.5, pid_r_held, pid_r)               # held while pulling
     U_dc = ca.solve(b, M @ nu - Phi * T_hat - H)                                   # (53)
     M, Phi, H, b = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b, p)[:4]              # (56)
     radial = _vm("terms_cp")(X1, X2, psi_b, dv_b, a_b_raw, p)[:4]                # its u_r row, lag-free
@@ -146,11 +151,12 @@ def laws(model: Model, gains: Gains = Gains(), clamps: Clamps | None = None,
     phi_c = gains.phi_max * ca.tanh(u1_phi_theta[1] / gains.phi_max)
     theta_c = gains.theta_max * ca.tanh(u1_phi_theta[2] / gains.theta_max)
     outer = ca.Function(
-        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p, k_v, w_H],
-        [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S],
+        "outer", [X1, X2, u_b, psi_b, dv_b, a_b, a_b_raw, ref, ref_u, I_dc, I_cp, T_hat, w, psi_u, p, k_v, w_H,
+                  hold_r, pid_r_held],
+        [ca.vertcat(u1, phi_c, theta_c), e, e_v, U_S, pid_r],
         ["X1", "X2", "u_b", "psi_b", "dv_b", "a_b", "a_b_raw", "ref", "ref_u", "I_dc", "I_cp", "T_hat", "w", "psi_u", "p",
-         "k_v", "w_H"],
-        ["u1_phi_theta", "e_dc", "e_cp", "U_S"])
+         "k_v", "w_H", "hold_r", "pid_r_held"],
+        ["u1_phi_theta", "e_dc", "e_cp", "U_S", "pid_r"])
 
     Xi, Xi_d, Xi_ref, I_att = ca.SX.sym("Xi_u", 3), ca.SX.sym("Xi_u_d", 3), ca.SX.sym("Xi_ref", 3, 3), ca.SX.sym("I_att", 3)
     M_ur, H_ur, Phi_ur, _ = _vm("terms_ur")(Xi, Xi_d, X1, p)                       # (63)

@@ -54,6 +54,7 @@ GROUPS: tuple[tuple[str, str, list[str]], ...] = (
     ("(56) as coded (M_cp diagonal, H_cp,1 coupling x flag)", "u_r_p_Lyapunov radial position2", _controller("cp_terms")),
     ("u_b_bar trigger", "setpoint velocity controller", _controller("ub_filter_start")),
     ("two coupling flags", "u_r_p_Lyapunov radial position2", _controller("coupling_flags")),
+    ("radial PID held while pulling", "u_r_p_Lyapunov radial position2", _controller("radial_hold")),
     ("yaw command from the measured varphi", "UAV controller", _controller("yaw_reference")),
     ("buoy acceleration from the UAV's and the tether's", "Sensors and Filters", _controller("buoy_acceleration")),
     ("the tuned controller's mechanisms back on (heading filter, windup band, ...)", "(not in their code)",

@@ -40,7 +40,8 @@ DEFAULT = "tuned"
 _OPTIONS = ("blend_time", "couple_margin", "decouple_margin", "windup_band", "tau_T", "tau_a", "tau_heave",
             "tilt_ff", "tau_yaw", "tau_psi", "heading_filter", "tension_estimate", "radial_raw_accel",
             "gain_schedule", "clamps", "T_min", "heave_filter", "tau_z", "mode_blend", "reference_rates",
-            "attitude_ff", "cp_terms", "ub_filter_start", "coupling_flags", "yaw_reference", "buoy_acceleration")
+            "attitude_ff", "cp_terms", "ub_filter_start", "coupling_flags", "yaw_reference", "buoy_acceleration",
+            "radial_hold")
 _FIELDS = {f.name: f.default for f in dataclasses.fields(DSVCS)}
 CONTROLLER: dict[str, Any] = {"rate_hz": 1.0 / _FIELDS["dt"], "gains": "tuned", "du_max": GAINS["tuned"].du_max,
                               "integrator_bounds": "none", **{k: _FIELDS[k] for k in _OPTIONS}}
@@ -114,7 +115,7 @@ PRESETS: dict[str, Preset] = {
                                   "heave_filter": "authors", "mode_blend": "authors", "reference_rates": "authors",
                                   "attitude_ff": "authors", "cp_terms": "authors_buoy", "ub_filter_start": "authors",
                                   "coupling_flags": "authors", "yaw_reference": "measured",
-                                  "buoy_acceleration": "authors"},
+                                  "buoy_acceleration": "authors", "radial_hold": True},
                       sensors={"model": "authors_chain", "bias_fraction": 0.0},
                       immersion="authors", impact="authors", scenarios=AUTHORS_SCENARIOS),
     "paper": Preset("Section 4.1 as printed: its gains and sensor figures, (66) as printed, no other mechanism",
