@@ -186,8 +186,8 @@ def _draw(folder: Path, names: list[str], animate: bool, quiet: bool, overlay: b
     from .viz import figures
     paths = []
     runs = {name: RunResult.load(folder, check_name(name, "run name")) for name in names}   # all checked first
-    check_files([p for n, r in runs.items() if each for p in figures.run_figure_paths(folder, n, "path" in r.meta,
-                                                                                      "line" in r.arrays)]
+    check_files(([p for n, r in runs.items() for p in figures.run_figure_paths(folder, n, "path" in r.meta,
+                                                                             "line" in r.arrays)] if each else [])
                 + [folder / f"{n}.gif" for n in runs if animate]
                 + (figures.figure_paths(folder / "trajectories") if overlay else []))     # every place, first
     plants = {name: _plant(folder, name, res.meta) for name, res in runs.items()} if animate else {}

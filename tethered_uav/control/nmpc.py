@@ -429,6 +429,7 @@ class RTI:
                            QP_OPTIONS[self.ocp.s.qp_solver])
         self._qp = FastFunction(self.qp)            # on buffers: a dict call converted every matrix to a DM
         self._qp_in = [self._qp.inputs[self.qp.index_in(k)] for k in ("h", "g", "a", "lba", "uba", "lbx", "ubx")]
+        self._qp_x = self._qp.outputs[self.qp.index_out("x")]
 
     def shift(self) -> None:
         """The previous solution advanced by one control period (linear interpolation between
@@ -467,7 +468,7 @@ class RTI:
         self._qp.eval()
         ms = 1e3 * (time.perf_counter() - t_qp)
         st = self._qp.stats()
-        dv = self._qp.outputs[self.qp.index_out("x")].copy()
+        dv = self._qp_x.copy()
         ok = bool(st.get("success", False)) and bool(np.all(np.isfinite(dv)))
         self.status = st.get("return_status")
         if not ok:
