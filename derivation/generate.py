@@ -208,6 +208,8 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
       first-order motor lag of Section 4.1 on thrust and torques, u_a_dot = (sat(u_c) - u_a)/tau_m,
       the thrust command saturated to [0, u1_max]; z = [x, u_a], act = [tau_m, u1_max].
       ``step_taut`` also returns T at the start of the step (the constraint force).
+    - ``rate_taut``/``rate_slack``: the z-rate that these steps integrate (for integrators built
+      around it, as the NMPC's, which calls it as one subroutine per stage).
     - ``impact``: the plastic impact when the tether snaps taut: the velocity jump
       dv = -M^-1 e (e.v)/(e.M^-1 e), e the r direction, removes r_dot and conserves the momenta
       of every motion the tether leaves free, so the kinetic energy cannot increase.
@@ -241,7 +243,11 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
 
     steps = []
     for taut in (True, False):
-        k1, T1 = rhs(z, I.t, taut)
+        z_dot, T0 = rhs(z, I.t, taut)
+        args, names = [z, uc, I.p, I.t, I.env, act], ["z", "u_c", "p", "t", "env", "act"]
+        outs, onames = ([z_dot, T0], ["z_dot", "T"]) if taut else ([z_dot], ["z_dot"])
+        steps.append(ca.Function(("rate_taut" if taut else "rate_slack") + suffix, args, outs, names, onames))
+        k1, T1 = z_dot, T0
         k2, _ = rhs(z + h / 2 * k1, I.t + h / 2, taut)
         k3, _ = rhs(z + h / 2 * k2, I.t + h / 2, taut)
         k4, _ = rhs(z + h * k3, I.t + h, taut)

@@ -17,6 +17,24 @@ extern "C" {
 #define casadi_int long long int
 #endif
 
+int rate_taut_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rate_taut_paper_checkout(void);
+void rate_taut_paper_release(int mem);
+void rate_taut_paper_incref(void);
+void rate_taut_paper_decref(void);
+casadi_int rate_taut_paper_n_in(void);
+casadi_int rate_taut_paper_n_out(void);
+casadi_real rate_taut_paper_default_in(casadi_int i);
+const char* rate_taut_paper_name_in(casadi_int i);
+const char* rate_taut_paper_name_out(casadi_int i);
+const casadi_int* rate_taut_paper_sparsity_in(casadi_int i);
+const casadi_int* rate_taut_paper_sparsity_out(casadi_int i);
+int rate_taut_paper_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rate_taut_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rate_taut_paper_SZ_ARG 6
+#define rate_taut_paper_SZ_RES 2
+#define rate_taut_paper_SZ_IW 0
+#define rate_taut_paper_SZ_W 0
 int step_taut_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int step_taut_paper_checkout(void);
 void step_taut_paper_release(int mem);
@@ -35,6 +53,24 @@ int step_taut_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_in
 #define step_taut_paper_SZ_RES 2
 #define step_taut_paper_SZ_IW 0
 #define step_taut_paper_SZ_W 0
+int rate_slack_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
+int rate_slack_paper_checkout(void);
+void rate_slack_paper_release(int mem);
+void rate_slack_paper_incref(void);
+void rate_slack_paper_decref(void);
+casadi_int rate_slack_paper_n_in(void);
+casadi_int rate_slack_paper_n_out(void);
+casadi_real rate_slack_paper_default_in(casadi_int i);
+const char* rate_slack_paper_name_in(casadi_int i);
+const char* rate_slack_paper_name_out(casadi_int i);
+const casadi_int* rate_slack_paper_sparsity_in(casadi_int i);
+const casadi_int* rate_slack_paper_sparsity_out(casadi_int i);
+int rate_slack_paper_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+int rate_slack_paper_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
+#define rate_slack_paper_SZ_ARG 6
+#define rate_slack_paper_SZ_RES 1
+#define rate_slack_paper_SZ_IW 0
+#define rate_slack_paper_SZ_W 0
 int step_slack_paper(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int step_slack_paper_checkout(void);
 void step_slack_paper_release(int mem);

@@ -46,6 +46,21 @@ def _u0(ocp, w):
     return ocp.split(w)[1][0, :ocp.nu]
 
 
+@SHARES_THE_PROBLEM
+def test_the_rtis_stage_form_is_the_generated_step(problem):
+    """``OCP.rk4_stages`` (RK4 around the generated rate, its Jacobians by MX AD through the stages)
+    against ``OCP.rk4`` (the generated ``step_taut``, SX AD of the whole step) at random states and
+    commands around the trim: the same step and Jacobians to rounding."""
+    tr, ocp, q, refs, x_trim, solver = problem
+    stages, rng = ocp.rk4_stages(), np.random.default_rng(5)
+    for _ in range(5):
+        x = x_trim + 0.05 * rng.standard_normal(ocp.nx)
+        args = (x, tr.u + rng.uniform(-5, 5, ocp.nu), rng.uniform(0, 30), q)
+        for a, b in zip(ocp.rk4(*args), stages(*args)):
+            a, b = np.asarray(a), np.asarray(b)
+            np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * max(1.0, np.abs(a).max()))
+
+
 @pytest.mark.slow
 @SHARES_THE_PROBLEM
 def test_one_qp_matches_the_nlp_first_step_near_the_trim(problem):
