@@ -105,7 +105,9 @@ def lambdified(slack: bool, coupling: str = "full") -> Lambdified:
 
     sys_ = linear_system(slack, coupling)
     t0 = time.perf_counter()
-    lam = sp.lambdify(sys_.args, [sys_.A, sys_.b], modules="numpy", cse=True)
+    # use_imps=False: no implemented_function in the model, and looking for them walks the whole
+    # expression tree (7 of its 12 s)
+    lam = sp.lambdify(sys_.args, [sys_.A, sys_.b], modules="numpy", cse=True, use_imps=False)
     _CACHE[key] = Lambdified(lam, sys_.names, sys_.t_build, sys_.t_split + time.perf_counter() - t0)
     return _CACHE[key]
 

@@ -259,7 +259,7 @@ def jax_peer() -> Peer:
     jax.config.update("jax_platforms", "cpu")
     s = _system()
     t0 = time.perf_counter()
-    lam = sp.lambdify(s.args, [s.A, s.b], modules="jax", cse=True)
+    lam = sp.lambdify(s.args, [s.A, s.b], modules="jax", cse=True, use_imps=False)
     setup = {"lambdify (jax)": time.perf_counter() - t0}
 
     def f(x, u, p, t, env):
@@ -317,7 +317,7 @@ def numba_peer() -> Peer:
     import sympy as sp
     s = _system()
     t0 = time.perf_counter()
-    entries = sp.lambdify(s.args, [*s.A, *s.b], modules="math", cse=True)
+    entries = sp.lambdify(s.args, [*s.A, *s.b], modules="math", cse=True, use_imps=False)
     setup = {"lambdify (math printer)": time.perf_counter() - t0}
     nz = s.A.shape[0]
     k = nz * nz

@@ -73,7 +73,7 @@ def sympy_baseline():
     A = R.jacobian(unknowns)
     b = -R.xreplace(zero)
     args = [xs, [S.u1, S.u2, S.u3, S.u4], list(S.p), S.t, list(S.ENV)]
-    lam = sp.lambdify(args, [A, b], modules="numpy", cse=True)
+    lam = sp.lambdify(args, [A, b], modules="numpy", cse=True, use_imps=False)
     t_lambdify = time.perf_counter() - t0
     n = len(names)
 
