@@ -137,8 +137,30 @@ def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:
         np.testing.assert_allclose(value, expected, rtol=1e-12, atol=1e-300)
     assert len(libraries(cache)) == 1
     lib = libraries(cache)[0]
-    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256", lib.name + ".warnings"]  # nothing else
+    # nothing else: the library, its hash, its warnings and the lock that let one process build it
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".lock", lib.name + ".sha256", lib.name + ".warnings"]
     assert verified(lib)
+
+
+@pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
+def test_concurrent_first_loads_compile_once(gen_dir: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """Two processes that load the same missing library at once: the compiler runs once (the other waits on
+    the library's lock and finds it built), through a compiler that logs each call and takes half a second."""
+    log, cc = tmp_path / "calls", tmp_path / "slow-cc"
+    cc.write_text(f'#!/bin/sh\necho "$$" >> {log}\nsleep 0.5\nexec cc "$@"\n')
+    cc.chmod(0o755)
+    monkeypatch.setenv("CC", str(cc))
+    cache = tmp_path / "fresh_cache"
+    ctx = multiprocessing.get_context("spawn")
+    barrier, queue = ctx.Barrier(2), ctx.Queue()
+    procs = [ctx.Process(target=_concurrent_worker, args=(str(gen_dir), str(cache), barrier, queue)) for _ in range(2)]
+    for proc in procs:
+        proc.start()
+    assert [queue.get(timeout=60)[0] for _ in procs] == ["External", "External"]
+    for proc in procs:
+        proc.join(timeout=60)
+        assert proc.exitcode == 0
+    assert len(log.read_text().split()) == 1
 
 
 @pytest.mark.parametrize("compiler", ["/nonexistent/bin/cc", "false"])

@@ -141,7 +141,7 @@ def test_damaged_library_is_rebuilt(tmp_path):
     assert compiled.verified(lib) and lib.stat().st_size == len(good)
     lib.with_name(lib.name + ".sha256").unlink()                     # a library without its hash
     assert _tiny(cache) == ("External", 7.0) and compiled.verified(lib)
-    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".sha256", lib.name + ".warnings"]
+    assert sorted(p.name for p in cache.iterdir()) == [lib.name, lib.name + ".lock", lib.name + ".sha256", lib.name + ".warnings"]
 
 
 def test_library_that_fails_to_load_is_rebuilt_once(tmp_path):
@@ -204,7 +204,7 @@ def test_truncated_library_in_a_run_is_rebuilt(tmp_path):
 
 @pytest.mark.slow
 def test_two_first_runs_at_once(tmp_path):
-    """Two runs start together on a cache without the closed loop's library: both build it, both
+    """Two runs start together on a cache without the closed loop's library: one builds it while the other waits, both
     give the same run as a warm cache, and the cache ends with one verified library, no leftovers."""
     cache = _closed_loop_cache(tmp_path, leave_out="cl_rollout")
     assert not list(cache.glob("cl_rollout-*"))

@@ -16,7 +16,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .compiled import FastFunction, load_group
+from .compiled import FastFunction, build_groups, load_group
 from .compiled import require as _require
 from .environment import Waves
 from .parameters import parameters
@@ -46,6 +46,7 @@ class Model:
         self.functions: dict[str, ca.Function] = {}
         self._graphs: dict[str, ca.Function] = {}
         self._specialized: dict[tuple, ca.Function] = {}
+        build_groups(self.dir, list(self.manifest["groups"]))
         for group in self.manifest["groups"]:
             self.functions.update(load_group(self.dir, group))
 
