@@ -6,11 +6,14 @@
 """
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 import sympy as sp
 
 from derivation import paper, verify
+from derivation.generate import VERDICTS
 
 pytestmark = pytest.mark.xdist_group("verify")     # with test_derivation: one build of the checks
 
@@ -34,12 +37,15 @@ def _flip_one_term(M: sp.Matrix) -> tuple[int, sp.Expr]:
 
 
 @pytest.mark.slow
-def test_every_agreeing_check_fails_when_the_derived_term_changes(all_checks):
+def test_every_agreeing_check_fails_when_the_derived_term_changes(all_checks, fresh_generated):
+    """Each check that agrees (as the regeneration's verify found, ``verify.json``) stops agreeing
+    once one term of its derived side changes."""
+    agreeing = set(json.loads((fresh_generated / VERDICTS).read_text())["agreeing"])
     ok = [c for c in all_checks if c.key not in paper.ERRATA]
     assert len(ok) >= 40
     survived = []
     for c in ok:
-        assert verify.agrees(c), c.key
+        assert c.key in agreeing, c.key
         k, mutated = _flip_one_term(c.derived)
         if verify.agrees(verify.Check(c.key, sp.Matrix([verify._m(c.printed)[k]]), sp.Matrix([mutated]))):
             survived.append(c.key)
