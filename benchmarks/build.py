@@ -3,7 +3,8 @@
 * generate: ``python -m derivation.generate --out TMP`` (derivation -> CasADi -> C), so the
   committed ``generated/`` is not touched; the output is compared with it byte for byte.
 * first-use compile: a fresh process with ``TETHERED_UAV_CACHE`` set to an empty temporary
-  folder loads ``tethered_uav.model.generated.load()`` (compiles every generated C group) and then builds
+  folder loads ``tethered_uav.model.generated.load()`` and compiles every generated C group (a run compiles
+  only the groups it calls, on first use; here all of them) and then builds
   and compiles C1's closed-loop rollout (``build_step`` + ``compile_rollout``: codegen and cc);
   and, with another empty cache, the whole ``tethered-uav run C1`` process (first use end to end).
 """
@@ -30,6 +31,7 @@ with warnings.catch_warnings(record=True) as caught:
     from tethered_uav.model import generated as dynamics
     t1 = time.perf_counter()
     m = dynamics.load()
+    external = sum(f.class_name() == "External" for f in m.functions.values())   # compiles every group
     t2 = time.perf_counter()
     from tethered_uav.sim import closed_loop as cl
     from tethered_uav.scenarios import run as scenarios
@@ -41,7 +43,7 @@ with warnings.catch_warnings(record=True) as caught:
     t5 = time.perf_counter()
 print(json.dumps({"import": t1 - t0, "load": t2 - t1, "setup": t3 - t2, "build_step": t4 - t3,
                   "compile_rollout": t5 - t4, "groups": len(m.manifest["groups"]),
-                  "external": sum(f.class_name() == "External" for f in m.functions.values()),
+                  "external": external,
                   "functions": len(m.functions), "rollout_class": chunk.class_name(),
                   "warnings": [str(w.message)[:200] for w in caught]}))
 """

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group, verified
+from tethered_uav.model.generated import Model
 
 GROUP = "toy"
 
@@ -117,6 +118,23 @@ def _concurrent_worker(gen_dir: str, cache: str, barrier, queue) -> None:
     barrier.wait()
     fn = load_group(Path(gen_dir), GROUP, Path(cache))["jac_f_toy"]
     queue.put((fn.class_name(), np.array(ca.densify(fn(np.arange(6.0), np.ones(3))))))
+
+
+def test_a_model_compiles_a_group_on_the_first_use_of_one_of_its_functions(gen_dir: Path, cache_dir: Path) -> None:
+    """``Model`` over two groups: nothing is compiled until a function is called for; then only its group,
+    and the values are the compiled ones (also through ``fast``)."""
+    for ext in ("c", "h"):
+        shutil.copy(gen_dir / f"{GROUP}.{ext}", gen_dir / f"other.{ext}")
+    names = [fn.name() for fn in toy_functions()]
+    (gen_dir / "manifest.json").write_text(json.dumps({"groups": {GROUP: names[:2], "other": names[2:]}}))
+    model = Model(gen_dir)
+    assert libraries(cache_dir) == [] and sorted(model.functions) == sorted(names)
+    fn = model["jac_f_toy"]
+    assert [p.name.split("-")[0] for p in libraries(cache_dir)] == [GROUP] and fn.class_name() == "External"
+    args = random_args(fn, np.random.default_rng(3))
+    assert_same(fn, toy_functions()[1], args)
+    np.testing.assert_allclose(model.fast["jac_f_toy"](*args)[0], dense_outputs(fn, args)[0], rtol=1e-14)
+    assert len(libraries(cache_dir)) == 1
 
 
 def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:

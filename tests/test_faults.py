@@ -191,7 +191,7 @@ def _closed_loop_cache(tmp_path: Path, leave_out: str | None = None) -> Path:
 def test_truncated_library_in_a_run_is_rebuilt(tmp_path):
     """A run whose cached library was cut: rebuilt, the run is the same as with a good cache."""
     cache = _closed_loop_cache(tmp_path)
-    lib = compiled.compile_library(generated_dir() / "environment.c", "environment", cache)   # the cached one
+    lib = compiled.compile_library(generated_dir() / "plant.c", "plant", cache)   # the cached one, which a run loads
     assert compiled.verified(lib)
     size = lib.stat().st_size
     lib.write_bytes(lib.read_bytes()[:size // 3])

@@ -6,7 +6,7 @@ the serialized ``FUNCNAME.casadi`` files (CasADi virtual machine) when no C comp
 Beside each library ``LIB.so.sha256`` holds its size and SHA-256: a library that does not match
 (cut, damaged, or written by a process that was killed) is rebuilt before it is loaded, and one
 that fails to load is rebuilt once, then reported (``CacheError``). ``LIB.so.lock`` lets one process
-build a library while the others wait for it; ``build_groups`` compiles a first run's groups side by side.
+build a library while the others wait for it.
 ``FastFunction`` evaluates one function through preallocated numpy buffers.
 """
 from __future__ import annotations
@@ -22,7 +22,6 @@ import tempfile
 import threading
 import warnings
 from collections.abc import Callable, Iterator
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi
@@ -173,22 +172,6 @@ def _build(compiler: list[str], flags: tuple[str, ...], source: Path, name: str,
         for t in tmps:
             if os.path.exists(t):
                 os.unlink(t)
-
-
-def build_groups(gen_dir: Path, names: list[str], cache_dir: Path | None = None) -> None:
-    """Compile the libraries of the groups ``names`` that the cache lacks side by side, one compiler per
-    core (a first run's seven groups: 25 -> 13 s on two cores). Failures are left to ``load_group``,
-    which reports them."""
-    cache, gen_dir = Path(cache_dir or default_cache_dir()), Path(gen_dir).resolve()
-    names = [n for n in names if (gen_dir, n) not in _LOADED]
-
-    def build(name: str) -> None:
-        with contextlib.suppress(OSError, RuntimeError):
-            compile_library(gen_dir / f"{name}.c", name, cache)
-    if not names:
-        return
-    with ThreadPoolExecutor(max_workers=max(1, min(len(names), os.cpu_count() or 1))) as pool:
-        list(pool.map(build, names))
 
 
 def load_verified(build: Callable[[bool], Path], load: Callable[[Path], dict]) -> dict:

@@ -9,14 +9,14 @@ from __future__ import annotations
 
 import json
 import os
-from collections.abc import Mapping, Sequence
-from functools import cached_property, lru_cache
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from functools import lru_cache
 from pathlib import Path
 
 import casadi as ca
 import numpy as np
 
-from .compiled import FastFunction, build_groups, load_group
+from .compiled import FastFunction, load_group
 from .compiled import require as _require
 from .environment import Waves
 from .parameters import parameters
@@ -34,8 +34,29 @@ def generated_dir() -> Path:
     return PACKAGED if (PACKAGED / "manifest.json").is_file() else SOURCE
 
 
+class _ByGroup(Mapping):
+    """Function name -> ``make(group)[name]``, each group made on the first use of one of its names
+    (a run compiles only the groups it calls)."""
+
+    def __init__(self, groups: dict[str, list[str]], make: Callable[[str], dict]):
+        self._group = {f: g for g, names in groups.items() for f in names}
+        self._make, self._made = make, {}
+
+    def __getitem__(self, name: str):
+        if name not in self._made:
+            self._made.update(self._make(self._group[name]))
+        return self._made[name]
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._group)
+
+    def __len__(self) -> int:
+        return len(self._group)
+
+
 class Model:
-    """All generated function groups of one ``generated/`` folder."""
+    """All generated function groups of one ``generated/`` folder, each compiled (``load_group``) when
+    one of its functions is first used."""
 
     def __init__(self, gen_dir: Path | None = None):
         self.dir = Path(gen_dir) if gen_dir else generated_dir()
@@ -43,12 +64,13 @@ class Model:
         if not manifest.is_file():
             raise FileNotFoundError(f"{manifest} is missing; run `make generate`")
         self.manifest = json.loads(manifest.read_text())
-        self.functions: dict[str, ca.Function] = {}
+        groups = self.manifest["groups"]
+        self.functions: Mapping[str, ca.Function] = _ByGroup(groups, lambda g: load_group(self.dir, g))
+        self.fast: Mapping[str, FastFunction] = _ByGroup(
+            groups, lambda g: {k: FastFunction(f) for k, f in load_group(self.dir, g).items()})
+        """Low-overhead call path (``Function.buffer``) for every function."""
         self._graphs: dict[str, ca.Function] = {}
         self._specialized: dict[tuple, ca.Function] = {}
-        build_groups(self.dir, list(self.manifest["groups"]))
-        for group in self.manifest["groups"]:
-            self.functions.update(load_group(self.dir, group))
 
     def __getitem__(self, name: str) -> ca.Function:
         return self.functions[name]
@@ -87,11 +109,6 @@ class Model:
             keep = list(outputs or f.name_out())
             self._specialized[key] = ca.Function(name, ins, [outs[k] for k in keep], f.name_in(), keep, {"cse": True})
         return self._specialized[key]
-
-    @cached_property
-    def fast(self) -> dict[str, FastFunction]:
-        """Low-overhead call path (``Function.buffer``) for every function."""
-        return {k: FastFunction(f) for k, f in self.functions.items()}
 
     @property
     def n_waves(self) -> int:
