@@ -144,7 +144,7 @@ def test_R1_orthogonal_det_one():
 
 def test_R2_maps_euler_rates_to_body_rate_of_R1():
     R = paper.R1(S.phi_u, S.theta_u, S.psi_u)
-    W = sp.simplify(R.T * ddt(R))
+    W = R.T * ddt(R)                       # checked numerically (num_zero): no simplify needed
     om = E("(2)") * sp.Matrix([S.phi_u_d, S.theta_u_d, S.psi_u_d])
     assert zero(sp.Matrix([W[2, 1] - om[0], W[0, 2] - om[1], W[1, 0] - om[2]]))
 
