@@ -57,7 +57,7 @@ def generate() -> tuple[float, list[str], int]:
     return wall, sorted(n for n in fresh.keys() | have.keys() if fresh.get(n) != have.get(n)), len(fresh)
 
 
-def first_use() -> tuple[float, dict, float]:
+def first_use() -> tuple[float, dict, float, int]:
     cache = Path(tempfile.mkdtemp(prefix="bench-cold-cache-"))
     cache2 = Path(tempfile.mkdtemp(prefix="bench-cold-cache-"))
     out = Path(tempfile.mkdtemp(prefix="bench-cold-out-"))
@@ -69,10 +69,11 @@ def first_use() -> tuple[float, dict, float]:
         cli = [str(exe)] if exe.is_file() else [sys.executable, "-m", "tethered_uav.cli"]
         wall_run, _ = run_process([*cli, "run", "C1", "--out", str(out), "--quiet"],
                                   env={**os.environ, "TETHERED_UAV_CACHE": str(cache2)})
+        n_run = len(list(cache2.glob("*.so")))
     finally:
         for d in (cache, cache2, out):
             shutil.rmtree(d, ignore_errors=True)
-    return wall, info, wall_run
+    return wall, info, wall_run, n_run
 
 
 def section(do_generate: bool = True, do_compile: bool = True) -> Section:
@@ -92,7 +93,7 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
     else:
         floors.append(Floor("7", "`make generate` ≤ 2 min", "not measured (skipped)", None, ""))
     if do_compile:
-        wall, info, wall_run = first_use()
+        wall, info, wall_run, n_run = first_use()
         total = info["load"] + info["build_step"] + info["compile_rollout"]
         say(f"  first use: dynamics.load() {sec(info['load'])} ({info['libraries'] - 1} groups), build_step "
             f"{sec(info['build_step'])}, compile_rollout {sec(info['compile_rollout'])}; process {sec(wall)}; "
@@ -101,9 +102,12 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
                             f"{sec(total)} (process {sec(wall)}; cold `tethered-uav run C1` {sec(wall_run)})",
                             total <= FLOOR_COMPILE,
                             "empty cache: `dynamics.load()` + C1's `build_step` + `compile_rollout`, one run"))
-        floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s", sec(total), total <= FLOOR_COMPILE_28,
-                            "as issue 7's; limit: `cc -O3` of the generated C groups (one after the other) and of "
-                            "the closed loop's mapaccum source (see the parts below)"))
+        floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s",
+                            f"{sec(wall_run)} (the whole cold `tethered-uav run C1`, {n_run} libraries compiled)",
+                            wall_run <= FLOOR_COMPILE_28,
+                            "empty cache: the first `tethered-uav run C1` process end to end, interpreter start and the "
+                            "run included; it compiles only what the run calls (a generated group on the first use of "
+                            "one of its functions) and the closed loop's mapaccum source (see the parts below)"))
         compiled = info["external"] == info["functions"] and info["rollout_class"] == "External"
         parts.append(
             f"- First-use compile, a fresh process with `TETHERED_UAV_CACHE` an empty temporary folder (one run): "
@@ -116,7 +120,8 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
             f"(`External`): {'yes' if compiled else 'NO (VM fallback)'}"
             + (f"; warnings: {info['warnings']}" if info["warnings"] else "") + ".")
         parts.append(f"- First use end to end: `tethered-uav run C1 --quiet` with another empty cache folder "
-                     f"(compiles everything, then runs C1 and writes its files): **{sec(wall_run)}** process wall time.")
+                     f"(compiles the {n_run} libraries the run calls, then runs C1 and writes its files): "
+                     f"**{sec(wall_run)}** process wall time.")
     else:
         floors.append(Floor("7", "first-use compile ≤ 60 s", "not measured (skipped)", None, ""))
         floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s", "not measured (skipped)", None, ""))

@@ -26,10 +26,12 @@ def files(folder: Path) -> dict[str, bytes]:
 
 
 def as_from_a_terminal(then=None):
-    """A child's preexec: SIGINT by its default action, as a command typed at a terminal has it (a suite
-    started in the background of a shell without job control inherits it ignored), then ``then``."""
+    """A child's preexec: SIGINT and SIGHUP by their default action, as a command typed at a terminal has
+    them (a suite started in the background of a shell without job control inherits SIGINT ignored, one
+    started under nohup SIGHUP), then ``then``."""
     def preexec() -> None:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
+        signal.signal(signal.SIGHUP, signal.SIG_DFL)
         if then:
             then()
     return preexec
@@ -91,6 +93,16 @@ def test_signal_during_the_save_leaves_a_complete_result(previous, sig, code):
     assert sorted(files(previous)) == ["C1.csv", "C1.json"]            # no temporary files
     res = RunResult.load(previous, "C1")
     assert res.completed and res["t"][-1] == pytest.approx(1.98)
+
+
+def test_a_hangup_under_nohup_is_ignored(previous):
+    """Started with SIGHUP ignored (``nohup``): a SIGHUP during the save changes nothing, the run ends with 0
+    and its result is complete (the command does not take over a signal its caller ignores)."""
+    ignore = lambda: signal.signal(signal.SIGHUP, signal.SIG_IGN)  # noqa: E731
+    proc = tethered_uav("SIGHUP", "run", "C1", "--duration", "2", "--out", previous, "--quiet", script=KILL_AT_RENAME,
+                        preexec=ignore)
+    assert proc.returncode == 0 and proc.stderr == "", proc.stderr
+    assert RunResult.load(previous, "C1")["t"][-1] == pytest.approx(1.98)
 
 
 def test_kill_during_the_save_is_detected(previous, capsys):

@@ -75,7 +75,8 @@ def held_signals() -> Iterator[None]:
         yield
         return
     caught: list[int] = []
-    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in HELD}
+    old = {s: signal.signal(s, lambda number, frame: caught.append(number))
+           for s in HELD if signal.getsignal(s) is not signal.SIG_IGN}     # an ignored one stays ignored (nohup)
     try:
         yield
     finally:

@@ -36,13 +36,20 @@ def _raise(signum: int, frame) -> None:
     raise Terminated(signum)
 
 
+def heeded(signals: tuple[int, ...]) -> list[int]:
+    """The signals of ``signals`` that this process does not ignore: one that it inherited ignored (SIGHUP
+    under ``nohup``) stays ignored, as the one who started it asked."""
+    return [s for s in signals if signal.getsignal(s) is not signal.SIG_IGN]
+
+
 @contextlib.contextmanager
 def on_signals() -> Iterator[None]:
-    """SIGTERM and SIGHUP raise ``Terminated`` inside the block (main thread only; elsewhere as is)."""
+    """SIGTERM and SIGHUP raise ``Terminated`` inside the block (main thread only; elsewhere as is; an
+    ignored one stays ignored, ``heeded``)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    old = {s: signal.signal(s, _raise) for s in SIGNALS}
+    old = {s: signal.signal(s, _raise) for s in heeded(SIGNALS)}
     try:
         yield
     finally:
@@ -54,7 +61,7 @@ def _start_worker(parent: int) -> None:
     """A worker's first act: SIGINT to the command, SIGTERM and SIGHUP as the system's, gone with its parent."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     os.setpgid(0, 0)                    # a group of its own, with the compilers it starts: ended as one
-    for s in SIGNALS:
+    for s in heeded(SIGNALS):
         signal.signal(s, signal.SIG_DFL)
     with contextlib.suppress(OSError, AttributeError):
         ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
