@@ -320,7 +320,7 @@ def test_a_worker_deaf_to_sigterm_is_killed_and_the_command_does_not_wait_for_it
     with pytest.raises(KeyboardInterrupt):
         with workers.pool(1) as ex:
             ex.submit(_deaf_worker)
-            pid = next(iter(ex._processes))
+            pid = next(iter(ex.executor._processes))
             subprocess.run(["sleep", "1"])                      # the task has begun
             raise KeyboardInterrupt
     assert time.monotonic() - start < 60                       # not the task's 120 s

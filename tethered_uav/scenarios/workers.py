@@ -6,18 +6,23 @@ process group of its own (with the compilers it starts), take SIGTERM and SIGHUP
 SIGTERM when the command dies, even by SIGKILL (``PR_SET_PDEATHSIG``). When the command leaves the
 block by an exception (``Terminated``, ``KeyboardInterrupt``, an error), the pending work is
 cancelled and every worker's group is sent SIGTERM and the worker waited for (``TERM_WAIT``, then
-SIGKILL), so none goes on writing after it and the command never waits for one that hangs.
+SIGKILL), so none goes on writing after it and the command never waits for one that hangs. Results come
+back through files (``Pool``), so that a worker ended mid-way leaves no half message in the pool's pipe.
 ``on_signals`` turns SIGTERM and SIGHUP into ``Terminated`` in the command's main thread.
 """
 from __future__ import annotations
 
 import contextlib
 import ctypes
+import functools
 import os
+import pickle
+import shutil
 import signal
+import tempfile
 import threading
-from collections.abc import Iterator
-from concurrent.futures import ProcessPoolExecutor
+from collections.abc import Callable, Iterable, Iterator
+from concurrent.futures import Future, ProcessPoolExecutor
 
 SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 TERM_WAIT = 10.0                        # s a worker has to end after SIGTERM before it is killed
@@ -69,12 +74,53 @@ def _start_worker(parent: int) -> None:
         os._exit(1)
 
 
+def _through_file(folder: str, fn: Callable, *args):
+    """fn(*args) pickled into a new file of ``folder``, whose path is what the worker sends back. That message
+    is a few hundred bytes, written to the pipe in one piece: a worker ended while sending cannot leave half
+    of a large result in the pipe, where CPython's ProcessPoolExecutor would wait for the rest for ever and
+    hold the command's exit (seen as a hung ``montecarlo`` after Ctrl-C, about one time in thirty)."""
+    fd, path = tempfile.mkstemp(dir=folder, suffix=".pickle")
+    with os.fdopen(fd, "wb") as fh:
+        pickle.dump(fn(*args), fh, pickle.HIGHEST_PROTOCOL)
+    return path
+
+
+def _read(path: str):
+    with open(path, "rb") as fh:
+        value = pickle.load(fh)
+    os.unlink(path)
+    return value
+
+
+class _Result:
+    def __init__(self, future: Future):
+        self._future = future
+
+    def result(self):
+        return _read(self._future.result())
+
+
+class Pool:
+    """``submit(fn, *args).result()`` and ``map(fn, items)`` in the worker processes, each result handed back
+    through a file (``_through_file``)."""
+
+    def __init__(self, executor: ProcessPoolExecutor, folder: str):
+        self.executor, self._folder = executor, folder
+
+    def submit(self, fn: Callable, *args) -> _Result:
+        return _Result(self.executor.submit(_through_file, self._folder, fn, *args))
+
+    def map(self, fn: Callable, items: Iterable) -> Iterator:
+        return map(_read, self.executor.map(functools.partial(_through_file, self._folder, fn), items))
+
+
 @contextlib.contextmanager
-def pool(workers: int) -> Iterator[ProcessPoolExecutor]:
+def pool(workers: int) -> Iterator[Pool]:
     """``workers`` processes; on any exception out of the block, cancelled, terminated and reaped."""
     ex = ProcessPoolExecutor(workers, initializer=_start_worker, initargs=(os.getpid(),))
+    folder = tempfile.mkdtemp(prefix="tethered-uav-results-")
     try:
-        yield ex
+        yield Pool(ex, folder)
     except BaseException:
         processes = list((getattr(ex, "_processes", None) or {}).values())
         ex.shutdown(wait=False, cancel_futures=True)
@@ -92,4 +138,7 @@ def pool(workers: int) -> Iterator[ProcessPoolExecutor]:
                     p.kill()
                     p.join()
         raise
-    ex.shutdown(wait=True)
+    else:
+        ex.shutdown(wait=True)
+    finally:
+        shutil.rmtree(folder, ignore_errors=True)
