@@ -121,7 +121,7 @@ def test_dask_missing_is_a_one_line_error(monkeypatch, tmp_path, capsys):
 @pytest.mark.slow
 def test_a_local_dask_cluster_gives_the_same_results(base):
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
         assert _same(base, mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address))
 
 
@@ -132,7 +132,7 @@ def test_a_batch_lost_on_the_dask_cluster_is_one_line_and_the_runs_before_it_are
     real = mc.run_batch
     monkeypatch.setattr(mc, "run_batch", lambda b: real(b) if b.seeds[0] == base.seeds[0] else 1 / 0)
     kept = []
-    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=None) as cluster:
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=":0") as cluster:
         with pytest.raises(mc.DaskLost, match=r"runs 5-6 did not come back \(ZeroDivisionError: division by zero\); "
                                               "the runs before them are kept"):
             mc.run("C1", 6, seed=3, duration=D, batch=4, dask=cluster.scheduler_address, keep=kept.append)
