@@ -65,6 +65,12 @@ def check_files(paths: Iterable[Path], what: str = "") -> None:
         check_file(p, what)
 
 
+def heeded(signals: tuple[int, ...]) -> list[int]:
+    """The signals of ``signals`` that this process does not ignore: one that it inherited ignored (SIGHUP
+    under ``nohup``) stays ignored, as the one who started it asked."""
+    return [s for s in signals if signal.getsignal(s) is not signal.SIG_IGN]
+
+
 @contextlib.contextmanager
 def held_signals() -> Iterator[None]:
     """SIGINT, SIGTERM and SIGHUP recorded, not acted on, until the block ends; then the first one
@@ -75,8 +81,7 @@ def held_signals() -> Iterator[None]:
         yield
         return
     caught: list[int] = []
-    old = {s: signal.signal(s, lambda number, frame: caught.append(number))
-           for s in HELD if signal.getsignal(s) is not signal.SIG_IGN}     # an ignored one stays ignored (nohup)
+    old = {s: signal.signal(s, lambda number, frame: caught.append(number)) for s in heeded(HELD)}
     try:
         yield
     finally:

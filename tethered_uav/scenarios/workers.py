@@ -24,6 +24,8 @@ import threading
 from collections.abc import Callable, Iterable, Iterator
 from concurrent.futures import Future, ProcessPoolExecutor
 
+from ..io.atomic import heeded
+
 SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 TERM_WAIT = 10.0                        # s a worker has to end after SIGTERM before it is killed
 PR_SET_PDEATHSIG = 1
@@ -39,12 +41,6 @@ class Terminated(BaseException):
 
 def _raise(signum: int, frame) -> None:
     raise Terminated(signum)
-
-
-def heeded(signals: tuple[int, ...]) -> list[int]:
-    """The signals of ``signals`` that this process does not ignore: one that it inherited ignored (SIGHUP
-    under ``nohup``) stays ignored, as the one who started it asked."""
-    return [s for s in signals if signal.getsignal(s) is not signal.SIG_IGN]
 
 
 @contextlib.contextmanager
