@@ -165,6 +165,11 @@ class OCP:
         full[names.index("r")] = p[list(pl.model.manifest["params"]).index("l")]
         return full, ca.vertcat(full, x[-4:])
 
+    def _taut_part(self, z):
+        """The taut-layout x of a plant state (or rate) z = [slack-layout state, u_a]: ``_embed`` undone."""
+        nxs = len(self.plant.model.manifest["state_slack"])
+        return ca.vertcat(z[:nxs][self.taut_idx], z[nxs:])
+
     def _split_q(self, q):
         n_p, n_e = len(self.plant.p), len(self.plant.env_at(0.0))
         return q[:n_p], q[n_p:n_p + n_e], q[n_p + n_e:]
@@ -174,24 +179,21 @@ class OCP:
         RK4 of (45) with the motor lag of Section 4.1) of h / substeps, and its Jacobians by AD."""
         x, u, t, q = ca.SX.sym("x", self.nx), ca.SX.sym("u", self.nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(q)
-        nxs = len(self.plant.model.manifest["state_slack"])
-        z = self._step(self._embed(x, p)[1], u, p, t, env, self.h / self.s.substeps, act)[0]
-        x_next = ca.vertcat(z[:nxs][self.taut_idx], z[nxs:])
+        x_next = self._taut_part(self._step(self._embed(x, p)[1], u, p, t, env, self.h / self.s.substeps, act)[0])
         return ca.Function("nmpc_rk4", [x, u, t, q], [x_next, ca.jacobian(x_next, x),
                                                        ca.jacobian(x_next, u)])
 
     def rk4_stages(self) -> ca.Function:
-        """``rk4`` built for compiling: the four RK4 stages call the generated z-rate (``rate_taut``, the
-        one that ``step_taut`` integrates) as one subroutine, the Jacobians by AD through the stages in
-        one pass over (x, u), each stage's directional derivatives from the rate's own Jacobian
-        (``jac_penalty`` 0). Same values as ``rk4`` (test); a third of its C: 18 s of gcc against 53 s, as fast."""
+        """``rk4`` built for compiling: the four RK4 stages call the generated z-rate (``rate_taut``, the one
+        that ``step_taut`` integrates: (45) with the motor lag of Section 4.1) as one subroutine, the Jacobians
+        by AD through the stages in one pass over (x, u), each stage's directional derivatives from the rate's
+        own Jacobian (``jac_penalty`` 0). Same values as ``rk4`` (test); a third of its C: 18 s of gcc against
+        53 s, as fast."""
         pl, nx = self.plant, self.nx
         xs, us, ts, qs = ca.SX.sym("x", nx), ca.SX.sym("u", self.nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(qs)
-        nxs = len(pl.model.manifest["state_slack"])
         z_dot = pl.model.casadi("rate_taut" + pl.suffix)(self._embed(xs, p)[1], us, p, ts, env, act)[0]
-        rate = ca.Function("nmpc_rate", [xs, us, ts, qs], [ca.vertcat(z_dot[:nxs][self.taut_idx], z_dot[nxs:])],
-                           {"jac_penalty": 0})
+        rate = ca.Function("nmpc_rate", [xs, us, ts, qs], [self._taut_part(z_dot)], {"jac_penalty": 0})
         xu, t, q = ca.MX.sym("xu", nx + self.nu), ca.MX.sym("t"), ca.MX.sym("q", self.nq)
         x, u, h = xu[:nx], xu[nx:], self.h / self.s.substeps
         k1 = rate(x, u, t, q)
