@@ -22,8 +22,8 @@ from pathlib import Path
 import casadi as ca
 import sympy as sp
 
+from . import radiation, terms, tether_functions, water
 from . import symbols as S
-from . import terms, tether_functions, water
 from .equations import write_equations
 from .immersion import clearance
 from .model import build
@@ -51,11 +51,13 @@ class Inputs:
         self.env = ca.SX.sym("env", len(S.ENV))
         self.qdd = ca.SX.sym("qdd", self.n)
         self.T = ca.SX.sym("T")
+        self.F_r = ca.SX.sym("F_r", len(radiation.MODES))
         allq = {s.name: s for s in S.q + (S.r,)}
         alld = {s.name: s for s in S.qd + (S.r_d,)}
         alldd = {s.name: s for s in S.qdd + (S.r_dd,)}
         self.map = {**dict(zip(S.p, ca.vertsplit(self.p))), **dict(zip(S.ENV, ca.vertsplit(self.env))),
-                    S.t: self.t, S.u1: self.u[0], S.u2: self.u[1], S.u3: self.u[2], S.u4: self.u[3], S.T: self.T}
+                    S.t: self.t, S.u1: self.u[0], S.u2: self.u[1], S.u3: self.u[2], S.u4: self.u[3], S.T: self.T,
+                    **dict(zip(radiation.F_r, ca.vertsplit(self.F_r)))}
         for i, nme in enumerate(names):
             self.map[allq[nme]] = self.x[i]
             self.map[alld[nme + "_d"]] = self.x[self.n + i]
@@ -173,22 +175,32 @@ def runtime_model(slack: bool, coupling: str = "full") -> tuple[ca.Function, ca.
     """f(x, u, p, t, env) -> xdot (and T when taut), and its Jacobians in x and u.
 
     Names end in ``_paper`` for the paper's reduced coupling (``model.build``)."""
+    f, I, xdot = _rate(slack, coupling)
+    args, names = [I.x, I.u, I.p, I.t, I.env], ["x", "u", "p", "t", "env"]
+    jac = ca.Function(f"jac_{f.name()}", args, [ca.jacobian(xdot, I.x), ca.jacobian(xdot, I.u)],
+                      names, ["df_dx", "df_du"], CSE)
+    return f, jac
+
+
+def _rate(slack: bool, coupling: str = "full", memory: bool = False) -> tuple[ca.Function, Inputs, ca.SX]:
+    """f(x, u, p, t, env) -> xdot (and T when taut), its inputs and xdot; with ``memory`` the radiation
+    memory forces F_r (``radiation``) are one more input and their generalized forces enter the residual."""
     I = Inputs(slack)
     R = terms.reduced_residual(slack, coupling)[0]
-    R = I.cas(R if slack else _drop_vanishing_tension(R))
+    R = R if slack else _drop_vanishing_tension(R)
+    if memory:
+        R = R - radiation.generalized_force(slack)
+    R = I.cas(R)
     unknowns = ca.vertcat(I.qdd, I.T) if not slack else I.qdd
     A = ca.jacobian(R, unknowns)
     b = -ca.substitute(R, unknowns, ca.SX.zeros(unknowns.shape))
     z = block_solve(A, b, I.n)
     xdot = ca.vertcat(I.x[I.n:], z[:I.n])
-    names = ["x", "u", "p", "t", "env"]
-    args = [I.x, I.u, I.p, I.t, I.env]
-    tag = ("slack" if slack else "taut") + ("_paper" if coupling == "paper" else "")
+    names = ["x", "u", "p", "t", "env"] + (["F_r"] if memory else [])
+    args = [I.x, I.u, I.p, I.t, I.env] + ([I.F_r] if memory else [])
+    tag = ("slack" if slack else "taut") + ("_paper" if coupling == "paper" else "") + ("_bem" if memory else "")
     outs, onames = ([xdot], ["xdot"]) if slack else ([xdot, z[I.n]], ["xdot", "T"])
-    f = ca.Function(f"f_{tag}", args, outs, names, onames, CSE)
-    jac = ca.Function(f"jac_f_{tag}", args, [ca.jacobian(xdot, I.x), ca.jacobian(xdot, I.u)],
-                      names, ["df_dx", "df_du"], CSE)
-    return f, jac
+    return ca.Function(f"f_{tag}", args, outs, names, onames, CSE), I, xdot
 
 
 def _reduced_sympy(e):
@@ -200,7 +212,8 @@ def _reduced_sympy(e):
     return terms.on_surface(e if isinstance(e, sp.MatrixBase) else sp.Matrix([e]))
 
 
-def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "") -> list[ca.Function]:
+def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "",
+                    memory: bool = False) -> list[ca.Function]:
     """What the simulator integrates and reports, all on the slack state layout
     x = [q_red, r, q_red_dot, r_dot] (a taut state has r = l, r_dot = 0).
 
@@ -210,6 +223,9 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
       ``step_taut`` also returns T at the start of the step (the constraint force).
     - ``rate_taut``/``rate_slack``: the z-rate that these steps integrate (for integrators built
       around it, as the NMPC's, which calls it as one subroutine per stage).
+    - with ``memory`` (the models ``f_*_bem``, the plant option hydro = "bem"): the radiation memory's
+      states appended, z = [x, u_a, xi], and its fits one more input ``rad`` (``radiation.memory``);
+      only the steps and rates are made.
     - ``impact``: the plastic impact when the tether snaps taut: the velocity jump
       dv = -M^-1 e (e.v)/(e.M^-1 e), e the r direction, removes r_dot and conserves the momenta
       of every motion the tether leaves free, so the kinetic energy cannot increase.
@@ -228,23 +244,31 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
     n = I.n
     taut_idx = [i for i in range(2 * n) if i not in (n - 1, 2 * n - 1)]
     ua, uc, h, act = ca.SX.sym("u_a", 4), ca.SX.sym("u_c", 4), ca.SX.sym("h"), ca.SX.sym("act", 2)
-    z = ca.vertcat(I.x, ua)
+    xi = ca.SX.sym("xi", radiation.N_XI if memory else 0)
+    rad = [ca.SX.sym("rad", radiation.N_RAD)] if memory else []
+    z = ca.vertcat(I.x, ua, xi)
     sat = ca.vertcat(ca.fmin(ca.fmax(uc[0], 0), act[1]), uc[1:])
+    if memory:
+        sym = {**I.map, **dict(zip(radiation.XI, ca.vertsplit(xi))), **dict(zip(radiation.RAD, ca.vertsplit(rad[0])))}
+        mem = ca.Function("memory", [I.x, xi, I.p, I.t, I.env, *rad],
+                          list(to_casadi(list(m), sym) for m in radiation.memory(radiation.velocity())))
 
     def rhs(zz, tt, taut: bool):
-        x, u = zz[:2 * n], zz[2 * n:]
+        x, u, xi_ = zz[:2 * n], zz[2 * n:2 * n + 4], zz[2 * n + 4:]
         lag = (sat - u) / act[0]
+        F_r, xi_dot = mem(x, xi_, I.p, tt, I.env, *rad) if memory else (None, ca.SX(0, 1))
+        forces = [F_r] if memory else []
         if taut:
-            xd18, T = f_taut(x[taut_idx], u, I.p, tt, I.env)
+            xd18, T = f_taut(x[taut_idx], u, I.p, tt, I.env, *forces)
             xd = ca.SX.zeros(2 * n)
             xd[taut_idx] = xd18
-            return ca.vertcat(xd, lag), T
-        return ca.vertcat(f_slack(x, u, I.p, tt, I.env), lag), ca.SX(0)
+            return ca.vertcat(xd, lag, xi_dot), T
+        return ca.vertcat(f_slack(x, u, I.p, tt, I.env, *forces), lag, xi_dot), ca.SX(0)
 
     steps = []
     for taut in (True, False):
         z_dot, T0 = rhs(z, I.t, taut)
-        args, names = [z, uc, I.p, I.t, I.env, act], ["z", "u_c", "p", "t", "env", "act"]
+        args, names = [z, uc, I.p, I.t, I.env, act, *rad], ["z", "u_c", "p", "t", "env", "act"] + ["rad"] * memory
         outs, onames = ([z_dot, T0], ["z_dot", "T"]) if taut else ([z_dot], ["z_dot"])
         steps.append(ca.Function(("rate_taut" if taut else "rate_slack") + suffix, args, outs, names, onames))
         k1, T1 = z_dot, T0
@@ -252,7 +276,7 @@ def plant_functions(f_taut: ca.Function, f_slack: ca.Function, suffix: str = "")
         k3, _ = rhs(z + h / 2 * k2, I.t + h / 2, taut)
         k4, _ = rhs(z + h * k3, I.t + h, taut)
         z_next = z + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        args, names = [z, uc, I.p, I.t, I.env, h, act], ["z", "u_c", "p", "t", "env", "h", "act"]
+        args, names = [z, uc, I.p, I.t, I.env, h, act, *rad], ["z", "u_c", "p", "t", "env", "h", "act"] + ["rad"] * memory
         outs, onames = ([z_next, T1], ["z_next", "T"]) if taut else ([z_next], ["z_next"])
         steps.append(ca.Function(("step_taut" if taut else "step_slack") + suffix, args, outs, names, onames))
     if suffix:
@@ -412,6 +436,8 @@ def all_functions() -> dict[str, list[ca.Function]]:
             "plant": plant_functions(f_t, f_s),
             "dynamics_paper": [f_tp, f_sp],
             "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
+            **{f"plant{c}_bem": plant_functions(_rate(False, k, True)[0], _rate(True, k, True)[0], f"{c}_bem", True)
+               for k, c in (("full", ""), ("paper", "_paper"))},
             "model_terms": full_terms(),
             "controller_terms": controller_functions(),
             "environment": environment_functions()}
@@ -465,7 +491,8 @@ def write(out: Path) -> None:
     manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()},
                 "state_taut": [*RED, *(n + "_d" for n in RED)],
                 "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
-                "params": list(S.PARAM_NAMES), "env": list(S.ENV_NAMES), "n_waves": S.N_WAVES}
+                "params": list(S.PARAM_NAMES), "env": list(S.ENV_NAMES), "n_waves": S.N_WAVES,
+                "radiation": {"modes": list(radiation.MODES), "order": radiation.ORDER}}
     (out / "manifest.json").write_text(json.dumps(manifest, indent=1) + "\n")
     write_equations(out / "equations.md")
 

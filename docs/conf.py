@@ -36,6 +36,7 @@ source_suffix = {".rst": "restructuredtext", ".md": "myst-nb"}   # .rst first: a
 exclude_patterns = [
     "_build", "README.md",
     "nmpc_benchmark.md",             # written by benchmarks.nmpc; included by nmpc.md
+    "hydro_runs.md",                 # written by benchmarks.hydro_bem; included by hydro.md
 ]
 templates_path = ["_templates"]
 # FIDELITY.md shows each run's JSON, where Python writes an infinite setting as Infinity (not JSON):

@@ -61,6 +61,10 @@ BAD_TOML = "BAD_TOML"
     (["run", "S1_survey", "--set", "path.k_i=-1"], "path.k_i: expected a finite number in [0, 10], got -1"),
     (["run", "C2", "--set", "nmpc.hang_margin=1"], "C2.toml: nmpc.hang_margin: expected a finite number in [0, 1), got 1"),
     (["run", "C2", "--set", "nmpc.weights.u_b=-3"], "C2.toml: nmpc.weights.u_b: expected a finite number in [0, 1e+06], got -3"),
+    (["run", "C2", "--set", "hydro=bem", "--set", "parameters.m_b=14"],
+     "hydro = 'bem': the committed BEM table of system 'table1' is for m_b = 12.5, the run has 14; compute the table "
+     "of this hull with `tethered-uav hydro`"),
+    (["run", "C2", "--set", "hydro=strip"], "C2.toml: hydro 'strip' is unknown (known: table1, bem)"),
     (["figures", "/nonexistent-folder"], "no runs"),
     (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
 ])

@@ -59,23 +59,12 @@ def test_refit_reproduces_the_committed_order():
         assert fit.order == committed.order and fit.error <= radiation.TOLERANCE
 
 
-def _heave_pole(t: dict) -> complex:
-    """The free heave's complex frequency predicted from the BEM table alone: the root near resonance of the
-    impedance C33 + s² (m_b + A33(ω)) + s B33(ω) at s = jω, continued off the axis by a cubic in s fitted
-    over 6-11 rad/s (the heave resonance's neighbourhood)."""
-    w, near = t["omega"], (t["omega"] >= 6.0) & (t["omega"] <= 11.0)
-    s = 1j * w[near]
-    Z = t["stiffness"][2, 2] + s ** 2 * (t["mass"] + t["A"][near, 2, 2]) + s * t["B"][near, 2, 2]
-    roots = np.roots(np.linalg.lstsq(np.vander(s, 4), Z, rcond=None)[0])
-    return complex(roots[np.argmin(np.abs(roots.imag - 8.0) + 100 * (roots.real > 0))])
-
-
 @pytest.mark.parametrize("system", ["table1", "S1"])
 def test_free_heave_decay_against_the_bem_prediction(system):
     """Cummins' heave equation (m_b + A33(∞)) z̈ + C x_r + C33 z = 0, ẋ_r = A x_r + B ż with the fitted memory,
     released from 1 cm: its period and damping ratio (over the 2nd to 5th peaks, once the memory's own
-    transients have died out) within 5 % of those predicted from A33(ω), B33(ω) and C33. (The buoy's plant does
-    not take this model yet: docs/hydro.md, "What the plant option needs".)"""
+    transients have died out) within 5 % of those predicted from A33(ω), B33(ω) and C33 (the same decay through
+    the plant: test_hydro_plant.py)."""
     t = tables.load(system)
     fit, n = radiation.fits(t)[2], radiation.fits(t)[2].order
     m, c33 = float(t["mass"] + t["A_inf"][2, 2]), float(t["stiffness"][2, 2])
@@ -93,6 +82,6 @@ def test_free_heave_decay_against_the_bem_prediction(system):
     period = float(np.mean(np.diff(times[use])))
     sigma = -np.polyfit(times[use], np.log(z[use]), 1)[0]
     zeta = sigma / np.hypot(sigma, 2 * np.pi / period)
-    p = _heave_pole(t)
+    p = tables.heave_pole(t)
     assert period == pytest.approx(2 * np.pi / p.imag, rel=0.05)
     assert zeta == pytest.approx(-p.real / abs(p), rel=0.05)

@@ -15,11 +15,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..model.radiation_memory import MODES  # surge, sway, heave, yaw: the buoy's integrated modes
+
 TOLERANCE = 0.02      # the stated error: max |B̂(ω) − B(ω)| over the table ≤ 2 % of max B(ω)
 MAX_ORDER = 12
 PASSIVE_SLACK = 1e-6  # B̂(ω) ≥ −10⁻⁶ max B̂: the constrained fit's numerical floor, far below the BEM's precision
 ITERATIONS = 30
-MODES = (0, 1, 2, 5)  # surge, sway, heave, yaw: the buoy's integrated modes (Assumption 2 drops roll and pitch)
 
 
 @dataclass(frozen=True)

@@ -3,16 +3,13 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from ..errors import ConfigError
 from ..model.parameters import parameters
+from ..model.radiation_memory import DATA, SYSTEMS, load, path  # noqa: F401 (the committed tables: where, which, read)
 from ..scenarios import config
 
-DATA = Path(__file__).resolve().parent / "data"
-SYSTEMS = ("table1", "S1", "S2")          # the systems whose tables are committed
 OMEGA = np.round(np.arange(1, 76) * 0.2, 10)    # rad/s: 0.2-15, uniform (the radiation kernel's cosine transform)
 HEADINGS = np.arange(5) * np.pi / 4      # rad: 0 (following, along +x) to pi; the hull is symmetric about both axes
 PANEL = 0.025                            # m: the committed mesh (capytaine's rule allows 20.9 rad/s; its B(ω) spikes above 16.5)
@@ -22,18 +19,6 @@ MODES = ("surge", "sway", "heave", "roll", "pitch", "yaw")
 def draft(p: dict[str, float]) -> float:
     """The floating draft of the cuboid hull at rest: m_b = ρ_w l_b h_b d (Archimedes, (22))."""
     return p["m_b"] / (p["rho_w"] * p["l_b"] * p["h_b"])
-
-
-def path(system: str, folder: Path = DATA) -> Path:
-    return Path(folder) / f"hydro_{system}.npz"
-
-
-def load(system: str, folder: Path = DATA) -> dict[str, np.ndarray]:
-    """The arrays of a hydro table (``hydro.bem.hull_tables``) and the command that wrote it."""
-    if system not in SYSTEMS and folder == DATA:
-        raise ConfigError(f"hydro: no committed table for system {system!r} (committed: {', '.join(SYSTEMS)})")
-    with np.load(path(system, folder), allow_pickle=False) as f:
-        return {k: f[k] for k in f.files}
 
 
 def encounter_band(system: str) -> tuple[float, float]:
@@ -69,6 +54,17 @@ def heave_resonance(t: dict[str, np.ndarray]) -> float:
         return float("nan")
     i = int(crossing[0])
     return float(w[i] - residual[i] * (w[i + 1] - w[i]) / (residual[i + 1] - residual[i]))
+
+
+def heave_pole(t: dict) -> complex:
+    """The free heave's complex frequency predicted from the BEM table alone: the root near resonance of the
+    impedance C33 + s² (m_b + A33(ω)) + s B33(ω) at s = jω, continued off the axis by a cubic in s fitted
+    over 6-11 rad/s (the heave resonance's neighbourhood)."""
+    w, near = t["omega"], (t["omega"] >= 6.0) & (t["omega"] <= 11.0)
+    s = 1j * w[near]
+    Z = t["stiffness"][2, 2] + s ** 2 * (t["mass"] + t["A"][near, 2, 2]) + s * t["B"][near, 2, 2]
+    roots = np.roots(np.linalg.lstsq(np.vander(s, 4), Z, rcond=None)[0])
+    return complex(roots[np.argmin(np.abs(roots.imag - 8.0) + 100 * (roots.real > 0))])
 
 
 @dataclass(frozen=True)

@@ -83,14 +83,17 @@ class Model:
         return self._graphs[name]
 
     def specialized(self, name: str, fixed: Mapping[str, float] | None = None,
-                    outputs: Sequence[str] | None = None) -> ca.Function:
+                    outputs: Sequence[str] | None = None, bound: Mapping[str, Sequence[float]] | None = None
+                    ) -> ca.Function:
         """``casadi(name)`` as one SX graph with the entries ``fixed`` of p and env (name -> value)
         taken as constants and only the ``outputs`` named (default all), for building the plant of
         one parameter set and sea. A plant switch's Piecewise folds to the branch taken, the terms
         of a wave of amplitude 0 vanish, and what no output needs is not computed; every value is
-        the generated function's at these inputs. The inputs are unchanged: the fixed entries of p
-        and env are not read."""
-        key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()))
+        the generated function's at these inputs. The inputs are unchanged (the fixed entries of p
+        and env are not read), except the whole inputs ``bound`` (input name -> its values, e.g. the
+        radiation fits ``rad``), which are constants and no longer inputs."""
+        bound = {k: tuple(map(float, v)) for k, v in (bound or {}).items()}
+        key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()), tuple(sorted(bound.items())))
         if key not in self._specialized:
             f = self.casadi(name).expand()
             ins = f.sx_in()
@@ -105,9 +108,13 @@ class Model:
             unknown = set(fixed or {}) - set(self.manifest["params"]) - set(self.manifest["env"])
             if unknown:
                 raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
+            for k, v in bound.items():
+                args[f.index_in(k)] = ca.SX(ca.DM(v))
             outs = dict(zip(f.name_out(), f.call(args)))
             keep = list(outputs or f.name_out())
-            self._specialized[key] = ca.Function(name, ins, [outs[k] for k in keep], f.name_in(), keep, {"cse": True})
+            free = [i for i, k in enumerate(f.name_in()) if k not in bound]
+            self._specialized[key] = ca.Function(name, [ins[i] for i in free], [outs[k] for k in keep],
+                                                 [f.name_in(i) for i in free], keep, {"cse": True})
         return self._specialized[key]
 
     @property

@@ -33,6 +33,8 @@ from ..io.results import NAME as _NAME
 from ..model.environment import Environment, Waves
 from ..model.generated import generated_dir
 from ..model.parameters import SYSTEMS, TABLE1
+from ..model.radiation_memory import HYDRO
+from ..model.radiation_memory import SYSTEMS as BEM_SYSTEMS
 from ..sim.hybrid import IMMERSIONS, IMPACTS
 from . import presets, ranges, tether
 from .ranges import MAX_DURATION, Number
@@ -57,7 +59,7 @@ _SCHEDULE = {f.name: ("filter" if f.name.endswith("_filter") else ranges.SCHEDUL
 _NMPC = {f.name: f.default for f in dataclasses.fields(NMPCSettings) if f.name not in ("weights", "torque_max")}
 SCHEMA: dict[str, Any] = {
     "name": NAME, "description": str, "duration": DURATION, "system": str, "coupling": str,
-    "immersion": str, "impact": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
+    "immersion": str, "impact": str, "hydro": str, "strict": bool, "seed": SEED, "noise": bool, "preset": str,
     "plant": ranges.PARAMETERS,
     "controller": _numeric(presets.CONTROLLER, ranges.CONTROLLER),
     "sensors": _numeric(presets.SENSORS, ranges.SENSORS),
@@ -104,6 +106,7 @@ class ScenarioConfig:
     path: dict = dataclasses.field(default_factory=dict)    # a world-frame buoy path (control.guidance)
     impact: str = "plastic"     # sim.hybrid.IMPACTS: the rule at the tether's snap
     tether: dict = dataclasses.field(default_factory=lambda: {"model": "rigid"})    # scenarios.tether.resolve
+    hydro: str = "table1"       # model.radiation_memory.HYDRO: (19)'s radiation damping, or Cummins' memory from the BEM table
 
 
 def _suggest(key: str, known) -> str:
@@ -257,6 +260,12 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     impact = d.get("impact", presets.PRESETS[preset].impact if preset in presets.PRESETS else "plastic")
     if impact not in IMPACTS:
         raise ConfigError(f"{source}: impact {impact!r} is unknown (known: {', '.join(IMPACTS)})")
+    hydro = d.get("hydro", "table1")
+    if hydro not in HYDRO:
+        raise ConfigError(f"{source}: hydro {hydro!r} is unknown (known: {', '.join(HYDRO)})")
+    if hydro == "bem" and system not in BEM_SYSTEMS:
+        raise ConfigError(f"{source}: hydro = 'bem' needs a committed BEM table, and system {system!r} has none "
+                          f"(committed: {', '.join(BEM_SYSTEMS)})")
     e = d.get("environment", {})
     waves = e.get("waves", [])
     env = Environment(Waves(tuple(w["A"] for w in waves), tuple(w["T"] for w in waves),
@@ -290,10 +299,13 @@ def from_data(data: dict, source: str) -> ScenarioConfig:
     if line["model"] == "lumped" and (control != "dsvcs" or d.get("path")):
         raise ConfigError(f"{source}: tether.model = 'lumped' runs in the compiled closed loop of the DSVCS only "
                           "(not with control = 'nmpc' or a [path])")
+    if line["model"] == "lumped" and hydro == "bem":
+        raise ConfigError(f"{source}: tether.model = 'lumped' takes hydro = 'table1' (its generated body step has "
+                          "no radiation memory)")
     return ScenarioConfig(d["name"], d.get("description", ""), d["duration"], system, coupling,
                           d.get("seed", 0), d.get("noise", True), env, params, schedule, source, d,
                           immersion, d.get("strict", presets.PRESETS[preset].strict), preset, settings, control,
-                          d.get("nmpc", {}), d.get("path", {}), impact, line)
+                          d.get("nmpc", {}), d.get("path", {}), impact, line, hydro)
 
 
 def _check_path(table: dict, source: str) -> None:

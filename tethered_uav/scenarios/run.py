@@ -50,7 +50,7 @@ def setup(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None
     T_end = sc.duration if duration is None else duration
     kind = (lambda *a, **k: LumpedPlant(sc.tether, *a, **k)) if sc.tether["model"] == "lumped" else Plant
     plant = kind({**sc.params, **sc.settings["plant"], **(params or {})}, env=sc.env, system=sc.system,
-                 coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact)
+                 coupling=sc.coupling, immersion=sc.immersion, strict=sc.strict, impact=sc.impact, hydro=sc.hydro)
     x0 = plant.state(alpha=np.pi / 4, r=3.5, psi_u=np.pi / 4)
     x0[plant.names.index("z_b")] = plant.floating_z_b(x0)
     x0[plant.names.index("x_b_d"):plant.names.index("x_b_d") + 3] = plant.aux(x0, 0.0)["U_water"]
@@ -117,6 +117,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "seed": getattr(ctl, "seed", None), "sensor_noise": getattr(getattr(ctl, "sensors", None), "enabled", None),
             "controller": type(ctl).__name__, "package_version": __version__, "status": status,
             "system": sc.system, "coupling": sc.coupling, "immersion": plant.immersion, "impact": plant.impact,
+            "hydro": plant.hydro, "hydro_parameters": plant.hydro_params,
             "strict": plant.strict, "tether": sc.tether,
             "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
             "engine": engine, "preset": sc.preset, "settings": sc.settings,

@@ -5,8 +5,9 @@ DSVCS) and the hybrid plant -- as one CasADi function per control period, rolled
 ``build_step(plant, ctl)`` gives ``cl_step(z, w, q) -> (z_next, row, events)`` for one control
 period (``ctl.dt``, made of ``plant.dt`` substeps); the vectors are laid out by ``layouts``:
 
-* ``z``: the plant state and actuators, the modes (taut, wet), the last tension, the stop code
-  and time (``hybrid.period``), then the controller's own state (``ctl.state``);
+* ``z``: the plant state and actuators (and with hydro = "bem" the radiation memory's states ``xi``),
+  the modes (taut, wet), the last tension, the stop code and time (``hybrid.period``), then the
+  controller's own state (``ctl.state``);
 * ``w``: the period's first substep index, then the controller's inputs (``ctl.inputs``);
 * ``q``: parameters p, environment and actuators (no gust: it is a Python callable);
 * ``row``: the plant's state and outputs at the control instant, the command, then the controller's row;
@@ -56,7 +57,8 @@ def layouts(plant: Plant, ctl: CompiledController) -> Layouts:
     to z, its parameters to q, and the buoy end's tension, the stretch and the interior nodes to the row."""
     nx, lumped = 2 * plant.n, isinstance(plant, LumpedPlant)
     line = (("y", 2 * plant.m),) if lumped else ()
-    z = Layout(("x", nx), ("u_a", 4), *line, ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
+    memory = (("xi", plant.n_xi),) if plant.n_xi else ()
+    z = Layout(("x", nx), ("u_a", 4), *memory, *line, ("taut", 1), ("wet", 1), ("T", 1), ("stop", 1), ("t_stop", 1),
                ("c", ctl.state.size))
     w = Layout(("k0", 1), ("ctl", ctl.inputs(np.zeros(1, int)).shape[0]))
     q = Layout(("p", len(plant.p)), ("env", len(plant.env_at(0.0))), ("act", len(plant.act)),
@@ -91,11 +93,14 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
         Z["y"] = y
     else:
         row = L.row.join(values)
-        period = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
-                               plant.impact)
-        zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"]), Z["taut"], Z["wet"], Z["T"],
-                                                        Z["stop"], Z["t_stop"], u_c, W["k0"], Q["p"], envs, Q["act"])
-    Z.update(x=zp[:nx], u_a=zp[nx:], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
+        period = hybrid.period(plant.model, plant.steps, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
+                               plant.impact, plant.rad)
+        zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"], Z.get("xi", ca.MX(0, 1))),
+                                                        Z["taut"], Z["wet"], Z["T"], Z["stop"], Z["t_stop"], u_c,
+                                                        W["k0"], Q["p"], envs, Q["act"])
+        if plant.n_xi:
+            Z["xi"] = zp[nx + 4:]
+    Z.update(x=zp[:nx], u_a=zp[nx:nx + 4], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
     return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"],
                        {"cse": True})      # the aux call of the controller and of the row is made once
 

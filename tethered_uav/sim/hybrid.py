@@ -65,17 +65,21 @@ def n_periods(t_end: float, n: int, dt: float) -> int:
     return k
 
 
-def substep(model: Model, suffix: str, dt: float, fixed: Fixed = (), impact: str = "plastic") -> ca.Function:
+def substep(model: Model, suffix: str, dt: float, fixed: Fixed = (), impact: str = "plastic",
+            rad: tuple[float, ...] = ()) -> ca.Function:
     """(z, taut, u_c, t, p, env, act) -> (z_next, T, taut_next, to_slack, to_taut, t_taut); z is the
-    state and the actuators; the generated steps with the entries ``fixed`` of p and env folded in;
-    ``impact`` (IMPACTS) the rule at the snap."""
+    state and the actuators (and, with ``suffix`` "_bem", the radiation memory's states, continuous
+    through the snap and the slam); the generated steps with the entries ``fixed`` of p and env folded
+    in (and the radiation fits ``rad`` of hydro = "bem"); ``impact`` (IMPACTS) the rule at the snap."""
     names, params = list(model.manifest["state_slack"]), list(model.manifest["params"])
     nx, ir, ird, il = len(names), names.index("r"), names.index("r_d"), params.index("l")
     fx = dict(fixed)
-    taut_f, slack_f = model.specialized("step_taut" + suffix, fx), model.specialized("step_slack" + suffix, fx)
+    bound = {"rad": rad} if rad else None
+    taut_f, slack_f = (model.specialized(f"step_{k}{suffix}", fx, bound=bound) for k in ("taut", "slack"))
+    nz = taut_f.size1_in(0)
     if impact not in IMPACTS:
         raise ValueError(f"impact must be one of {IMPACTS}, not {impact!r}")
-    z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nx + 4), ("z1", nx + 4), ("u_c", 4), ("t", 1), ("T", 1)))
+    z, z1, u, t, T = (ca.MX.sym(n, k) for n, k in (("z", nz), ("z1", nz), ("u_c", 4), ("t", 1), ("T", 1)))
     p, env, act = (ca.MX.sym(n, taut_f.size1_in(i)) for n, i in (("p", 2), ("env", 4), ("act", 6)))
     l = p[il]
     # the tether's switching thresholds (parameters taut_margin, slack_tension; 0 and 0 by default, the
@@ -176,16 +180,16 @@ def reason(code: int, t: float, z_u: float) -> str | None:
 
 
 def period(model: Model, suffix: str, dt: float, n: int, immersion: str = "wetted", strict: bool = False,
-           fixed: Fixed = (), impact: str = "plastic") -> ca.Function:
+           fixed: Fixed = (), impact: str = "plastic", rad: tuple[float, ...] = ()) -> ca.Function:
     """n substeps of dt from substep index k0, each followed by ``after_step``; the plant is frozen
     from the first violation on. (z, taut, wet, T, stop, t_stop, u_c, k0, p, envs, act) ->
     (z, taut, wet, T, stop, t_stop, events): envs has one environment column per substep (a gust
     varies within the period), events one EVENTS column per substep (zero once stopped). The
     entries ``fixed`` of p and env (``fixed_inputs``) are built in as constants and not read; ``impact``
-    the rule at the snap (IMPACTS)."""
-    sub, after = substep(model, suffix, dt, fixed, impact), after_step(model, immersion, strict, fixed)
+    the rule at the snap (IMPACTS); ``rad`` the radiation fits of hydro = "bem" (``substep``)."""
+    sub, after = substep(model, suffix, dt, fixed, impact, rad), after_step(model, immersion, strict, fixed)
     nx = len(model.manifest["state_slack"])
-    z0, u_c = ca.MX.sym("z", nx + 4), ca.MX.sym("u_c", 4)
+    z0, u_c = ca.MX.sym("z", sub.size1_in(0)), ca.MX.sym("u_c", 4)
     taut0, wet0, T0, stop0, t_stop0, k0 = (ca.MX.sym(s) for s in ("taut", "wet", "T", "stop", "t_stop", "k0"))
     p, act = ca.MX.sym("p", sub.size1_in(4)), ca.MX.sym("act", sub.size1_in(6))
     envs = ca.MX.sym("envs", sub.size1_in(5), n)

@@ -64,6 +64,8 @@ class LumpedPlant(Plant):
 
     def __init__(self, spec: dict, *args, **kwargs):
         super().__init__(*args, **kwargs)
+        if self.hydro != "table1":
+            raise ValueError("a lumped-mass line takes hydro 'table1' (its generated body step has no radiation memory)")
         self.spec = spec
         self.line = Line(from_values(spec["line"], spec), length=self.params["l"], n=spec["N"])
         self.k_body = body_steps(self.line, self.params["m_u"], self.dt)

@@ -17,9 +17,11 @@ from functools import lru_cache
 import numpy as np
 
 from ..control.base import Controller, command
+from ..model import radiation_memory as memory
 from ..model.compiled import FastFunction, compile_function
 from ..model.environment import Actuators, Environment
 from ..model.generated import Model, load
+from ..model.parameters import parameters
 from . import hybrid
 
 
@@ -55,10 +57,10 @@ class Result:
 
 @lru_cache(maxsize=None)
 def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
-                     fixed: hybrid.Fixed, impact: str) -> FastFunction:
+                     fixed: hybrid.Fixed, impact: str, rad: tuple[float, ...]) -> FastFunction:
     # gcc -O1: C1's period compiles in 0.9 s of CPU instead of 1.5 s at -O3 (E3's in 1.5 s instead of 2.0 s) and
     # a call costs the same (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3; a stepped run is bound by its Python)
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed, impact),
+    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed, impact, rad),
                                          opt="-O1"))
 
 
@@ -70,18 +72,30 @@ class Plant:
     ``"wetted"`` switches the hull's added mass, radiation damping and bottom friction off in the
     air, ``"authors"`` keeps them (their saturated immersion). ``strict`` stops a run when the buoy
     leaves the water (32). ``impact`` (``hybrid.IMPACTS``): the rule at the tether's snap, the plastic
-    impact or the authors' restart (rates kept, r_dot dropped)."""
+    impact or the authors' restart (rates kept, r_dot dropped). ``hydro`` (``memory.HYDRO``): the
+    radiation damping of (19) (``"table1"``, the parameters' a_ii, b_ii) or Cummins' memory fitted to the
+    committed BEM table of ``system`` (``"bem"``: A(inf) as added mass, the memory's states appended to
+    the plant's state z = [x, u_a, xi]). The BEM values (``hydro_params``) are built into the plant's
+    functions; ``p`` and ``params`` stay the scenario's, which the controllers' models read."""
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
                  system: str = "table1", coupling: str = "full", immersion: str = "wetted", strict: bool = False,
-                 impact: str = "plastic"):
+                 impact: str = "plastic", hydro: str = "table1"):
         self.model = model or load()
         if coupling not in ("full", "paper"):
             raise ValueError(f"coupling must be 'full' or 'paper', not {coupling!r}")
         if immersion not in hybrid.IMMERSIONS:
             raise ValueError(f"immersion must be one of {hybrid.IMMERSIONS}, not {immersion!r}")
+        if hydro not in memory.HYDRO:
+            raise ValueError(f"hydro must be one of {memory.HYDRO}, not {hydro!r}")
         self.suffix = "" if coupling == "full" else "_paper"
+        self.hydro, self.hydro_params, self.rad, self.n_xi = hydro, {}, (), 0
+        if hydro == "bem":
+            spec = self.model.manifest["radiation"]
+            self.hydro_params = memory.overrides(system, parameters(system, params))
+            self.rad = tuple(memory.pack(memory.load(system), spec["order"]).tolist())
+            self.n_xi = len(spec["modes"]) * spec["order"]
         if impact not in hybrid.IMPACTS:
             raise ValueError(f"impact must be one of {hybrid.IMPACTS}, not {impact!r}")
         self.immersion, self.strict, self.impact = immersion, strict, impact
@@ -93,10 +107,19 @@ class Plant:
         self.names = list(self.model.manifest["state_slack"])
         self.n = len(self.names) // 2
         self._env0 = self.model.env_vector(env.waves, env.U_1, env.psi_1, env.wind)
-        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0)   # built into the step
+        # built into the step; with hydro "bem" also its added masses and radiation damping, so that p (which
+        # the controllers read) keeps the scenario's
+        self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0) + tuple(sorted(self.hydro_params.items()))
+        self._p_hull = self.model.param_vector({**(params or {}), **self.hydro_params, "wet": 1.0}, system)
         f = self.model.fast
         self._aux, self._energy = f["aux"], f["energy"]
         self._validity: FastFunction | None = None
+
+    @property
+    def steps(self) -> str:
+        """The suffix of the generated steps the plant integrates: the coupling's, and "_bem" with the
+        radiation memory (``suffix`` alone names the coupling's model, which the controllers take)."""
+        return self.suffix + ("_bem" if self.rad else "")
 
     def state(self, **values: float) -> np.ndarray:
         """A state vector from named entries; r defaults to the tether length l."""
@@ -127,7 +150,7 @@ class Plant:
         return env
 
     def aux(self, x: np.ndarray, t: float) -> dict[str, np.ndarray]:
-        out = self._aux(x, self.p, t, self.env_at(t))
+        out = self._aux(x, self._p_hull, t, self.env_at(t))
         return {k: np.asarray(v).ravel() for k, v in zip(self.model["aux"].name_out(), out)}
 
     def wet(self, x: np.ndarray, t: float = 0.0) -> bool:
@@ -136,7 +159,7 @@ class Plant:
 
     def energy(self, x: np.ndarray, t: float = 0.0, wet: bool = True) -> float:
         """K + U of the reduced model (exact in still water), K with the hull's wetting ``wet``."""
-        p = self.p.copy()
+        p = self._p_hull.copy()
         p[list(self.params).index("wet")] = float(wet or self.immersion == "authors")
         K, U = self._energy(x, p, t, self.env_at(t))
         return float(K[0] + U[0])
@@ -145,13 +168,20 @@ class Plant:
         """n_steps fixed RK4 steps in one mode with constant command u, inside compiled code
         (``mapaccum``); the actuators start at u. Returns the states after each step."""
         import casadi as ca
-        step = self.model[("step_taut" if taut else "step_slack") + self.suffix]
-        zt = ca.MX.sym("zt", 2 * self.n + 5)
+        step = self.step("taut" if taut else "slack")
+        zt = ca.MX.sym("zt", step.size1_in(0) + 1)
         z_next = step(zt[:-1], u, self.p, zt[-1], self._env0, self.dt, self.act)
         z_next = z_next[0] if isinstance(z_next, (list, tuple)) else z_next
         F = ca.Function("one", [zt], [ca.vertcat(z_next, zt[-1] + self.dt)]).mapaccum(n_steps)
-        out = np.asarray(F(np.concatenate([x0, u, [0.0]])))
+        out = np.asarray(F(np.concatenate([x0, u, np.zeros(self.n_xi), [0.0]])))
         return out[:2 * self.n].T
+
+    def step(self, mode: str):
+        """The generated RK4 step of ``mode`` ("taut" or "slack") of this plant: (z, u_c, p, t, env, h, act)
+        -> z_next (and T when taut), the radiation fits built in with hydro = "bem"."""
+        if not self.rad:
+            return self.model[f"step_{mode}{self.suffix}"]
+        return self.model.specialized(f"step_{mode}{self.steps}", dict(self.hydro_params), bound={"rad": self.rad})
 
     def reference(self, x0: np.ndarray, u: np.ndarray, t_end: float, n_out: int, taut: bool = True,
                   tol: float = 1e-12) -> np.ndarray:
@@ -161,6 +191,8 @@ class Plant:
         after t = 0. The environment's gust is not applied.
         """
         import casadi as ca
+        if self.rad:
+            raise NotImplementedError("Plant.reference integrates (19)'s model; hydro 'bem' has no CVODES reference")
         name = ("f_taut" if taut else "f_slack") + self.suffix
         f = self.model.casadi(name)                         # CVODES needs its sparsity
         keep = [i for i, nme in enumerate(self.names) if not taut or nme not in ("r", "r_d")]
@@ -186,8 +218,8 @@ class Plant:
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
         immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0)."""
-        return _compiled_period(self.model, self.suffix, self.dt, n, self.immersion, self.strict, self.fixed,
-                                self.impact)
+        return _compiled_period(self.model, self.steps, self.dt, n, self.immersion, self.strict, self.fixed,
+                                self.impact, self.rad)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
@@ -195,7 +227,7 @@ class Plant:
         the period's plant steps (``hybrid.period``); ``progress(t)``, if given, is called once per
         control step."""
         l, nx, ir, ird = self.params["l"], 2 * self.n, self.names.index("r"), self.names.index("r_d")
-        z = np.concatenate([np.asarray(x0, float), np.zeros(4) if u_a0 is None else u_a0])
+        z = np.concatenate([np.asarray(x0, float), np.zeros(4) if u_a0 is None else u_a0, np.zeros(self.n_xi)])
         taut = bool(z[ir] >= l - 1e-9)
         if taut:
             z[ir], z[ird] = l, 0.0
@@ -243,7 +275,7 @@ class Plant:
         n = 2 * self.n
         res.t.append(t)
         res.x.append(z[:n].copy())
-        res.u_a.append(z[n:].copy())
+        res.u_a.append(z[n:n + 4].copy())
         res.u_c.append(np.asarray(u_c, float).copy())
         res.T.append(T)
         res.taut.append(taut)
