@@ -13,6 +13,7 @@ from tethered_uav.io.results import RunResult
 from tethered_uav.model.compiled import FastFunction, compile_function
 from tethered_uav.model.tether_lumped import LINE_TYPES
 from tethered_uav.scenarios import config, tether
+from tethered_uav.scenarios import run as scenarios_run
 from tethered_uav.sim import lumped
 from tethered_uav.sim import tether_lumped as TL
 
@@ -66,7 +67,10 @@ def test_tether_settings_that_would_be_ignored_are_refused(sets, fragment):
         config.load("C1", sets)
 
 
-def test_the_lumped_tether_is_refused_by_the_stepped_plant():
+def test_the_lumped_tether_is_refused_by_the_stepped_plant_before_it_is_built(monkeypatch):
+    def built(*args, **kwargs):
+        raise AssertionError("the lumped plant was built before the refusal")
+    monkeypatch.setattr(scenarios_run, "LumpedPlant", built)
     with pytest.raises(TetheredUAVError, match="runs in the compiled closed loop only"):
         tu.run("C1", duration=1.0, engine="stepped", set=["tether.model=lumped"])
 

@@ -173,6 +173,8 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
     for name, f, what in (("controller", controller, "controller(plant, sc)"), ("progress", progress, "progress(t)")):
         if f is not None and not callable(f):
             raise ConfigError(f"argument {name}: expected a callable {what}, got {f!r}")
+    if engine == "stepped" and sc.tether["model"] == "lumped":      # before anything is built
+        raise ConfigError("tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)")
     if engine == "compiled":
         if own:
             raise ConfigError("argument engine: a controller of your own or the NMPC runs with engine='stepped'")
