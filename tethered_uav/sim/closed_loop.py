@@ -220,16 +220,14 @@ def ending(plant: Plant, ctl: CompiledController, zs: np.ndarray) -> tuple[int, 
 
 
 def switches(plant: Plant, ctl: CompiledController, w: np.ndarray, events: np.ndarray, n: int) -> list[tuple[float, str]]:
-    """``Result.switches`` of the first n periods."""
-    n_sub, out = hybrid.n_sub(ctl.dt, plant.dt), []
-    for i in range(n):
-        ev = events[:, i * n_sub:(i + 1) * n_sub]
-        for j in range(n_sub):
-            if ev[0, j]:
-                out.append(((int(w[0, i]) + j) * plant.dt, "taut->slack"))
-            if ev[1, j]:
-                out.append((float(ev[2, j]), "slack->taut"))
-    return out
+    """``Result.switches`` of the first n periods, in the order ``Plant.run`` records them (per substep, a
+    switch to slack before one to taut)."""
+    n_sub = hybrid.n_sub(ctl.dt, plant.dt)
+    ev = events[:, :n * n_sub]
+    substep = (np.repeat(w[0, :n].astype(int), n_sub) + np.tile(np.arange(n_sub), n)) * plant.dt
+    found = [(j, 0, (float(substep[j]), "taut->slack")) for j in np.flatnonzero(ev[0])]
+    found += [(j, 1, (float(ev[2, j]), "slack->taut")) for j in np.flatnonzero(ev[1])]
+    return [s for _, _, s in sorted(found, key=lambda f: f[:2])]
 
 
 def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
