@@ -65,6 +65,8 @@ BAD_TOML = "BAD_TOML"
      "hydro = 'bem': the committed BEM table of system 'table1' is for m_b = 12.5, the run has 14; compute the table "
      "of this hull with `tethered-uav hydro`"),
     (["run", "C2", "--set", "hydro=strip"], "C2.toml: hydro 'strip' is unknown (known: table1, bem)"),
+    (["sweep", "--jobs", "2", "--dask", "tcp://127.0.0.1:1"], "sweep --jobs: the number of local processes; with "
+     "--dask the cluster's workers run the cases, so it would be ignored"),
     (["figures", "/nonexistent-folder"], "no runs"),
     (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
 ])

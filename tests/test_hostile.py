@@ -20,7 +20,7 @@ from tethered_uav.control import references
 from tethered_uav.errors import OutputError, ResultsFileError, TetheredUAVError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model.parameters import ParameterError
-from tethered_uav.scenarios import config, montecarlo, outcome, ranges
+from tethered_uav.scenarios import cluster, config, montecarlo, outcome, ranges
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
 UNWRITABLE = "/proc/tethered-uav-test"          # even root cannot create files in /proc
@@ -321,7 +321,7 @@ def test_montecarlo_exits_3_when_runs_stop(tmp_path, capsys, nan_references):
 
 def test_dask_without_a_scheduler_fails_fast(tmp_path, capsys, monkeypatch):
     pytest.importorskip("dask.distributed")
-    monkeypatch.setattr(montecarlo, "DASK_TIMEOUT", 1.0)
+    monkeypatch.setattr(cluster, "DASK_TIMEOUT", 1.0)
     t0 = time.perf_counter()
     code, err, _ = main(["montecarlo", "C1", "--runs", "2", "--duration", "1", "--dask", "tcp://127.0.0.1:1",
                          "--out", tmp_path / "mc", "--quiet"], capsys)

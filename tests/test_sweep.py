@@ -33,3 +33,37 @@ def test_sweep_writes_every_case_and_reproduces_the_drift_ordering(tmp_path):
     np.testing.assert_allclose([recorded[k] for k in ("E3", "E5", "E7")], added, rtol=1e-6)
     # without current, the buoy circles near its start; with a current it drifts downstream
     assert np.linalg.norm(end["E2"] - end["E1"]) > 20
+
+
+def test_a_local_dask_cluster_gives_the_same_sweep(tmp_path):
+    """The cases on the workers of a Dask cluster (two processes): every results file and sweep.json the same
+    bytes as from one local process."""
+    distributed = pytest.importorskip("dask.distributed")
+    args = ["--duration", "3", "--quiet", "--no-run-figures"]
+    assert cli.main(["sweep", "--out", str(tmp_path / "local"), "--jobs", "1", *args]) == 0
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        assert cli.main(["sweep", "--out", str(tmp_path / "dask"), "--dask", cluster.scheduler_address, *args]) == 0
+    names = sorted(p.name for p in (tmp_path / "local").iterdir() if p.suffix in (".csv", ".json"))
+    assert len(names) == 15 and names == sorted(p.name for p in (tmp_path / "dask").iterdir() if p.suffix in (".csv", ".json"))
+    for name in names:
+        assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "dask" / name).read_bytes(), name
+
+
+def test_a_case_lost_on_the_dask_cluster_is_one_line_and_the_cases_before_it_are_written(tmp_path, monkeypatch, capsys):
+    distributed = pytest.importorskip("dask.distributed")
+    from tethered_uav.scenarios import sweep
+    case = sweep.case
+
+    def failing(name, **kwargs):
+        if name == "E3":
+            raise ZeroDivisionError("division by zero")
+        return case(name, **kwargs)
+    monkeypatch.setattr(sweep, "case", failing)
+    out = tmp_path / "dask"
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=":0") as cluster:
+        code = cli.main(["sweep", "--out", str(out), "--dask", cluster.scheduler_address, "--duration", "1", "--quiet",
+                         "--no-run-figures"])
+    assert code == 2
+    assert capsys.readouterr().err.strip() == (f"tethered-uav: --dask {cluster.scheduler_address}: case E3 did not come "
+                                               "back (ZeroDivisionError: division by zero); the cases before it are written")
+    assert sorted(p.name for p in out.iterdir()) == ["E1.csv", "E1.json", "E2.csv", "E2.json"]

@@ -12,6 +12,7 @@ exits 0 with one line ``tethered-uav: warning: NAME: ...`` each, also in its JSO
 from __future__ import annotations
 
 import argparse
+import functools
 import importlib.util
 import json
 import os
@@ -30,7 +31,7 @@ from .hydro import command as hydro_command
 from .io import compare
 from .io.results import RunResult, arrays_path, check_file, check_files, check_folder, check_name, result_paths, write_text
 from .model.parameters import SYSTEMS
-from .scenarios import config, montecarlo, presets, ranges, sweep, workers
+from .scenarios import cluster, config, montecarlo, presets, ranges, sweep, workers
 from .sim import hybrid
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,16 +160,14 @@ def _sweep(args) -> int:
     check_files([p for n in sweep.CASES for p in _run_outputs(out, n, not args.no_run_figures)] + [out / "sweep.json"]
                 + figure_paths(out / "trajectories"), "--out")
     t0 = time.perf_counter()
-    with workers.pool(args.jobs) as pool:
-        futures = [pool.submit(sweep.run_case, n, str(out), args.seed, args.duration, args.strict)
-                   for n in sweep.CASES]
-        status, excursions, found = {}, {}, {}
-        for f in futures:
-            name, st, exc, found[name] = f.result()
-            status[name], excursions[name] = st, exc
-            if not args.quiet:
-                print(f"{name}: {st}; {hybrid.summary(exc)} ({time.perf_counter() - t0:.0f} s)")
-            _warn(name, found[name])
+    status, excursions, found = {}, {}, {}
+    case = functools.partial(sweep.case, seed=args.seed, duration=args.duration, strict=args.strict)
+    for name, result in zip(sweep.CASES, sweep.cases(case, args.jobs, args.dask)):
+        result.save(out)
+        status[name], excursions[name], found[name] = result.status, result.meta["excursions"], result.meta["warnings"]
+        if not args.quiet:
+            print(f"{name}: {result.status}; {hybrid.summary(excursions[name])} ({time.perf_counter() - t0:.0f} s)")
+        _warn(name, found[name])
     drift = sweep.added_drift(out)
     write_text(out / "sweep.json", json.dumps({"status": status, "added_drift_m": drift, "excursions": excursions,
                                                "warnings": found}, indent=1) + "\n")
@@ -385,9 +384,10 @@ def parser() -> argparse.ArgumentParser:
                    help="step the plant from Python (default: the whole loop compiled; same results)")
     r.add_argument("--quiet", action="store_true")
     r.add_argument("--strict", action="store_true", help="stop when the buoy leaves the water (32), exit 3")
-    s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes")
+    s = sub.add_parser("sweep", help="the Section 4.4 grid E1-E7 in parallel processes or on a Dask cluster")
     s.add_argument("--out", default="out/sweep")
-    s.add_argument("--jobs", type=config.option(JOBS), default=2)
+    s.add_argument("--jobs", type=config.option(JOBS), default=None, help="local processes (default: 2)")
+    s.add_argument("--dask", metavar="ADDRESS", help="run the cases on this Dask distributed scheduler instead")
     s.add_argument("--seed", type=config.option(config.SEED), default=None)
     s.add_argument("--duration", type=config.option(config.DURATION), default=None)
     s.add_argument("--strict", action="store_true", help="stop each run when its buoy leaves the water (32)")
@@ -529,7 +529,7 @@ def _main(argv: list[str] | None) -> int:
         print(f"tethered-uav: input is not UTF-8 text (byte {err.object[err.start]:#04x} at offset {err.start})",
               file=sys.stderr)
         return 2
-    except (TetheredUAVError, ValueError) as err:
+    except (TetheredUAVError, ValueError, cluster.DaskMissing) as err:
         print(f"tethered-uav: {str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__}",
               file=sys.stderr)
         return 2

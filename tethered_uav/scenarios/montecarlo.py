@@ -37,7 +37,6 @@ import numpy as np
 
 from ..control.dsvcs import DSVCS
 from ..control.sensors import draw
-from ..errors import TetheredUAVError
 from ..io import compare
 from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
@@ -46,31 +45,19 @@ from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
 from ..sim.plant import Plant
 from ..version import __version__
-from . import config, outcome, ranges
+from . import cluster, config, outcome, ranges
 from . import run as scenarios
+from .cluster import DaskLost, DaskMissing, DaskUnavailable  # noqa: F401 (montecarlo's errors, as before)
 from .workers import Terminated
 from .workers import pool as workers_pool
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
 MEMORY = 2 * 1024**3         # bytes the runs' kept series may take (8 bytes per value)
-DASK_TIMEOUT = 5.0           # s to wait for a Dask scheduler to answer
 SERIES = ("u_b", "alpha_deg", "alpha_ref_deg", "varphi_deg", "T")     # kept per run, for the figure
 KINDS = {"normal": "relative std", "uniform": "lo, hi"}
 RUNS = config.Number(1, 10**7, integer=True)
 WORKERS = config.Number(1, 256, integer=True)
 BATCH_SIZE = config.Number(1, 1024, integer=True, why="runs of one batch are advanced together in memory")
-
-
-class DaskMissing(ImportError):
-    """``dask=...`` without Dask installed."""
-
-
-class DaskUnavailable(TetheredUAVError):
-    """No Dask scheduler answered at the address within ``DASK_TIMEOUT``."""
-
-
-class DaskLost(TetheredUAVError):
-    """A batch did not come back from the Dask cluster (a worker died, the scheduler went away, ...)."""
 
 
 # ---- seeds and parameter spreads -------------------------------------------------------------
@@ -261,26 +248,10 @@ def _local(batches: list[Batch], workers: int) -> Iterator[list[Outcome]]:
 
 def _dask(batches: list[Batch], address: str) -> Iterator[list[Outcome]]:
     """The batches on the workers of the Dask cluster at ``address``, results in batch order."""
-    try:
-        from dask.distributed import Client
-    except ImportError:
-        raise DaskMissing("--dask needs Dask: pip install 'tethered-uav[dask]'") from None
-    try:
-        client = Client(address, timeout=DASK_TIMEOUT)
-    except (OSError, TimeoutError, ValueError) as err:
-        raise DaskUnavailable(f"--dask {address}: no Dask scheduler answered within {DASK_TIMEOUT:g} s "
-                              f"({str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__})") from None
-    with client:
-        first = 1
-        for batch, future in zip(batches, client.map(run_batch, batches, pure=False)):
-            try:
-                outcomes = future.result()
-            except Exception as err:            # the cluster's failure, not a run's (a run's stop is its status)
-                reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
-                raise DaskLost(f"--dask {address}: runs {first}-{first + len(batch.seeds) - 1} did not come back "
-                               f"({type(err).__name__}: {reason}); the runs before them are kept") from None
-            first += len(batch.seeds)
-            yield outcomes
+    ends = np.cumsum([len(b.seeds) for b in batches])
+    labels = [f"runs {end - len(b.seeds) + 1}-{end}" for b, end in zip(batches, ends)]
+    with cluster.pool(address) as dask:
+        yield from dask.results(run_batch, batches, labels, "the runs before them are kept")
 
 
 # ---- the Monte Carlo ------------------------------------------------------------------------------
@@ -485,13 +456,9 @@ def command(args: argparse.Namespace) -> int:
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
                                  file=sys.stderr, flush=True)) if show else None
-    try:
-        sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
-        mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
-                 keep=lambda done: done.save(Path(args.out)))
-    except DaskMissing as err:
-        print(f"tethered-uav: {err}", file=sys.stderr)
-        return 2
+    sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
+    mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
+             keep=lambda done: done.save(Path(args.out)))      # DaskMissing: one line, exit 2 (cli.main)
     if show:
         print(file=sys.stderr)
     paths = mc.save(Path(args.out))

@@ -1,25 +1,40 @@
-"""The Section 4.4 sweep: E1-E5 with system S1, E6-E7 with S2, and the added drift of the waves."""
+"""The Section 4.4 sweep: E1-E5 with system S1, E6-E7 with S2, and the added drift of the waves; the cases
+run in local processes or on a Dask cluster, with the same results."""
 from __future__ import annotations
 
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
+from ..errors import ConfigError
 from ..io import compare
-from . import config
+from ..io.results import RunResult
+from . import cluster, config, workers
 from .run import run
 
 CASES = ("E1", "E2", "E3", "E4", "E5", "E6", "E7")
 WAVE_PAIRS = {"E3": "E2", "E5": "E4", "E7": "E6"}     # wave case -> the same current without waves
 
 
-def run_case(name: str, out: str | Path, seed: int | None = None, duration: float | None = None,
-             strict: bool = False) -> tuple[str, str, dict, list[str]]:
-    """Run one case (``strict``: stop when its buoy leaves the water) and write NAME.csv and
-    NAME.json into out; returns (name, status, excursions, warnings)."""
-    result = run(config.load(name, ["strict=true"] if strict else None), seed=seed, duration=duration)
-    result.save(Path(out))
-    return name, result.status, result.meta["excursions"], result.meta["warnings"]
+def case(name: str, seed: int | None = None, duration: float | None = None, strict: bool = False) -> RunResult:
+    """One case's run (``strict``: stop when its buoy leaves the water), in a worker process or on a Dask
+    worker; the command saves it."""
+    return run(config.load(name, ["strict=true"] if strict else None), seed=seed, duration=duration)
+
+
+def cases(name: Callable[..., RunResult], jobs: int | None, dask: str | None) -> Iterator[RunResult]:
+    """``name`` (``case`` with its settings bound) of every case in CASES, in that order, in ``jobs`` local
+    processes (default 2) or on the workers of the Dask cluster at ``dask``."""
+    if dask is not None:
+        if jobs is not None:
+            raise ConfigError("sweep --jobs: the number of local processes; with --dask the cluster's workers run "
+                              "the cases, so it would be ignored")
+        with cluster.pool(dask) as pool:
+            yield from pool.results(name, CASES, [f"case {n}" for n in CASES], "the cases before it are written")
+        return
+    with workers.pool(2 if jobs is None else jobs) as pool:
+        yield from pool.map(name, CASES)
 
 
 def added_drift(folder: Path) -> dict[str, float]:
