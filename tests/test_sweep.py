@@ -4,6 +4,7 @@ grows E3 < E5 < E7 at the end, as the paper reports (Fig. 8)."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -67,3 +68,45 @@ def test_a_case_lost_on_the_dask_cluster_is_one_line_and_the_cases_before_it_are
     assert capsys.readouterr().err.strip() == (f"tethered-uav: --dask {cluster.scheduler_address}: case E3 did not come "
                                                "back (ZeroDivisionError: division by zero); the cases before it are written")
     assert sorted(p.name for p in out.iterdir()) == ["E1.csv", "E1.json", "E2.csv", "E2.json"]
+
+
+def test_a_parameter_study_on_a_dask_cluster_is_the_same_as_here():
+    """tu.run_many: C1 with three tether lengths, here and on a Dask cluster of two processes: the same columns
+    and metadata, in the items' order, and each the same as its own tu.run."""
+    distributed = pytest.importorskip("dask.distributed")
+    import tethered_uav as tu
+    study = [{"scenario": "C1", "duration": 3.0, "set": [f"parameters.l={l}"], "seed": 1} for l in (6.0, 7.0, 8.0)]
+    here = tu.run_many(study)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0") as cluster:
+        there = tu.run_many(study, dask=cluster.scheduler_address)
+    assert [r.meta["parameters"]["l"] for r in there] == [6.0, 7.0, 8.0]
+    alone = tu.run("C1", duration=3.0, set=["parameters.l=7.0"], seed=1)
+    for a, b in zip(here, there):
+        assert a.meta == b.meta and list(a.columns) == list(b.columns)
+        for k in a.columns:
+            np.testing.assert_array_equal(a[k], b[k])
+    for k in alone.columns:
+        np.testing.assert_array_equal(here[1][k], alone[k])
+
+
+@pytest.mark.parametrize(("runs", "message"), [
+    ([{"scenario": "C1", "set": ["parameters.l=-1"]}], "parameters.l"),
+    ([{"scenario": "C1", "speed": 3}], "argument runs[0]: 'speed' is not an argument of run()"),
+    (["C1"], "argument runs[0]: expected a dict of run()'s keyword arguments"),
+])
+def test_a_bad_item_of_a_study_is_refused_before_anything_runs(runs, message):
+    import tethered_uav as tu
+    with pytest.raises(tu.TetheredUAVError, match=re.escape(message)):
+        tu.run_many(runs)
+
+
+def test_a_run_lost_on_the_dask_cluster_keeps_the_runs_before_it(monkeypatch):
+    distributed = pytest.importorskip("dask.distributed")
+    from tethered_uav import api
+    one = api._one
+    monkeypatch.setattr(api, "_one", lambda kw: one(kw) if kw["seed"] != 2 else 1 / 0)
+    study = [{"scenario": "C1", "duration": 1.0, "seed": s} for s in (1, 2, 3)]
+    with distributed.LocalCluster(n_workers=1, processes=False, dashboard_address=":0") as cluster:
+        with pytest.raises(api.cluster.DaskLost, match=re.escape("run 1 (C1) did not come back (ZeroDivisionError")) as err:
+            api.run_many(study, dask=cluster.scheduler_address)
+    assert [r.meta["seed"] for r in err.value.done] == [1]

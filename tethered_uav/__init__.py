@@ -2,12 +2,12 @@
 from .errors import TetheredUAVError
 from .version import __version__
 
-__all__ = ["run", "load_scenario", "RunResult", "TetheredUAVError", "__version__"]
+__all__ = ["run", "run_many", "load_scenario", "RunResult", "TetheredUAVError", "__version__"]
 
 
 def __getattr__(name: str):
-    """``run``, ``load_scenario`` and ``RunResult`` load the model on first use only."""
-    if name in ("run", "load_scenario"):
+    """``run``, ``run_many``, ``load_scenario`` and ``RunResult`` load the model on first use only."""
+    if name in ("run", "run_many", "load_scenario"):
         from . import api
         return getattr(api, name)
     if name == "RunResult":

@@ -6,13 +6,16 @@
 """
 from __future__ import annotations
 
-from collections.abc import Callable
+import inspect
+from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from .control.base import ControllerFactory
 from .io.results import RunResult
-from .scenarios import config
+from .scenarios import cluster, config
 from .scenarios import run as scenarios
+
+_JOBS = config.Number(1, 256, integer=True)
 
 
 def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None = None,
@@ -50,3 +53,33 @@ def run(scenario: str | Path | config.ScenarioConfig = "C1", *, seed: int | None
 
 
 load_scenario = config.load
+
+
+def _one(kwargs: dict) -> RunResult:
+    return run(**kwargs)
+
+
+def run_many(runs: Iterable[dict], *, jobs: int = 1, dask: str | None = None) -> list[RunResult]:
+    """A batch of runs (a parameter study): each item the keyword arguments of ``run``, e.g.
+    ``{"scenario": "C2", "set": ["parameters.l=8"], "seed": 3}``; here, in ``jobs`` local processes, or on
+    the workers of the Dask cluster at ``dask`` (tcp://HOST:PORT); the results in the items' order, the same
+    wherever they ran. Every item's scenario and overrides are checked here before the first runs."""
+    items = [dict(r) if isinstance(r, dict) else r for r in runs]
+    for i, item in enumerate(items):
+        if not isinstance(item, dict) or not isinstance(item.get("scenario", "C1"), (str, Path)):
+            raise config.ConfigError(f"argument runs[{i}]: expected a dict of run()'s keyword arguments with a "
+                                     f"scenario name or file, got {item!r}")
+        unknown = set(item) - set(inspect.signature(run).parameters)
+        if unknown:
+            raise config.ConfigError(f"argument runs[{i}]: {sorted(unknown)[0]!r} is not an argument of run()")
+        preset = [f"preset={item['preset']!r}"] if item.get("preset") is not None else []
+        config.load(item.get("scenario", "C1"), preset + list(item.get("set") or []))
+    jobs = _JOBS.check(jobs, "argument jobs")
+    labels = [f"run {i} ({item.get('scenario', 'C1')})" for i, item in enumerate(items)]
+    done: list[RunResult] = []
+    try:
+        done.extend(cluster.each(_one, items, labels, "the runs before it are the error's `done`", jobs, dask))
+    except cluster.DaskLost as err:
+        err.done = done
+        raise
+    return done

@@ -1,4 +1,5 @@
-"""Work on a Dask distributed cluster (``montecarlo --dask``, ``sweep --dask``): its errors, each one line.
+"""Work on a Dask distributed cluster (``montecarlo --dask``, ``sweep --dask``, ``api.run_many``): its errors,
+each one line; ``each`` runs a function over items in local processes or on the cluster.
 
 ``pool(address)`` connects to the scheduler at ``address`` (``DaskUnavailable`` if none answers within
 ``DASK_TIMEOUT``; ``DaskMissing`` without Dask installed) and yields a ``Pool`` whose ``results`` maps a
@@ -13,6 +14,7 @@ from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 from ..errors import TetheredUAVError
+from . import workers
 
 DASK_TIMEOUT = 5.0           # s to wait for a Dask scheduler to answer
 
@@ -65,3 +67,17 @@ def pool(address: str) -> Iterator[Pool]:
                               f"({_first_line(err)})") from None
     with client:
         yield Pool(client, address)
+
+
+def each(fn: Callable[[Any], Any], items: Iterable, labels: Iterable[str], kept: str, jobs: int = 1,
+         dask: str | None = None) -> Iterator:
+    """fn of every item, in the items' order: here (``jobs`` 1), in ``jobs`` local processes, or on the workers
+    of the Dask cluster at ``dask`` (``labels`` and ``kept`` for its ``DaskLost``)."""
+    if dask is not None:
+        with pool(dask) as cluster:
+            yield from cluster.results(fn, items, labels, kept)
+    elif jobs <= 1:
+        yield from map(fn, items)
+    else:
+        with workers.pool(jobs) as local:
+            yield from local.map(fn, items)

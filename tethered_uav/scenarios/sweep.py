@@ -10,7 +10,7 @@ import numpy as np
 from ..errors import ConfigError
 from ..io import compare
 from ..io.results import RunResult
-from . import cluster, config, workers
+from . import cluster, config
 from .run import run
 
 CASES = ("E1", "E2", "E3", "E4", "E5", "E6", "E7")
@@ -26,15 +26,11 @@ def case(name: str, seed: int | None = None, duration: float | None = None, stri
 def cases(name: Callable[..., RunResult], jobs: int | None, dask: str | None) -> Iterator[RunResult]:
     """``name`` (``case`` with its settings bound) of every case in CASES, in that order, in ``jobs`` local
     processes (default 2) or on the workers of the Dask cluster at ``dask``."""
-    if dask is not None:
-        if jobs is not None:
-            raise ConfigError("sweep --jobs: the number of local processes; with --dask the cluster's workers run "
-                              "the cases, so it would be ignored")
-        with cluster.pool(dask) as pool:
-            yield from pool.results(name, CASES, [f"case {n}" for n in CASES], "the cases before it are written")
-        return
-    with workers.pool(2 if jobs is None else jobs) as pool:
-        yield from pool.map(name, CASES)
+    if dask is not None and jobs is not None:
+        raise ConfigError("sweep --jobs: the number of local processes; with --dask the cluster's workers run "
+                          "the cases, so it would be ignored")
+    yield from cluster.each(name, CASES, [f"case {n}" for n in CASES], "the cases before it are written",
+                            2 if jobs is None else jobs, dask)
 
 
 def added_drift(folder: Path) -> dict[str, float]:
