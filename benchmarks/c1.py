@@ -3,6 +3,7 @@ the lambdify + solve_ivp baseline (``benchmarks.baseline``), all in one process 
 whole ``tethered-uav run C1`` process (subprocesses, warm cache)."""
 from __future__ import annotations
 
+import os
 import shutil
 import sys
 import tempfile
@@ -139,8 +140,11 @@ def section(opt: Options) -> Section:
     tmp = Path(tempfile.mkdtemp(prefix="bench-c1-"))
     try:
         cmd = [*_cli(), "run", "C1", "--out", str(tmp), "--quiet"]
-        run_process(cmd)                                                       # warm-up, discarded
-        t_proc = [run_process(cmd)[0] for _ in range(opt.process_repeats)]
+        # as a user's process runs it: the package's bytecode cached (pip writes it at install; the warm-up here),
+        # whatever PYTHONDONTWRITEBYTECODE the benchmarking shell has
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        run_process(cmd, env)                                                  # warm-up, discarded
+        t_proc = [run_process(cmd, env)[0] for _ in range(opt.process_repeats)]
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     say(f"  `tethered-uav run C1` process: min {sec(min(t_proc))}, median {sec(stats(t_proc)[1])} "
@@ -243,7 +247,8 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
     floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
                         "as issue 7's process row; limit: interpreter start and the imports of numpy, CasADi and the "
-                        "package, the 5 generated libraries loaded, the step graph built and the rollout itself"))
+                        "package, the closed loop's graph built (to find its library by its code's hash), the library loaded, "
+                        "the rollout itself and the results written"))
 
     agree = [f"- compiled run: {run.status}, {len(run.switches)} mode switches "
              f"({', '.join(f'{t:.2f} s {k}' for t, k in run.switches)})."]
@@ -292,7 +297,8 @@ Compiled rollout: `{chunk.class_name()}` function (`cl_step.mapaccum({cl.CHUNK})
 {chr(10).join(agree)}{scale_note}
 
 Whole process: `tethered-uav {' '.join(cmd[-5:-3])} --out TMP --quiet` (TMP a temporary
-folder), wall time from start to exit measured with `subprocess.run`, warm cache, one warm-up run discarded,
+folder), wall time from start to exit measured with `subprocess.run`, warm cache and the package's bytecode
+cached (`PYTHONDONTWRITEBYTECODE` unset, as an installed package has it), one warm-up run discarded,
 then {len(t_proc)} runs: {', '.join(sec(t) for t in t_proc)} (min {sec(p_min)}, median {sec(p_med)}).
 """
     return Section("C1", md, floors, la)
