@@ -16,7 +16,6 @@ from tethered_uav import cli
 from tethered_uav.errors import CacheError, ResultsFileError
 from tethered_uav.io.results import RunResult
 from tethered_uav.model import compiled
-from tethered_uav.model.generated import generated_dir
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -202,13 +201,14 @@ def _closed_loop_cache(tmp_path: Path, leave_out: str | None = None) -> Path:
 
 def test_truncated_library_in_a_run_is_rebuilt(tmp_path):
     """A run whose cached library was cut: rebuilt, the run is the same as with a good cache."""
-    cache = _closed_loop_cache(tmp_path)
-    lib = compiled.compile_library(generated_dir() / "plant.c", "plant", cache)   # the cached one, which a run loads
+    cache = _closed_loop_cache(tmp_path, leave_out="cl_rollout")
+    env = {"TETHERED_UAV_CACHE": str(cache)}
+    assert tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "first", "--quiet", env=env).returncode == 0
+    (lib,) = cache.glob("cl_rollout-*.so")          # the closed loop's library, which the run built and loads
     assert compiled.verified(lib)
     size = lib.stat().st_size
     lib.write_bytes(lib.read_bytes()[:size // 3])
-    proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet",
-                        env={"TETHERED_UAV_CACHE": str(cache)})
+    proc = tethered_uav("run", "C1", "--duration", "1", "--out", tmp_path / "out", "--quiet", env=env)
     assert proc.returncode == 0 and proc.stderr == "", proc.stderr
     assert compiled.verified(lib) and lib.stat().st_size == size
     assert (tmp_path / "out" / "C1.csv").read_bytes() == (tmp_path / "warm" / "C1.csv").read_bytes()

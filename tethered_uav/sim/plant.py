@@ -64,6 +64,12 @@ def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: st
                                          opt="-O1"))
 
 
+@lru_cache(maxsize=None)
+def _compiled_aux(model: Model) -> FastFunction:
+    """The generated ``aux`` alone, compiled (-O1: under a second of gcc), for the records of a stepped run."""
+    return FastFunction(compile_function(model.casadi("aux"), opt="-O1"))
+
+
 class Plant:
     """The plant with one parameter set and environment; ``run`` integrates it.
 
@@ -111,8 +117,11 @@ class Plant:
         # the controllers read) keeps the scenario's
         self.fixed = hybrid.fixed_inputs(self.model, self.params, self._env0) + tuple(sorted(self.hydro_params.items()))
         self._p_hull = self.model.param_vector({**(params or {}), **self.hydro_params, "wet": 1.0}, system)
-        f = self.model.fast
-        self._aux, self._energy = f["aux"], f["energy"]
+        # the generated aux and energy in CasADi's virtual machine: a run's setup calls them a few dozen times,
+        # so a first run compiles no library for them (the plant group's C takes 9 s of gcc); the records of a
+        # stepped run take the compiled aux (``_compiled_aux``)
+        self._aux, self._energy = (FastFunction(self.model.casadi(k)) for k in ("aux", "energy"))
+        self._aux_run: FastFunction | None = None
         self._validity: FastFunction | None = None
 
     @property
@@ -149,9 +158,10 @@ class Plant:
             env[-2:] += self.env.gust(t)
         return env
 
-    def aux(self, x: np.ndarray, t: float) -> dict[str, np.ndarray]:
-        out = self._aux(x, self._p_hull, t, self.env_at(t))
-        return {k: np.asarray(v).ravel() for k, v in zip(self.model["aux"].name_out(), out)}
+    def aux(self, x: np.ndarray, t: float, f: FastFunction | None = None) -> dict[str, np.ndarray]:
+        """The generated ``aux`` outputs at x and t (by ``f``, the generated function or a compiled one)."""
+        out = (f or self._aux)(x, self._p_hull, t, self.env_at(t))
+        return {k: np.asarray(v).ravel() for k, v in zip(self._aux.function.name_out(), out)}
 
     def wet(self, x: np.ndarray, t: float = 0.0) -> bool:
         """Whether the hull is in the water (immersed volume > 0), the plant's wetting at a start."""
@@ -280,4 +290,6 @@ class Plant:
         res.T.append(T)
         res.taut.append(taut)
         res.wet.append(wet)
-        res.aux.append(self.aux(z[:n], t))
+        if self._aux_run is None:
+            self._aux_run = _compiled_aux(self.model)
+        res.aux.append(self.aux(z[:n], t, self._aux_run))
