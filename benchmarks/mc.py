@@ -41,8 +41,10 @@ def section(runs: int = 100, direct: int | None = 1000, duration: float | None =
     floors = [Floor("7", "1000 Monte Carlo runs of C1 in ≤ 120 s", measured, value <= FLOOR_1000,
                     f"`montecarlo.run(\"C1\", runs, workers=2)` wall time, C1 {D:g} s per run")]
     floors.append(Floor("28", "1000 Monte Carlo runs of C1 in ≤ 12 s on 2 cores", measured, value <= FLOOR_1000_28,
-                        "as issue 7's; limit: the runs are one after the other in each worker (one compiled rollout "
-                        "call and its Python setup per run); runs batched into one compiled call are not built"))
+                        "as issue 7's; limit: each run's closed loop itself (the C1 rollout row above), since a batch "
+                        "of 16 runs is one `Function.map` of the compiled rollout per chunk that calls the scalar C once a "
+                        "run (the compiler does not vectorise across the runs), plus each run's noise draw and metrics in "
+                        "Python"))
     md = f"""## 3. Monte Carlo throughput
 
 Load average at the start of this section: {fmt_load(la)}.
