@@ -171,36 +171,32 @@ def _drop_vanishing_tension(R: sp.Matrix) -> sp.Matrix:
     return sp.Matrix(rows)
 
 
-def runtime_model(slack: bool, coupling: str = "full") -> tuple[ca.Function, ca.Function]:
-    """f(x, u, p, t, env) -> xdot (and T when taut), and its Jacobians in x and u.
+def runtime_model(slack: bool, coupling: str = "full") -> tuple[ca.Function, ca.Function, ca.Function]:
+    """f(x, u, p, t, env) -> xdot (and T when taut), its Jacobians in x and u, and ``f_*_bem``: f with the
+    radiation memory's forces F_r (``radiation``, the plant option hydro = "bem") one more input.
 
-    Names end in ``_paper`` for the paper's reduced coupling (``model.build``)."""
-    f, I, xdot = _rate(slack, coupling)
-    args, names = [I.x, I.u, I.p, I.t, I.env], ["x", "u", "p", "t", "env"]
-    jac = ca.Function(f"jac_{f.name()}", args, [ca.jacobian(xdot, I.x), ca.jacobian(xdot, I.u)],
-                      names, ["df_dx", "df_du"], CSE)
-    return f, jac
-
-
-def _rate(slack: bool, coupling: str = "full", memory: bool = False) -> tuple[ca.Function, Inputs, ca.SX]:
-    """f(x, u, p, t, env) -> xdot (and T when taut), its inputs and xdot; with ``memory`` the radiation
-    memory forces F_r (``radiation``) are one more input and their generalized forces enter the residual."""
+    Names end in ``_paper`` for the paper's reduced coupling (``model.build``). R is linear in the
+    unknowns (the accelerations, and T when taut) and the memory's generalized forces Q hold none, so
+    f_bem solves the same A z = b + Q: one translation of the residual serves both."""
     I = Inputs(slack)
     R = terms.reduced_residual(slack, coupling)[0]
-    R = R if slack else _drop_vanishing_tension(R)
-    if memory:
-        R = R - radiation.generalized_force(slack)
-    R = I.cas(R)
+    R = I.cas(R if slack else _drop_vanishing_tension(R))
     unknowns = ca.vertcat(I.qdd, I.T) if not slack else I.qdd
     A = ca.jacobian(R, unknowns)
     b = -ca.substitute(R, unknowns, ca.SX.zeros(unknowns.shape))
-    z = block_solve(A, b, I.n)
-    xdot = ca.vertcat(I.x[I.n:], z[:I.n])
-    names = ["x", "u", "p", "t", "env"] + (["F_r"] if memory else [])
-    args = [I.x, I.u, I.p, I.t, I.env] + ([I.F_r] if memory else [])
-    tag = ("slack" if slack else "taut") + ("_paper" if coupling == "paper" else "") + ("_bem" if memory else "")
-    outs, onames = ([xdot], ["xdot"]) if slack else ([xdot, z[I.n]], ["xdot", "T"])
-    return ca.Function(f"f_{tag}", args, outs, names, onames, CSE), I, xdot
+    tag = ("slack" if slack else "taut") + ("_paper" if coupling == "paper" else "")
+    names, args = ["x", "u", "p", "t", "env"], [I.x, I.u, I.p, I.t, I.env]
+    fs = []
+    for memory, rhs in ((False, b), (True, b + I.cas(radiation.generalized_force(slack)))):
+        z = block_solve(A, rhs, I.n)
+        xdot = ca.vertcat(I.x[I.n:], z[:I.n])
+        outs, onames = ([xdot], ["xdot"]) if slack else ([xdot, z[I.n]], ["xdot", "T"])
+        fs.append(ca.Function(f"f_{tag}" + "_bem" * memory, args + [I.F_r] * memory, outs,
+                              names + ["F_r"] * memory, onames, CSE))
+        if not memory:
+            jac = ca.Function(f"jac_f_{tag}", args, [ca.jacobian(xdot, I.x), ca.jacobian(xdot, I.u)],
+                              names, ["df_dx", "df_du"], CSE)
+    return fs[0], jac, fs[1]
 
 
 def _reduced_sympy(e):
@@ -427,20 +423,25 @@ def environment_functions() -> list[ca.Function]:
                         ["xyz", "t", "p", "env"], ["U_water"])]
 
 
-def all_functions() -> dict[str, list[ca.Function]]:
-    f_t, j_t = runtime_model(False)
-    f_s, j_s = runtime_model(True)
-    f_tp, _ = runtime_model(False, "paper")
-    f_sp, _ = runtime_model(True, "paper")
-    return {"dynamics": [f_t, f_s, j_t, j_s],
-            "plant": plant_functions(f_t, f_s),
-            "dynamics_paper": [f_tp, f_sp],
-            "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
-            **{f"plant{c}_bem": plant_functions(_rate(False, k, True)[0], _rate(True, k, True)[0], f"{c}_bem", True)
-               for k, c in (("full", ""), ("paper", "_paper"))},
-            "model_terms": full_terms(),
-            "controller_terms": controller_functions(),
-            "environment": environment_functions()}
+def all_functions() -> tuple[dict[str, list[ca.Function]], list[ca.Function]]:
+    """The groups (each compiled into NAME.c) and the graphs written as NAME.casadi only: the hydro = "bem"
+    steps, which a plant takes as graphs with its fits built in (``Model.specialized``); their C would be
+    2 x 1.1 MB that nothing loads."""
+    f_t, j_t, m_t = runtime_model(False)
+    f_s, j_s, m_s = runtime_model(True)
+    f_tp, _, m_tp = runtime_model(False, "paper")
+    f_sp, _, m_sp = runtime_model(True, "paper")
+    bem = {"plant_bem": plant_functions(m_t, m_s, "_bem", True),
+           "plant_paper_bem": plant_functions(m_tp, m_sp, "_paper_bem", True)}
+    groups = {"dynamics": [f_t, f_s, j_t, j_s],
+              "plant": plant_functions(f_t, f_s),
+              "dynamics_paper": [f_tp, f_sp],
+              "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
+              **{k: [f for f in fs if f.name().startswith("rate_")] for k, fs in bem.items()},
+              "model_terms": full_terms(),
+              "controller_terms": controller_functions(),
+              "environment": environment_functions()}
+    return groups, [f for fs in bem.values() for f in fs if f.name().startswith("step_")]
 
 
 _BODY = re.compile(r"^(static int casadi_f\d+\(const casadi_real\*\* arg, casadi_real\*\* res, "
@@ -481,14 +482,16 @@ def write(out: Path) -> None:
     """Write C, headers, serialized functions, the manifest and equations.md into ``out``; the
     lumped-mass tether's group with its own manifest ``tether_lumped.json`` (``tether_functions``)."""
     out.mkdir(parents=True, exist_ok=True)
-    groups = all_functions()
+    groups, graphs = all_functions()
     for name, funcs in groups.items():
         _write_group(out, name, funcs)
+    for f in graphs:
+        f.save(str(out / f"{f.name()}.casadi"))
     # the lumped-mass tether (issue 26): its own group and manifest, the files above untouched
     line = tether_functions.functions()
     _write_group(out, tether_functions.GROUP, line)
     (out / f"{tether_functions.GROUP}.json").write_text(json.dumps(tether_functions.manifest(line), indent=1) + "\n")
-    manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()},
+    manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()}, "graphs": [f.name() for f in graphs],
                 "state_taut": [*RED, *(n + "_d" for n in RED)],
                 "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
                 "params": list(S.PARAM_NAMES), "env": list(S.ENV_NAMES), "n_waves": S.N_WAVES,

@@ -35,24 +35,6 @@ int rate_taut_bem_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int 
 #define rate_taut_bem_SZ_RES 2
 #define rate_taut_bem_SZ_IW 0
 #define rate_taut_bem_SZ_W 0
-int step_taut_bem(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int step_taut_bem_checkout(void);
-void step_taut_bem_release(int mem);
-void step_taut_bem_incref(void);
-void step_taut_bem_decref(void);
-casadi_int step_taut_bem_n_in(void);
-casadi_int step_taut_bem_n_out(void);
-casadi_real step_taut_bem_default_in(casadi_int i);
-const char* step_taut_bem_name_in(casadi_int i);
-const char* step_taut_bem_name_out(casadi_int i);
-const casadi_int* step_taut_bem_sparsity_in(casadi_int i);
-const casadi_int* step_taut_bem_sparsity_out(casadi_int i);
-int step_taut_bem_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int step_taut_bem_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define step_taut_bem_SZ_ARG 8
-#define step_taut_bem_SZ_RES 2
-#define step_taut_bem_SZ_IW 0
-#define step_taut_bem_SZ_W 0
 int rate_slack_bem(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int rate_slack_bem_checkout(void);
 void rate_slack_bem_release(int mem);
@@ -71,24 +53,6 @@ int rate_slack_bem_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int
 #define rate_slack_bem_SZ_RES 1
 #define rate_slack_bem_SZ_IW 0
 #define rate_slack_bem_SZ_W 0
-int step_slack_bem(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int step_slack_bem_checkout(void);
-void step_slack_bem_release(int mem);
-void step_slack_bem_incref(void);
-void step_slack_bem_decref(void);
-casadi_int step_slack_bem_n_in(void);
-casadi_int step_slack_bem_n_out(void);
-casadi_real step_slack_bem_default_in(casadi_int i);
-const char* step_slack_bem_name_in(casadi_int i);
-const char* step_slack_bem_name_out(casadi_int i);
-const casadi_int* step_slack_bem_sparsity_in(casadi_int i);
-const casadi_int* step_slack_bem_sparsity_out(casadi_int i);
-int step_slack_bem_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int step_slack_bem_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define step_slack_bem_SZ_ARG 8
-#define step_slack_bem_SZ_RES 1
-#define step_slack_bem_SZ_IW 0
-#define step_slack_bem_SZ_W 0
 void plant_bem_casadi_version(int* major, int* minor, int* patch);
 int plant_bem_casadi_int_size(void);
 int plant_bem_casadi_real_size(void);
