@@ -104,6 +104,21 @@ def test_the_cli_writes_json_and_figure(tmp_path, capsys):
     assert "expected NAME=normal:STD or NAME=uniform:LO:HI" in capsys.readouterr().err
 
 
+def test_the_cli_takes_set_and_records_it(tmp_path):
+    """--set reaches every run (a longer tether: the same seeds give other metrics; ignored, they would be the
+    same to the bit) and montecarlo.json records it."""
+    runs = {}
+    for name, sets in (("base", []), ("long", ["--set", "parameters.l=9"])):
+        assert cli.main(["montecarlo", "C1", "--runs", "2", "--duration", "20", "--out", str(tmp_path / name),
+                         "--quiet", *sets]) == 0
+        runs[name] = json.loads((tmp_path / name / "montecarlo.json").read_text())
+    assert runs["long"]["scenario_file"]["parameters"]["l"] == 9.0 and "l" not in runs["base"]["scenario_file"].get(
+        "parameters", {})
+    assert [r["seed"] for r in runs["long"]["per_run"]] == [r["seed"] for r in runs["base"]["per_run"]]
+    for a, b in zip(runs["long"]["per_run"], runs["base"]["per_run"]):
+        assert abs(a["metrics"]["final x_b (m)"] - b["metrics"]["final x_b (m)"]) > 0.05   # C1 at 20 s: -6.63, -6.74 m
+
+
 def test_dask_missing_is_a_one_line_error(monkeypatch, tmp_path, capsys):
     import builtins
     real = builtins.__import__

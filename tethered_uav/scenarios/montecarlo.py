@@ -273,6 +273,7 @@ class MonteCarlo:
     references: dict[str, np.ndarray]
     warnings: list[list[str]]            # per run (``scenarios.outcome``)
     requested: int | None = None         # runs asked for (more than ``runs``: interrupted)
+    scenario_file: dict | None = None    # the scenario's validated content, with its overrides (as a run's JSON)
 
     @property
     def runs(self) -> int:
@@ -308,6 +309,7 @@ class MonteCarlo:
                         "aggregate": self.aggregate, "package_version": __version__, "warned": self.warned,
                         "runs_requested": self.requested or self.runs,
                         "interrupted": bool(self.requested and self.requested > self.runs),
+                        "scenario_file": self.scenario_file,
                         "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m, "warnings": w}
                                     for s, p, st, m, w in zip(self.seeds, self.params, self.status, self.metrics,
                                                               self.warnings)]})
@@ -404,7 +406,7 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         params[:len(outcomes)], [o.status for o in outcomes], [o.metrics for o in outcomes],
         ctx.k[:ctx.n] * ctx.ctl.dt, {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
         {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
-        [o.warnings for o in outcomes], runs)
+        [o.warnings for o in outcomes], runs, sc.data)
     try:
         with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
             for res in results:                      # closed (its workers ended) on any exception
@@ -436,6 +438,8 @@ def add_parser(sub) -> None:
     m.add_argument("--spread", action="append", default=[], metavar="NAME=KIND:ARGS",
                    help="a parameter spread: m_b=normal:0.05 (relative std) or l=uniform:6.8:7.2 (bounds)")
     m.add_argument("--preset", help="plant, controller and sensor bundle (see `list`; default: the scenario's)")
+    m.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a scenario key, as `run --set` does (e.g. hydro=bem); recorded in montecarlo.json")
     m.add_argument("--dask", metavar="ADDRESS", help="run the batches on this Dask distributed scheduler")
     m.add_argument("--out", default="out/montecarlo", help="results folder (default: out/montecarlo)")
     m.add_argument("--quiet", action="store_true")
@@ -456,7 +460,7 @@ def command(args: argparse.Namespace) -> int:
     show = not args.quiet and sys.stderr.isatty()
     bar = (lambda done, n: print(f"\r{args.scenario}: {done}/{n} runs, {time.perf_counter() - t0:.0f} s", end="",
                                  file=sys.stderr, flush=True)) if show else None
-    sc = config.load(args.scenario, [f"preset={args.preset!r}"] if args.preset is not None else [])
+    sc = config.load(args.scenario, ([f"preset={args.preset!r}"] if args.preset is not None else []) + args.set)
     mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
              keep=lambda done: done.save(Path(args.out)))      # DaskMissing: one line, exit 2 (cli.main)
     if show:
