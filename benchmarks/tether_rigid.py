@@ -151,7 +151,7 @@ def write_page(path: Path) -> None:
     path.write_text(PAGE.format(tables="\n\n".join(tables)))
 
 
-SWEEP_W, SWEEP_EA = (0.006, 0.05, 0.2), (5e4, 2.5e5, 1e6)     # kg/m, N: the Dyneema line's 0.006 and 2.5e5
+SWEEP_W, SWEEP_EA = (0.006, 0.05, 0.2, 0.5, 1.0), (5e4, 2.5e5, 1e6)     # kg/m, N: the Dyneema line's 0.006 and 2.5e5
 
 
 def sweep_table(name: str = "C2") -> str:
