@@ -11,7 +11,7 @@
 
 ``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA (``sweep_table``). ``--write docs/tether.md``:
 instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
-line types side by side, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
+line types side by side, the sweep, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
 """
 from __future__ import annotations
 
@@ -117,6 +117,19 @@ RMS while towing): the line's nodes next to the buoy pass through the wave crest
 strong there (½ ρ_w C_dn d v² is 45 N per metre of the Dyneema line at 5 m/s, against 0.05 N in air):
 
 ![The C2 run with the Dyneema line: shapes and tensions](tether_C2_shapes.png)
+
+## Where the DSVCS stops holding the tow
+
+C2 with the Dyneema line's other values and each mass per length w and axial stiffness EA below
+(`python -m benchmarks.tether_rigid --sweep`):
+
+{sweep}
+
+Up to 0.2 kg/m every run tows without a warning; the stiff line (EA = 1e6 N) degrades the surge tracking.
+At 0.5 kg/m (3.5 kg of line) the DSVCS still tows, with the thrust pinned at its limit for 5–7 s and the
+tether counted as slack most of the time after the first snap (the pull seldom exceeds the line's weight).
+At 1 kg/m the UAV cannot carry the line: its thrust limit, 108 N, leaves 59 N above its own weight, and
+the UAV reaches the sea at 15 s whatever EA is. The line's weight, not its stiffness, breaks the DSVCS here.
 """
 
 
@@ -148,7 +161,7 @@ def write_page(path: Path) -> None:
     save_figure(fig, path.parent / "tether_tension.png", dpi=100)
     c2 = all_runs["C2"]["dyneema_3mm"]
     save_figure(tether_figure(c2.columns, c2.arrays["line"]), path.parent / "tether_C2_shapes.png", dpi=100)
-    path.write_text(PAGE.format(tables="\n\n".join(tables)))
+    path.write_text(PAGE.format(tables="\n\n".join(tables), sweep=sweep_table()))
 
 
 SWEEP_W, SWEEP_EA = (0.006, 0.05, 0.2, 0.5, 1.0), (5e4, 2.5e5, 1e6)     # kg/m, N: the Dyneema line's 0.006 and 2.5e5
