@@ -9,7 +9,8 @@
    (``parameters.x_GH_b = 0``, the rigid model's kinematics) and at 0.4 m (the default), and over the
    slack approach alone (the first 12.6 s, before the rigid tether's first snap).
 
-``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA (``sweep_table``). ``--write docs/tether.md``:
+``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA, and each l and w of SWEEP_L x SWEEP_LW
+(``sweep_table``). ``--write docs/tether.md``:
 instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
 line types side by side, the sweep, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
 """
@@ -130,6 +131,15 @@ At 0.5 kg/m (3.5 kg of line) the DSVCS still tows, with the thrust pinned at its
 tether counted as slack most of the time after the first snap (the pull seldom exceeds the line's weight).
 At 1 kg/m the UAV cannot carry the line: its thrust limit, 108 N, leaves 59 N above its own weight, and
 the UAV reaches the sea at 15 s whatever EA is. The line's weight, not its stiffness, breaks the DSVCS here.
+
+The same with the tether's length l (and the line's) at EA = 2.5e5 N:
+
+{sweep_l}
+
+What counts is the line's whole weight w l. At 3.5 kg (7 m of 0.5 kg/m) the tow holds with the thrust
+pinned for a while. At 3 kg on 15 m (0.2 kg/m) the run completes, but the surge tracking is lost (2.8 m/s
+RMS). At 5 kg (10 m of 0.5 kg/m) the UAV reaches the sea at 61 s, and at 7.5 kg on 15 m it never couples.
+A longer light line (15 m of 0.05 kg/m, 0.75 kg) still tows, but it is slack for 43 s after its first snap.
 """
 
 
@@ -161,37 +171,41 @@ def write_page(path: Path) -> None:
     save_figure(fig, path.parent / "tether_tension.png", dpi=100)
     c2 = all_runs["C2"]["dyneema_3mm"]
     save_figure(tether_figure(c2.columns, c2.arrays["line"]), path.parent / "tether_C2_shapes.png", dpi=100)
-    path.write_text(PAGE.format(tables="\n\n".join(tables), sweep=sweep_table()))
+    path.write_text(PAGE.format(tables="\n\n".join(tables), sweep=sweep_table(), sweep_l=sweep_table(lengths=True)))
 
 
 SWEEP_W, SWEEP_EA = (0.006, 0.05, 0.2, 0.5, 1.0), (5e4, 2.5e5, 1e6)     # kg/m, N: the Dyneema line's 0.006 and 2.5e5
+SWEEP_L, SWEEP_LW = (7.0, 10.0, 15.0), (0.05, 0.2, 0.5)                # m (C2's 7 m, S1's 10, S2's 15), kg/m
 
 
-def sweep_table(name: str = "C2") -> str:
-    """The scenario with the Dyneema line's other values and each w and EA of SWEEP_W x SWEEP_EA: whether the
-    run completes and tows without a warning, its slack time after the first snap, its tension's mean and
-    peak and its surge tracking."""
-    rows = ["| w (kg/m) | EA (N) | status, warnings | slack after first taut (s) | T mean after 30 s (N) | T peak (N) | "
+def sweep_table(name: str = "C2", lengths: bool = False) -> str:
+    """The scenario with the Dyneema line's other values and each w and EA of SWEEP_W x SWEEP_EA (``lengths``:
+    each tether length l and w of SWEEP_L x SWEEP_LW): whether the run completes and tows without a warning,
+    its slack time after the first snap, its tension's mean and peak and its surge tracking."""
+    head = "| l (m) | w (kg/m) |" if lengths else "| w (kg/m) | EA (N) |"
+    rows = [f"{head} status, warnings | slack after first taut (s) | T mean after 30 s (N) | T peak (N) | "
             "RMS(u_b - setpoint) after 50 s (m/s) |", "|---:|---:|---|---:|---:|---:|---:|"]
-    for w in SWEEP_W:
-        for EA in SWEEP_EA:
-            r = tu.run(name, set=["tether.model=lumped", f"tether.w={w}", f"tether.EA={EA}"])
-            m = measures(r, r)
-            rows.append(f"| {w:g} | {EA:.2g} | {r.status}{', ' + '; '.join(r.meta['warnings']) if r.meta['warnings'] else ''}"
-                        f" | {m['slack']:.2f} | {m['T_mean']:.1f} | {m['T_peak']:.0f} | {m['u_b_rms']:.2f} |")
+    grid = ([(f"{l:g}", f"{w:g}", [f"tether.w={w}", f"parameters.l={l}"]) for l in SWEEP_L for w in SWEEP_LW]
+            if lengths else
+            [(f"{w:g}", f"{EA:.2g}", [f"tether.w={w}", f"tether.EA={EA}"]) for w in SWEEP_W for EA in SWEEP_EA])
+    for a, b, sets in grid:
+        r = tu.run(name, set=["tether.model=lumped", *sets])
+        m = measures(r, r)
+        rows.append(f"| {a} | {b} | {r.status}{', ' + '; '.join(r.meta['warnings']) if r.meta['warnings'] else ''}"
+                    f" | {m['slack']:.2f} | {m['T_mean']:.1f} | {m['T_peak']:.0f} | {m['u_b_rms']:.2f} |")
     return "\n".join(rows)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", type=Path, help="write the docs page (docs/tether.md) and its figures instead")
-    ap.add_argument("--sweep", action="store_true", help="the sweep of w and EA on C2 instead (sweep_table)")
+    ap.add_argument("--sweep", action="store_true", help="the sweeps of w and EA, and of l and w, on C2 instead")
     args = ap.parse_args(argv)
     if args.write:
         write_page(args.write)
         return
     if args.sweep:
-        print(sweep_table())
+        print(sweep_table() + "\n\n" + sweep_table(lengths=True))
         return
     print("C2, the line types\n" + c2_table())
     for hinge in (0.0, 0.4):
