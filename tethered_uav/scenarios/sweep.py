@@ -23,13 +23,13 @@ def case(name: str, seed: int | None = None, duration: float | None = None, stri
     return run(config.load(name, ["strict=true"] if strict else None), seed=seed, duration=duration)
 
 
-def cases(name: Callable[..., RunResult], jobs: int | None, dask: str | None) -> Iterator[RunResult]:
-    """``name`` (``case`` with its settings bound) of every case in CASES, in that order, in ``jobs`` local
+def cases(one: Callable[[str], RunResult], jobs: int | None, dask: str | None) -> Iterator[RunResult]:
+    """``one`` (``case`` with its settings bound) of every case in CASES, in that order, in ``jobs`` local
     processes (default 2) or on the workers of the Dask cluster at ``dask``."""
     if dask is not None and jobs is not None:
         raise ConfigError("sweep --jobs: the number of local processes; with --dask the cluster's workers run "
                           "the cases, so it would be ignored")
-    yield from cluster.each(name, CASES, [f"case {n}" for n in CASES], "the cases before it are written",
+    yield from cluster.each(one, CASES, [f"case {n}" for n in CASES], "the cases before it are written",
                             2 if jobs is None else jobs, dask)
 
 
