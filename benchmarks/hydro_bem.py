@@ -17,7 +17,7 @@ import numpy as np
 import tethered_uav as tu
 from tethered_uav.io.results import RunResult
 from tethered_uav.model.parameters import parameters
-from tethered_uav.model.radiation_memory import overrides
+from tethered_uav.model.radiation_memory import load, overrides
 from tethered_uav.scenarios import config
 
 from .tether_rigid import TOW, first_taut, measures
@@ -42,7 +42,7 @@ def runs(name: str) -> dict[str, RunResult]:
     """The scenario with hydro = "table1" and "bem", and with table1 and one of the BEM's added masses."""
     out = {f"hydro = {h}": tu.run(name, set=[f"hydro={h}"]) for h in ("table1", "bem")}
     sc = config.load(name)
-    bem = overrides(sc.system, parameters(sc.system, sc.params))
+    bem = overrides(load(sc.system), sc.system, parameters(sc.system, sc.params))
     for k in ("a11", "a22", "a33", "a66"):
         out[f"table1, {k} = A(∞) {bem[k]:.2f} kg{' m²' * (k == 'a66')}"] = tu.run(name, set=[f"parameters.{k}={bem[k]}"])
     return out

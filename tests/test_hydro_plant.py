@@ -152,7 +152,7 @@ def test_bem_packs_the_committed_fits_in_the_generated_layout():
         assert not A[fit.order:].any() and not A[:, fit.order:].any()
         np.testing.assert_array_equal(block[ORDER ** 2:ORDER ** 2 + fit.order], fit.B.ravel())
         np.testing.assert_array_equal(block[ORDER ** 2 + ORDER:ORDER ** 2 + ORDER + fit.order], fit.C.ravel())
-    over = memory.overrides("table1", Plant().params)
+    over = memory.overrides(t, "table1", Plant().params)
     assert over["a33"] == t["A_inf"][2, 2] and over["a66"] == t["A_inf"][5, 5] and over["b33"] == 0.0
 
 

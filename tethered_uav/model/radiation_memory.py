@@ -33,10 +33,9 @@ def load(system: str, folder: Path = DATA) -> dict[str, np.ndarray]:
         return {k: f[k] for k in f.files}
 
 
-def overrides(system: str, params: dict[str, float]) -> dict[str, float]:
-    """The parameters that ``hydro = "bem"`` sets, from the committed table of ``system``: A(inf) as the added
+def overrides(t: dict[str, np.ndarray], system: str, params: dict[str, float]) -> dict[str, float]:
+    """The parameters that ``hydro = "bem"`` sets from the table t of ``system`` (``load``): A(inf) as the added
     masses, b = 0 in the modes of the memory; a ConfigError if the table is of another hull than ``params``'s."""
-    t = load(system)
     for key, name in HULL:
         if not np.isclose(float(t[key]), params[name], rtol=1e-9, atol=0.0):
             raise ConfigError(f"hydro = 'bem': the committed BEM table of system {system!r} is for {name} = "

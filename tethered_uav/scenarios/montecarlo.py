@@ -49,7 +49,6 @@ from . import cluster, config, outcome, ranges
 from . import run as scenarios
 from .cluster import DaskLost, DaskMissing, DaskUnavailable  # noqa: F401 (montecarlo's errors, as before)
 from .workers import Terminated
-from .workers import pool as workers_pool
 
 BATCH = 16                   # runs per batch: one map over them per chunk of the rollout
 MEMORY = 2 * 1024**3         # bytes the runs' kept series may take (8 bytes per value)
@@ -235,23 +234,13 @@ def run_batch(batch: Batch) -> list[Outcome]:
 
 # ---- executing the batches ------------------------------------------------------------------------
 
-def _local(batches: list[Batch], workers: int) -> Iterator[list[Outcome]]:
-    """The batches here or, with workers > 1, in that many processes, results in batch order.
-    (Processes beat ``Function.map(B, "thread", 2)`` on two cores: about 5.5 s against 6.6 s for
-    100 runs of C1, the conversion of the rows to metrics being parallel too.)"""
-    if workers <= 1:
-        yield from map(run_batch, batches)
-        return
-    with workers_pool(workers) as pool:
-        yield from pool.map(run_batch, batches)
-
-
-def _dask(batches: list[Batch], address: str) -> Iterator[list[Outcome]]:
-    """The batches on the workers of the Dask cluster at ``address``, results in batch order."""
+def _batches(batches: list[Batch], workers: int, dask: str | None) -> Iterator[list[Outcome]]:
+    """The batches here, in ``workers`` processes or on the Dask cluster at ``dask`` (``cluster.each``), results
+    in batch order. (Processes beat ``Function.map(B, "thread", 2)`` on two cores: about 5.5 s against 6.6 s
+    for 100 runs of C1, the conversion of the rows to metrics being parallel too.)"""
     ends = np.cumsum([len(b.seeds) for b in batches])
     labels = [f"runs {end - len(b.seeds) + 1}-{end}" for b, end in zip(batches, ends)]
-    with cluster.pool(address) as dask:
-        yield from dask.results(run_batch, batches, labels, "the runs before them are kept")
+    yield from cluster.each(run_batch, batches, labels, "the runs before them are kept", workers, dask)
 
 
 # ---- the Monte Carlo ------------------------------------------------------------------------------
@@ -408,7 +397,7 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
         [o.warnings for o in outcomes], runs, sc.data)
     try:
-        with contextlib.closing(_dask(batches, dask) if dask is not None else _local(batches, workers)) as results:
+        with contextlib.closing(_batches(batches, workers, dask)) as results:
             for res in results:                      # closed (its workers ended) on any exception
                 outcomes += res
                 if progress:

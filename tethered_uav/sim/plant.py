@@ -99,8 +99,9 @@ class Plant:
         self.hydro, self.hydro_params, self.rad, self.n_xi = hydro, {}, (), 0
         if hydro == "bem":
             spec = self.model.manifest["radiation"]
-            self.hydro_params = memory.overrides(system, parameters(system, params))
-            self.rad = tuple(memory.pack(memory.load(system), spec["order"]).tolist())
+            table = memory.load(system)
+            self.hydro_params = memory.overrides(table, system, parameters(system, params))
+            self.rad = tuple(memory.pack(table, spec["order"]).tolist())
             self.n_xi = len(spec["modes"]) * spec["order"]
         if impact not in hybrid.IMPACTS:
             raise ValueError(f"impact must be one of {hybrid.IMPACTS}, not {impact!r}")
@@ -121,7 +122,6 @@ class Plant:
         # so a first run compiles no library for them (the plant group's C takes 9 s of gcc); the records of a
         # stepped run take the compiled aux (``_compiled_aux``)
         self._aux, self._energy = (FastFunction(self.model.casadi(k)) for k in ("aux", "energy"))
-        self._aux_run: FastFunction | None = None
         self._validity: FastFunction | None = None
 
     @property
@@ -290,6 +290,4 @@ class Plant:
         res.T.append(T)
         res.taut.append(taut)
         res.wet.append(wet)
-        if self._aux_run is None:
-            self._aux_run = _compiled_aux(self.model)
-        res.aux.append(self.aux(z[:n], t, self._aux_run))
+        res.aux.append(self.aux(z[:n], t, _compiled_aux(self.model)))
