@@ -75,6 +75,16 @@ def test_the_lumped_tether_is_refused_by_the_stepped_plant_before_it_is_built(mo
         tu.run("C1", duration=1.0, engine="stepped", set=["tether.model=lumped"])
 
 
+def test_a_line_too_short_for_the_start_is_refused_before_the_closed_loop_is_compiled(monkeypatch):
+    from tethered_uav.sim import closed_loop
+
+    def compiled(*args, **kwargs):
+        raise AssertionError("the closed loop was compiled before the refusal")
+    monkeypatch.setattr(closed_loop, "compile_rollout", compiled)
+    with pytest.raises(TetheredUAVError, match="the hinges start 3.2"):
+        tu.run("C1", duration=1.0, set=["tether.model=lumped", "parameters.l=3", "schedule.r_hover=2.9"])
+
+
 def test_the_euler_step_limit_is_the_highest_modes_stability_bound():
     """Semi-implicit Euler on x_dd + 2 zeta omega x_d + omega^2 x = 0: the spectral radius of its update is 1 at
     the limit (just below: at most 1, just above: more), for both line types and N = 10 and 20."""

@@ -233,6 +233,8 @@ def switches(plant: Plant, ctl: CompiledController, w: np.ndarray, events: np.nd
 def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
              cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
     """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
+    if isinstance(plant, LumpedPlant):
+        plant.check_start(x0)
     w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl)), plant, ctl, x0,
                                   u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)

@@ -87,13 +87,8 @@ class LumpedPlant(Plant):
     def start(self, x0: np.ndarray) -> np.ndarray:
         """The line's state at t = 0: its nodes hanging at rest between the hinges of x0 (straight on the
         chord, then RELAX_TIME s of the line alone with its ends held, its node velocities decaying at
-        RELAX_RATE besides: dynamic relaxation, a numerical device). A ConfigError if the hinges of x0 are
-        as far apart as the line is long or farther."""
-        H_b, _, H_u, _ = self.hinges(x0)
-        chord = float(np.linalg.norm(H_u - H_b))
-        if chord >= self.line.length:
-            raise ConfigError(f"tether: the hinges start {chord:.3f} m apart, not closer than the line's length "
-                              f"l = {self.line.length:g} m: it would start stretched; raise parameters.l")
+        RELAX_RATE besides: dynamic relaxation, a numerical device). A ConfigError as ``check_start``'s."""
+        H_b, H_u = self.check_start(x0)
         h = self.dt / self.n_sub
         n = int(round(RELAX_TIME / h / RELAX_CHUNK))
         f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h))))
@@ -106,6 +101,16 @@ class LumpedPlant(Plant):
             f.eval()
             yt[...] = f.outputs[0][:, -1]
         return yt[:-1].copy()
+
+    def check_start(self, x0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The hinges H_b, H_u of x0; a ConfigError if they are as far apart as the line is long or farther
+        (checked before anything is compiled)."""
+        H_b, _, H_u, _ = self.hinges(x0)
+        chord = float(np.linalg.norm(H_u - H_b))
+        if chord >= self.line.length:
+            raise ConfigError(f"tether: the hinges start {chord:.3f} m apart, not closer than the line's length "
+                              f"l = {self.line.length:g} m: it would start stretched; raise parameters.l")
+        return H_b, H_u
 
     def hinges(self, x: np.ndarray, t: float = 0.0) -> tuple[np.ndarray, ...]:
         """The generated ``hinges`` at the slack state x: H_b, v_H_b, H_u, v_H_u."""
