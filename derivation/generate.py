@@ -423,6 +423,12 @@ def environment_functions() -> list[ca.Function]:
                         ["xyz", "t", "p", "env"], ["U_water"])]
 
 
+# the optimisation flag of a group's C where it is not -O3: the Jacobians are long straight-line code, which
+# gcc -O1 compiles in 8 s against 15 s and runs within 4 % (jac_f_taut 6.0 against 5.8 us); f_taut is 10 %
+# faster at -O3 and compiles in 0.6 s
+OPT = {"jacobians": "-O1"}
+
+
 def all_functions() -> tuple[dict[str, list[ca.Function]], list[ca.Function]]:
     """The groups (each compiled into NAME.c) and the graphs written as NAME.casadi only: the hydro = "bem"
     steps, which a plant takes as graphs with its fits built in (``Model.specialized``); their C would be
@@ -433,7 +439,7 @@ def all_functions() -> tuple[dict[str, list[ca.Function]], list[ca.Function]]:
     f_sp, _, m_sp = runtime_model(True, "paper")
     bem = {"plant_bem": plant_functions(m_t, m_s, "_bem", True),
            "plant_paper_bem": plant_functions(m_tp, m_sp, "_paper_bem", True)}
-    groups = {"dynamics": [f_t, f_s, j_t, j_s],
+    groups = {"dynamics": [f_t, f_s], "jacobians": [j_t, j_s],
               "plant": plant_functions(f_t, f_s),
               "dynamics_paper": [f_tp, f_sp],
               "plant_paper": plant_functions(f_tp, f_sp, "_paper"),
@@ -491,7 +497,8 @@ def write(out: Path) -> None:
     line = tether_functions.functions()
     _write_group(out, tether_functions.GROUP, line)
     (out / f"{tether_functions.GROUP}.json").write_text(json.dumps(tether_functions.manifest(line), indent=1) + "\n")
-    manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()}, "graphs": [f.name() for f in graphs],
+    manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()}, "opt": OPT,
+                "graphs": [f.name() for f in graphs],
                 "state_taut": [*RED, *(n + "_d" for n in RED)],
                 "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
                 "params": list(S.PARAM_NAMES), "env": list(S.ENV_NAMES), "n_waves": S.N_WAVES,

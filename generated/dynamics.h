@@ -53,42 +53,6 @@ int f_slack_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw
 #define f_slack_SZ_RES 1
 #define f_slack_SZ_IW 0
 #define f_slack_SZ_W 0
-int jac_f_taut(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int jac_f_taut_checkout(void);
-void jac_f_taut_release(int mem);
-void jac_f_taut_incref(void);
-void jac_f_taut_decref(void);
-casadi_int jac_f_taut_n_in(void);
-casadi_int jac_f_taut_n_out(void);
-casadi_real jac_f_taut_default_in(casadi_int i);
-const char* jac_f_taut_name_in(casadi_int i);
-const char* jac_f_taut_name_out(casadi_int i);
-const casadi_int* jac_f_taut_sparsity_in(casadi_int i);
-const casadi_int* jac_f_taut_sparsity_out(casadi_int i);
-int jac_f_taut_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int jac_f_taut_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define jac_f_taut_SZ_ARG 5
-#define jac_f_taut_SZ_RES 2
-#define jac_f_taut_SZ_IW 0
-#define jac_f_taut_SZ_W 0
-int jac_f_slack(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int jac_f_slack_checkout(void);
-void jac_f_slack_release(int mem);
-void jac_f_slack_incref(void);
-void jac_f_slack_decref(void);
-casadi_int jac_f_slack_n_in(void);
-casadi_int jac_f_slack_n_out(void);
-casadi_real jac_f_slack_default_in(casadi_int i);
-const char* jac_f_slack_name_in(casadi_int i);
-const char* jac_f_slack_name_out(casadi_int i);
-const casadi_int* jac_f_slack_sparsity_in(casadi_int i);
-const casadi_int* jac_f_slack_sparsity_out(casadi_int i);
-int jac_f_slack_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int jac_f_slack_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define jac_f_slack_SZ_ARG 5
-#define jac_f_slack_SZ_RES 2
-#define jac_f_slack_SZ_IW 0
-#define jac_f_slack_SZ_W 0
 void dynamics_casadi_version(int* major, int* minor, int* patch);
 int dynamics_casadi_int_size(void);
 int dynamics_casadi_real_size(void);

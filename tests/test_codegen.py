@@ -1,6 +1,7 @@
 """Generated CasADi/C model: agreement with SymPy and the VM, Jacobians, determinism, C build."""
 from __future__ import annotations
 
+import json
 import shutil
 
 import casadi as ca
@@ -141,11 +142,12 @@ def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(
 
 @pytest.mark.slow
 @pytest.mark.skipif(shutil.which("cc") is None, reason="no C compiler")
-@pytest.mark.parametrize("group", ["dynamics", "model_terms", "controller_terms", "tether_lumped"])
+@pytest.mark.parametrize("group", ["dynamics", "jacobians", "model_terms", "controller_terms", "tether_lumped"])
 def test_generated_c_builds_with_strict_warnings(group):
-    """The group's library, as the runtime builds it (-std=c99 -O3 -Wall -Wextra; from the compile cache when
-    the suite has built it already), was compiled without a single warning."""
-    lib = compiled.compile_library(GEN / f"{group}.c", group, compiled.default_cache_dir())
+    """The group's library, as the runtime builds it (-std=c99 -Wall -Wextra at the manifest's opt, -O3 by
+    default; from the compile cache when the suite has built it already), was compiled without a single warning."""
+    opt = json.loads((GEN / "manifest.json").read_text())["opt"].get(group, "-O3")
+    lib = compiled.compile_library(GEN / f"{group}.c", group, compiled.default_cache_dir(), opt=opt)
     assert "-Wall" in compiled.CFLAGS and "-Wextra" in compiled.CFLAGS
     assert compiled.compiler_warnings(lib) == ""
 

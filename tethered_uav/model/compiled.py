@@ -195,21 +195,24 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None,
     """Load the functions of group ``name`` listed in ``gen_dir/manifest`` (``manifest.json``, or a
     group's own, e.g. ``tether_lumped.json``).
 
-    Compiled C (``casadi.external``) when possible, else one ``CompilerMissingWarning``
-    and the serialized functions. Cached per process: same (dir, name) -> same dict.
+    Compiled C (``casadi.external``) when possible, at the manifest's ``opt`` for the group (-O3 where it
+    names none), else one ``CompilerMissingWarning`` and the serialized functions. Cached per process:
+    same (dir, name) -> same dict.
     """
     gen_dir = Path(gen_dir).resolve()
     with _LOCK:
         if (gen_dir, name) in _LOADED:
             return _LOADED[gen_dir, name]
         listing = require(gen_dir / manifest)
-        groups = json.loads(listing.read_text())["groups"]
+        listed = json.loads(listing.read_text())
+        groups = listed["groups"]
         if name not in groups:
             raise KeyError(f"group {name!r} is not in {listing}; run `make generate`")
         source = require(gen_dir / f"{name}.c")
         saved = {f: require(gen_dir / f"{f}.casadi") for f in groups[name]}
         cache = Path(cache_dir or default_cache_dir())
-        build = lambda rebuild: compile_library(source, name, cache, rebuild)    # noqa: E731
+        opt = listed.get("opt", {}).get(name, "-O3")
+        build = lambda rebuild: compile_library(source, name, cache, rebuild, opt)    # noqa: E731
 
         def load(lib: Path) -> dict[str, casadi.Function]:
             importer = casadi.Importer(str(lib), "dll")
