@@ -425,8 +425,9 @@ def environment_functions() -> list[ca.Function]:
 
 # the optimisation flag of a group's C where it is not -O3: the Jacobians are long straight-line code, which
 # gcc -O1 compiles in 8 s against 15 s and runs within 4 % (jac_f_taut 6.0 against 5.8 us); f_taut is 10 %
-# faster at -O3 and compiles in 0.6 s
-OPT = {"jacobians": "-O1"}
+# faster at -O3 and compiles in 0.6 s. The plant groups' steps (4.6 against 4.2 us at -O1; 4.5 s of gcc against
+# 7.6 s) serve checks and Plant.rollout: a run's plant is its own specialized step, compiled with its loop.
+OPT = {"jacobians": "-O1", "plant": "-O1", "plant_paper": "-O1"}
 
 
 def all_functions() -> tuple[dict[str, list[ca.Function]], list[ca.Function]]:
