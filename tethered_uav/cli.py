@@ -84,7 +84,7 @@ def run_one(sc: config.ScenarioConfig, out: Path, seed: int | None = None, durat
     bar = Progress(sc.name, duration or sc.duration, not quiet)
     result = api.run(sc, seed=seed, noise=noise, duration=duration, progress=bar, engine=engine)
     bar.close()
-    previous = _previous(out, sc.name)
+    previous = None if quiet else _previous(out, sc.name)
     path = result.save(out)
     if previous and not quiet:
         print(f"tethered-uav: replaced {previous}", file=sys.stderr)

@@ -240,7 +240,13 @@ def read_table(path: str | Path, required: Sequence[str] = ("t",)) -> dict[str, 
                                + (f" and {len(missing) - 5} more" if len(missing) > 5 else ""))
     if len(rows) < 2:
         raise ResultsFileError(f"{path}: no data rows")
-    data = np.empty((len(rows) - 1, len(header)))
+    try:
+        data = np.array(rows[1:], dtype=float)          # every row whole and numeric: one conversion
+        if data.ndim == 2 and data.shape[1] == len(header):
+            return {k: data[:, j] for j, k in enumerate(header)}
+    except ValueError:
+        pass
+    data = np.empty((len(rows) - 1, len(header)))      # else the row and column at fault, named
     for i, row in enumerate(rows[1:]):
         if len(row) != len(header):
             raise ResultsFileError(f"{path}: data row {i + 1} has {len(row)} fields, the header {len(header)} "
