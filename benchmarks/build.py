@@ -76,6 +76,10 @@ def first_use() -> tuple[float, dict, float, int]:
     return wall, info, wall_run, n_run
 
 
+def _libraries(n: int) -> str:
+    return f"{n} librar{'y' if n == 1 else 'ies'}"
+
+
 def section(do_generate: bool = True, do_compile: bool = True) -> Section:
     la = loadavg()
     say(f"\n== make generate and first-use compile (load {fmt_load(la)})")
@@ -103,7 +107,7 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
                             total <= FLOOR_COMPILE,
                             "empty cache: `dynamics.load()` + C1's `build_step` + `compile_rollout`, one run"))
         floors.append(Floor("28", "first-use compile of the closed loop ≤ 8 s",
-                            f"{sec(wall_run)} (the whole cold `tethered-uav run C1`, {n_run} libraries compiled)",
+                            f"{sec(wall_run)} (the whole cold `tethered-uav run C1`, {_libraries(n_run)} compiled)",
                             wall_run <= FLOOR_COMPILE_28,
                             "empty cache: the first `tethered-uav run C1` process end to end, interpreter start and the "
                             "run included; it compiles only what the run calls (a generated group on the first use of "
@@ -120,7 +124,7 @@ def section(do_generate: bool = True, do_compile: bool = True) -> Section:
             f"(`External`): {'yes' if compiled else 'NO (VM fallback)'}"
             + (f"; warnings: {info['warnings']}" if info["warnings"] else "") + ".")
         parts.append(f"- First use end to end: `tethered-uav run C1 --quiet` with another empty cache folder "
-                     f"(compiles the {n_run} libraries the run calls, then runs C1 and writes its files): "
+                     f"(compiles the {_libraries(n_run)} the run calls, then runs C1 and writes its files): "
                      f"**{sec(wall_run)}** process wall time.")
     else:
         floors.append(Floor("7", "first-use compile ≤ 60 s", "not measured (skipped)", None, ""))
