@@ -24,7 +24,7 @@ from ..control.references import Schedule
 from ..io.results import RunResult
 from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
-from ..sim.lumped import LumpedPlant
+from ..sim.lumped import STEPPED_REFUSAL, LumpedPlant
 from ..sim.plant import Plant, Result
 from ..version import __version__
 from . import outcome, presets
@@ -174,7 +174,7 @@ def run(sc: ScenarioConfig, seed: int | None = None, noise: bool | None = None, 
         if f is not None and not callable(f):
             raise ConfigError(f"argument {name}: expected a callable {what}, got {f!r}")
     if engine == "stepped" and sc.tether["model"] == "lumped":      # before anything is built
-        raise ConfigError("tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)")
+        raise ConfigError(STEPPED_REFUSAL)
     if engine == "compiled":
         if own:
             raise ConfigError("argument engine: a controller of your own or the NMPC runs with engine='stepped'")

@@ -44,6 +44,7 @@ CHORD = 0.01            # the share of L by which the hinges' distance may fall 
 BODY_FRACTION = 0.5      # end_omega(m_u) h of a body step: the multirate step within 1 % of the coupled RK4 (tests)
 MAX_SUBSTEPS = 1000      # line steps per plant step: beyond, a run is slower than real time
 MAX_BODY_STEPS = 20      # body steps per plant step (EA 4e7 N on 10 segments with the 5 kg UAV)
+STEPPED_REFUSAL = "tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)"
 RELAX_TIME, RELAX_RATE, RELAX_CHUNK = 4.0, 5.0, 1000   # s, 1/s, steps per call: the line's start (``start``)
 
 
@@ -82,7 +83,7 @@ class LumpedPlant(Plant):
         self.m = 3 * (spec["N"] - 1)
 
     def run(self, *args, **kwargs):
-        raise ConfigError("tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)")
+        raise ConfigError(STEPPED_REFUSAL)
 
     def start(self, x0: np.ndarray) -> np.ndarray:
         """The line's state at t = 0: its nodes hanging at rest between the hinges of x0 (straight on the
