@@ -185,26 +185,29 @@ class OCP:
 
     def rk4_stages(self) -> ca.Function:
         """``rk4`` built for compiling: the four RK4 stages call the generated z-rate (``rate_taut``, the one
-        that ``step_taut`` integrates: (45) with the motor lag of Section 4.1) as one subroutine, the Jacobians
-        by AD through the stages in one pass over (x, u), each stage's directional derivatives from the rate's
-        own Jacobian (``jac_penalty`` 0). Same values as ``rk4`` (test); a third of its C: 18 s of gcc against
-        53 s, as fast."""
-        pl, nx = self.plant, self.nx
-        xs, us, ts, qs = ca.SX.sym("x", nx), ca.SX.sym("u", self.nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
+        that ``step_taut`` integrates: (45) with the motor lag of Section 4.1) and its Jacobian in (x, u) by SX
+        AD as one subroutine (``nmpc_rate_jac``); the step's Jacobians follow by the chain rule through the
+        stages, D_i = J_i [dx_i / d(x, u); du / d(x, u)] with dx_i = dx + c_i h D_(i-1). Same values as ``rk4``
+        (test). Measured against AD of the whole MX step through the rate: 5.6 s of gcc at -O1 against 20 s at
+        -O3, and 17-27 % faster per call."""
+        nx, nu = self.nx, self.nu
+        xs, us, ts, qs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(qs)
-        z_dot = pl.model.casadi("rate_taut" + pl.suffix)(self._embed(xs, p)[1], us, p, ts, env, act)[0]
-        rate = ca.Function("nmpc_rate", [xs, us, ts, qs], [self._taut_part(z_dot)], {"jac_penalty": 0})
-        xu, t, q = ca.MX.sym("xu", nx + self.nu), ca.MX.sym("t"), ca.MX.sym("q", self.nq)
-        x, u, h = xu[:nx], xu[nx:], self.h / self.s.substeps
-        k1 = rate(x, u, t, q)
-        k2 = rate(x + h / 2 * k1, u, t + h / 2, q)
-        k3 = rate(x + h / 2 * k2, u, t + h / 2, q)
-        k4 = rate(x + h * k3, u, t + h, q)
-        x_next = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        J = ca.jacobian(x_next, xu)
-        inner = ca.Function("nmpc_rk4_xu", [xu, t, q], [x_next, J[:, :nx], J[:, nx:]])
-        xa, ua = ca.MX.sym("x", nx), ca.MX.sym("u", self.nu)
-        return ca.Function("nmpc_rk4_stages", [xa, ua, t, q], inner(ca.vertcat(xa, ua), t, q))
+        rate = self.plant.model.casadi("rate_taut" + self.plant.suffix)
+        z_dot = self._taut_part(rate(self._embed(xs, p)[1], us, p, ts, env, act)[0])
+        rate_jac = ca.Function("nmpc_rate_jac", [xs, us, ts, qs], [z_dot, ca.jacobian(z_dot, ca.vertcat(xs, us))],
+                               {"cse": True})
+        x, u, t, q = ca.MX.sym("x", nx), ca.MX.sym("u", nu), ca.MX.sym("t"), ca.MX.sym("q", self.nq)
+        h, I = self.h / self.s.substeps, ca.DM.eye(nx + nu)
+        dx, du = I[:nx, :], I[nx:, :]                   # dx / d(x, u) and du / d(x, u) at the step's start
+        k, D = [], []
+        for c in (0.0, h / 2, h / 2, h):
+            ki, Ji = rate_jac(x + c * k[-1] if k else x, u, t + c, q)
+            D.append(Ji @ ca.vertcat(dx + c * D[-1] if D else dx, du))
+            k.append(ki)
+        x_next = x + h / 6 * (k[0] + 2 * k[1] + 2 * k[2] + k[3])
+        J = dx + h / 6 * (D[0] + 2 * D[1] + 2 * D[2] + D[3])
+        return ca.Function("nmpc_rk4_stages", [x, u, t, q], [x_next, J[:, :nx], J[:, nx:]])
 
     def _node(self) -> ca.Function:
         """(x, v, t, ref, q) -> (h, y): a node's soft-constraint residuals h (>= 0 when satisfied,
@@ -436,7 +439,7 @@ class RTI:
         self.ocp, self.dt = ocp, dt
         # the stage functions compiled (the plant step's, shared by every OCP of the plant and step), the
         # condensing around them in CasADi's virtual machine: compiled too, it took 40 s of gcc and ran slower
-        rk4 = compile_function(ocp.rk4_stages(), cache_dir, opt="-O3")
+        rk4 = compile_function(ocp.rk4_stages(), cache_dir, opt="-O1")
         self.prep = FastFunction(ocp.preparation(rk4, compile_function(ocp.node_jac(), cache_dir, opt="-O1")))
         self.n_rows = ocp.s.N * ocp.nh
         self._uba = np.full(self.n_rows, np.inf)
