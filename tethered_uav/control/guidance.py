@@ -17,6 +17,7 @@ ahead (``Guidance.ahead``) for its cross-track and along-path cost.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -71,9 +72,9 @@ class Path:
         p = np.asarray(center, float) + radius * np.column_stack([np.cos(th), np.sin(th)])
         return cls(p, np.ones(len(p) - 1, bool))
 
-    @property
+    @cached_property
     def s(self) -> np.ndarray:
-        """Arc length at each point."""
+        """Arc length at each point (computed once: the guidance reads it several times a period)."""
         return np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(self.points, axis=0), axis=1))])
 
     def project(self, p, i0: int = 0, window: float = 30.0) -> tuple[int, float, float, float]:
