@@ -9,7 +9,8 @@
    (``parameters.x_GH_b = 0``, the rigid model's kinematics) and at 0.4 m (the default), and over the
    slack approach alone (the first 12.6 s, before the rigid tether's first snap).
 
-``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA, and each l and w of SWEEP_L x SWEEP_LW
+``--damped``: instead, C1 with the light thin lines stepped implicitly, lightly and critically damped
+(``damped_table``). ``--sweep``: instead, C2 with each w and EA of SWEEP_W x SWEEP_EA, and each l and w of SWEEP_L x SWEEP_LW
 (``sweep_table``). ``--write docs/tether.md``:
 instead, the documentation page, C1, C2 and E7 with the rigid tether and the two
 line types side by side, the sweep, and its figures (docs/tether_tension.png, docs/tether_C2_shapes.png).
@@ -196,16 +197,36 @@ def sweep_table(name: str = "C2", lengths: bool = False) -> str:
     return "\n".join(rows)
 
 
+def damped_table() -> str:
+    """C1 (the buoy's hinge at 0.4 m) with the light thin lines of STIFFER stepped implicitly (tether.integrator =
+    "implicit"), at their light damping and with BA = 2 sqrt(EA l m_u): the UAV's bounce on the whole line (k = EA / l,
+    c = BA / l) critically damped, its snap near the rigid tether's plastic impact. (EA = 4e6 N would need more
+    body steps than the plant allows at that damping.)"""
+    ref = tu.run("C1")
+    l, m_u = ref.meta["parameters"]["l"], ref.meta["parameters"]["m_u"]
+    rows = [row("rigid", measures(ref, ref))]
+    for EA, w, BA, d in STIFFER[1:3]:
+        for ba in (BA, 2 * np.sqrt(EA * l * m_u)):
+            r = tu.run("C1", set=lumped_sets(EA, w, ba, d) + ["tether.integrator=implicit"])
+            rows.append(row(f"EA {EA:.2g} N, BA {ba:.0f} N s, implicit", measures(r, ref)))
+    return "\n".join([HEADER, *rows])
+
+
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--write", type=Path, help="write the docs page (docs/tether.md) and its figures instead")
     ap.add_argument("--sweep", action="store_true", help="the sweeps of w and EA, and of l and w, on C2 instead")
+    ap.add_argument("--damped", action="store_true", help="C1 with the light thin lines stepped implicitly, lightly "
+                                                           "and critically damped, instead")
     args = ap.parse_args(argv)
     if args.write:
         write_page(args.write)
         return
     if args.sweep:
         print(sweep_table() + "\n\n" + sweep_table(lengths=True))
+        return
+    if args.damped:
+        print(damped_table())
         return
     print("C2, the line types\n" + c2_table())
     for hinge in (0.0, 0.4):

@@ -25,6 +25,9 @@ the nodes, no physics of their own).
 - ``line_substep_N{N}(y, t, ends, line, p, env, h) -> y_next``: one semi-implicit (symplectic) Euler step of h
   of the line alone from t (v += h a(x, v, t), then x += h v), its ends moving at constant velocity:
   ends = [H_a, v_a, H_b, v_b, t_e], end a at H_a + (t - t_e) v_a.
+- ``line_substep_implicit_N{N}(y, t, ends, line, p, env, h) -> y_next``: the same step linearly implicit
+  (backward Euler with the line's Jacobians by AD, one linear solve of its block-tridiagonal matrix), stable
+  at any h: the option of a stiff or heavily damped line (``tether.integrator = "implicit"``).
 - ``body_step_lumped_N{N}(z, y0, y1, y2, u_c, line, p, t, env, h, act) -> z_next`` (``body_step_lumped_paper_N{N}``
   with ``f_slack_lumped_paper``): one RK4 step of h of the
   bodies with the motor lag (z as ``step_lumped``), the line's interior state given at t, t + h/2 and t + h
@@ -83,6 +86,16 @@ def _unit(v: ca.SX) -> ca.SX:
     return v / ca.norm_2(v)
 
 
+def _segment_length(line: ca.SX, N: int) -> ca.SX:
+    return line[TL.LINE_PARAM_NAMES.index("L")] / N
+
+
+def _segments(seg: ca.Function, r: list, v: list, line: ca.SX) -> tuple[tuple, tuple]:
+    """The tensions and the forces on their first node of the segments between the nodes r (velocities v)."""
+    L_s = _segment_length(line, len(r) - 1)
+    return tuple(zip(*(seg(r[i], r[i + 1], v[i], v[i + 1], L_s, line) for i in range(len(r) - 1))))
+
+
 def line_functions(N: int, I: LineInputs, terms: tuple) -> list[ca.Function]:
     """``line_rhs_N{N}`` and ``line_energy_N{N}`` (module docstring)."""
     seg, node, e_el, e_g = terms
@@ -90,9 +103,8 @@ def line_functions(N: int, I: LineInputs, terms: tuple) -> list[ca.Function]:
     ra, va, rb, vb = (ca.SX.sym(n, 3) for n in ("end_a", "end_a_vel", "end_b", "end_b_vel"))
     r = [ra, *ca.horzsplit(X), rb]
     v = [va, *ca.horzsplit(V), vb]
-    L, w = I.line[TL.LINE_PARAM_NAMES.index("L")], I.line[TL.LINE_PARAM_NAMES.index("w")]
-    L_s = L / N
-    T, F = zip(*(seg(r[i], r[i + 1], v[i], v[i + 1], L_s, I.line) for i in range(N)))
+    L_s, w = _segment_length(I.line, N), I.line[TL.LINE_PARAM_NAMES.index("w")]
+    T, F = _segments(seg, r, v, I.line)
     # tangent at a node: the mean direction of its two segments (Hall & Goupee 2015), at an end its segment's
     tangent = [_unit(r[1] - r[0])] + [_unit(r[k + 1] - r[k - 1]) for k in range(1, N)] + [_unit(r[N] - r[N - 1])]
     share = [L_s / 2] + [L_s] * (N - 1) + [L_s / 2]
@@ -193,6 +205,60 @@ def line_substep(N: int, rhs: ca.Function) -> ca.Function:
                        ["y", "t", "ends", "line", "p", "env", "h"], ["y_next"])
 
 
+def _block_tridiagonal_solve(K: ca.SX, b: ca.SX, bs: int) -> ca.SX:
+    """Solve K v = b for K block tridiagonal in blocks of bs x bs (block LU without pivoting, each pivot
+    block by ``ca.solve``): the matrix of the implicit line step, I - h A_v - h^2 A_x, a node coupled to its
+    two neighbours only. Refused if K has an entry outside the band."""
+    n = K.size1() // bs
+    blk = lambda i, j: K[i * bs:(i + 1) * bs, j * bs:(j + 1) * bs]          # noqa: E731
+    for i in range(n):
+        for j in range(n):
+            if abs(i - j) > 1 and blk(i, j).nnz():
+                raise ValueError(f"block ({i}, {j}) of the line's implicit step is not zero: not block tridiagonal")
+    D, c = [blk(0, 0)], [b[:bs]]
+    for i in range(1, n):                  # forward: D_i -= L_i D_(i-1)^-1 U_(i-1), c_i -= L_i D_(i-1)^-1 c_(i-1)
+        W = ca.solve(D[-1], ca.horzcat(blk(i - 1, i), c[-1]))
+        D.append(blk(i, i) - blk(i, i - 1) @ W[:, :bs])
+        c.append(b[i * bs:(i + 1) * bs] - blk(i, i - 1) @ W[:, bs])
+    v = [None] * n
+    v[-1] = ca.solve(D[-1], c[-1])
+    for i in reversed(range(n - 1)):
+        v[i] = ca.solve(D[i], c[i] - blk(i, i + 1) @ v[i + 1])
+    return ca.vertcat(*v)
+
+
+NEWTON = 3      # Newton iterations of the implicit line step (a segment snapping taut takes two, one more refines)
+
+
+def line_substep_implicit(N: int, rhs: ca.Function, seg: ca.Function) -> ca.Function:
+    """``line_substep_implicit_N{N}``: one backward Euler step of the line alone (module docstring), its ends at
+    t + h: v1 = v + h a(x + h v1, v1, t + h), solved for v1 by NEWTON Newton iterations from v1 = v, each with
+    the Jacobians (AD) of the acceleration's stiff part, the segments' tension (EA, BA); weight, buoyancy and drag
+    are in the residual, not in its Jacobian (drag's |v| v has no AD derivative at v = 0, where the nodes start).
+    Each iteration solves (I - h A_v - h^2 A_x) dv = -G, G = v1 - v - h a. Stable at any h on the line's axial
+    modes, so its stiffness and a heavy internal damping (BA) do not bound the step; first order."""
+    m = 3 * (N - 1)
+    y, t, ends, h = ca.SX.sym("y", 2 * m), ca.SX.sym("t"), ca.SX.sym("ends", 13), ca.SX.sym("h")
+    line, p, env = ca.SX.sym("line", rhs.size1_in(6)), ca.SX.sym("p", len(S.p)), ca.SX.sym("env", len(S.ENV))
+    v_a, v_b, t1 = ends[3:6], ends[9:12], t + h
+    H_a, H_b = ends[0:3] + (t1 - ends[12]) * v_a, ends[6:9] + (t1 - ends[12]) * v_b
+    xs, vs = ca.SX.sym("xs", m), ca.SX.sym("vs", m)             # the point of an iteration's linearisation
+    X, V = ca.reshape(xs, 3, N - 1), ca.reshape(vs, 3, N - 1)
+    a = ca.reshape(rhs(X, V, H_a, v_a, H_b, v_b, line, p, t1, env)[0], m, 1)
+    _, F = _segments(seg, [H_a, *ca.horzsplit(X), H_b], [v_a, *ca.horzsplit(V), v_b], line)
+    m_node = line[TL.LINE_PARAM_NAMES.index("w")] * _segment_length(line, N)
+    a_tension = ca.vertcat(*((F[k] - F[k - 1]) / m_node for k in range(1, N)))      # Newton at the nodes, tension only
+    lin = ca.Function("lin", [xs, vs, ends, line, p, env, t, h],
+                      [a, ca.SX.eye(m) - h * ca.jacobian(a_tension, vs) - h * h * ca.jacobian(a_tension, xs)])
+    x, v = y[:m], y[m:]
+    v1 = v
+    for _ in range(NEWTON):
+        a1, J = lin(x + h * v1, v1, ends, line, p, env, t, h)
+        v1 = v1 - _block_tridiagonal_solve(J, v1 - v - h * a1, 3)
+    return ca.Function(f"line_substep_implicit_N{N}", [y, t, ends, line, p, env, h], [ca.vertcat(x + h * v1, v1)],
+                       ["y", "t", "ends", "line", "p", "env", "h"], ["y_next"], {"cse": True})
+
+
 def body_step(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function, f: ca.Function,
               suffix: str = "") -> ca.Function:
     """``body_step_lumped{suffix}_N{N}`` (the bodies of ``f``): one RK4 step of the bodies and the motor lag,
@@ -228,7 +294,7 @@ def functions() -> list[ca.Function]:
         out += [rhs, energy]
         if N in STEP_SIZES:
             out.append(step_function(N, rhs, hinges, forces, f))
-            steps += [line_substep(N, rhs), body_step(N, rhs, hinges, forces, f),
+            steps += [line_substep(N, rhs), line_substep_implicit(N, rhs, terms[0]), body_step(N, rhs, hinges, forces, f),
                       body_step(N, rhs, hinges, forces, f_paper, "_paper")]
     return out + [f_paper] + steps
 

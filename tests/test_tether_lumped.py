@@ -293,3 +293,66 @@ def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether(n, n_
         assert np.abs(lumped[:, i] - rigid[:, i]).max() < tol, name
     assert abs(np.mean(pull) - np.mean(T_rigid)) < 0.02 * np.mean(T_rigid)
     assert 0 < lumped[-1, ir] - plant.params["l"] < 2 * max(T_rigid) * plant.params["l"] / line.type.EA   # stretched
+
+
+def _implicit_steps(line: Line, n: int, decay: float = 1.0) -> ca.Function:
+    """(y, t, ends, line, p, env, h) -> the states after each of n generated ``line_substep_implicit`` steps
+    (a column each), the node velocities multiplied by ``decay`` after each (1: the line's own physics)."""
+    sub = line.functions[f"line_substep_implicit_N{line.n}"]
+    m = 3 * (line.n - 1)
+    yt, ends, lp, p, env, h = (ca.SX.sym(k, n) for k, n in (("yt", 2 * m + 1), ("ends", 13), ("line", len(line.vector)),
+                                                            ("p", sub.size1_in(4)), ("env", sub.size1_in(5)), ("h", 1)))
+    y1 = sub(yt[:-1], yt[-1], ends, lp, p, env, h)
+    one = ca.Function("one", [yt, ends, lp, p, env, h], [ca.vertcat(y1[:m], decay * y1[m:], yt[-1] + h)])
+    return one.mapaccum(n)
+
+
+def test_the_implicit_step_is_stable_far_past_the_explicit_limit_and_relaxes_to_the_elastic_catenary(still):
+    """The backward Euler step (``line_substep_implicit``, tether.integrator = "implicit") of the power tether in 20
+    segments with a hundred times its internal damping (BA = 2000 N s, the highest mode's damping ratio 93) at 1 ms,
+    over a thousand times semi-implicit Euler's stability limit: from a start bowed out sideways, its velocities
+    decaying besides, it comes to rest on the elastic catenary (nodes to 1 cm, end forces to 1 %, as the explicit
+    relaxation above)."""
+    p, env, P = still
+    kind = dataclasses.replace(line_type("power_tether"), BA=2000.0)
+    length, a, b = 7.0, np.array([0.0, 0.0, 10.0]), np.array([5.0, 0.0, 13.0])
+    line, h = Line(kind, length, 20), 1e-3
+    assert h > 1000 * line.euler_step_limit
+    w = (kind.w - P["rho_a"] * np.pi * kind.d ** 2 / 4) * P["g"]
+    H, Va, shape = elastic_catenary((b[0] - a[0], b[2] - a[2]), length, w, kind.EA)
+    s = np.arange(1, line.n) * line.segment_length
+    x, z, _ = shape(s)
+    start = a[:, None] + np.vstack([x, 0.5 * np.sin(np.pi * s / length), z])      # bowed out sideways
+    ends = np.r_[a, 0, 0, 0, b, 0, 0, 0, 0]
+    out = _implicit_steps(line, 8000, decay=np.exp(-4.0 * h))(np.r_[TL.line_state(start), 0.0], ends, line.vector,
+                                                              p, env, h)
+    X, V = TL.split_state(np.asarray(out)[:-1, -1], line.n)
+    assert np.all(np.isfinite(X)) and np.abs(V).max() < 1e-4
+    assert np.linalg.norm(X - a[:, None] - np.vstack([x, 0 * s, z]), axis=0).max() < 0.01
+    _, F_a, F_b, _ = (np.asarray(o).ravel() for o in line.rhs(X, V, a, 0 * a, b, 0 * b, line.vector, p, 0.0, env))
+    assert np.linalg.norm(F_a - [H, 0, Va]) < 0.01 * shape(0.0)[2]
+    assert np.linalg.norm(F_b - [-H, 0, -(Va + w * length)]) < 0.01 * shape(length)[2]
+
+
+def test_the_implicit_step_converges_at_first_order_to_the_lines_motion(still):
+    """The submerged line with both ends driven for 2 s: the implicit step at h = 1 ms and 0.5 ms against RK4 at 0.1 of
+    its stability limit. Backward Euler is first order: halving h about halves the largest node error (ratio
+    0.4-0.6), and at 0.5 ms the nodes are within 1 cm."""
+    p, env, _ = still
+    line = Line(SUBMERGED, 7.0, 10)
+    a0, b0 = np.array([0.0, 0.0, -20.0]), np.array([5.0, 0.0, -16.0])
+    ends_np, ends_ca = _driven_ends(a0, b0, period=2.0)
+    y0 = TL.line_state(line.straight(a0, b0) + np.array([[0.0], [0.0], [-0.2]]) * np.sin(np.pi * np.arange(1, 10) / 10))
+    h_ref = 0.1 * line.rk4_step_limit
+    n_ref = int(np.ceil(2.0 / h_ref))
+    ref = TL.split_state(TL.rollout(line, y0, 2.0 / n_ref, n_ref, p, env, ends_ca)[:, -1], line.n)[0]
+    errors = []
+    for h in (1e-3, 5e-4):
+        n = int(round(2.0 / h))
+        sub = line.functions[f"line_substep_implicit_N{line.n}"]
+        y = y0.copy()
+        for k in range(n):                        # each step from its start's ends, moving at their velocity
+            a, av, b, bv = ends_np(k * h)
+            y = np.asarray(sub(y, k * h, np.r_[a, av, b, bv, k * h], line.vector, p, env, h)).ravel()
+        errors.append(np.linalg.norm(TL.split_state(y, line.n)[0] - ref, axis=0).max())
+    assert 0.4 < errors[1] / errors[0] < 0.6 and errors[1] < 0.01, errors

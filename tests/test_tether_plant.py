@@ -27,7 +27,7 @@ def test_the_tether_table_defaults_to_the_rigid_tether_and_fills_in_the_line():
     sc = config.load("C2", ["tether.model=lumped", "tether.line=power_tether", "tether.EA=2e5", "tether.N=20"])
     kind = LINE_TYPES["power_tether"]
     assert sc.tether == {"model": "lumped", "line": "power_tether", "N": 20, "w": kind.w, "d": kind.d, "EA": 2e5,
-                         "BA": kind.BA, "C_dn": kind.C_dn, "C_dt": kind.C_dt}
+                         "BA": kind.BA, "C_dn": kind.C_dn, "C_dt": kind.C_dt, "integrator": "semi_implicit"}
     assert config.load("C2", ["tether.model=lumped"]).tether["N"] == 10        # the manifest's default
 
 
@@ -42,6 +42,8 @@ BAD = [
     ("tether.line=rope", "tether.line 'rope' is unknown (known: dyneema_3mm, power_tether)"),
     ("tether.EA=1e9", "too stiff for the bodies' step: 68 RK4 steps per 0.002 s plant step"),
     ("tether.w=1e-5", "steps of the line per 0.002 s plant step"),   # its highest mode: too many steps
+    ("tether.BA=6000", "or take tether.integrator = 'implicit'"),     # overdamped: semi-implicit Euler would take 8000
+    ("tether.integrator=rk9", "tether.integrator 'rk9' is unknown (known: semi_implicit, implicit)"),
     ("parameters.l=0.35 schedule.r_hover=0.3", "parameter l = 0.35 violates l > |r_GH,b| + |r_GH,u| = 0.4"),
     ("parameters.l=3 schedule.r_hover=2.9", "tether: the hinges start 3.2"),   # shorter than the start's hinges
 ]
@@ -60,6 +62,7 @@ def test_bad_tether_input_is_one_line_and_exit_2(assignment, fragment, tmp_path,
 
 @pytest.mark.parametrize("sets, fragment", [
     (["tether.EA=2e5"], "tether.EA applies to the lumped tether only (tether.model = 'rigid'), so it would be ignored"),
+    (["tether.integrator=implicit"], "tether.integrator applies to the lumped tether only"),
     (["tether.model=lumped", "control=nmpc"], "runs in the compiled closed loop of the DSVCS only"),
 ])
 def test_tether_settings_that_would_be_ignored_are_refused(sets, fragment):
@@ -115,20 +118,14 @@ def pulled(request):
     return plant, x0, y0, np.array([60.0, 0.0, 0.0, 0.0]), mean_tol
 
 
-def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
-    """The plant's multirate step (the line in n_sub Euler steps along the hinges' extrapolated paths, the
-    bodies in k_body RK4 steps per 2 ms: 2 and 3) against ``step_lumped`` (bodies and line in one RK4 system,
-    20 and 40 steps per 2 ms) over 0.5 s through the snap: the buoy within 0.5 mm, alpha within 0.1 mrad, r
-    within 2 mm (the UAV bounces on the line's stretch, EA / l = 36 kN/m: 1 mm is 36 N), the snap's peak
-    tension at the UAV within 2 % and the mean tension within 2 % and 6 % (measured 1.0 % and 5.1 %: the
-    phase of the UAV's bounce on the stiffer line). (One body step per
-    plant step and the hinges extrapolated at constant velocity, as MoorDyn's coupling moves a line's ends,
-    put the peak 10 % low and the buoy 1 mm off at EA = 2.5e5 N; one body step with the parabolic paths,
-    5 % low at EA = 1e6 N.)"""
-    plant, x0, y0, u, mean_tol = pulled
-    dt, env, n_steps = plant.dt, plant.env_at(0.0), 250
+def _through_the_snap(pulled, multirate: lumped.LumpedPlant, n_steps: int = 250) -> tuple[np.ndarray, ...]:
+    """The pulled plant's 0.5 s through the snap by ``step_lumped`` (bodies and line in one RK4 system) and by the
+    multirate plant step of ``multirate``: the tensions at the UAV and the states, (T_exact, T_multi, x_exact,
+    x_multi); asserts that the line snapped."""
+    plant, x0, y0, u, _ = pulled
+    dt, env = plant.dt, plant.env_at(0.0)
     exact = TL.step_lumped(plant.line, dt, TL.substeps(plant.line, dt))
-    multi = FastFunction(compile_function(lumped.plant_step(plant)))
+    multi = FastFunction(compile_function(lumped.plant_step(multirate)))
     out = lumped.line_outputs(plant)
     za, ya, zb, yb = np.r_[x0, u], y0, np.r_[x0, u], y0
     Ta, Tb, xa, xb = [], [], [], []
@@ -140,11 +137,65 @@ def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
             xs.append(z[:20])
     Ta, Tb, xa, xb = map(np.array, (Ta, Tb, xa, xb))
     assert Ta.max() > 3 * Ta[:50].max() + 50          # it snapped
+    return Ta, Tb, xa, xb
+
+
+def test_the_multirate_step_follows_the_coupled_rk4_step(pulled):
+    """The plant's multirate step (the line in n_sub Euler steps along the hinges' extrapolated paths, the
+    bodies in k_body RK4 steps per 2 ms: 2 and 3) against ``step_lumped`` (bodies and line in one RK4 system,
+    20 and 40 steps per 2 ms) over 0.5 s through the snap: the buoy within 0.5 mm, alpha within 0.1 mrad, r
+    within 2 mm (the UAV bounces on the line's stretch, EA / l = 36 kN/m: 1 mm is 36 N), the snap's peak
+    tension at the UAV within 2 % and the mean tension within 2 % and 6 % (measured 1.0 % and 5.1 %: the
+    phase of the UAV's bounce on the stiffer line). (One body step per
+    plant step and the hinges extrapolated at constant velocity, as MoorDyn's coupling moves a line's ends,
+    put the peak 10 % low and the buoy 1 mm off at EA = 2.5e5 N; one body step with the parabolic paths,
+    5 % low at EA = 1e6 N.)"""
+    plant, mean_tol = pulled[0], pulled[-1]
+    Ta, Tb, xa, xb = _through_the_snap(pulled, plant)
     for name, tol in (("x_b", 5e-4), ("z_b", 5e-4), ("alpha", 1e-4), ("r", 2e-3)):
         i = plant.names.index(name)
         assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
     assert abs(Ta.max() - Tb.max()) < 0.02 * Ta.max()
     assert abs(Ta.mean() - Tb.mean()) < mean_tol * Ta.mean()
+
+
+def test_the_implicit_multirate_step_follows_the_coupled_rk4_step(pulled):
+    """With tether.integrator = "implicit" the line's steps are backward Euler (``line_substep_implicit``), four per
+    body step (8 and 12 per 2 ms against 36 and 60 semi-implicit ones): against ``step_lumped`` over the same 0.5 s
+    through the snap the buoy within 3 mm, alpha within 0.2 mrad, r within 1.5 cm, the snap's peak tension at the UAV
+    within 10 % (below: backward Euler damps the line's fast modes) and the mean tension within 5 % (measured
+    1.5 and 1.9 mm, 0.04 and 0.07 mrad, 7.6 and 9.7 mm, 3.5 % and 8.0 %, 3.5 % and 0.3 %; with two steps per body
+    step, twice those errors: first order)."""
+    plant = pulled[0]
+    implicit = lumped.LumpedPlant({**plant.spec, "integrator": "implicit"}, {})
+    assert implicit.n_sub == lumped.IMPLICIT_STEPS * plant.k_body < plant.n_sub / 4
+    Ta, Tb, xa, xb = _through_the_snap(pulled, implicit)
+    for name, tol in (("x_b", 3e-3), ("z_b", 3e-3), ("alpha", 2e-4), ("r", 1.5e-2)):
+        i = plant.names.index(name)
+        assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
+    assert 0 < Ta.max() - Tb.max() < 0.1 * Ta.max()
+    assert abs(Ta.mean() - Tb.mean()) < 0.05 * Ta.mean()
+
+
+@pytest.mark.slow
+def test_a_heavily_damped_line_tows_with_the_implicit_step():
+    """The Dyneema line with BA = 6000 N s (the UAV's bounce on the line about critically damped; its highest mode's
+    damping ratio 220, which semi-implicit Euler would step 8000 times per 2 ms: refused, see BAD) runs C2 with
+    tether.integrator = "implicit": the DSVCS couples, the line stays taut once the pull is on and tows the buoy, and
+    the snap no longer rebounds: slack for at most 0.5 s after the first taut instant and a fifth of the lightly
+    damped line's (measured 0.2 s against 3.1 s, 3 switches against 37), at the price of the damper's higher peak
+    (626 N against 255 N)."""
+    def slack_after_first_taut(r):
+        t, taut = r["t"], r["coupled"] > 0
+        return float(np.sum(~taut & (t > t[np.argmax(taut)])) * (t[1] - t[0]))
+    damped = tu.run("C2", duration=25.0, set=["tether.model=lumped", "tether.BA=6000", "tether.integrator=implicit"])
+    light = tu.run("C2", duration=25.0, set=["tether.model=lumped"])
+    assert damped.completed and damped.meta["tether"]["integrator"] == "implicit"
+    t, taut = damped["t"], damped["coupled"] > 0
+    assert 10.0 < t[np.argmax(taut)] < 16.0
+    late = t > 20.0
+    assert taut[late].all() and damped["u_b"][late].mean() > 2.0
+    assert slack_after_first_taut(damped) < min(0.5, 0.2 * slack_after_first_taut(light))
 
 
 @pytest.fixture(scope="module")
@@ -179,7 +230,8 @@ def test_the_lumped_run_records_its_line_and_draws_it(c2_lumped, tmp_path):
     r = c2_lumped
     spec = r.meta["tether"]
     assert spec == {"model": "lumped", "line": "dyneema_3mm", "N": 10, **{k: getattr(LINE_TYPES["dyneema_3mm"], k)
-                                                                         for k in tether.VALUES}}
+                                                                         for k in tether.VALUES},
+                    "integrator": "semi_implicit"}
     line = r.arrays["line"]
     assert line.shape == (len(r["t"]), 3, 11)
     np.testing.assert_allclose(line[:, :, -1], np.column_stack([r["x_u"], r["y_u"], r["z_u"]]), atol=1e-9)

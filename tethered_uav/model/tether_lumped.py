@@ -155,6 +155,14 @@ class Line:
         motion a body stepped against given interior nodes sees (``sim.lumped``)."""
         return math.sqrt(self.type.EA / (self.segment_length * mass))
 
+    def end_rate(self, mass: float) -> float:
+        """The fastest rate |lambda| of a body of mass m on one segment held at its far end with the segment's
+        damping, m x_dd + (BA / L_s) x_d + (EA / L_s) x = 0: end_omega(m) while underdamped, up to about
+        BA / (L_s m) for a heavily damped line (1/s)."""
+        c, k = self.type.BA / self.segment_length, self.type.EA / self.segment_length
+        return max(abs(lam) for lam in (-c / (2 * mass) + s * cmath.sqrt((c / (2 * mass)) ** 2 - k / mass)
+                                        for s in (1, -1)))
+
     @property
     def euler_step_limit(self) -> float:
         """The largest step h for which semi-implicit Euler (v += h a, then x += h v; ``line_substep``) is stable

@@ -73,7 +73,7 @@ SCHEMA: dict[str, Any] = {
              "weights": {f.name: ranges.NMPC_WEIGHT for f in dataclasses.fields(NMPCWeights)}},
     "path": {"kind": str, "start": ("pair", ranges.PATH["coordinate"]), "center": ("pair", ranges.PATH["coordinate"]),
              "points": "points", **{k: v for k, v in ranges.PATH.items() if k != "coordinate"}},
-    "tether": {"model": str, "line": str, **ranges.TETHER},      # scenarios.tether: rigid or the lumped line
+    "tether": {"model": str, "line": str, "integrator": str, **ranges.TETHER},   # scenarios.tether: rigid or lumped
 }
 # the [path] keys of each kind (besides kind, speed, lookahead and k_i): a key of another kind would be ignored
 PATH_KEYS = {"waypoints": ("points",), "lawnmower": ("legs", "length", "spacing", "lead_in", "start"),

@@ -198,7 +198,8 @@ TETHER = {
     "d": Number(0.0, 0.1, above=True, unit="m", why="the line's volume-equivalent diameter: positive, at most 10 cm"),
     "EA": Number(0.0, 1e9, above=True, unit="N", why="the axial stiffness: positive (a line without it does not "
                                                       "pull), at most a steel cable's 1e9 N"),
-    "BA": Number(0.0, 1e4, unit="N s", why="the internal damping, tension per strain rate: 0 none, at most 1e4"),
+    "BA": Number(0.0, 1e5, unit="N s", why="the internal damping, tension per strain rate: 0 none, at most 1e5 (a "
+                                           "critically damped snap of a stiff line, tether.integrator = 'implicit')"),
     "C_dn": Number(0.0, 10.0, why="the normal drag coefficient on d: 0 none, at most 10"),
     "C_dt": Number(0.0, 10.0, why="the tangential drag coefficient on pi d: 0 none, at most 10"),
 }

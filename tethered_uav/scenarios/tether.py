@@ -4,8 +4,9 @@
 without the table). ``model = "lumped"``: the line of ``model.tether_lumped`` (MODEL.md, "Lumped-mass
 tether"), a line type of ``LINE_TYPES`` (``line``, default ``dyneema_3mm``) in ``N`` segments (a size
 with a generated coupled step, default the manifest's) with its values overridden by ``w``, ``d``,
-``EA``, ``BA``, ``C_dn``, ``C_dt``; its length is the plant's tether length l. ``resolve`` gives the
-table every value filled in, as the results JSON records it.
+``EA``, ``BA``, ``C_dn``, ``C_dt``; its length is the plant's tether length l; ``integrator`` the line's
+step (``INTEGRATORS``: "semi_implicit", the default, or "implicit" for a stiff or heavily damped line,
+``sim.lumped``). ``resolve`` gives the table every value filled in, as the results JSON records it.
 """
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ from dataclasses import asdict
 
 from ..errors import ConfigError
 from ..model.tether_lumped import LINE_TYPES, VALUES, manifest
+from ..sim.lumped import INTEGRATORS
 
 MODELS = ("rigid", "lumped")
 DEFAULT_LINE = "dyneema_3mm"
@@ -38,5 +40,8 @@ def resolve(table: dict, source: str) -> dict:
     if n not in m["step_sizes"]:
         raise ConfigError(f"{source}: tether.N = {n}: the lumped line's coupled step is generated for N = "
                           f"{' and '.join(map(str, m['step_sizes']))} only (derivation/tether_functions.py, STEP_SIZES)")
+    integrator = table.get("integrator", INTEGRATORS[0])
+    if integrator not in INTEGRATORS:
+        raise ConfigError(f"{source}: tether.integrator {integrator!r} is unknown (known: {', '.join(INTEGRATORS)})")
     values = {**asdict(LINE_TYPES[name]), **{k: table[k] for k in VALUES if k in table}}
-    return {"model": "lumped", "line": name, "N": n, **{k: float(values[k]) for k in VALUES}}
+    return {"model": "lumped", "line": name, "N": n, **{k: float(values[k]) for k in VALUES}, "integrator": integrator}

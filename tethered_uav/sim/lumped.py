@@ -9,14 +9,17 @@ lumped plant"):
 2. the line alone over the step in n_sub / k_body semi-implicit (symplectic) Euler steps of dt / n_sub
    (``substeps``, an even number per body step; one evaluation of the line per step, where RK4 takes four
    for a limit only 2.2 times larger), its ends moving on the parabolas of those positions, velocities and
-   accelerations (each Euler step from its start's position at its start's velocity);
+   accelerations (each Euler step from its start's position at its start's velocity); with
+   ``tether.integrator = "implicit"``, IMPLICIT_STEPS linearly implicit Euler steps per body step instead
+   (``line_substep_implicit``: stable at any step, for a stiff or heavily damped line);
 3. the bodies and the motor lag in one RK4 step of h, each stage's end forces from the stage's own
    hinges and the line's interior nodes at the step's start, middle and end.
 
 Against given interior nodes a body of mass m feels one segment's stiffness, end_omega(m) =
-sqrt(EA / (L_s m)) (the UAV on the Dyneema line in 10 segments: 267 rad/s); k_body keeps end_omega(m_u) h
-at most BODY_FRACTION (``body_steps``: 2 for the Dyneema line, 3 with four times its EA). The line's own
-highest mode sets n_sub (``Line.euler_step_limit``). ``period`` chains the plant steps of one control
+sqrt(EA / (L_s m)) (the UAV on the Dyneema line in 10 segments: 267 rad/s), and with its damping BA / L_s the
+rate end_rate(m) (the same while underdamped); k_body keeps end_rate(m_u) h at most BODY_FRACTION
+(``body_steps``: 2 for the Dyneema line, 3 with four times its EA). The line's own highest mode sets the
+semi-implicit n_sub (``Line.euler_step_limit``). ``period`` chains the plant steps of one control
 period with ``hybrid.after_step`` (the hull's wetting, the slam on entry with the tether slack, the
 validity codes), as ``hybrid.period`` does for the rigid tether.
 The tether counts as taut while it pulls on the UAV with more than the whole line's weight w L g (more
@@ -41,21 +44,28 @@ from .tether_lumped import line_state
 
 STEP_FRACTION = 0.8      # of the semi-implicit Euler limit a line step may use (its bound is sharp for the linear mode)
 CHORD = 0.01            # the share of L by which the hinges' distance may fall short of L on a taut line
-BODY_FRACTION = 0.5      # end_omega(m_u) h of a body step: the multirate step within 1 % of the coupled RK4 (tests)
+BODY_FRACTION = 0.5      # end_rate(m_u) h of a body step: the multirate step within 1 % of the coupled RK4 (tests)
 MAX_SUBSTEPS = 1000      # line steps per plant step: beyond, a run is slower than real time
 MAX_BODY_STEPS = 20      # body steps per plant step (EA 4e7 N on 10 segments with the 5 kg UAV)
 STEPPED_REFUSAL = "tether.model = 'lumped' runs in the compiled closed loop only (not --stepped)"
+# the line's step (tether.integrator): the generated function, and the line steps per body step for "implicit"
+INTEGRATORS = ("semi_implicit", "implicit")
+LINE_STEP = {"semi_implicit": "line_substep", "implicit": "line_substep_implicit"}
+IMPLICIT_STEPS = 4       # per body step (even: the body RK4 reads the line at the middle and the end); tests
 RELAX_TIME, RELAX_RATE, RELAX_CHUNK = 4.0, 5.0, 1000   # s, 1/s, steps per call: the line's start (``start``)
 
 
 def body_steps(line: Line, mass: float, dt: float) -> int:
-    """The bodies' RK4 steps per plant step dt: the fewest with end_omega(mass) h <= BODY_FRACTION."""
-    return max(1, math.ceil(line.end_omega(mass) * dt / BODY_FRACTION))
+    """The bodies' RK4 steps per plant step dt: the fewest with end_rate(mass) h <= BODY_FRACTION (end_omega
+    while the end is underdamped)."""
+    return max(1, math.ceil(line.end_rate(mass) * dt / BODY_FRACTION))
 
 
-def substeps(line: Line, dt: float, k: int = 1) -> int:
-    """The line's Euler steps per plant step dt, in k body steps: the fewest with h <= STEP_FRACTION *
-    euler_step_limit and an even number per body step."""
+def substeps(line: Line, dt: float, k: int = 1, integrator: str = "semi_implicit") -> int:
+    """The line's steps per plant step dt, in k body steps: semi-implicit, the fewest with h <= STEP_FRACTION *
+    euler_step_limit and an even number per body step; implicit (stable at any h), IMPLICIT_STEPS per body step."""
+    if integrator == "implicit":
+        return IMPLICIT_STEPS * k
     return 2 * k * max(1, math.ceil(dt / (STEP_FRACTION * line.euler_step_limit) / (2 * k)))
 
 
@@ -69,17 +79,21 @@ class LumpedPlant(Plant):
             raise ValueError("a lumped-mass line takes hydro 'table1' (its generated body step has no radiation memory)")
         self.spec = spec
         self.line = Line(from_values(spec["line"], spec), length=self.params["l"], n=spec["N"])
+        self.integrator = spec.get("integrator", INTEGRATORS[0])
+        if self.integrator not in INTEGRATORS:
+            raise ConfigError(f"tether: integrator {self.integrator!r} is unknown (known: {', '.join(INTEGRATORS)})")
         self.k_body = body_steps(self.line, self.params["m_u"], self.dt)
-        self.n_sub = substeps(self.line, self.dt, self.k_body)
+        self.n_sub = substeps(self.line, self.dt, self.k_body, self.integrator)
         if self.k_body > MAX_BODY_STEPS:
             raise ConfigError(f"tether: EA = {spec['EA']:g} N in {spec['N']} segments is too stiff for the bodies' "
                               f"step: {self.k_body} RK4 steps per {self.dt:g} s plant step against one segment "
-                              f"({self.line.end_omega(self.params['m_u']):.0f} rad/s with m_u); at most "
-                              f"{MAX_BODY_STEPS}: lower EA or N")
+                              f"({self.line.end_rate(self.params['m_u']):.0f} 1/s with m_u); at most "
+                              f"{MAX_BODY_STEPS}: lower EA, BA or N")
         if self.n_sub > MAX_SUBSTEPS:
             raise ConfigError(f"tether: EA = {spec['EA']:g} N with w = {spec['w']:g} kg/m in {spec['N']} segments needs "
                               f"{self.n_sub} steps of the line per {self.dt:g} s plant step (its highest mode, "
-                              f"{self.line.omega_max:.0f} rad/s); at most {MAX_SUBSTEPS}: lower EA or N, or raise w")
+                              f"{self.line.omega_max:.0f} rad/s); at most {MAX_SUBSTEPS}: lower EA or N, raise w, "
+                              "or take tether.integrator = 'implicit'")
         self.m = 3 * (spec["N"] - 1)
 
     def run(self, *args, **kwargs):
@@ -127,7 +141,7 @@ def line_steps(plant: LumpedPlant, n: int, decay: float = 1.0) -> ca.Function:
     """(yt, ends, line, p, env) -> yts: n generated ``line_substep`` of dt / n_sub from yt = [y, t] (``mapaccum``:
     a column per step), the node velocities multiplied by ``decay`` after each (1: the line's own physics)."""
     m, h = plant.m, plant.dt / plant.n_sub
-    sub = _specialized(plant, f"line_substep_N{plant.line.n}")
+    sub = _specialized(plant, f"{LINE_STEP[plant.integrator]}_N{plant.line.n}")
     yt, ends = ca.SX.sym("yt", 2 * m + 1), ca.SX.sym("ends", 13)
     lp, p, env = ca.SX.sym("line", len(plant.line.vector)), ca.SX.sym("p", len(plant.p)), ca.SX.sym("env", len(plant.env_at(0.0)))
     y1 = sub(yt[:-1], yt[-1], ends, lp, p, env, h)
