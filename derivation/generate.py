@@ -495,9 +495,12 @@ def write(out: Path) -> None:
     for f in graphs:
         f.save(str(out / f"{f.name()}.casadi"))
     # the lumped-mass tether (issue 26): its own group and manifest, the files above untouched
-    line = tether_functions.functions()
+    line, line_graphs = tether_functions.functions()
     _write_group(out, tether_functions.GROUP, line)
-    (out / f"{tether_functions.GROUP}.json").write_text(json.dumps(tether_functions.manifest(line), indent=1) + "\n")
+    for f in line_graphs:
+        f.save(str(out / f"{f.name()}.casadi"))
+    (out / f"{tether_functions.GROUP}.json").write_text(json.dumps(tether_functions.manifest(line, line_graphs),
+                                                                   indent=1) + "\n")
     manifest = {"groups": {k: [f.name() for f in v] for k, v in groups.items()}, "opt": OPT,
                 "graphs": [f.name() for f in graphs],
                 "state_taut": [*RED, *(n + "_d" for n in RED)],

@@ -25,9 +25,9 @@ the nodes, no physics of their own).
 - ``line_substep_N{N}(y, t, ends, line, p, env, h) -> y_next``: one semi-implicit (symplectic) Euler step of h
   of the line alone from t (v += h a(x, v, t), then x += h v), its ends moving at constant velocity:
   ends = [H_a, v_a, H_b, v_b, t_e], end a at H_a + (t - t_e) v_a.
-- ``line_substep_implicit_N{N}(y, t, ends, line, p, env, h) -> y_next``: the same step linearly implicit
-  (backward Euler with the line's Jacobians by AD, one linear solve of its block-tridiagonal matrix), stable
-  at any h: the option of a stiff or heavily damped line (``tether.integrator = "implicit"``).
+- ``line_substep_implicit_N{N}(y, t, ends, line, p, env, h) -> y_next`` (a graph, NAME.casadi only): the same
+  step by backward Euler (Newton with the tension's Jacobians by AD, block-tridiagonal solves), stable at any h:
+  the option of a stiff or heavily damped line (``tether.integrator = "implicit"``).
 - ``body_step_lumped_N{N}(z, y0, y1, y2, u_c, line, p, t, env, h, act) -> z_next`` (``body_step_lumped_paper_N{N}``
   with ``f_slack_lumped_paper``): one RK4 step of h of the
   bodies with the motor lag (z as ``step_lumped``), the line's interior state given at t, t + h/2 and t + h
@@ -282,26 +282,30 @@ def body_step(N: int, rhs: ca.Function, hinges: ca.Function, forces: ca.Function
                        ["z", "y0", "y1", "y2", "u_c", "line", "p", "t", "env", "h", "act"], ["z_next"])
 
 
-def functions() -> list[ca.Function]:
-    """Every function of the group, in a fixed order."""
+def functions() -> tuple[list[ca.Function], list[ca.Function]]:
+    """Every function of the group, in a fixed order, and the graphs written as NAME.casadi only: the implicit
+    line steps, which a plant specializes into its own loop (their C, 66 000 instructions, would triple the
+    group's compile for calls from Python that nothing makes)."""
     I = LineInputs()
     terms = segment_and_node(I)
     hinges, forces, f, f_paper = body_functions()
     out = [hinges, forces, f]
-    steps = []
+    steps, graphs = [], []
     for N in SIZES:
         rhs, energy = line_functions(N, I, terms)
         out += [rhs, energy]
         if N in STEP_SIZES:
             out.append(step_function(N, rhs, hinges, forces, f))
-            steps += [line_substep(N, rhs), line_substep_implicit(N, rhs, terms[0]), body_step(N, rhs, hinges, forces, f),
+            graphs.append(line_substep_implicit(N, rhs, terms[0]))
+            steps += [line_substep(N, rhs), body_step(N, rhs, hinges, forces, f),
                       body_step(N, rhs, hinges, forces, f_paper, "_paper")]
-    return out + [f_paper] + steps
+    return out + [f_paper] + steps, graphs
 
 
-def manifest(funcs: list[ca.Function]) -> dict:
-    """The group's manifest: its functions, the line's sizes and parameters, the state layouts."""
-    return {"groups": {GROUP: [f.name() for f in funcs]}, "sizes": list(SIZES), "default_n": DEFAULT_N,
+def manifest(funcs: list[ca.Function], graphs: list[ca.Function]) -> dict:
+    """The group's manifest: its functions and graphs, the line's sizes and parameters, the state layouts."""
+    return {"groups": {GROUP: [f.name() for f in funcs]}, "graphs": [f.name() for f in graphs],
+            "sizes": list(SIZES), "default_n": DEFAULT_N,
             "line_params": list(TL.LINE_PARAM_NAMES), "ends": {"a": "buoy hinge", "b": "UAV hinge"},
             "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],
             "step_lumped": [f"step_lumped_N{N}" for N in STEP_SIZES], "step_sizes": list(STEP_SIZES)}

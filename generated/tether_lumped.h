@@ -287,24 +287,6 @@ int line_substep_N10_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define line_substep_N10_SZ_RES 5
 #define line_substep_N10_SZ_IW 0
 #define line_substep_N10_SZ_W 232
-int line_substep_implicit_N10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int line_substep_implicit_N10_checkout(void);
-void line_substep_implicit_N10_release(int mem);
-void line_substep_implicit_N10_incref(void);
-void line_substep_implicit_N10_decref(void);
-casadi_int line_substep_implicit_N10_n_in(void);
-casadi_int line_substep_implicit_N10_n_out(void);
-casadi_real line_substep_implicit_N10_default_in(casadi_int i);
-const char* line_substep_implicit_N10_name_in(casadi_int i);
-const char* line_substep_implicit_N10_name_out(casadi_int i);
-const casadi_int* line_substep_implicit_N10_sparsity_in(casadi_int i);
-const casadi_int* line_substep_implicit_N10_sparsity_out(casadi_int i);
-int line_substep_implicit_N10_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int line_substep_implicit_N10_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define line_substep_implicit_N10_SZ_ARG 7
-#define line_substep_implicit_N10_SZ_RES 1
-#define line_substep_implicit_N10_SZ_IW 0
-#define line_substep_implicit_N10_SZ_W 0
 int body_step_lumped_N10(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int body_step_lumped_N10_checkout(void);
 void body_step_lumped_N10_release(int mem);
@@ -359,24 +341,6 @@ int line_substep_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_i
 #define line_substep_N20_SZ_RES 5
 #define line_substep_N20_SZ_IW 0
 #define line_substep_N20_SZ_W 342
-int line_substep_implicit_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
-int line_substep_implicit_N20_checkout(void);
-void line_substep_implicit_N20_release(int mem);
-void line_substep_implicit_N20_incref(void);
-void line_substep_implicit_N20_decref(void);
-casadi_int line_substep_implicit_N20_n_in(void);
-casadi_int line_substep_implicit_N20_n_out(void);
-casadi_real line_substep_implicit_N20_default_in(casadi_int i);
-const char* line_substep_implicit_N20_name_in(casadi_int i);
-const char* line_substep_implicit_N20_name_out(casadi_int i);
-const casadi_int* line_substep_implicit_N20_sparsity_in(casadi_int i);
-const casadi_int* line_substep_implicit_N20_sparsity_out(casadi_int i);
-int line_substep_implicit_N20_work(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-int line_substep_implicit_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_int *sz_iw, casadi_int *sz_w);
-#define line_substep_implicit_N20_SZ_ARG 7
-#define line_substep_implicit_N20_SZ_RES 1
-#define line_substep_implicit_N20_SZ_IW 0
-#define line_substep_implicit_N20_SZ_W 0
 int body_step_lumped_N20(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int body_step_lumped_N20_checkout(void);
 void body_step_lumped_N20_release(int mem);

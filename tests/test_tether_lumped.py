@@ -298,7 +298,7 @@ def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether(n, n_
 def _implicit_steps(line: Line, n: int, decay: float = 1.0) -> ca.Function:
     """(y, t, ends, line, p, env, h) -> the states after each of n generated ``line_substep_implicit`` steps
     (a column each), the node velocities multiplied by ``decay`` after each (1: the line's own physics)."""
-    sub = line.functions[f"line_substep_implicit_N{line.n}"]
+    sub = line.graph(f"line_substep_implicit_N{line.n}")
     m = 3 * (line.n - 1)
     yt, ends, lp, p, env, h = (ca.SX.sym(k, n) for k, n in (("yt", 2 * m + 1), ("ends", 13), ("line", len(line.vector)),
                                                             ("p", sub.size1_in(4)), ("env", sub.size1_in(5)), ("h", 1)))
@@ -349,7 +349,7 @@ def test_the_implicit_step_converges_at_first_order_to_the_lines_motion(still):
     errors = []
     for h in (1e-3, 5e-4):
         n = int(round(2.0 / h))
-        sub = line.functions[f"line_substep_implicit_N{line.n}"]
+        sub = line.graph(f"line_substep_implicit_N{line.n}")
         y = y0.copy()
         for k in range(n):                        # each step from its start's ends, moving at their velocity
             a, av, b, bv = ends_np(k * h)

@@ -107,6 +107,13 @@ class Line:
         """The group's functions, compiled (``load_group``)."""
         return load_group(self.dir, GROUP, manifest=f"{GROUP}.json")
 
+    def graph(self, name: str) -> ca.Function:
+        """A graph of the group (its manifest's ``graphs``, written as NAME.casadi only: the implicit line steps,
+        which a plant specializes into its loop), loaded into CasADi's virtual machine."""
+        if name not in self.manifest.get("graphs", ()):
+            raise LineError(f"{name} is not a generated graph of {GROUP}; graphs: {self.manifest.get('graphs', [])}")
+        return ca.Function.load(str(_require(self.dir / f"{name}.casadi")))
+
     @property
     def rhs(self) -> ca.Function:
         """``line_rhs_N{n}``: (nodes, node_vel, end_a, end_a_vel, end_b, end_b_vel, line, p, t, env) ->
