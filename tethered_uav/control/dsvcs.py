@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
+from ..model.compiled import FastFunction
 from ..model.layout import Layout
 from .filters import lowpass, wrap
 from .laws import TUNED, Clamps, Gains, laws
@@ -144,6 +145,7 @@ class DSVCS:
         self.errors = draw(self.sensors, n, self.seed, self.dt)
         self.k = 0
         self._step = self.step().expand()
+        self._fast: FastFunction | None = None      # _step on buffers, made at the first call from Python
         self._c = self.initial_state()
         self._q = np.concatenate([self.plant.p, self.plant.env_at(0.0), self.plant.act])
 
@@ -203,9 +205,14 @@ class DSVCS:
         """One control period from Python, the controller's state carried from call to call."""
         w = self.inputs(np.array([self.k]))
         self.k += 1
-        u, self._c, row = (np.asarray(v).ravel() for v in self._step(t, x, float(taut), self._c, w, self._q))
+        if self._fast is None:          # on buffers: a plain call converts every argument to a DM (210 against 40 us)
+            self._fast = FastFunction(self._step)
+        u, self._c, row = (v.ravel() for v in self._fast(t, x, float(taut), self._c, w, self._q))
         self.rows.append(row)
         return u
+
+    def __getstate__(self) -> dict:
+        return {**self.__dict__, "_fast": None}         # the buffers stay with their process
 
     def _weight(self, c: dict, new: dict, mode, r, l, taut, nu_b, ref: dict):
         """The coupling state machine: on a velocity request the position law first pulls the tether to
