@@ -10,8 +10,8 @@ lumped plant"):
    (``substeps``, an even number per body step; one evaluation of the line per step, where RK4 takes four
    for a limit only 2.2 times larger), its ends moving on the parabolas of those positions, velocities and
    accelerations (each Euler step from its start's position at its start's velocity); with
-   ``tether.integrator = "implicit"``, IMPLICIT_STEPS linearly implicit Euler steps per body step instead
-   (``line_substep_implicit``: stable at any step, for a stiff or heavily damped line);
+   ``tether.integrator = "implicit"``, IMPLICIT_STEPS backward Euler steps per body step instead
+   (``line_substep_implicit``, solved by Newton: stable at any step, for a stiff or heavily damped line);
 3. the bodies and the motor lag in one RK4 step of h, each stage's end forces from the stage's own
    hinges and the line's interior nodes at the step's start, middle and end.
 
