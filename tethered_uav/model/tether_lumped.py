@@ -157,15 +157,11 @@ class Line:
             lo, hi = ((lo + hi) / 2, hi) if stable((lo + hi) / 2) else (lo, (lo + hi) / 2)
         return lo
 
-    def end_omega(self, mass: float) -> float:
-        """sqrt(EA / (L_s m)): a body of mass m on one segment held at its far end (rad/s), the stiffest
-        motion a body stepped against given interior nodes sees (``sim.lumped``)."""
-        return math.sqrt(self.type.EA / (self.segment_length * mass))
-
     def end_rate(self, mass: float) -> float:
         """The fastest rate |lambda| of a body of mass m on one segment held at its far end with the segment's
-        damping, m x_dd + (BA / L_s) x_d + (EA / L_s) x = 0: end_omega(m) while underdamped, up to about
-        BA / (L_s m) for a heavily damped line (1/s)."""
+        damping, m x_dd + (BA / L_s) x_d + (EA / L_s) x = 0 (1/s): the stiffest motion a body stepped against
+        given interior nodes sees (``sim.lumped``); sqrt(EA / (L_s m)) while underdamped, up to about
+        BA / (L_s m) for a heavily damped line."""
         c, k = self.type.BA / self.segment_length, self.type.EA / self.segment_length
         return max(abs(lam) for lam in (-c / (2 * mass) + s * cmath.sqrt((c / (2 * mass)) ** 2 - k / mass)
                                         for s in (1, -1)))

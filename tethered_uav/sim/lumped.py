@@ -15,10 +15,10 @@ lumped plant"):
 3. the bodies and the motor lag in one RK4 step of h, each stage's end forces from the stage's own
    hinges and the line's interior nodes at the step's start, middle and end.
 
-Against given interior nodes a body of mass m feels one segment's stiffness, end_omega(m) =
-sqrt(EA / (L_s m)) (the UAV on the Dyneema line in 10 segments: 267 rad/s), and with its damping BA / L_s the
-rate end_rate(m) (the same while underdamped); k_body keeps end_rate(m_u) h at most BODY_FRACTION
-(``body_steps``: 2 for the Dyneema line, 3 with four times its EA). The line's own highest mode sets the
+Against given interior nodes a body of mass m feels one segment's stiffness and damping, at the rate
+end_rate(m) (sqrt(EA / (L_s m)) while underdamped: the UAV on the Dyneema line in 10 segments, 267 rad/s);
+k_body keeps end_rate(m_u) h at most BODY_FRACTION (``body_steps``: 2 for the Dyneema line, 3 with four
+times its EA). The line's own highest mode sets the
 semi-implicit n_sub (``Line.euler_step_limit``). ``period`` chains the plant steps of one control
 period with ``hybrid.after_step`` (the hull's wetting, the slam on entry with the tether slack, the
 validity codes), as ``hybrid.period`` does for the rigid tether.
@@ -56,8 +56,7 @@ RELAX_TIME, RELAX_RATE, RELAX_CHUNK = 4.0, 5.0, 1000   # s, 1/s, steps per call:
 
 
 def body_steps(line: Line, mass: float, dt: float) -> int:
-    """The bodies' RK4 steps per plant step dt: the fewest with end_rate(mass) h <= BODY_FRACTION (end_omega
-    while the end is underdamped)."""
+    """The bodies' RK4 steps per plant step dt: the fewest with end_rate(mass) h <= BODY_FRACTION."""
     return max(1, math.ceil(line.end_rate(mass) * dt / BODY_FRACTION))
 
 
