@@ -58,12 +58,15 @@ PARAM_NAMES = (
     "attitude_authors",                              # buoy roll/pitch: world-frame slopes, saturated
     "yaw_only_rotation",                             # their yaw row with omega = (0, 0, psi_b_dot), R_z(psi_b)
     "stokes_drift_authors",                          # U_s = A^2 omega k e^(-0.1 k), at a fixed depth
+    # a switch of the lumped-mass tether (tether_lumped.py; not in the paper, whose tether is rigid)
+    "tether_at_centres",                             # the line's ends at the centres of gravity, as (C9)
     # thresholds of the hybrid plant's tether switching (sim/hybrid.py; the derivation does not use them)
     "taut_margin",                                   # slack -> taut once r >= l + taut_margin (m)
     "slack_tension",                                 # taut -> slack once T < slack_tension (N)
 )
 SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces",
-            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors")
+            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors",
+            "tether_at_centres")
 P = {n: sp.Symbol(n, positive=True) if n not in (
     "x_GH_b", "y_GH_b", "z_GH_b", "x_GH_u", "y_GH_u", "z_GH_u", "x_GB", "y_GB", "z_GB", "wet", "slack_tension", *SWITCHES)
     else sp.Symbol(n, real=True) for n in PARAM_NAMES}

@@ -15,8 +15,9 @@ the nodes, no physics of their own).
 - ``line_energy_N{N}(nodes, node_vel, end_a, end_b, line, p, t, env) -> (K, U_elastic, U_gravity)``:
   the interior nodes' kinetic and gravity (with buoyancy) energies and the segments' elastic energy.
 - ``hinges(x, p, t, env) -> (H_b, v_H_b, H_u, v_H_u)`` and ``hinge_forces(x, F_b, F_u, p, t, env) -> Q``
-  on the slack state x = [RED, r, RED_d, r_d]: the hinge points of the slack model's kinematics with
-  the offsets r_GH, and the generalized forces J^T F of forces there (``tether_lumped.reduced_hinges``).
+  on the slack state x = [RED, r, RED_d, r_d]: the line's ends, the hinge points of the slack model's kinematics
+  with the offsets r_GH (or, with the switch ``tether_at_centres``, the centres of gravity), and the generalized
+  forces J^T F of forces at the hinges (``tether_lumped.reduced_hinges``).
 - ``f_slack_lumped(x, u, Q, p, t, env) -> xdot``: the slack runtime model (T = 0) with the generalized
   force Q added to its rows; ``f_slack_lumped_paper`` the same with the paper's reduced coupling of the buoy.
 - ``step_lumped_N{N}(z, y, u_c, line, p, t, env, h, act) -> (z_next, y_next)``: one RK4 step of h of

@@ -107,23 +107,30 @@ def gravity_energy(r: sp.Matrix, l: sp.Expr) -> sp.Expr:
 
 def hinges() -> dict[str, sp.Matrix]:
     """The tether's hinge points in W as the slack model's kinematics place them, with the hinge
-    offsets r_GH: the buoy's r_b + R_1,b r_GH,b and the UAV's r_u + R_1,u r_GH,u, r_u from (9); and
-    the Jacobians of both in the slack coordinates q = [Q_NAMES, r] (virtual work: a force F at the
-    hinge is the generalized force J^T F)."""
+    offsets r_GH: the buoy's r_b + R_1,b r_GH,b and the UAV's r_u + R_1,u r_GH,u, r_u from (9); the
+    Jacobians of both in the slack coordinates q = [Q_NAMES, r] (virtual work: a force F at the
+    hinge is the generalized force J^T F); and the centres of gravity r_b, r_u with theirs."""
     q = list(S.q) + [S.r]
     r_b = sp.Matrix([S.x_b, S.y_b, S.z_b])
     r_u = r_b + spherical_basis(S.alpha, S.varphi) * sp.Matrix([S.r, 0, 0])
     H_b = r_b + R1(S.phi_b, S.theta_b, S.psi_b) * sp.Matrix([P["x_GH_b"], P["y_GH_b"], P["z_GH_b"]])
     H_u = r_u + R1(S.phi_u, S.theta_u, S.psi_u) * sp.Matrix([P["x_GH_u"], P["y_GH_u"], P["z_GH_u"]])
-    return {"H_b": H_b, "H_u": H_u, "J_b": H_b.jacobian(q), "J_u": H_u.jacobian(q)}
+    return {"H_b": H_b, "H_u": H_u, "J_b": H_b.jacobian(q), "J_u": H_u.jacobian(q),
+            "G_b": r_b, "G_u": r_u, "J_Gb": r_b.jacobian(q), "J_Gu": r_u.jacobian(q)}
+
+
+def _at_centres(centre: sp.Matrix, hinge: sp.Matrix) -> sp.Matrix:
+    return sp.Matrix([S.switch("tether_at_centres", c, h) for c, h in zip(centre, hinge)])
 
 
 def reduced_hinges() -> tuple[dict[str, sp.Matrix], tuple[str, ...]]:
-    """The hinges on the runtime slack model's coordinates RED + r (Assumption 2 / (67): the buoy's
-    roll and pitch on the surface, their rates zero, as in ``terms.reduced_residual``): positions,
-    velocities J q_dot and the generalized forces of the forces F_b, F_u (symbols ``F_b_*``,
+    """The line's ends on the runtime slack model's coordinates RED + r (Assumption 2 / (67): the buoy's
+    roll and pitch on the surface, their rates zero, as in ``terms.reduced_residual``): positions
+    H_b, H_u and velocities J q_dot, and the generalized forces of the forces F_b, F_u (symbols ``F_b_*``,
     ``F_u_*``) that the line exerts at the buoy's and the UAV's hinge, Q = J_b^T F_b + J_u^T F_u,
-    in the rows of the reduced coordinates."""
+    in the rows of the reduced coordinates. The ends are the hinges, or with the switch
+    ``tether_at_centres`` the centres of gravity, where the rigid tether's kinematics (C9) put it; its
+    force still acts at the hinge (the moment r_GH x F of (22), (28)), so Q is the same."""
     h = hinges()
     names = RED + ("r",)
     q, qd = list(S.q) + [S.r], list(S.qd) + [S.r_d]
@@ -131,7 +138,9 @@ def reduced_hinges() -> tuple[dict[str, sp.Matrix], tuple[str, ...]]:
     F_b, F_u = vec("F_b"), vec("F_u")
     Q = (h["J_b"].T * F_b + h["J_u"].T * F_u).extract(rows, [0])
     zero_tilt_rates = {S.phi_b_d: 0, S.theta_b_d: 0}
-    out = {"H_b": h["H_b"], "H_u": h["H_u"],
-           "v_H_b": (h["J_b"] * sp.Matrix(qd)).xreplace(zero_tilt_rates),
-           "v_H_u": (h["J_u"] * sp.Matrix(qd)).xreplace(zero_tilt_rates), "Q": Q}
+    out = {"Q": Q}
+    for end in ("b", "u"):
+        H = _at_centres(h[f"G_{end}"], h[f"H_{end}"])
+        v = _at_centres(h[f"J_G{end}"] * sp.Matrix(qd), h[f"J_{end}"] * sp.Matrix(qd))
+        out[f"H_{end}"], out[f"v_H_{end}"] = H, v.xreplace(zero_tilt_rates)
     return {k: on_surface(v) for k, v in out.items()}, names

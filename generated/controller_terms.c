@@ -105,7 +105,7 @@ CASADI_SYMBOL_EXPORT int controller_terms_casadi_int_size(void) { return (int) s
 CASADI_SYMBOL_EXPORT int controller_terms_casadi_real_size(void) { return (int) sizeof(casadi_real); }
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
-static const casadi_int casadi_s1[3] = {57, 1, 1};
+static const casadi_int casadi_s1[3] = {58, 1, 1};
 static const casadi_int casadi_s2[3] = {3, 3, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[13] = 
@@ -113,7 +113,7 @@ static const casadi_int casadi_s4[13] =
   2, 1, 0, 1, 2};
 static const casadi_int casadi_s5[3] = {2, 1, 1};
 
-/* terms_dc:(X1[3],X2[3],a_b[3],p[57])->(M_dc[3x3],Phi_dc[3],H_dc[3],b_dc[3x3]) */
+/* terms_dc:(X1[3],X2[3],a_b[3],p[58])->(M_dc[3x3],Phi_dc[3],H_dc[3],b_dc[3x3]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -312,7 +312,7 @@ CASADI_SYMBOL_EXPORT int terms_dc_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* terms_cp:(X1[3],X2[3],psi_b,dv_b,a_b[3],p[57])->(M_cp[3x3],Phi_cp[3],H_cp[3],b_cp[3x3],b_prime[3x3],Phi_prime[3],H_prime[3]) */
+/* terms_cp:(X1[3],X2[3],psi_b,dv_b,a_b[3],p[58])->(M_cp[3x3],Phi_cp[3],H_cp[3],b_cp[3x3],b_prime[3x3],Phi_prime[3],H_prime[3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -546,7 +546,7 @@ CASADI_SYMBOL_EXPORT int terms_cp_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* terms_ur:(Xi_u[3],Xi_u_d[3],X1[3],p[57])->(M_ur[3x3],H_ur[3],Phi_ur[3],b_pp[3x3,7nz]) */
+/* terms_ur:(Xi_u[3],Xi_u_d[3],X1[3],p[58])->(M_ur[3x3],H_ur[3],Phi_ur[3],b_pp[3x3,7nz]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -920,7 +920,7 @@ CASADI_SYMBOL_EXPORT int terms_ur_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* tension_estimate:(X1[3],psi_b,Xi_u[3],u_b,du_b,dw_u,u1,h_im,p[57])->(T[2],Dp_b_11) */
+/* tension_estimate:(X1[3],psi_b,Xi_u[3],u_b,du_b,dw_u,u1,h_im,p[58])->(T[2],Dp_b_11) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10;

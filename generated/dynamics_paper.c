@@ -99,11 +99,11 @@ CASADI_SYMBOL_EXPORT int dynamics_paper_casadi_real_size(void) { return (int) si
 
 static const casadi_int casadi_s0[3] = {18, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 
-/* f_taut_paper:(x[18],u[4],p[57],t,env[20])->(xdot[18],T) */
+/* f_taut_paper:(x[18],u[4],p[58],t,env[20])->(xdot[18],T) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -2125,7 +2125,7 @@ CASADI_SYMBOL_EXPORT int f_taut_paper_work_bytes(casadi_int *sz_arg, casadi_int*
   return 0;
 }
 
-/* f_slack_paper:(x[20],u[4],p[57],t,env[20])->(xdot[20]) */
+/* f_slack_paper:(x[20],u[4],p[58],t,env[20])->(xdot[20]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;

@@ -68,10 +68,10 @@ CASADI_SYMBOL_EXPORT int environment_casadi_real_size(void) { return (int) sizeo
 
 static const casadi_int casadi_s0[3] = {3, 1, 1};
 static const casadi_int casadi_s1[3] = {1, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {20, 1, 1};
 
-/* sea_surface:(xyz[3],t,p[57],env[20])->(zeta) */
+/* sea_surface:(xyz[3],t,p[58],env[20])->(zeta) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0, a1, a2, a3, a4, a5, a6, a7, a8, a9;
@@ -232,7 +232,7 @@ CASADI_SYMBOL_EXPORT int sea_surface_work_bytes(casadi_int *sz_arg, casadi_int* 
   return 0;
 }
 
-/* water_velocity:(xyz[3],t,p[57],env[20])->(U_water[3]) */
+/* water_velocity:(xyz[3],t,p[58],env[20])->(U_water[3]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

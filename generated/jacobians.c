@@ -106,7 +106,7 @@ CASADI_SYMBOL_EXPORT int jacobians_casadi_real_size(void) { return (int) sizeof(
 
 static const casadi_int casadi_s0[3] = {18, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 static const casadi_int casadi_s5[174] = 
@@ -163,7 +163,7 @@ static const casadi_int casadi_s8[22] =
   11, 12, 13, 14, 19, 15, 16, 17,
   15, 16, 17, 15, 16, 17};
 
-/* jac_f_taut:(x[18],u[4],p[57],t,env[20])->(df_dx[18x18,153nz],df_du[18x4,18nz]) */
+/* jac_f_taut:(x[18],u[4],p[58],t,env[20])->(df_dx[18x18,153nz],df_du[18x4,18nz]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0000, a0001, a0002, a0003, a0004, a0005, a0006, a0007, a0008, a0009, a0010, a0011;
@@ -17116,7 +17116,7 @@ CASADI_SYMBOL_EXPORT int jac_f_taut_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* jac_f_slack:(x[20],u[4],p[57],t,env[20])->(df_dx[20x20,135nz],df_du[20x4,15nz]) */
+/* jac_f_slack:(x[20],u[4],p[58],t,env[20])->(df_dx[20x20,135nz],df_du[20x4,15nz]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a0000, a0001, a0002, a0003, a0004, a0005, a0006, a0007, a0008, a0009, a0010, a0011;

@@ -104,12 +104,12 @@ CASADI_SYMBOL_EXPORT int model_terms_casadi_real_size(void) { return (int) sizeo
 static const casadi_int casadi_s0[3] = {11, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
 static const casadi_int casadi_s2[3] = {1, 1, 1};
-static const casadi_int casadi_s3[3] = {57, 1, 1};
+static const casadi_int casadi_s3[3] = {58, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 static const casadi_int casadi_s5[3] = {11, 11, 1};
 static const casadi_int casadi_s6[3] = {12, 1, 1};
 
-/* terms_39:(q[11],qd[11],u[4],T,p[57],t,env[20])->(M[11x11],C[11x11],D[11x11],G[11],tau[11],q_tilde[11]) */
+/* terms_39:(q[11],qd[11],u[4],T,p[58],t,env[20])->(M[11x11],C[11x11],D[11x11],G[11],tau[11],q_tilde[11]) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -3913,7 +3913,7 @@ CASADI_SYMBOL_EXPORT int terms_39_work_bytes(casadi_int *sz_arg, casadi_int* sz_
   return 0;
 }
 
-/* energies_taut:(q[11],qd[11],p[57])->(K,U) */
+/* energies_taut:(q[11],qd[11],p[58])->(K,U) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -4182,7 +4182,7 @@ CASADI_SYMBOL_EXPORT int energies_taut_work_bytes(casadi_int *sz_arg, casadi_int
   return 0;
 }
 
-/* energies_slack:(q[12],qd[12],p[57])->(K,U) */
+/* energies_slack:(q[12],qd[12],p[58])->(K,U) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -113,13 +113,13 @@ CASADI_SYMBOL_EXPORT int plant_casadi_real_size(void) { return (int) sizeof(casa
 
 static const casadi_int casadi_s0[3] = {24, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 static const casadi_int casadi_s5[3] = {2, 1, 1};
 static const casadi_int casadi_s6[3] = {3, 1, 1};
 
-/* rate_taut:(z[24],u_c[4],p[57],t,env[20],act[2])->(z_dot[24],T) */
+/* rate_taut:(z[24],u_c[4],p[58],t,env[20],act[2])->(z_dot[24],T) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -3083,7 +3083,7 @@ CASADI_SYMBOL_EXPORT int rate_taut_work_bytes(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-/* step_taut:(z[24],u_c[4],p[57],t,env[20],h,act[2])->(z_next[24],T) */
+/* step_taut:(z[24],u_c[4],p[58],t,env[20],h,act[2])->(z_next[24],T) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -14470,7 +14470,7 @@ CASADI_SYMBOL_EXPORT int step_taut_work_bytes(casadi_int *sz_arg, casadi_int* sz
   return 0;
 }
 
-/* rate_slack:(z[24],u_c[4],p[57],t,env[20],act[2])->(z_dot[24]) */
+/* rate_slack:(z[24],u_c[4],p[58],t,env[20],act[2])->(z_dot[24]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -17280,7 +17280,7 @@ CASADI_SYMBOL_EXPORT int rate_slack_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* step_slack:(z[24],u_c[4],p[57],t,env[20],h,act[2])->(z_next[24]) */
+/* step_slack:(z[24],u_c[4],p[58],t,env[20],h,act[2])->(z_next[24]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -28092,7 +28092,7 @@ CASADI_SYMBOL_EXPORT int step_slack_work_bytes(casadi_int *sz_arg, casadi_int* s
   return 0;
 }
 
-/* impact:(x[20],p[57],t,env[20])->(x_plus[20]) */
+/* impact:(x[20],p[58],t,env[20])->(x_plus[20]) */
 static int casadi_f4(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -29125,7 +29125,7 @@ CASADI_SYMBOL_EXPORT int impact_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* slam:(x[20],p[57],t,env[20],taut)->(x_plus[20]) */
+/* slam:(x[20],p[58],t,env[20],taut)->(x_plus[20]) */
 static int casadi_f5(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -30658,7 +30658,7 @@ CASADI_SYMBOL_EXPORT int slam_work_bytes(casadi_int *sz_arg, casadi_int* sz_res,
   return 0;
 }
 
-/* energy:(x[20],p[57],t,env[20])->(K,U) */
+/* energy:(x[20],p[58],t,env[20])->(K,U) */
 static int casadi_f6(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;
@@ -31396,7 +31396,7 @@ CASADI_SYMBOL_EXPORT int energy_work_bytes(casadi_int *sz_arg, casadi_int* sz_re
   return 0;
 }
 
-/* aux:(x[20],p[57],t,env[20])->(r_u[3],v_u[3],zeta_b,zeta_u,U_water[3],Upsilon_im,clearance,tilt_b[2],uv_b[2],omega_e[4],T_hang,F_hydro[3]) */
+/* aux:(x[20],p[58],t,env[20])->(r_u[3],v_u[3],zeta_b,zeta_u,U_water[3],Upsilon_im,clearance,tilt_b[2],uv_b[2],omega_e[4],T_hang,F_hydro[3]) */
 static int casadi_f7(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a00, a01, a02, a03, a04, a05, a06, a07, a08, a09, a10, a11;

@@ -104,12 +104,12 @@ CASADI_SYMBOL_EXPORT int plant_paper_casadi_real_size(void) { return (int) sizeo
 
 static const casadi_int casadi_s0[3] = {24, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 static const casadi_int casadi_s5[3] = {2, 1, 1};
 
-/* rate_taut_paper:(z[24],u_c[4],p[57],t,env[20],act[2])->(z_dot[24],T) */
+/* rate_taut_paper:(z[24],u_c[4],p[58],t,env[20],act[2])->(z_dot[24],T) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -2155,7 +2155,7 @@ CASADI_SYMBOL_EXPORT int rate_taut_paper_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* step_taut_paper:(z[24],u_c[4],p[57],t,env[20],h,act[2])->(z_next[24],T) */
+/* step_taut_paper:(z[24],u_c[4],p[58],t,env[20],h,act[2])->(z_next[24],T) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -9919,7 +9919,7 @@ CASADI_SYMBOL_EXPORT int step_taut_paper_work_bytes(casadi_int *sz_arg, casadi_i
   return 0;
 }
 
-/* rate_slack_paper:(z[24],u_c[4],p[57],t,env[20],act[2])->(z_dot[24]) */
+/* rate_slack_paper:(z[24],u_c[4],p[58],t,env[20],act[2])->(z_dot[24]) */
 static int casadi_f2(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -11803,7 +11803,7 @@ CASADI_SYMBOL_EXPORT int rate_slack_paper_work_bytes(casadi_int *sz_arg, casadi_
   return 0;
 }
 
-/* step_slack_paper:(z[24],u_c[4],p[57],t,env[20],h,act[2])->(z_next[24]) */
+/* step_slack_paper:(z[24],u_c[4],p[58],t,env[20],h,act[2])->(z_next[24]) */
 static int casadi_f3(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;

@@ -101,13 +101,13 @@ CASADI_SYMBOL_EXPORT int plant_paper_bem_casadi_real_size(void) { return (int) s
 
 static const casadi_int casadi_s0[3] = {72, 1, 1};
 static const casadi_int casadi_s1[3] = {4, 1, 1};
-static const casadi_int casadi_s2[3] = {57, 1, 1};
+static const casadi_int casadi_s2[3] = {58, 1, 1};
 static const casadi_int casadi_s3[3] = {1, 1, 1};
 static const casadi_int casadi_s4[3] = {20, 1, 1};
 static const casadi_int casadi_s5[3] = {2, 1, 1};
 static const casadi_int casadi_s6[3] = {672, 1, 1};
 
-/* rate_taut_paper_bem:(z[72],u_c[4],p[57],t,env[20],act[2],rad[672])->(z_dot[72],T) */
+/* rate_taut_paper_bem:(z[72],u_c[4],p[58],t,env[20],act[2],rad[672])->(z_dot[72],T) */
 static int casadi_f0(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;
@@ -4727,7 +4727,7 @@ CASADI_SYMBOL_EXPORT int rate_taut_paper_bem_work_bytes(casadi_int *sz_arg, casa
   return 0;
 }
 
-/* rate_slack_paper_bem:(z[72],u_c[4],p[57],t,env[20],act[2],rad[672])->(z_dot[72]) */
+/* rate_slack_paper_bem:(z[72],u_c[4],p[58],t,env[20],act[2],rad[672])->(z_dot[72]) */
 static int casadi_f1(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem) {
   (void)arg; (void)res; (void)iw; (void)w; (void)mem;
   casadi_real a000, a001, a002, a003, a004, a005, a006, a007, a008, a009, a010, a011;

@@ -214,7 +214,7 @@ int step_lumped_N20_work_bytes(casadi_int *sz_arg, casadi_int* sz_res, casadi_in
 #define step_lumped_N20_SZ_ARG 19
 #define step_lumped_N20_SZ_RES 6
 #define step_lumped_N20_SZ_IW 0
-#define step_lumped_N20_SZ_W 1279
+#define step_lumped_N20_SZ_W 1222
 int line_rhs_N40(const casadi_real** arg, casadi_real** res, casadi_int* iw, casadi_real* w, int mem);
 int line_rhs_N40_checkout(void);
 void line_rhs_N40_release(int mem);

@@ -231,6 +231,18 @@ def test_a_bad_length_or_an_unknown_line_type_is_refused():
         Line("kevlar")
 
 
+def _ends_jacobian(hinges, x: np.ndarray, p: np.ndarray, env: np.ndarray) -> np.ndarray:
+    """d[H_b, H_u]/dq of the generated ``hinges`` at the slack state x, by central differences (6 x 10)."""
+    J = np.zeros((6, 10))
+    for i in range(10):
+        d = np.zeros(20)
+        d[i] = 1e-6
+        hi, lo = (np.concatenate([np.asarray(o).ravel() for o in hinges(x + sgn * d, p, 0.0, env)[::2]])
+                  for sgn in (1, -1))
+        J[:, i] = (hi - lo) / 2e-6
+    return J
+
+
 def test_the_hinge_forces_are_the_virtual_work_of_the_end_forces(still):
     """In still water (the buoy level, so the reduced kinematics are exact): Q = J_b^T F_b + J_u^T F_u with
     J the hinges' Jacobian in the reduced slack coordinates by central differences, the hinge velocities
@@ -244,19 +256,36 @@ def test_the_hinge_forces_are_the_virtual_work_of_the_end_forces(still):
                             rng.uniform(-1, 1, 10)])
         F_b, F_u = rng.normal(size=3), rng.normal(size=3)
         H_b, v_b, H_u, v_u = (np.asarray(o).ravel() for o in f["hinges"](x, p, 0.0, env))
-        J = np.zeros((6, 10))
-        for i in range(10):
-            d = np.zeros(20)
-            d[i] = 1e-6
-            hi, lo = (np.concatenate([np.asarray(o).ravel() for o in f["hinges"](x + sgn * d, p, 0.0, env)[::2]])
-                      for sgn in (1, -1))
-            J[:, i] = (hi - lo) / 2e-6
+        J = _ends_jacobian(f["hinges"], x, p, env)
         Q = np.asarray(f["hinge_forces"](x, F_b, F_u, p, 0.0, env)).ravel()
         np.testing.assert_allclose(Q, J.T @ np.concatenate([F_b, F_u]), atol=1e-7)
         np.testing.assert_allclose(np.concatenate([v_b, v_u]), J @ x[10:], atol=1e-7)
         R_b = np.asarray(load()["body_rotation"]([0.0, 0.0, x[8]]))              # level buoy, yaw psi_b
         np.testing.assert_allclose(H_b, x[:3] + R_b @ [P["x_GH_b"], P["y_GH_b"], P["z_GH_b"]], atol=1e-12)
 
+
+def test_at_the_centres_the_line_ends_at_the_centres_and_pulls_at_the_hinges(still):
+    """``tether_at_centres`` = 1: the line's ends are the centres of gravity (the buoy's r_b = x[:3], the UAV's
+    r from it, as the rigid tether's kinematics (C9)), their velocities J_G q_dot by central differences, and
+    the generalized force is the hinges' (the force at the hinge, as the moments of (22), (28))."""
+    _, env, _ = still
+    offsets = {"x_GH_u": 0.05, "y_GH_u": -0.02, "z_GH_u": -0.1}
+    p_h, p_c = (load().param_vector({**offsets, "tether_at_centres": s}) for s in (0.0, 1.0))
+    f = Line().functions
+    rng = np.random.default_rng(261)
+    for _ in range(5):
+        x = np.concatenate([rng.uniform(-1, 1, 3), [rng.uniform(0.2, 1.3)], rng.uniform(-3, 3, 5), [rng.uniform(5, 7)],
+                            rng.uniform(-1, 1, 10)])
+        G_b, v_b, G_u, v_u = (np.asarray(o).ravel() for o in f["hinges"](x, p_c, 0.0, env))
+        H_b, _, H_u, _ = (np.asarray(o).ravel() for o in f["hinges"](x, p_h, 0.0, env))
+        np.testing.assert_allclose(G_b, x[:3], atol=1e-12)
+        assert abs(np.linalg.norm(G_u - G_b) - x[9]) < 1e-12
+        assert np.linalg.norm(H_b - G_b) > 0.3 and np.linalg.norm(H_u - G_u) > 0.1     # the hinges are elsewhere
+        J = _ends_jacobian(f["hinges"], x, p_c, env)
+        np.testing.assert_allclose(np.concatenate([v_b, v_u]), J @ x[10:], atol=1e-7)
+        F_b, F_u = rng.normal(size=3), rng.normal(size=3)
+        np.testing.assert_array_equal(np.asarray(f["hinge_forces"](x, F_b, F_u, p_c, 0.0, env)),
+                                      np.asarray(f["hinge_forces"](x, F_b, F_u, p_h, 0.0, env)))
 
 @pytest.mark.parametrize("n, n_sub", [(10, 20), (20, 37)])
 def test_the_coupled_step_with_a_light_stiff_line_follows_the_rigid_tether(n, n_sub):

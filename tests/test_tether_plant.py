@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import tethered_uav as tu
-from benchmarks.tether_rigid import STIFFER, lumped_sets, measures
+from benchmarks.tether_rigid import CENTRES, STIFFER, lumped_sets, measures
 from tethered_uav import cli
 from tethered_uav.errors import TetheredUAVError
 from tethered_uav.io.results import RunResult
@@ -179,7 +179,7 @@ def test_the_implicit_multirate_step_follows_the_coupled_rk4_step(pulled):
 
 
 @pytest.mark.slow
-def test_a_heavily_damped_line_tows_with_the_implicit_step():
+def test_a_heavily_damped_line_tows_with_the_implicit_step(c2_lumped):
     """The Dyneema line with BA = 6000 N s (the UAV's bounce on the line about critically damped; its highest mode's
     damping ratio 220, which semi-implicit Euler would step 8000 times per 2 ms: refused, see BAD) runs C2 with
     tether.integrator = "implicit": the DSVCS couples, the line stays taut once the pull is on and tows the buoy, and
@@ -190,7 +190,7 @@ def test_a_heavily_damped_line_tows_with_the_implicit_step():
         t, taut = r["t"], r["coupled"] > 0
         return float(np.sum(~taut & (t > t[np.argmax(taut)])) * (t[1] - t[0]))
     damped = tu.run("C2", duration=25.0, set=["tether.model=lumped", "tether.BA=6000", "tether.integrator=implicit"])
-    light = tu.run("C2", duration=25.0, set=["tether.model=lumped"])
+    light = c2_lumped
     assert damped.completed and damped.meta["tether"]["integrator"] == "implicit"
     t, taut = damped["t"], damped["coupled"] > 0
     assert 10.0 < t[np.argmax(taut)] < 16.0
@@ -249,12 +249,15 @@ def test_the_lumped_run_records_its_line_and_draws_it(c2_lumped, tmp_path):
 
 
 @pytest.mark.slow
-def test_a_light_thin_line_converges_to_the_rigid_tethers_slack_approach():
-    """C1's slack approach (12.6 s, before the rigid tether's first snap), the buoy's hinge at its centre as in
-    the rigid model's kinematics: as the line's mass and diameter shrink (w / 10, d / 3: its weight, buoyancy
-    and drag), the lumped run converges to the rigid one, the massless slack tether: the buoy's position RMS
-    difference falls from 6 cm (the Dyneema line, which the UAV drags through the water) below 1 cm."""
-    sets = ["parameters.x_GH_b=0"]
-    ref = tu.run("C1", duration=12.6, set=sets)
-    err = [measures(tu.run("C1", duration=12.6, set=sets + lumped_sets(*s)), ref)["buoy_rms"] for s in STIFFER[:2]]
-    assert 0.03 < err[0] < 0.1 and err[1] < 0.01 and err[1] < 0.2 * err[0]
+def test_a_light_thin_line_at_the_centres_converges_to_the_rigid_tether():
+    """C1 with the line's ends where the rigid model's kinematics put the tether, at the centres of gravity (its force
+    at the hinges: ``tether_at_centres``): as the line's mass and diameter shrink (w / 10, d / 3: its weight,
+    buoyancy and drag), the whole run comes to the rigid one. The buoy's position RMS difference falls from about
+    1.1 m (the Dyneema line, which the UAV drags through the water) below the issue's 0.5 m (measured 0.39 m), and the
+    first taut instant is within 0.15 s of the rigid tether's (the line counts as taut from 99 % of its length)."""
+    ref = tu.run("C1")
+    runs = [tu.run("C1", set=CENTRES + lumped_sets(*s)) for s in STIFFER[:2]]
+    err = [measures(r, ref) for r in runs]
+    assert 0.8 < err[0]["buoy_rms"] < 1.5 and err[1]["buoy_rms"] < min(0.5, 0.5 * err[0]["buoy_rms"])
+    assert all(r.completed and r.meta["parameters"]["tether_at_centres"] == 1.0 for r in runs)
+    assert abs(err[1]["d_first"]) < 0.15

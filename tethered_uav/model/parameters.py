@@ -30,12 +30,16 @@ TABLE1: dict[str, float] = {
     "yaw_pitch_coupling": 0.0, "skin_friction_per_axis": 0.0, "skin_friction_rotational": 1.0,
     "wetted_end_faces": 1.0, "skin_friction_world_re": 0.0, "attitude_authors": 0.0, "yaw_only_rotation": 0.0,
     "stokes_drift_authors": 0.0,
+    # not in the paper: the lumped-mass line's ends at the bodies' centres of gravity (1), where the rigid
+    # tether's kinematics (C9) put it, or at the hinges (0, the default); its force acts at the hinges either way
+    "tether_at_centres": 0.0,
     # not in the paper: the tether's switching thresholds of the hybrid plant (sim/hybrid.py; MODEL.md)
     "taut_margin": 0.0,                     # m: slack -> taut once r >= l + taut_margin
     "slack_tension": 0.0,                   # N: taut -> slack once the tension T < slack_tension
 }
 SWITCHES = ("yaw_pitch_coupling", "skin_friction_per_axis", "skin_friction_rotational", "wetted_end_faces",
-            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors")
+            "skin_friction_world_re", "attitude_authors", "yaw_only_rotation", "stokes_drift_authors",
+            "tether_at_centres")
 
 SYSTEMS: dict[str, dict[str, float]] = {
     "table1": {},                          # Section 4: Table 1 as printed
