@@ -105,7 +105,9 @@ class LumpedPlant(Plant):
         H_b, H_u = self.check_start(x0)
         h = self.dt / self.n_sub
         n = int(round(RELAX_TIME / h / RELAX_CHUNK))
-        f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h)), opt="-O1"))
+        # the implicit step's 21 000 instructions take gcc 10 s at -O3 and 4 s at -O1, for 0.5 s more of relaxation
+        opt = "-O1" if self.integrator == "implicit" else "-O3"
+        f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h)), opt=opt))
         yt, ends, lp, p, env = f.inputs
         yt[...] = np.r_[line_state(self.line.straight(H_b, H_u)), 0.0]
         for buf, v in zip((ends, lp, p, env), (np.r_[H_b, 0, 0, 0, H_u, 0, 0, 0, 0], self.line.vector, self.p,
