@@ -170,7 +170,7 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
     """Built and compiled once per process and scenario."""
     sc = config.from_data(json.loads(data), source)
     plant, ctl, x0, hover, T = scenarios.setup(sc, duration=duration)
-    chunk = cl.compile_rollout(cl.build_step(plant, ctl))
+    chunk = cl.compile_rollout(cl.build_step(plant, ctl), opt=plant.rollout_opt)
     n, k = cl.periods(plant, ctl, T, chunk.size2_in(1))
     return _Context(sc, duration, plant, ctl, cl.initial_state(plant, ctl, x0, hover), chunk, k, n)
 

@@ -118,9 +118,10 @@ def _inlined(f: ca.Function) -> ca.Function:
     return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
 
 
-def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK) -> ca.Function:
-    """``step.mapaccum(periods)``, compiled (``compiled.compile_function``)."""
-    return compile_function(step.mapaccum("cl_rollout", periods), cache_dir)
+def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK,
+                    opt: str = "-O3") -> ca.Function:
+    """``step.mapaccum(periods)``, compiled (``compiled.compile_function``) at ``opt`` (a plant's ``rollout_opt``)."""
+    return compile_function(step.mapaccum("cl_rollout", periods), cache_dir, opt)
 
 
 class Run(NamedTuple):
@@ -235,8 +236,8 @@ def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.nda
     """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
     if isinstance(plant, LumpedPlant):
         plant.check_start(x0)
-    w, zs, rows, events = rollout(compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl)), plant, ctl, x0,
-                                  u_a0, t_end, progress)
+    chunk_ = compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl), plant.rollout_opt)
+    w, zs, rows, events = rollout(chunk_, plant, ctl, x0, u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
     return Run(table, status, switches(plant, ctl, w, events, n), {k: v if k == "line" else v.T for k, v in R.items()},

@@ -81,6 +81,9 @@ class LumpedPlant(Plant):
         self.integrator = spec.get("integrator", INTEGRATORS[0])
         if self.integrator not in INTEGRATORS:
             raise ConfigError(f"tether: integrator {self.integrator!r} is unknown (known: {', '.join(INTEGRATORS)})")
+        # the implicit step (21 000 instructions) at -O1: C2's closed loop compiles in 7 s instead of 15 s and runs 6 %
+        # slower, the start's relaxation in 4 s instead of 10 s (0.5 s slower)
+        self.rollout_opt = "-O1" if self.integrator == "implicit" else "-O3"
         self.k_body = body_steps(self.line, self.params["m_u"], self.dt)
         self.n_sub = substeps(self.line, self.dt, self.k_body, self.integrator)
         if self.k_body > MAX_BODY_STEPS:
@@ -105,9 +108,7 @@ class LumpedPlant(Plant):
         H_b, H_u = self.check_start(x0)
         h = self.dt / self.n_sub
         n = int(round(RELAX_TIME / h / RELAX_CHUNK))
-        # the implicit step's 21 000 instructions take gcc 10 s at -O3 and 4 s at -O1, for 0.5 s more of relaxation
-        opt = "-O1" if self.integrator == "implicit" else "-O3"
-        f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h)), opt=opt))
+        f = FastFunction(compile_function(line_steps(self, RELAX_CHUNK, math.exp(-RELAX_RATE * h)), opt=self.rollout_opt))
         yt, ends, lp, p, env = f.inputs
         yt[...] = np.r_[line_state(self.line.straight(H_b, H_u)), 0.0]
         for buf, v in zip((ends, lp, p, env), (np.r_[H_b, 0, 0, 0, H_u, 0, 0, 0, 0], self.line.vector, self.p,

@@ -84,6 +84,8 @@ class Plant:
     the plant's state z = [x, u_a, xi]). The BEM values (``hydro_params``) are built into the plant's
     functions; ``p`` and ``params`` stay the scenario's, which the controllers' models read."""
 
+    rollout_opt = "-O3"      # gcc's level for the plant's compiled closed loop (``closed_loop.compile_rollout``)
+
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
                  system: str = "table1", coupling: str = "full", immersion: str = "wetted", strict: bool = False,
