@@ -1,12 +1,16 @@
 """Atomic writes for every file the package writes: results, figures, animations, reports.
 
-A file is written into a temporary file beside it, flushed to disk and renamed over it, with
+A file is written into a temporary file beside it, closed and renamed over it, with
 SIGINT, SIGTERM and SIGHUP held back meanwhile (``held_signals``; they act once the file is in
 place). A full disk, an interruption or a kill therefore leaves either the previous complete
 file or the new one, never a cut file under the real name; a failure is one ``OutputError``
-line naming the file. The temporary files are named ``.NAME.PID.XXXX.tethered-uav-tmp.EXT``
-(the extension kept for writers that read it): the next write of NAME removes those whose
-process is gone (a SIGKILL cannot be held). New files follow the umask, as other programs'.
+line naming the file. The files are not forced to the disk (no fsync): a kill leaves the page
+cache to the kernel, which writes it back; only a power loss within seconds of a write could lose
+it, and a seeded run is written again by running it again. A C1 run's 1.5 MB CSV took 0.1-0.2 s
+of fsync on this project's machine, a quarter of a warm ``tethered-uav run C1``. The temporary
+files are named ``.NAME.PID.XXXX.tethered-uav-tmp.EXT`` (the extension kept for writers that read
+it): the next write of NAME removes those whose process is gone (a SIGKILL cannot be held). New
+files follow the umask, as other programs'.
 """
 from __future__ import annotations
 
@@ -133,14 +137,12 @@ def _failed(path: Path, err: OSError) -> OutputError:
 
 
 def temporary(path: Path, write: Callable[[IO], None], binary: bool = False) -> Path:
-    """write(file) into a temporary file beside path, flushed to disk; its path. A failure (a full
+    """write(file) into a temporary file beside path, closed; its path. A failure (a full
     disk) removes it and raises one OutputError line."""
     tmp = _new(path)
     try:
         with open(tmp, "wb" if binary else "w", **({} if binary else {"newline": "", "encoding": "utf-8"})) as fh:
             write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
     except OSError as err:
         tmp.unlink()
         raise _failed(path, err) from None
@@ -205,8 +207,6 @@ def atomic_path(path: str | Path) -> Iterator[Path]:
     tmp = _new(path)
     try:
         yield tmp
-        with open(tmp, "rb") as fh:
-            os.fsync(fh.fileno())
     except OSError as err:
         tmp.unlink(missing_ok=True)
         raise _failed(path, err) from None
