@@ -161,7 +161,7 @@ def test_library_that_fails_to_load_is_rebuilt_once(tmp_path):
     _tiny(cache)
     (lib,) = cache.glob("hostile_tiny-*.so")
     lib.write_bytes(b"not a shared library\n")
-    lib.with_name(lib.name + ".sha256").write_text(compiled._digest(lib))
+    lib.with_name(lib.name + ".sha256").write_text(compiled.digest(lib))
     assert compiled.verified(lib)
     assert _tiny(cache) == ("External", 7.0)
     assert compiled.verified(lib) and lib.read_bytes()[:4] == b"\x7fELF"

@@ -92,3 +92,32 @@ def test_the_runtime_names_every_plant_switch_of_the_derivation():
     from tethered_uav.model import parameters
     assert parameters.SWITCHES == symbols.SWITCHES
     assert all(k in load().manifest["params"] for k in parameters.SWITCHES)
+
+
+def test_a_folded_step_is_kept_in_the_cache_and_a_damaged_copy_is_rebuilt(tmp_path, monkeypatch):
+    import casadi as ca
+
+    from tethered_uav.model.generated import Model
+
+    monkeypatch.setenv("TETHERED_UAV_CACHE", str(tmp_path))
+    fixed = dict(_fixed(Model(), TUNED_SWITCHES, _point(Model())[2]))
+    built = Model().specialized("step_taut_paper", fixed)
+    kept = list((tmp_path / "specialized").glob("step_taut_paper-*.casadi"))
+    assert len(kept) == 1
+
+    def code(f):
+        g = ca.CodeGenerator("f.c")
+        g.add(f)
+        return g.dump()
+    loaded = Model().specialized("step_taut_paper", fixed)           # a new model: from the file
+    assert code(loaded) == code(built)
+    z, u, env = _point(Model())
+    args = (z, u, Model().param_vector(TUNED_SWITCHES), 0.7, env, 0.002, [0.05, 120.0])
+    for a, b in zip(loaded(*args), built(*args)):
+        assert np.array_equal(np.asarray(a), np.asarray(b))
+
+    text = kept[0].read_text()
+    kept[0].write_text(text.replace("1", "2", 1) if "1" in text.partition("\n")[2] else text[:-10])
+    again = Model().specialized("step_taut_paper", fixed)            # damaged: built again, file replaced
+    assert code(again) == code(built)
+    assert kept[0].read_text() == text

@@ -73,7 +73,7 @@ def default_cache_dir() -> Path:
     return Path(env) if env else Path.home() / ".cache" / "tethered_uav"
 
 
-def _digest(path: Path) -> str:
+def digest(path: Path) -> str:
     """``SIZE SHA256`` of a file."""
     h = hashlib.sha256()
     with path.open("rb") as fh:
@@ -98,7 +98,7 @@ def compiler_warnings(lib: Path) -> str:
 def verified(lib: Path) -> bool:
     """Whether lib exists and matches the size and hash recorded beside it."""
     try:
-        return _sidecar(lib).read_text().strip() == _digest(lib)
+        return _sidecar(lib).read_text().strip() == digest(lib)
     except OSError:
         return False
 
@@ -159,7 +159,7 @@ def _build(compiler: list[str], flags: tuple[str, ...], source: Path, name: str,
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")
-        Path(tmp_sum).write_text(_digest(Path(tmp)) + "\n")
+        Path(tmp_sum).write_text(digest(Path(tmp)) + "\n")
         Path(tmp_warn).write_text(proc.stderr)
         for t in (tmp_sum, tmp_warn):
             os.chmod(t, 0o644)
@@ -224,6 +224,36 @@ def load_group(gen_dir: Path, name: str, cache_dir: Path | None = None,
             funcs = {f: casadi.Function.load(str(path)) for f, path in saved.items()}
         _LOADED[gen_dir, name] = funcs
         return funcs
+
+
+def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
+                    cache_dir: Path | None = None) -> casadi.Function:
+    """``make()``, kept serialized in the cache (``specialized/NAME-HASH.casadi``, HASH of key and the CasADi
+    version) so that a later process loads it instead of building it. The file starts with the SHA-256 of
+    the rest: a missing, damaged or foreign one is built again and replaced; a cache that cannot be
+    written only costs the build."""
+    digest = hashlib.sha256(f"{key}\0{casadi.__version__}".encode()).hexdigest()[:20]
+    path = Path(cache_dir or default_cache_dir()) / "specialized" / f"{name}-{digest}.casadi"
+    try:
+        check, _, text = path.read_text().partition("\n")
+        if check == hashlib.sha256(text.encode()).hexdigest():
+            return casadi.Function.deserialize(text)
+    except (OSError, RuntimeError, UnicodeDecodeError):
+        pass
+    f = make()
+    text = f.serialize()
+    tmp = None
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".tmp", dir=path.parent)
+        with os.fdopen(fd, "w") as fh:
+            fh.write(hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except OSError:
+        if tmp and os.path.exists(tmp):
+            os.unlink(tmp)
+    return f
 
 
 def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str = "-O3") -> casadi.Function:

@@ -16,7 +16,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from .compiled import FastFunction, load_group
+from .compiled import FastFunction, cached_function, digest, load_group
 from .compiled import require as _require
 from .environment import Waves
 from .parameters import parameters
@@ -94,28 +94,35 @@ class Model:
         radiation fits ``rad``), which are constants and no longer inputs."""
         bound = {k: tuple(map(float, v)) for k, v in (bound or {}).items()}
         key = (name, tuple(sorted((fixed or {}).items())), tuple(outputs or ()), tuple(sorted(bound.items())))
+        unknown = set(fixed or {}) - set(self.manifest["params"]) - set(self.manifest["env"])
+        if unknown:
+            raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
         if key not in self._specialized:
-            f = self.casadi(name).expand()
-            ins = f.sx_in()
-            args = list(ins)
-            for vec in ("p", "env"):
-                names = list(self.manifest["params" if vec == "p" else "env"])
-                entries = ca.vertsplit(ins[f.index_in(vec)])
-                for k, v in (fixed or {}).items():
-                    if k in names:
-                        entries[names.index(k)] = ca.SX(float(v))
-                args[f.index_in(vec)] = ca.vertcat(*entries)
-            unknown = set(fixed or {}) - set(self.manifest["params"]) - set(self.manifest["env"])
-            if unknown:
-                raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
-            for k, v in bound.items():
-                args[f.index_in(k)] = ca.SX(ca.DM(v))
-            outs = dict(zip(f.name_out(), f.call(args)))
-            keep = list(outputs or f.name_out())
-            free = [i for i, k in enumerate(f.name_in()) if k not in bound]
-            self._specialized[key] = ca.Function(name, [ins[i] for i in free], [outs[k] for k in keep],
-                                                 [f.name_in(i) for i in free], keep, {"cse": True})
+            source = _require(self.dir / f"{name}.casadi")
+            self._specialized[key] = cached_function(f"{digest(source)} {key!r}", name,
+                                                     lambda: self._specialize(name, fixed, outputs, bound))
         return self._specialized[key]
+
+    def _specialize(self, name: str, fixed: Mapping[str, float] | None, outputs: Sequence[str] | None,
+                    bound: Mapping[str, tuple[float, ...]]) -> ca.Function:
+        """``specialized``'s graph, built (what the cache keeps)."""
+        f = self.casadi(name).expand()
+        ins = f.sx_in()
+        args = list(ins)
+        for vec in ("p", "env"):
+            names = list(self.manifest["params" if vec == "p" else "env"])
+            entries = ca.vertsplit(ins[f.index_in(vec)])
+            for k, v in (fixed or {}).items():
+                if k in names:
+                    entries[names.index(k)] = ca.SX(float(v))
+            args[f.index_in(vec)] = ca.vertcat(*entries)
+        for k, v in bound.items():
+            args[f.index_in(k)] = ca.SX(ca.DM(v))
+        outs = dict(zip(f.name_out(), f.call(args)))
+        keep = list(outputs or f.name_out())
+        free = [i for i, k in enumerate(f.name_in()) if k not in bound]
+        return ca.Function(name, [ins[i] for i in free], [outs[k] for k in keep],
+                           [f.name_in(i) for i in free], keep, {"cse": True})
 
     @property
     def n_waves(self) -> int:
