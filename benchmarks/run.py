@@ -156,7 +156,8 @@ def percall() -> Section:
     plants = {k: FastFunction(compile_function(f)) for k, f in plants.items()}
     for k, f in plants.items():
         got, want = f(x, u, p, t, env), plain[k](x, u, p, t, env)
-        err = max(float(np.max(np.abs(np.ravel(a, 'F') - np.ravel(np.asarray(b), 'F'))) / max(1.0, float(np.max(np.abs(np.asarray(b))))))
+        want = [np.ravel(np.asarray(b), 'F') for b in want]
+        err = max(float(np.max(np.abs(np.ravel(a, 'F') - b)) / max(1.0, float(np.max(np.abs(b)))))
                   for a, b in zip(got, want))
         if err > 1e-12:
             raise SystemExit(f"the plant's {k} disagrees with the generated one: {err:.1e}")
