@@ -305,7 +305,9 @@ def functions() -> tuple[list[ca.Function], list[ca.Function]]:
 
 def manifest(funcs: list[ca.Function], graphs: list[ca.Function]) -> dict:
     """The group's manifest: its functions and graphs, the line's sizes and parameters, the state layouts."""
-    return {"groups": {GROUP: [f.name() for f in funcs]}, "graphs": [f.name() for f in graphs],
+    # -O1: its 770 kB of straight-line code compile in 5.4 s instead of 8.7 s at -O3; a run calls only ``hinges``
+    # from it (the closed loop inlines the graphs)
+    return {"groups": {GROUP: [f.name() for f in funcs]}, "opt": {GROUP: "-O1"}, "graphs": [f.name() for f in graphs],
             "sizes": list(SIZES), "default_n": DEFAULT_N,
             "line_params": list(TL.LINE_PARAM_NAMES), "ends": {"a": "buoy hinge", "b": "UAV hinge"},
             "state_slack": [*RED, "r", *(n + "_d" for n in RED), "r_d"],

@@ -146,7 +146,8 @@ def test_committed_generated_files_match_a_fresh_regeneration_and_drift_is_seen(
 def test_generated_c_builds_with_strict_warnings(group):
     """The group's library, as the runtime builds it (-std=c99 -Wall -Wextra at the manifest's opt, -O3 by
     default; from the compile cache when the suite has built it already), was compiled without a single warning."""
-    opt = json.loads((GEN / "manifest.json").read_text())["opt"].get(group, "-O3")
+    listing = GEN / ("tether_lumped.json" if group == "tether_lumped" else "manifest.json")
+    opt = json.loads(listing.read_text())["opt"].get(group, "-O3")
     lib = compiled.compile_library(GEN / f"{group}.c", group, compiled.default_cache_dir(), opt=opt)
     assert "-Wall" in compiled.CFLAGS and "-Wextra" in compiled.CFLAGS
     assert compiled.compiler_warnings(lib) == ""

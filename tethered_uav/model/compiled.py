@@ -34,7 +34,10 @@ from ..errors import CacheError
 # takes 304 -> 279 ns per C call.
 # -Wall -Wextra: the compiler's warnings are kept beside each library (``compiler_warnings``; the generated
 # groups have none, tests/test_codegen.py)
-CFLAGS = ("-O3", "-freciprocal-math", "-fPIC", "-shared", "-std=c99", "-Wall", "-Wextra")
+# -fno-schedule-insns2: no instruction scheduling after register allocation (an out-of-order core reorders them
+# itself): C1's closed loop compiles in 2.1 s instead of 2.6 s (C2's 2.3 s instead of 2.6 s) and runs as fast
+# (C1 55.5 / 54.9 ms, C2 79.3 / 79.6 ms, f_taut the same to noise); at -O1 the pass is off anyway
+CFLAGS = ("-O3", "-fno-schedule-insns2", "-freciprocal-math", "-fPIC", "-shared", "-std=c99", "-Wall", "-Wextra")
 LDLIBS = ("-lm",)
 # CasADi's helpers (casadi_sq, casadi_copy, ...) static, so that the compiler inlines them instead of
 # calling them through the PLT of the -fPIC library (C1's rollout: 2-5 % of its time in such calls)
