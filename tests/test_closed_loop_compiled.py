@@ -7,9 +7,11 @@ import warnings
 import numpy as np
 import pytest
 
+from tethered_uav.errors import ConfigError
 from tethered_uav.model.compiled import CompilerMissingWarning
 from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim import closed_loop as cl
+from tethered_uav.sim import plant as plant_module
 from tethered_uav.sim.columns import COLUMNS, table
 
 
@@ -76,3 +78,27 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypat
     assert not vm.is_a("External") and any(issubclass(w.category, CompilerMissingWarning) for w in caught)
     for a, b in zip(cl.rollout(vm, plant, ctl, x0, hover, 1.0), compiled):
         assert _rel(a, b) < 1e-12
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["C1", "C2"])
+def test_the_closed_loops_level_changes_its_compile_not_its_run(name, monkeypatch):
+    """``make test`` compiles the closed loops at -O1 ($TETHERED_UAV_ROLLOUT_OPT); the -O3 build a run gets by
+    default gives the same whole run, every column to 1e-9 (measured 3e-12: the same operations, scheduled apart)."""
+    runs = {}
+    for level in ("-O1", None):
+        if level:
+            monkeypatch.setenv(plant_module.ROLLOUT_OPT, level)
+        else:
+            monkeypatch.delenv(plant_module.ROLLOUT_OPT, raising=False)
+        run = scenarios.simulate_compiled(name)
+        assert run.plant.rollout_opt == (level or "-O3") and run.status == "completed"
+        runs[level] = run.table
+    for c in COLUMNS:
+        assert _rel(runs["-O1"][c], runs[None][c]) < 1e-9, c
+
+
+def test_a_bad_level_for_the_closed_loop_is_one_clear_error(monkeypatch):
+    monkeypatch.setenv(plant_module.ROLLOUT_OPT, "-O9")
+    with pytest.raises(ConfigError, match=r"\$TETHERED_UAV_ROLLOUT_OPT = '-O9' is not one of -O0, -O1"):
+        scenarios.simulate_compiled("C1", duration=1.0)

@@ -83,7 +83,7 @@ class LumpedPlant(Plant):
             raise ConfigError(f"tether: integrator {self.integrator!r} is unknown (known: {', '.join(INTEGRATORS)})")
         # the implicit step (21 000 instructions) at -O1: C2's closed loop compiles in 7 s instead of 15 s and runs 6 %
         # slower, the start's relaxation in 4 s instead of 10 s (0.5 s slower)
-        self.rollout_opt = "-O1" if self.integrator == "implicit" else "-O3"
+        self.rollout_default = "-O1" if self.integrator == "implicit" else "-O3"
         self.k_body = body_steps(self.line, self.params["m_u"], self.dt)
         self.n_sub = substeps(self.line, self.dt, self.k_body, self.integrator)
         if self.k_body > MAX_BODY_STEPS:

@@ -10,6 +10,7 @@ lifted clear of the water (32) if the plant is ``strict``; what was computed is 
 """
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
@@ -17,12 +18,26 @@ from functools import lru_cache
 import numpy as np
 
 from ..control.base import Controller, command
+from ..errors import ConfigError
 from ..model import radiation_memory as memory
 from ..model.compiled import FastFunction, compile_function
 from ..model.environment import Actuators, Environment
 from ..model.generated import Model, load
 from ..model.parameters import parameters
 from . import hybrid
+
+ROLLOUT_OPT = "TETHERED_UAV_ROLLOUT_OPT"
+LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
+
+
+def rollout_level(default: str) -> str:
+    """gcc's level for a compiled closed loop: ``$TETHERED_UAV_ROLLOUT_OPT`` where it is set, else ``default``.
+    -O1 compiles C1's loop in 1.1 s instead of 2.1 s and runs it 13 % slower, to the same values within 1e-11
+    (``make test`` sets it: a suite of short runs pays for its compiles, not its rollouts; a test compares the two)."""
+    level = os.environ.get(ROLLOUT_OPT) or default
+    if level not in LEVELS:
+        raise ConfigError(f"${ROLLOUT_OPT} = {level!r} is not one of {', '.join(LEVELS)}")
+    return level
 
 
 @dataclass
@@ -84,7 +99,12 @@ class Plant:
     the plant's state z = [x, u_a, xi]). The BEM values (``hydro_params``) are built into the plant's
     functions; ``p`` and ``params`` stay the scenario's, which the controllers' models read."""
 
-    rollout_opt = "-O3"      # gcc's level for the plant's compiled closed loop (``closed_loop.compile_rollout``)
+    rollout_default = "-O3"  # gcc's level for the plant's compiled closed loop (``closed_loop.compile_rollout``)
+
+    @property
+    def rollout_opt(self) -> str:
+        """``rollout_default``, or ``$TETHERED_UAV_ROLLOUT_OPT`` where it is set (``rollout_level``)."""
+        return rollout_level(self.rollout_default)
 
     def __init__(self, params: dict[str, float] | None = None, env: Environment = Environment(),
                  actuators: Actuators = Actuators(), dt: float = 0.002, model: Model | None = None,
