@@ -235,8 +235,8 @@ def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
     version) so that a later process loads it instead of building it. The file starts with the SHA-256 of
     the rest: a missing, damaged or foreign one is built again and replaced; a cache that cannot be
     written only costs the build."""
-    digest = hashlib.sha256(f"{key}\0{casadi.__version__}".encode()).hexdigest()[:20]
-    path = Path(cache_dir or default_cache_dir()) / "specialized" / f"{name}-{digest}.casadi"
+    key_hash = hashlib.sha256(f"{key}\0{casadi.__version__}".encode()).hexdigest()[:20]
+    path = Path(cache_dir or default_cache_dir()) / "specialized" / f"{name}-{key_hash}.casadi"
     try:
         check, _, text = path.read_text().partition("\n")
         if check == hashlib.sha256(text.encode()).hexdigest():
