@@ -163,8 +163,11 @@ def percall() -> Section:
             raise SystemExit(f"the plant's {k} disagrees with the generated one: {err:.1e}")
 
     results: dict[str, dict[str, float]] = {}
-    for name, fast in [(k, m.fast[k]) for k in plants] + [(f"{k}, the plant's", f) for k, f in plants.items()]:
-        general = "," not in name
+    function_of: dict[str, str] = {}        # a row group's name -> the generated function it times
+    cases = [(k, k, m.fast[k]) for k in plants] + [(f"{k}, the plant's", k, f) for k, f in plants.items()]
+    for name, function, fast in cases:
+        function_of[name] = function
+        general = name == function
         xi, ui, pi, ti, ei = fast.inputs
         outs = fast.outputs
         nout = len(outs)
@@ -193,21 +196,20 @@ def percall() -> Section:
             fast.eval()
             return outs[0][0], outs[nout - 1]
 
-        rows = {ZC_ROW: lambda: zero_copy(), XT_ROW: lambda: x_t_only(), EVAL_ROW: fast.eval}
+        rows = {ZC_ROW: lambda: zero_copy()}
+        if general:
+            rows[ELL_ROW] = lambda: zero_copy_ellipsis()
+        rows.update({XT_ROW: lambda: x_t_only(), EVAL_ROW: fast.eval})
         if general:
             fn, vf = plain[name], vm[name]
             base = f_sym if name == "f_taut" else jac_sym
-            rows = {
-                ZC_ROW: lambda: zero_copy(),
-                ELL_ROW: lambda: zero_copy_ellipsis(),
-                XT_ROW: lambda: x_t_only(),
-                EVAL_ROW: fast.eval,
+            rows.update({
                 "FastFunction.__call__": lambda: fast(x, u, p, t, env),
                 "casadi.Function call (compiled C)": lambda: fn(x, u, p, t, env),
                 "casadi VM (Function.load of .casadi)": lambda: vf(x, u, p, t, env),
                 ("sympy lambdify + np.linalg.solve" if name == "f_taut"
                  else "sympy lambdify, central FD (44 f calls)"): lambda: base(x, u, p, t, env),
-            }
+            })
         results[name] = {}
         for label, stmt in rows.items():
             results[name][label] = per_call(stmt)
@@ -219,10 +221,10 @@ def percall() -> Section:
     L.append("|---|---|---:|---:|---:|")
     for name, res in results.items():
         zc = next(iter(res.values()))
-        lam = list(results[name.split(",")[0]].values())[-1]
+        function = function_of[name]
+        lam = list(results[function].values())[-1]
         for label, sec in res.items():
-            L.append(f"| `{name.split(',')[0]}`{name[len(name.split(',')[0]):]} | {label} | {fmt(sec)} | "
-                     f"{lam / sec:,.1f}× | {sec / zc:,.2f} |")
+            L.append(f"| `{function}`{name[len(function):]} | {label} | {fmt(sec)} | {lam / sec:,.1f}× | {sec / zc:,.2f} |")
     table = "\n".join(L)
 
     f_res = results["f_taut"]
