@@ -83,17 +83,18 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypat
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["C1", "C2"])
 def test_the_closed_loops_level_changes_its_compile_not_its_run(name, monkeypatch):
-    """``make test`` compiles the closed loops at -O1 ($TETHERED_UAV_ROLLOUT_OPT); the -O3 build a run gets by
-    default gives the same whole run, every column to 1e-9 (measured 3e-12: the same operations, scheduled apart)."""
+    """``make test`` compiles the closed loops at -O1 ($TETHERED_UAV_ROLLOUT_OPT, which the results JSON records);
+    the -O3 build a run gets by default gives the same whole run, every column to 1e-9 (measured 3e-12: the same
+    operations, scheduled apart)."""
     runs = {}
     for level in ("-O1", None):
         if level:
             monkeypatch.setenv(plant_module.ROLLOUT_OPT, level)
         else:
             monkeypatch.delenv(plant_module.ROLLOUT_OPT, raising=False)
-        run = scenarios.simulate_compiled(name)
-        assert run.plant.rollout_opt == (level or "-O3") and run.status == "completed"
-        runs[level] = run.table
+        run = scenarios.run(scenarios.scenario(name))
+        assert run.meta["rollout_opt"] == (level or "-O3") and run.meta["status"] == "completed"
+        runs[level] = run.columns
     for c in COLUMNS:
         assert _rel(runs["-O1"][c], runs[None][c]) < 1e-9, c
 
