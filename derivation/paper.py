@@ -204,6 +204,12 @@ u_al = u1 * (-sa * cf * _X - sa * sf * _Y + ca * _Z)
 u_vp = u1 * (-sf * _X + cf * _Y)
 
 
+def _inverse(M: sp.Matrix) -> sp.Matrix:
+    """M^-1 as adj(M) / det(M) by Berkowitz's division-free expansion: the same matrix as ``M.inv()``,
+    without its pivot and invertibility tests (zero-equivalence checks: 2 of this module's 3 s at import)."""
+    return M.adjugate(method="berkowitz") / M.det(method="berkowitz")
+
+
 # --------------------------------------------------------------------------
 # Appendix A/B: M_b, D_b, M_u
 # --------------------------------------------------------------------------
@@ -685,13 +691,13 @@ _eta_b_d = sp.Matrix([x_b_d, y_b_d, z_b_d, phi_b_d, theta_b_d, psi_b_d])
 _Mu6 = sp.Matrix(6, 6, lambda i, j: Mu[(i + 1, j + 1)])
 _psi_V = sp.atan(v_b / u_b)
 # (57): b', Phi', H' = M_cp^-1 [b_cp, Phi_cp, H_cp] with the printed (56)
-_Mcp_inv = _M_cp.inv()
+_Mcp_inv = _inverse(_M_cp)
 _57 = sp.Matrix.hstack(_Mcp_inv * sp.diag(1, r, r), _Mcp_inv * sp.Matrix([-1, 0, 0]), _Mcp_inv * _H_cp)
 KP_V, KI_V, KD_V, KP_A, KI_A, KD_A = (tuple(_real(f"{n}{i}") for i in (1, 2, 3))
                                       for n in ("kPv", "kIv", "kDv", "kPa", "kIa", "kDa"))
 T_hat = _real("T_hat")
 _nu = [-KP_V[i] * E1[i] - KI_V[i] * EI[i] - KD_V[i] * ED[i] + XDD[i] for i in range(3)]
-_58 = _57[:, :3].inv() * (sp.Matrix(_nu) - _57[:, 3] * T_hat - _57[:, 4])
+_58 = _inverse(_57[:, :3]) * (sp.Matrix(_nu) - _57[:, 3] * T_hat - _57[:, 4])
 # (59): e'_2 = X'_1_dot - Upsilon', Upsilon' = X~'_1_dot - k'_1 e'_1 (the u_b row: e'_2,1 = u_b - u_b_bar),
 # delta^' = gamma' int e'_2 (zero at the start); the bracket of U' = b'^-1 [...]
 _e2 = [E1[0]] + [ED[i] + K1[i] * E1[i] for i in (1, 2)]
@@ -703,9 +709,9 @@ _59 = sp.Matrix([ZH[i] - GAM[i] * _int_e2[i] + _Ups_d[i] - _e_star[i] - K2[i] * 
 _M_ur = _Ju * R2u
 _Phi_ur = _r_GH_u.cross(R1u.T * RS * sp.Matrix([-1, 0, 0]))
 _H_ur = -_C2u - sp.diag(P["D_u4"], P["D_u5"], P["D_u6"]) * R2u * _Xi_u_d
-_b_pp = _M_ur.inv()
+_b_pp = _inverse(_M_ur)
 _nu_a = sp.Matrix([-KP_A[i] * E1[i] - KI_A[i] * EI[i] - KD_A[i] * ED[i] + XDD[i] for i in range(3)])
-_65 = _b_pp.inv() * (_nu_a - _b_pp * _Phi_ur * T_hat - _b_pp * _H_ur)
+_65 = _inverse(_b_pp) * (_nu_a - _b_pp * _Phi_ur * T_hat - _b_pp * _H_ur)
 varphi_bar = _real("varphi_bar")
 
 _ENTRIES += [
