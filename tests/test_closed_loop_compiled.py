@@ -2,6 +2,7 @@
 against the Python-stepped ``scenarios.simulate``: C1 with noise, sample by sample."""
 from __future__ import annotations
 
+import os
 import warnings
 
 import numpy as np
@@ -83,20 +84,21 @@ def test_without_a_compiler_the_virtual_machine_gives_the_same_rollout(monkeypat
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["C1", "C2"])
 def test_the_closed_loops_level_changes_its_compile_not_its_run(name, monkeypatch):
-    """``make test`` compiles the closed loops at -O1 ($TETHERED_UAV_ROLLOUT_OPT, which the results JSON records);
-    the -O3 build a run gets by default gives the same whole run, every column to 1e-9 (measured 3e-12: the same
-    operations, scheduled apart)."""
+    """``make test`` compiles the closed loops at -O0 ($TETHERED_UAV_ROLLOUT_OPT, which the results JSON records):
+    that level (-O1 where the variable is unset) and the -O3 build a run gets by default give the same whole run,
+    every column to 1e-9 (measured 3e-12 at -O1 and at -O0: the same operations, scheduled apart)."""
+    suite = os.environ.get(plant_module.ROLLOUT_OPT) or "-O1"
+    assert suite != "-O3"
     runs = {}
-    for level in ("-O1", None):
-        if level:
-            monkeypatch.setenv(plant_module.ROLLOUT_OPT, level)
-        else:
-            monkeypatch.delenv(plant_module.ROLLOUT_OPT, raising=False)
+    for level in (suite, "-O3"):
+        monkeypatch.setenv(plant_module.ROLLOUT_OPT, level)
         run = scenarios.run(scenarios.scenario(name))
-        assert run.meta["rollout_opt"] == (level or "-O3") and run.meta["status"] == "completed"
+        assert run.meta["rollout_opt"] == level and run.meta["status"] == "completed"
         runs[level] = run.columns
+    monkeypatch.delenv(plant_module.ROLLOUT_OPT)
+    assert scenarios.run(scenarios.scenario(name), duration=0.1).meta["rollout_opt"] == "-O3"     # the default
     for c in COLUMNS:
-        assert _rel(runs["-O1"][c], runs[None][c]) < 1e-9, c
+        assert _rel(runs[suite][c], runs["-O3"][c]) < 1e-9, c
 
 
 def test_a_bad_level_for_the_closed_loop_is_one_clear_error(monkeypatch):

@@ -32,8 +32,9 @@ LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 
 def rollout_level(default: str) -> str:
     """gcc's level for a compiled closed loop: ``$TETHERED_UAV_ROLLOUT_OPT`` where it is set, else ``default``.
-    -O1 compiles C1's loop in 1.1 s instead of 2.1 s and runs it 13 % slower, to the same values within 1e-11
-    (``make test`` sets it: a suite of short runs pays for its compiles, not its rollouts; a test compares the two)."""
+    C1's loop compiles in 2.2 s at -O3, 1.4 s at -O1 (13 % slower runs), 0.9 s at -O0 (twice as slow), to the same
+    values within 1e-11 (``make test`` sets -O0: a suite of short runs pays for its compiles, not its rollouts; a test
+    compares the two)."""
     level = os.environ.get(ROLLOUT_OPT) or default
     if level not in LEVELS:
         raise ConfigError(f"${ROLLOUT_OPT} = {level!r} is not one of {', '.join(LEVELS)}")
