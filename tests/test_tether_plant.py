@@ -118,7 +118,7 @@ def pulled(request):
     return plant, x0, y0, np.array([60.0, 0.0, 0.0, 0.0]), mean_tol
 
 
-def _through_the_snap(pulled, multirate: lumped.LumpedPlant, n_steps: int = 250, opt: str = "-O3"
+def _through_the_snap(pulled, multirate: lumped.LumpedPlant, n_steps: int = 250, opt: str = "-O0"
                       ) -> tuple[np.ndarray, ...]:
     """The pulled plant's 0.5 s through the snap by ``step_lumped`` (bodies and line in one RK4 system) and by the
     multirate plant step of ``multirate``, compiled at ``opt``: the tensions at the UAV and the states, (T_exact,
@@ -170,7 +170,7 @@ def test_the_implicit_multirate_step_follows_the_coupled_rk4_step(pulled):
     plant = pulled[0]
     implicit = lumped.LumpedPlant({**plant.spec, "integrator": "implicit"}, {})
     assert implicit.n_sub == lumped.IMPLICIT_STEPS * plant.k_body < plant.n_sub / 4
-    Ta, Tb, xa, xb = _through_the_snap(pulled, implicit, opt="-O1")          # the same values, a third of the gcc
+    Ta, Tb, xa, xb = _through_the_snap(pulled, implicit)
     for name, tol in (("x_b", 3e-3), ("z_b", 3e-3), ("alpha", 2e-4), ("r", 1.5e-2)):
         i = plant.names.index(name)
         assert np.abs(xa[:, i] - xb[:, i]).max() < tol, name
