@@ -31,10 +31,10 @@ LEVELS = ("-O0", "-O1", "-O2", "-O3", "-Os")
 
 
 def rollout_level(default: str) -> str:
-    """gcc's level for a compiled closed loop: ``$TETHERED_UAV_ROLLOUT_OPT`` where it is set, else ``default``.
-    C1's loop compiles in 2.2 s at -O3, 1.4 s at -O1 (13 % slower runs), 0.9 s at -O0 (twice as slow), to the same
-    values within 1e-11 (``make test`` sets -O0: a suite of short runs pays for its compiles, not its rollouts; a test
-    compares the two)."""
+    """gcc's level for a compiled closed loop and a stepped plant's period: ``$TETHERED_UAV_ROLLOUT_OPT`` where it is
+    set, else ``default``. C1's loop compiles in 2.2 s at -O3, 1.4 s at -O1 (13 % slower runs), 0.9 s at -O0 (twice as
+    slow), to the same values within 1e-11; its period in 0.9 s at -O1, 0.5 s at -O0 (33 against 93 us a call).
+    ``make test`` sets -O0: a suite of short runs pays for its compiles, not its rollouts; a test compares the two."""
     level = os.environ.get(ROLLOUT_OPT) or default
     if level not in LEVELS:
         raise ConfigError(f"${ROLLOUT_OPT} = {level!r} is not one of {', '.join(LEVELS)}")
@@ -73,11 +73,9 @@ class Result:
 
 @lru_cache(maxsize=None)
 def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
-                     fixed: hybrid.Fixed, impact: str, rad: tuple[float, ...]) -> FastFunction:
-    # gcc -O1: C1's period compiles in 0.9 s of CPU instead of 1.5 s at -O3 (E3's in 1.5 s instead of 2.0 s) and
-    # a call costs the same (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3; a stepped run is bound by its Python)
+                     fixed: hybrid.Fixed, impact: str, rad: tuple[float, ...], opt: str) -> FastFunction:
     return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed, impact, rad),
-                                         opt="-O1"))
+                                         opt=opt))
 
 
 @lru_cache(maxsize=None)
@@ -250,9 +248,11 @@ class Plant:
 
     def period(self, n: int) -> FastFunction:
         """``hybrid.period`` of n substeps for this plant, compiled (cached per model, coupling, dt, n,
-        immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0)."""
+        immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0) at gcc -O1
+        (``rollout_level``): C1's in 0.9 s of CPU instead of 1.5 s at -O3 (E3's 1.5 s instead of 2.0 s), a call as
+        fast (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3: a stepped run is bound by its Python)."""
         return _compiled_period(self.model, self.steps, self.dt, n, self.immersion, self.strict, self.fixed,
-                                self.impact, self.rad)
+                                self.impact, self.rad, rollout_level("-O1"))
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
