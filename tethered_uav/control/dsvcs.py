@@ -144,8 +144,7 @@ class DSVCS:
         self.refs = self.schedule.run(np.arange(n) * self.dt)
         self.errors = draw(self.sensors, n, self.seed, self.dt)
         self.k = 0
-        self._step = self.step().expand()
-        self._fast: FastFunction | None = None      # _step on buffers, made at the first call from Python
+        self._fast: FastFunction | None = None      # step() on buffers, built at the first call from Python
         self._c = self.initial_state()
         self._q = np.concatenate([self.plant.p, self.plant.env_at(0.0), self.plant.act])
 
@@ -206,7 +205,7 @@ class DSVCS:
         w = self.inputs(np.array([self.k]))
         self.k += 1
         if self._fast is None:          # on buffers: a plain call converts every argument to a DM (210 against 40 us)
-            self._fast = FastFunction(self._step)
+            self._fast = FastFunction(self.step().expand())
         u, self._c, row = (v.ravel() for v in self._fast(t, x, float(taut), self._c, w, self._q))
         self.rows.append(row)
         return u
