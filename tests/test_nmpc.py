@@ -48,7 +48,7 @@ def _u0(ocp, w):
 
 @SHARES_THE_PROBLEM
 def test_the_rtis_stage_form_is_the_generated_step(problem):
-    """``OCP.rk4_stages`` (RK4 around the generated rate, its Jacobians by the chain rule through the stages)
+    """``OCP.rk4_stages`` (RK4 around the generated rate with the plant's switches built in, its Jacobians by the chain
     against ``OCP.rk4`` (the generated ``step_taut``, SX AD of the whole step) at random states and
     commands around the trim: the same step and Jacobians to rounding."""
     tr, ocp, q, refs, x_trim, solver = problem

@@ -189,11 +189,15 @@ class OCP:
         AD as one subroutine (``nmpc_rate_jac``); the step's Jacobians follow by the chain rule through the
         stages, D_i = J_i [dx_i / d(x, u); du / d(x, u)] with dx_i = dx + c_i h D_(i-1). Same values as ``rk4``
         (test). Measured against AD of the whole MX step through the rate: 5.6 s of gcc at -O1 against 20 s at
-        -O3, and 17-27 % faster per call."""
+        -O3, and 17-27 % faster per call (with the generic rate, before the specialization below)."""
         nx, nu = self.nx, self.nu
         xs, us, ts, qs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(qs)
-        rate = self.plant.model.casadi("rate_taut" + self.plant.suffix)
+        # the plant's switches and absent wave components built in (``Model.specialized``: the generated rate's values,
+        # 1,084 instructions instead of 1,944; E5's stage compiles in 2.2 s instead of 5.4 s and runs in 29 us instead
+        # of 44), not the BEM values a plant integrates with (``hydro_params``): the OCP's model reads them from p
+        fixed = {k: v for k, v in self.plant.fixed if k not in self.plant.hydro_params}
+        rate = self.plant.model.specialized("rate_taut" + self.plant.suffix, fixed)
         z_dot = self._taut_part(rate(self._embed(xs, p)[1], us, p, ts, env, act)[0])
         rate_jac = ca.Function("nmpc_rate_jac", [xs, us, ts, qs], [z_dot, ca.jacobian(z_dot, ca.vertcat(xs, us))],
                                {"cse": True})
