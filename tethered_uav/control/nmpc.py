@@ -148,8 +148,12 @@ class OCP:
         self.nv = self.nu + self.ns
         self.h = settings.horizon / settings.N
         self._step = model.casadi("step_taut" + plant.suffix)
-        self._f = model.casadi("f_taut" + plant.suffix)
-        self._aux = model.casadi("aux")
+        # the plant's switches and absent wave components built in (``Model.specialized``: the generated functions'
+        # values, half their instructions), not the BEM values a plant integrates with (``hydro_params``): the OCP's
+        # model reads them from p
+        self.folded = {k: v for k, v in plant.fixed if k not in plant.hydro_params}
+        self._f = model.specialized("f_taut" + plant.suffix, self.folded)
+        self._aux = model.specialized("aux", self.folded)
         self.nq = len(plant.p) + len(plant.env_at(0.0)) + len(plant.act)
         self.rk4, self.node = self._rk4(), self._node()
         self.stage = self._stage()
@@ -193,11 +197,9 @@ class OCP:
         nx, nu = self.nx, self.nu
         xs, us, ts, qs = ca.SX.sym("x", nx), ca.SX.sym("u", nu), ca.SX.sym("t"), ca.SX.sym("q", self.nq)
         p, env, act = self._split_q(qs)
-        # the plant's switches and absent wave components built in (``Model.specialized``: the generated rate's values,
-        # 1,084 instructions instead of 1,944; E5's stage compiles in 2.2 s instead of 5.4 s and runs in 29 us instead
-        # of 44), not the BEM values a plant integrates with (``hydro_params``): the OCP's model reads them from p
-        fixed = {k: v for k, v in self.plant.fixed if k not in self.plant.hydro_params}
-        rate = self.plant.model.specialized("rate_taut" + self.plant.suffix, fixed)
+        # specialized (1,084 instructions instead of 1,944): E5's stage compiles in 2.2 s instead of 5.4 s and runs in
+        # 29 us instead of 44
+        rate = self.plant.model.specialized("rate_taut" + self.plant.suffix, self.folded)
         z_dot = self._taut_part(rate(self._embed(xs, p)[1], us, p, ts, env, act)[0])
         rate_jac = ca.Function("nmpc_rate_jac", [xs, us, ts, qs], [z_dot, ca.jacobian(z_dot, ca.vertcat(xs, us))],
                                {"cse": True})
