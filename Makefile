@@ -30,8 +30,8 @@ check-generated: $(STAMP)
 
 ## test: the whole test suite on both cores (pytest-xdist; the tests that share the verify checks on one),
 ## reusing the regeneration of check-generated while the derivation is unchanged; the closed loops compiled
-## at -O0 (C1's in 0.9 s of gcc instead of 2.2 s at -O3, the same runs to 1e-11: tests/test_closed_loop_compiled.py
-## compares them)
+## and the stepped plants' periods at -O0 (C1's loop in 0.9 s of gcc instead of 2.2 s at -O3, the same runs to 1e-11:
+## tests/test_closed_loop_compiled.py compares them)
 test: $(STAMP)
 	TETHERED_UAV_FRESH=$(FRESH) TETHERED_UAV_ROLLOUT_OPT=-O0 $(BIN)/python -m pytest -q -n 2 --dist loadgroup
 
