@@ -101,8 +101,8 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
         if plant.n_xi:
             Z["xi"] = zp[nx + 4:]
     Z.update(x=zp[:nx], u_a=zp[nx:nx + 4], taut=taut, wet=wet, T=T, stop=stop, t_stop=t_stop, c=c_next)
-    return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"],
-                       {"cse": True})      # the aux call of the controller and of the row is made once
+    # no MX cse here: it leaves the generated C as it is (C1, C2, E5, lumped) and took 30 ms of every build
+    return ca.Function("cl_step", [z, w, q], [L.z.join(Z), row, events], ["z", "w", "q"], ["z_next", "row", "events"])
 
 
 def chunk(ctl: CompiledController) -> int:
