@@ -22,9 +22,12 @@ import signal
 import tempfile
 import threading
 from collections.abc import Callable, Iterable, Iterator
-from concurrent.futures import Future, ProcessPoolExecutor
+from typing import TYPE_CHECKING
 
 from ..io.atomic import heeded
+
+if TYPE_CHECKING:           # imported by pool(): concurrent.futures and multiprocessing are 10-20 ms of every command
+    from concurrent.futures import Future, ProcessPoolExecutor
 
 SIGNALS = (signal.SIGTERM, signal.SIGHUP)
 TERM_WAIT = 10.0                        # s a worker has to end after SIGTERM before it is killed
@@ -113,6 +116,7 @@ class Pool:
 @contextlib.contextmanager
 def pool(workers: int) -> Iterator[Pool]:
     """``workers`` processes; on any exception out of the block, cancelled, terminated and reaped."""
+    from concurrent.futures import ProcessPoolExecutor
     ex = ProcessPoolExecutor(workers, initializer=_start_worker, initargs=(os.getpid(),))
     folder = tempfile.mkdtemp(prefix="tethered-uav-results-")
     try:
