@@ -12,7 +12,7 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, load_group, verified
+from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, compile_function, load_group, verified
 from tethered_uav.model.generated import Model
 
 GROUP = "toy"
@@ -217,3 +217,19 @@ def test_cache_key_follows_source(gen_dir: Path, tmp_path: Path, cache_dir: Path
     funcs = load_group(changed, GROUP)
     assert len(libraries(cache_dir)) == 2 and first[0] in libraries(cache_dir)
     assert_same(funcs["f_toy"], toy_functions()[0], [np.ones(6), np.ones(3)])
+
+
+def test_a_compiled_functions_key_follows_the_function(cache_dir: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """compile_function keys its library on the function (its serialization), not on its name: the same
+    function rebuilt reuses the library without generating C; one that differs by a constant gets its own."""
+    x = ca.MX.sym("x", 2)
+    twice, thrice = (ca.Function("scaled", [x], [k * ca.sin(x)]) for k in (2.0, 3.0))
+    assert float(compile_function(twice, cache_dir)(np.ones(2))[0]) == pytest.approx(2 * np.sin(1.0), rel=1e-15)
+    first = libraries(cache_dir)
+    generated = []
+    with monkeypatch.context() as m:
+        m.setattr(ca.CodeGenerator, "generate", lambda self, *a: generated.append(1))
+        again = compile_function(ca.Function("scaled", [x], [2.0 * ca.sin(x)]), cache_dir)
+    assert libraries(cache_dir) == first and not generated and float(again(np.ones(2))[0]) == float(twice(np.ones(2))[0])
+    assert float(compile_function(thrice, cache_dir)(np.ones(2))[0]) == pytest.approx(3 * np.sin(1.0), rel=1e-15)
+    assert len(libraries(cache_dir)) == 2

@@ -113,10 +113,16 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
 
     Raises ``OSError`` (no compiler, unwritable cache) or ``RuntimeError`` (compile error).
     """
+    return _cached_library(source.read_bytes(), lambda: source, name, cache_dir, rebuild, opt)
+
+
+def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache_dir: Path, rebuild: bool,
+                    opt: str) -> Path:
+    """``compile_library`` keyed on ``content`` (what determines the C ``source()`` writes, called on a miss only)."""
     compiler = shlex.split(os.environ.get("CC") or "cc")
     if shutil.which(compiler[0]) is None:
         raise OSError(f"C compiler {compiler[0]!r} not found (set $CC)")
-    key = hashlib.sha256(source.read_bytes())
+    key = hashlib.sha256(content)
     flags = tuple(opt if f == "-O3" else f for f in CFLAGS)
     for part in (*compiler, *flags, *LDLIBS, casadi.__version__):
         key.update(b"\0" + part.encode())
@@ -131,7 +137,7 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
     with _one_build(lib):
         if not rebuild and verified(lib):       # built by another process while this one waited
             return lib
-        _build(compiler, flags, source, name, cache_dir, lib)
+        _build(compiler, flags, source(), name, cache_dir, lib)
     return lib
 
 
@@ -243,8 +249,9 @@ def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
             return casadi.Function.deserialize(text)
     except (OSError, RuntimeError, UnicodeDecodeError):
         pass
-    f = make()
-    text = f.serialize()
+    text = make().serialize()
+    # the function as a later process loads it: the same serialization, hence the same key in compile_function
+    f = casadi.Function.deserialize(text)
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -264,17 +271,29 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str
     with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
     -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
-        source = Path(tmp) / f"{f.name()}.c"
-        gen = casadi.CodeGenerator(source.name, CODEGEN)
-        gen.add(f)
-        gen.generate(tmp + "/")
-        cache = Path(cache_dir or default_cache_dir())
+        def source() -> Path:
+            gen = casadi.CodeGenerator(f"{f.name()}.c", CODEGEN)
+            gen.add(f)
+            gen.generate(tmp + "/")
+            return Path(tmp) / f"{f.name()}.c"
+
+        cache, content = Path(cache_dir or default_cache_dir()), _content(f, source)
         try:
-            return load_verified(lambda rebuild: compile_library(source, f.name(), cache, rebuild, opt),
+            return load_verified(lambda rebuild: _cached_library(content, source, f.name(), cache, rebuild, opt),
                                  lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
             warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)
             return f
+
+
+def _content(f: casadi.Function, source: Callable[[], Path]) -> bytes:
+    """What determines f's generated C: its serialization with the code generator's options (CasADi's version
+    is in the library's key), so that a cache hit skips the code generation (C1's closed loop: 14 ms instead of
+    33); the C itself where f does not serialize."""
+    try:
+        return f"{f.serialize()}\0{sorted(CODEGEN.items())}".encode()
+    except RuntimeError:
+        return source().read_bytes()
 
 
 class FastFunction:
