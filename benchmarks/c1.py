@@ -189,7 +189,7 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
              *stats(t_setup)),
             ("… its part `closed_loop.build_step`", "the CasADi graph of one control period", len(t_bstep),
              *stats(t_bstep)),
-            ("… its part `closed_loop.compile_rollout`, warm cache", "codegen of the mapaccum, source hash, "
+            ("… its part `closed_loop.compile_rollout`, warm cache", "serialization of the mapaccum, its hash, "
              "library load", len(t_warm), *stats(t_warm))]
     if stepped:
         rows.append(("Python-stepped: `scenarios.simulate`", "setup + `Plant.run` calling the DSVCS every 20 ms, "
@@ -277,7 +277,7 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
 Load average at the start of this section: {fmt_load(la)}.
 C1 with sensor noise on, seed 0: 5000 control periods of 20 ms, each of 10 RK4 plant steps of 2 ms
 (the compiled and stepped paths), taut/slack switching, the DSVCS of Section 3 in the loop.
-Compiled rollout: `{chunk.class_name()}` function (`cl_step.mapaccum({cl.CHUNK})`, from the content-hash cache).
+Compiled rollout: `{chunk.class_name()}` function (`cl_step.mapaccum({cl.CHUNK})`, from the cache keyed on its serialization).
 
 {table}
 

@@ -267,7 +267,7 @@ def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
 
 
 def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str = "-O3") -> casadi.Function:
-    """f as compiled C from the content-hash cache (code-generated and compiled on first use), or,
+    """f as compiled C from the cache, keyed on f (code-generated and compiled on first use), or,
     with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
     -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
