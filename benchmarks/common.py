@@ -70,6 +70,27 @@ def loadavg() -> tuple[float, float, float]:
         return (float("nan"),) * 3
 
 
+def speed_probe() -> float:
+    """Seconds of a fixed 3,000,000-iteration Python loop, best of 3: how fast the machine runs right now (a
+    virtual machine's host can slow it down by a factor of two without any load average showing it)."""
+    best = float("inf")
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for _ in range(3_000_000):
+            pass
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
+def steal_seconds() -> float:
+    """CPU seconds the hypervisor has taken from this machine since boot (/proc/stat's steal; NaN elsewhere)."""
+    try:
+        fields = Path("/proc/stat").read_text().splitlines()[0].split()
+        return int(fields[8]) / os.sysconf("SC_CLK_TCK")
+    except (OSError, IndexError, ValueError):
+        return float("nan")
+
+
 def fmt_load(la) -> str:
     return " / ".join(f"{v:.2f}" for v in la) + " (1 / 5 / 15 min)"
 

@@ -41,7 +41,7 @@ from tethered_uav.model.generated import generated_dir, load
 from tethered_uav.sim import hybrid
 
 from . import build, c1, mc, nmpc, peers, tether
-from .common import Floor, Section, fmt_load, loadavg, machine, say, test_point
+from .common import Floor, Section, fmt_load, loadavg, machine, say, speed_probe, steal_seconds, test_point
 
 REPEATS = 5
 MIN_TIME = 0.2          # seconds per repeat
@@ -336,7 +336,7 @@ def main(argv=None) -> None:
     skip = set(args.skip) | ({"percall", "generate"} if args.quick else set())
     partial = bool(skip) or args.quick
     started = _dt.datetime.now().isoformat(timespec="seconds")
-    la0, t0 = loadavg(), time.perf_counter()
+    la0, t0, probe0, steal0 = loadavg(), time.perf_counter(), speed_probe(), steal_seconds()
     mach = machine()
     say("\n".join(f"{k}: {v}" for k, v in mach))
     say(f"load average at start: {fmt_load(la0)}")
@@ -360,7 +360,7 @@ def main(argv=None) -> None:
         sections.append(tether.section())
     if "peers" not in skip:
         sections.append(peers.section(batch_budget=1.0 if args.quick else peers.BATCH_BUDGET))
-    la1, total = loadavg(), time.perf_counter() - t0
+    la1, total, probe1, steal = loadavg(), time.perf_counter() - t0, speed_probe(), steal_seconds() - steal0
 
     floors = [f for s in sections for f in s.floors]
     table = floors_table(floors)
@@ -385,9 +385,12 @@ in it. Do not edit by hand; rerun the command.
 {mtable}
 | load average at start | {fmt_load(la0)} |
 | load average at end | {fmt_load(la1)} |
+| speed probe at start / end (`speed_probe`: a 3,000,000-iteration Python loop, best of 3) | {probe0:.3f} s / {probe1:.3f} s |
+| CPU time taken by the hypervisor during the run (/proc/stat steal) | {steal:.1f} s |
 
-Other processes may have been running on the machine; the load average at the start of every
-section:
+Other processes may have been running on the machine, and the host of this virtual machine may have slowed it
+(the same code has run up to twice as slow from one hour to the next here, with the same load average): compare
+the figures of two runs only with their speed probes. The load average at the start of every section:
 
 | section | load average at its start |
 |---|---|
