@@ -277,23 +277,15 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str
             gen.generate(tmp + "/")
             return Path(tmp) / f"{f.name()}.c"
 
-        cache, content = Path(cache_dir or default_cache_dir()), _content(f, source)
+        # keyed on f's serialization, which fixes its C with CODEGEN (CasADi's version is in the key): a cache hit
+        # skips the code generation (C1's closed loop: 14 ms instead of 33)
+        cache, content = Path(cache_dir or default_cache_dir()), f"{f.serialize()}\0{sorted(CODEGEN.items())}".encode()
         try:
             return load_verified(lambda rebuild: _cached_library(content, source, f.name(), cache, rebuild, opt),
                                  lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
             warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)
             return f
-
-
-def _content(f: casadi.Function, source: Callable[[], Path]) -> bytes:
-    """What determines f's generated C: its serialization with the code generator's options (CasADi's version
-    is in the library's key), so that a cache hit skips the code generation (C1's closed loop: 14 ms instead of
-    33); the C itself where f does not serialize."""
-    try:
-        return f"{f.serialize()}\0{sorted(CODEGEN.items())}".encode()
-    except RuntimeError:
-        return source().read_bytes()
 
 
 class FastFunction:
