@@ -243,10 +243,9 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
     floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
                         f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
                         "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per run), "
-                        "and the DSVCS every 20 ms, both the generated code as it is (see the split below). The libm "
-                        "calls alone take about 30 ms: a taut step's four evaluations call 20 sincos, 12 sin or cos, 5 log "
-                        "and 16 fmin/fmax (objdump of the -O3 library; gcc already pairs what it can into sincos), at "
-                        "about 17 ns a sincos and 12 ns a sin here (a C loop), about 145 ns of each evaluation's ~290"))
+                        "and the DSVCS every 20 ms, both the generated code as it is (see the split below); about half "
+                        "of each evaluation is its calls into libm (sincos, sin, cos, log, fmin, fmax: gcc already pairs "
+                        "what it can into sincos), which no compiler flag shortens"))
     floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
                         "as issue 7's process row; limit: interpreter start and the imports of numpy, CasADi and the "

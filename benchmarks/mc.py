@@ -43,9 +43,8 @@ def section(runs: int = 100, direct: int | None = 1000, duration: float | None =
     floors.append(Floor("28", "1000 Monte Carlo runs of C1 in ≤ 12 s on 2 cores", measured, value <= FLOOR_1000_28,
                         "as issue 7's; limit: each run's closed loop itself (the C1 rollout row above), since a batch "
                         "of 16 runs is one `Function.map` of the compiled rollout per chunk that calls the scalar C once a "
-                        "run (the compiler does not vectorise across the runs: a run in a mapped batch of 16 costs what "
-                        "a rollout alone does, 80 against 81 ms measured once, the copies of its rows about 1 ms), plus "
-                        "each run's noise draw and metrics in Python"))
+                        "run (the compiler does not vectorise across the runs: a run in a mapped batch costs what a "
+                        "rollout alone does), plus each run's noise draw and metrics in Python"))
     md = f"""## 3. Monte Carlo throughput
 
 Load average at the start of this section: {fmt_load(la)}.
