@@ -389,8 +389,9 @@ in it. Do not edit by hand; rerun the command.
 | CPU time taken by the hypervisor during the run (/proc/stat steal) | {steal:.1f} s |
 
 Other processes may have been running on the machine, and the host of this virtual machine may have slowed it
-(the same code has run up to twice as slow from one hour to the next here, with the same load average): compare
-the figures of two runs only with their speed probes. The load average at the start of every section:
+(the same code has run up to twice as slow from one hour to the next here, with the same load average). The speed
+probe times the interpreter alone: compiled rollouts have run 30 % slower with it unchanged, so it can show a slow
+host but not prove a fast one. The load average at the start of every section:
 
 | section | load average at its start |
 |---|---|
