@@ -803,7 +803,7 @@ def test_the_nmpc_prediction_step_has_a_range(tmp_path, capsys):
 
 
 def test_an_interrupted_montecarlo_keeps_the_runs_done(tmp_path, capsys, monkeypatch):
-    """Ctrl-C after the first batch (of two runs): exit 130, montecarlo.json with those two runs."""
+    """Ctrl-C after the first batch (of eight runs, a lane group): exit 130, montecarlo.json with those eight runs."""
     real, calls = montecarlo.run_batch, []
 
     def run_batch(batch):
@@ -813,8 +813,8 @@ def test_an_interrupted_montecarlo_keeps_the_runs_done(tmp_path, capsys, monkeyp
         return real(batch)
     monkeypatch.setattr(montecarlo, "run_batch", run_batch)
     out = tmp_path / "mc"
-    code, err, _ = main(["montecarlo", "C1", "--runs", "8", "--duration", "0.5", "--out", out, "--quiet"], capsys)
+    code, err, _ = main(["montecarlo", "C1", "--runs", "16", "--duration", "0.5", "--out", out, "--quiet"], capsys)
     assert code == 130 and err == ["tethered-uav: interrupted"]
     summary = json.loads((out / "montecarlo.json").read_text())
-    assert summary["interrupted"] and summary["runs"] == 2 and summary["runs_requested"] == 8
-    assert [r["seed"] for r in summary["per_run"]] == montecarlo.run_seeds(0, 2) and (out / "montecarlo.png").is_file()
+    assert summary["interrupted"] and summary["runs"] == 8 and summary["runs_requested"] == 16
+    assert [r["seed"] for r in summary["per_run"]] == montecarlo.run_seeds(0, 8) and (out / "montecarlo.png").is_file()

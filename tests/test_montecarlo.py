@@ -41,13 +41,34 @@ def test_same_seeds_same_results_with_one_and_two_workers(base):
 
 
 def test_a_run_equals_simulate_compiled_for_its_seed(base):
+    """Bit for bit one run at a time (``lanes=False``); in vector lanes to rounding (libmvec's sin, cos, exp, log
+    and tanh are within 4 ulp; C1's series differ by at most 3e-12 relative over 100 s)."""
+    single = mc.run("C1", 6, seed=3, duration=D, batch=4, lanes=False)
+    assert base.widths == [base.to_json()["lane_widths"][0]] * 6 and base.widths[0] in (2, 4, 8)
+    assert single.widths == [1] * 6 and (single.to_json()["lanes"], base.to_json()["lanes"]) == (False, True)
     for i in (0, 5):
         ref = simulate_compiled("C1", seed=base.seeds[i], duration=D)
-        assert base.status[i] == ref.status == "completed"
-        m = compare.metrics(ref.table)
-        assert np.array_equal(list(m.values()), list(base.metrics[i].values()), equal_nan=True)
+        assert base.status[i] == single.status[i] == ref.status == "completed"
+        m = list(compare.metrics(ref.table).values())
+        assert np.array_equal(m, list(single.metrics[i].values()), equal_nan=True)
+        np.testing.assert_allclose(list(base.metrics[i].values()), m, rtol=1e-10, atol=1e-12)
         for s in mc.SERIES:
-            assert np.array_equal(base.series[s][i], ref.table[s]), s
+            assert np.array_equal(single.series[s][i], ref.table[s]), s
+            np.testing.assert_allclose(base.series[s][i], ref.table[s], rtol=1e-10, atol=1e-10, err_msg=s)
+        assert not all(np.array_equal(base.series[s][i], ref.table[s]) for s in mc.SERIES)     # other C indeed
+
+
+def test_without_a_cxx_compiler_the_runs_go_one_after_the_other_with_a_warning(base, monkeypatch, tmp_path):
+    monkeypatch.setenv("CXX", str(tmp_path / "no-such-c++"))
+    monkeypatch.setenv("TETHERED_UAV_CACHE", str(tmp_path / "cache"))
+    mc._lane_function.cache_clear()
+    try:
+        with pytest.warns(mc.LanesWarning, match="one after the other, not in vector lanes .*C\\+\\+ compiler"):
+            run = mc.run("C1", 2, seed=3, duration=D)
+    finally:
+        mc._lane_function.cache_clear()
+    assert run.widths == [1, 1] and run.to_json()["lanes"] is True and run.to_json()["lane_widths"] == [1]
+    assert _same(run, mc.run("C1", 2, seed=3, duration=D, lanes=False))
 
 
 def test_the_band_contains_the_median(base):
@@ -63,7 +84,7 @@ def test_the_band_contains_the_median(base):
 
 def test_spreads_draw_the_parameters_and_the_runs_use_them():
     spreads = {"m_b": ("normal", 0.05), "l": ("uniform", 6.9, 7.1)}
-    run = mc.run("C1", 3, seed=5, spreads=spreads, duration=D)
+    run = mc.run("C1", 3, seed=5, spreads=spreads, duration=D, lanes=False)
     for s, p in zip(run.seeds, run.params):
         rng = np.random.default_rng(np.random.SeedSequence(s).spawn(1)[0])
         assert p == {"l": rng.uniform(6.9, 7.1), "m_b": 12.5 * (1 + 0.05 * rng.standard_normal())}
@@ -102,6 +123,13 @@ def test_the_cli_writes_json_and_figure(tmp_path, capsys):
     assert cli.main(["montecarlo", "C1", "--runs", "1", "--spread", "m_b=normal", "--out", str(out)]) == 2
     assert cli.main(["montecarlo", "C1", "--runs", "1", "--spread", "mb:normal:1", "--out", str(out)]) == 2
     assert "expected NAME=normal:STD or NAME=uniform:LO:HI" in capsys.readouterr().err
+
+
+def test_the_cli_records_no_lanes(tmp_path):
+    assert cli.main(["montecarlo", "C1", "--runs", "2", "--duration", "1", "--no-lanes", "--quiet",
+                     "--out", str(tmp_path)]) == 0
+    data = json.loads((tmp_path / "montecarlo.json").read_text())
+    assert (data["lanes"], data["lane_widths"]) == (False, [1])
 
 
 def test_the_cli_takes_set_and_records_it(tmp_path):
@@ -156,12 +184,14 @@ def test_a_batch_lost_on_the_dask_cluster_is_one_line_and_the_runs_before_it_are
 
 
 def test_stopped_runs_are_counted_and_cut_as_simulate_compiled_cuts_them():
-    run = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0)   # too heavy to fly
+    run = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0, lanes=False)   # too heavy to fly
     ref = simulate_compiled(config.load("C1", ["parameters.m_u=15.0"]), seed=run.seeds[0], duration=3.0)
     assert run.stopped == 2 and run.status[0] == ref.status and ref.status.startswith("UAV at or below")
     n = len(ref.table["t"])
     assert np.array_equal(run.series["T"][0, :n], ref.table["T"]) and np.all(np.isnan(run.series["T"][0, n:]))
     assert run.to_json()["stopped"] == 2
+    lanes = mc.run("C1", 2, spreads={"m_u": ("uniform", 15.0, 15.0)}, duration=3.0)      # cut at the same period
+    assert lanes.status == run.status and np.array_equal(np.isnan(lanes.series["T"]), np.isnan(run.series["T"]))
 
 
 def test_a_scenario_it_cannot_run_is_refused_not_ignored():

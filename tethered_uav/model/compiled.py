@@ -117,14 +117,16 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
 
 
 def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache_dir: Path, rebuild: bool,
-                    opt: str) -> Path:
-    """``compile_library`` keyed on ``content`` (what determines the C ``source()`` writes, called on a miss only)."""
-    compiler = shlex.split(os.environ.get("CC") or "cc")
+                    opt: str, toolchain: tuple[str, tuple[str, ...], tuple[str, ...]] = ("CC", CFLAGS, LDLIBS)) -> Path:
+    """``compile_library`` keyed on ``content`` (what determines the C ``source()`` writes, called on a miss only);
+    ``toolchain``: the compiler's environment variable ("CC", or "CXX" for C++), its flags and libraries."""
+    var, cflags, ldlibs = toolchain
+    compiler = shlex.split(os.environ.get(var) or {"CC": "cc", "CXX": "c++"}[var])
     if shutil.which(compiler[0]) is None:
-        raise OSError(f"C compiler {compiler[0]!r} not found (set $CC)")
+        raise OSError(f"{'C++' if var == 'CXX' else 'C'} compiler {compiler[0]!r} not found (set ${var})")
     key = hashlib.sha256(content)
-    flags = tuple(opt if f == "-O3" else f for f in CFLAGS)
-    for part in (*compiler, *flags, *LDLIBS, casadi.__version__):
+    flags = tuple(opt if f == "-O3" else f for f in cflags)
+    for part in (*compiler, *flags, *ldlibs, casadi.__version__):
         key.update(b"\0" + part.encode())
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
     if not rebuild and verified(lib):
@@ -137,7 +139,7 @@ def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache
     with _one_build(lib):
         if not rebuild and verified(lib):       # built by another process while this one waited
             return lib
-        _build(compiler, flags, source(), name, cache_dir, lib)
+        _build([*compiler, *flags], source(), ldlibs, name, cache_dir, lib)
     return lib
 
 
@@ -155,7 +157,7 @@ def _one_build(lib: Path) -> Iterator[None]:
         yield
 
 
-def _build(compiler: list[str], flags: tuple[str, ...], source: Path, name: str, cache_dir: Path, lib: Path) -> None:
+def _build(compile_: list[str], source: Path, ldlibs: tuple[str, ...], name: str, cache_dir: Path, lib: Path) -> None:
     """Compile source into lib through temporary files, then rename them into place."""
     tmps = []
     for suffix in (".so.tmp", ".sha256.tmp", ".warnings.tmp"):
@@ -164,7 +166,7 @@ def _build(compiler: list[str], flags: tuple[str, ...], source: Path, name: str,
         tmps.append(tmp)
     tmp, tmp_sum, tmp_warn = tmps
     try:
-        cmd = [*compiler, *flags, str(source), "-o", tmp, *LDLIBS]
+        cmd = [*compile_, str(source), "-o", tmp, *ldlibs]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0:
             raise RuntimeError(f"`{shlex.join(cmd)}` failed:\n{proc.stderr.strip()[-2000:]}")

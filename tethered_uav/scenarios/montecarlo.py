@@ -9,10 +9,13 @@ drawn parameters is set up from its own configuration, as ``--set plant.NAME=VAL
 references included (``l`` moves the schedule's approach and pull distances). Every run's draw is
 checked (its ranges, ``parameters.validate``) before the first batch; a bad one names its run and seed.
 
-Runs go in batches: one call into C per chunk of 50 control periods advances a whole batch
-(``Function.map`` over the runs). With ``workers > 1`` the batches are shared among
-that many processes; with ``dask`` they go to the workers of a Dask distributed cluster. A run's
-result depends on its seed and parameters only, never on the batching or the workers.
+Runs go in batches: one call into C per chunk of 50 control periods advances a whole batch. With
+``lanes`` (the default) the runs of a batch are advanced together in the CPU's vector lanes, 8 at a
+time with AVX-512 (``model.lanes``: the same C, equal to a run's own to rounding); with
+``lanes=False`` one after the other (``Function.map`` over the runs), bit for bit as ``run``. With
+``workers > 1`` the batches are shared among that many processes; with ``dask`` they go to the
+workers of a Dask distributed cluster. A run's result depends on its seed, its parameters and
+``lanes`` only, never on the batching or the workers.
 
 Per run: ``compare.metrics`` of its table and how it ended. ``MonteCarlo.aggregate``: mean and
 5-95 % band of every metric; ``MonteCarlo.save`` writes ``montecarlo.json`` and the figure (the
@@ -40,6 +43,7 @@ from ..control.sensors import draw
 from ..io import compare
 from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
+from ..model.lanes import WIDEST, LaneFunction, compile_lanes
 from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
@@ -140,6 +144,11 @@ class Batch(NamedTuple):
     duration: float | None
     seeds: list[int]
     params: list[dict[str, float]]
+    lanes: bool = True
+
+
+class LanesWarning(UserWarning):
+    """The runs cannot be advanced in vector lanes here: one after the other instead (slower)."""
 
 
 class Outcome(NamedTuple):
@@ -149,6 +158,7 @@ class Outcome(NamedTuple):
     metrics: dict[str, float]
     series: dict[str, np.ndarray]
     warnings: list[str]
+    lanes: int = 1                       # runs its batch advanced at once (1: one after the other)
 
 
 @dataclass
@@ -160,6 +170,7 @@ class _Context:
     plant: Plant
     ctl: DSVCS
     z0: np.ndarray
+    step: ca.Function        # ``closed_loop.build_step``
     chunk: ca.Function
     k: np.ndarray            # the control periods of the rollout, padded to whole chunks
     n: int                   # periods of a run
@@ -170,9 +181,23 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
     """Built and compiled once per process and scenario."""
     sc = config.from_data(json.loads(data), source)
     plant, ctl, x0, hover, T = scenarios.setup(sc, duration=duration)
-    chunk = cl.compile_rollout(cl.build_step(plant, ctl), opt=plant.rollout_opt)
+    step = cl.build_step(plant, ctl)
+    chunk = cl.compile_rollout(step, opt=plant.rollout_opt)
     n, k = cl.periods(plant, ctl, T, chunk.size2_in(1))
-    return _Context(sc, duration, plant, ctl, cl.initial_state(plant, ctl, x0, hover), chunk, k, n)
+    return _Context(sc, duration, plant, ctl, cl.initial_state(plant, ctl, x0, hover), step, chunk, k, n)
+
+
+@lru_cache(maxsize=4)
+def _lane_function(data: str, source: str, duration: float | None) -> LaneFunction | None:
+    """The context's rollout in vector lanes (``compile_lanes``), or None with one ``LanesWarning``."""
+    ctx = _context(data, source, duration)
+    try:
+        return compile_lanes(cl.rollout_function(ctx.step, ctx.chunk.size2_in(1)))
+    except (OSError, RuntimeError) as err:
+        reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
+        warnings.warn(f"montecarlo: the runs go one after the other, not in vector lanes ({reason})", LanesWarning,
+                      stacklevel=2)
+        return None
 
 
 class _Run(NamedTuple):
@@ -213,7 +238,25 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
     return zs, rows
 
 
-def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outcome:
+def _lane_rollout(f: LaneFunction, z: np.ndarray, W: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``_rollout`` with f: the runs in groups of ``f.lanes``, the last one filled up with copies of its last run."""
+    (z_in, w_in, q_in), (z_out, rows_out, _) = f.inputs, f.outputs
+    B, L, K, n = z.shape[1], f.lanes, w_in.shape[0], W.shape[2]
+    zs, rows = np.empty((z_out.shape[1], B, n)), np.empty((rows_out.shape[1], B, n))
+    for g in range(0, B, L):
+        runs = np.minimum(np.arange(g, g + L), B - 1)
+        kept = slice(0, min(L, B - g))
+        z_in[0], q_in[...] = z[:, runs], q[None, :, runs]
+        for c in range(0, n, K):
+            w_in[...] = W[:, runs, c:c + K].transpose(2, 0, 1)
+            f.eval()
+            zs[:, g:g + L, c:c + K] = z_out[:, :, kept].transpose(1, 2, 0)
+            rows[:, g:g + L, c:c + K] = rows_out[:, :, kept].transpose(1, 2, 0)
+            z_in[0] = z_out[-1]
+    return zs, rows
+
+
+def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray, lanes: int) -> Outcome:
     """A run's status, metrics and series from its states and rows, as ``closed_loop.simulate``."""
     n, status, _, table = cl.finish(run.plant, run.ctl, run.w, zs[:, :ctx.n], rows[:, :ctx.n])
     finite, why = finite_rows(table)                 # completed only if every value is finite
@@ -221,15 +264,17 @@ def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray) -> Outc
         n, status, table = finite, why, {k: v[:finite] for k, v in table.items()}
     series = {s: np.pad(table[s], (0, ctx.n - n), constant_values=np.nan) for s in SERIES}
     found = outcome.warnings(table, run.ctl.schedule.p.t_velocity, scenarios.u1_limit(run.plant, run.ctl))
-    return Outcome(status, compare.metrics(table), series, found)
+    return Outcome(status, compare.metrics(table), series, found, lanes)
 
 
 def run_batch(batch: Batch) -> list[Outcome]:
     """The runs of one batch (here, in a worker process or on a Dask worker)."""
-    ctx = _context(batch.data, batch.source, batch.duration)
+    key = (batch.data, batch.source, batch.duration)
+    ctx, f = _context(*key), _lane_function(*key) if batch.lanes else None
     runs = [_setup(ctx, s, p) for s, p in zip(batch.seeds, batch.params)]
-    zs, rows = _rollout(ctx.chunk, *(np.stack([getattr(r, k) for r in runs], 1) for k in ("z0", "w", "q")))
-    return [_outcome(ctx, r, zs[:, b], rows[:, b]) for b, r in enumerate(runs)]
+    inputs = (np.stack([getattr(r, k) for r in runs], 1) for k in ("z0", "w", "q"))
+    zs, rows = _lane_rollout(f, *inputs) if f else _rollout(ctx.chunk, *inputs)
+    return [_outcome(ctx, r, zs[:, b], rows[:, b], f.lanes if f else 1) for b, r in enumerate(runs)]
 
 
 # ---- executing the batches ------------------------------------------------------------------------
@@ -263,6 +308,8 @@ class MonteCarlo:
     warnings: list[list[str]]            # per run (``scenarios.outcome``)
     requested: int | None = None         # runs asked for (more than ``runs``: interrupted)
     scenario_file: dict | None = None    # the scenario's validated content, with its overrides (as a run's JSON)
+    lanes: bool = True                   # runs advanced in vector lanes (False: one after the other)
+    widths: list[int] | None = None      # per run: the runs its batch advanced at once (1: one after the other)
 
     @property
     def runs(self) -> int:
@@ -298,7 +345,8 @@ class MonteCarlo:
                         "aggregate": self.aggregate, "package_version": __version__, "warned": self.warned,
                         "runs_requested": self.requested or self.runs,
                         "interrupted": bool(self.requested and self.requested > self.runs),
-                        "scenario_file": self.scenario_file,
+                        "scenario_file": self.scenario_file, "lanes": self.lanes,
+                        "lane_widths": sorted(set(self.widths or [1])),
                         "per_run": [{"seed": s, "parameters": p, "status": st, "metrics": m, "warnings": w}
                                     for s, p, st, m, w in zip(self.seeds, self.params, self.status, self.metrics,
                                                               self.warnings)]})
@@ -357,14 +405,16 @@ def _finite(x):
 def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, spreads: dict | None = None,
         workers: int = 1, dask: str | None = None, duration: float | None = None, batch: int | None = None,
         progress: Callable[[int, int], None] | None = None,
-        keep: Callable[[MonteCarlo], None] | None = None) -> MonteCarlo:
+        keep: Callable[[MonteCarlo], None] | None = None, lanes: bool = True) -> MonteCarlo:
     """``runs`` copies of a scenario (name, TOML path or configuration) with seeds from
     ``SeedSequence(seed)`` and optional ``spreads`` (see ``check_spreads``), in batches of
-    ``batch`` runs (default: at most BATCH, and at least four batches per local worker) on
+    ``batch`` runs (default: at most BATCH, at least four batches per local worker, whole groups of
+    ``lanes.WIDEST`` runs with ``lanes``) on
     ``workers`` local processes or the Dask cluster at ``dask``. ``progress(done, runs)`` is
     called after every batch; ``keep(mc)``, on an interruption (Ctrl-C, SIGTERM, SIGHUP) or a batch
-    lost on the Dask cluster (``DaskLost``), with the runs done so far. The results do not depend on
-    ``batch``, ``workers`` or ``dask``."""
+    lost on the Dask cluster (``DaskLost``), with the runs done so far. ``lanes``: the runs of a batch
+    advanced together in vector lanes (equal to ``lanes=False`` to rounding), else one after the other
+    (bit for bit as ``run``). The results do not depend on ``batch``, ``workers`` or ``dask``."""
     sc = scenario if isinstance(scenario, config.ScenarioConfig) else scenarios.scenario(scenario)
     if sc.control != "dsvcs" or sc.path:         # the compiled DSVCS loop is what runs here
         raise config.ConfigError(f"{sc.source}: montecarlo runs the compiled DSVCS loop; "
@@ -385,9 +435,11 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
     seeds = run_seeds(seed, runs)
     params = [draw_params(spreads, ctx.plant.params, s) for s in seeds]
     check_draws(sc.source, ctx.plant.params, params, seeds)
+    lanes = config.check(lanes, bool, "argument lanes")
+    fill = WIDEST if lanes else 1                # a batch of whole lane groups: no lane idle but the last's
     batch = BATCH_SIZE.check(batch, "argument batch") if batch is not None else (
-        BATCH if dask is not None else max(1, min(BATCH, -(-runs // (4 * workers)))))
-    batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch]) for i in range(0, runs, batch)]
+        BATCH if dask is not None else min(BATCH, -(-runs // (4 * workers * fill)) * fill))
+    batches = [Batch(*key, seeds[i:i + batch], params[i:i + batch], lanes) for i in range(0, runs, batch)]
     outcomes: list[Outcome] = []
     refs = ctx.ctl.refs
     collect = lambda: MonteCarlo(                                          # noqa: E731
@@ -395,7 +447,7 @@ def run(scenario: str | Path | config.ScenarioConfig, runs: int, seed: int = 0, 
         params[:len(outcomes)], [o.status for o in outcomes], [o.metrics for o in outcomes],
         ctx.k[:ctx.n] * ctx.ctl.dt, {s: np.array([o.series[s] for o in outcomes]) for s in SERIES},
         {"u_b_ref": refs["u_b_ref"][:ctx.n], "varphi_ref_deg": np.degrees(refs["varphi_ref"][:ctx.n])},
-        [o.warnings for o in outcomes], runs, sc.data)
+        [o.warnings for o in outcomes], runs, sc.data, lanes, [o.lanes for o in outcomes])
     try:
         with contextlib.closing(_batches(batches, workers, dask)) as results:
             for res in results:                      # closed (its workers ended) on any exception
@@ -430,6 +482,9 @@ def add_parser(sub) -> None:
     m.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a scenario key, as `run --set` does (e.g. hydro=bem); recorded in montecarlo.json")
     m.add_argument("--dask", metavar="ADDRESS", help="run the batches on this Dask distributed scheduler")
+    m.add_argument("--no-lanes", dest="lanes", action="store_false",
+                   help="advance the runs one after the other (bit for bit as `run`), not together in the CPU's "
+                        "vector lanes (the default; equal to rounding, about 3x faster)")
     m.add_argument("--out", default="out/montecarlo", help="results folder (default: out/montecarlo)")
     m.add_argument("--quiet", action="store_true")
 
@@ -451,7 +506,7 @@ def command(args: argparse.Namespace) -> int:
                                  file=sys.stderr, flush=True)) if show else None
     sc = config.load(args.scenario, ([f"preset={args.preset!r}"] if args.preset is not None else []) + args.set)
     mc = run(sc, args.runs, args.seed, spreads, args.workers, args.dask, args.duration, progress=bar,
-             keep=lambda done: done.save(Path(args.out)))      # DaskMissing: one line, exit 2 (cli.main)
+             keep=lambda done: done.save(Path(args.out)), lanes=args.lanes)      # DaskMissing: one line, exit 2 (cli.main)
     if show:
         print(file=sys.stderr)
     paths = mc.save(Path(args.out))

@@ -118,10 +118,15 @@ def _inlined(f: ca.Function) -> ca.Function:
     return ca.Function(f.name(), ins, f.call(ins), f.name_in(), f.name_out(), {"cse": True})
 
 
+def rollout_function(step: ca.Function, periods: int = CHUNK) -> ca.Function:
+    """``cl_rollout``: ``step`` over ``periods`` control periods (``mapaccum``)."""
+    return step.mapaccum("cl_rollout", periods)
+
+
 def compile_rollout(step: ca.Function, cache_dir: Path | None = None, periods: int = CHUNK,
                     opt: str = "-O3") -> ca.Function:
-    """``step.mapaccum(periods)``, compiled (``compiled.compile_function``) at ``opt`` (a plant's ``rollout_opt``)."""
-    return compile_function(step.mapaccum("cl_rollout", periods), cache_dir, opt)
+    """``rollout_function``, compiled (``compiled.compile_function``) at ``opt`` (a plant's ``rollout_opt``)."""
+    return compile_function(rollout_function(step, periods), cache_dir, opt)
 
 
 class Run(NamedTuple):
