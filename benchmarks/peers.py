@@ -16,8 +16,9 @@ exactly as the lambdify + ``solve_ivp`` baseline does; none re-derives anything.
   its rollout is ``solve_ivp`` RK45 at its default tolerances over the same 100 s.
 
 Ours: the generated ``f_taut`` / ``jac_f_taut`` through ``FastFunction`` (zero-copy), and an RK4
-step of the generated ``f_taut`` (its serialized SX) under ``mapaccum`` (rollout) and ``map`` of
-that (batch), compiled by ``compiled.compile_function`` into a fresh cache (its compile timed).
+step of the generated ``f_taut`` (its serialized SX) under ``mapaccum`` (rollout), compiled by
+``compiled.compile_function`` into a fresh cache (its compile timed); the batch is that rollout's C in
+vector lanes (``lanes.compile_lanes``: 8 runs per call with AVX-512), or with ``lanes=False`` its ``map``.
 """
 from __future__ import annotations
 
@@ -33,6 +34,7 @@ import numpy as np
 
 from tethered_uav.model.compiled import compile_function
 from tethered_uav.model.generated import Waves, generated_dir, load
+from tethered_uav.model.lanes import compile_lanes
 
 from .common import Section, fmt_load, loadavg, say, test_point
 
@@ -148,8 +150,9 @@ def _system():
 
 
 # ----------------------------------------------------------------------------- ours
-def ours(m, cache_dir: Path | None) -> Peer:
-    """The generated f_taut (FastFunction) and an RK4 of its SX under mapaccum / map, compiled."""
+def ours(m, cache_dir: Path | None, lanes: bool = True) -> Peer:
+    """The generated f_taut (FastFunction) and an RK4 of its SX under mapaccum, compiled; the batch in vector
+    lanes (``model.lanes``: its C on 8 runs at a time with AVX-512), or with ``lanes=False`` a ``map``."""
     fast, jfast = m.fast["f_taut"], m.fast["jac_f_taut"]
     xi, ui, pi, ti, ei = fast.inputs
     jxi, jui, jpi, jti, jei = jfast.inputs
@@ -173,16 +176,20 @@ def ours(m, cache_dir: Path | None) -> Peer:
     compiled: dict[tuple[int, int], ca.Function] = {}
     setup: dict[str, float] = {}
 
-    def get(n: int, runs: int) -> ca.Function:
-        """The compiled n-step rollout of ``runs`` initial states at once (0: one state)."""
+    def get(n: int, runs: int):
+        """The compiled n-step rollout of ``runs`` initial states at once (0: one state; -1: in lanes)."""
         if (n, runs) not in compiled:
             t0 = time.perf_counter()
             roll = step.mapaccum(f"rk4_rollout_{n}", n)
             a = [ca.MX.sym(step.name_in(i), step.sparsity_in(i)) for i in range(4)]   # MX: the loop is not inlined
             last = ca.Function(f"rk4_last_{n}", a, [roll(*a)[:, -1]])
-            g = last.map(f"rk4_batch_{n}_{runs}", "serial", runs, [1, 2, 3], []) if runs else last
-            compiled[n, runs] = compile_function(g, cache_dir)
-            setup[f"compile {'batch' if runs else 'one'} ({n} steps)"] = time.perf_counter() - t0
+            if runs < 0:
+                compiled[n, runs] = compile_lanes(last, cache_dir)
+            else:
+                g = last.map(f"rk4_batch_{n}_{runs}", "serial", runs, [1, 2, 3], []) if runs else last
+                compiled[n, runs] = compile_function(g, cache_dir)
+            setup[f"compile {'lanes' if runs < 0 else 'batch' if runs else 'one'} ({n} steps)"] = (
+                time.perf_counter() - t0)
         return compiled[n, runs]
 
     def rollout(x0, u, p, env, n):
@@ -192,7 +199,20 @@ def ours(m, cache_dir: Path | None) -> Peer:
         X = np.vstack([np.asarray(X0).T, np.zeros((1, len(X0)))])
         return np.asarray(get(n, len(X0))(X, u, p, env))[:18].T
 
-    return Peer("ours (generated CasADi C)", rhs, jac, "generated `jac_f_taut`", rollout, batch, setup)
+    def lane_batch(X0, u, p, env, n):
+        F = get(n, -1)
+        (x_in, u_in, p_in, e_in), B, L = F.inputs, len(X0), F.lanes
+        u_in[0], p_in[0], e_in[0] = (np.repeat(np.asarray(v, float)[:, None], L, 1) for v in (u, p, env))
+        out = np.empty((B, 18))
+        for g in range(0, B, L):
+            x_in[0, :18], x_in[0, 18] = np.asarray(X0)[np.minimum(np.arange(g, g + L), B - 1)].T, 0.0
+            F.eval()
+            out[g:g + L] = F.outputs[0][0, :18, :min(L, B - g)].T
+        return out
+
+    name = "ours (generated CasADi C)" if lanes else "ours (generated CasADi C, `map`)"
+    return Peer(name, rhs, jac, "generated `jac_f_taut`", rollout, lane_batch if lanes else batch, setup,
+                "batch: its runs side by side in the CPU's vector lanes (`model.lanes`), one core" if lanes else "")
 
 
 # ----------------------------------------------------------------------------- lambdify + solve_ivp
@@ -534,7 +554,7 @@ t = 0.3, one wave component). Rollouts: open loop, u held, h = {H * 1e3:g} ms, f
 from {BATCH:,} initial states perturbed by N(0, 1e-3). RHS and Jacobian: `timeit`, best of 5 (3) repeats
 of ≥ 0.2 s; rollouts: best of 3 (Python-stepped peers: one); the batch: one call after a first
 (compiling) call. A peer's row marked "scaled" ran fewer steps or rollouts (its time budget here:
-{BATCH_BUDGET:g} s per batch) and is multiplied up to the full size. Ours' batch is `map` "serial" (one core);
+{BATCH_BUDGET:g} s per batch) and is multiplied up to the full size. Ours' batch runs in vector lanes (one core);
 numba's loops are serial too; JAX/XLA may use both cores.
 
 {chr(10).join(L)}

@@ -1,6 +1,6 @@
 """Issue 28's scaling figure: wall time per simulated second of a batch of open-loop taut rollouts against
-the batch size (1 to 4096), ours (``peers.ours``: a compiled ``map`` of the RK4 ``mapaccum``) and numba,
-the fastest peer of the peers table. ``python -m benchmarks.scaling --out docs/scaling.png``.
+the batch size (1 to 4096), ours (``peers.ours``: the RK4 ``mapaccum`` in vector lanes, and as a compiled
+``map``) and numba, the fastest peer of the peers table. ``python -m benchmarks.scaling --out docs/scaling.png``.
 
 Each point: one call after a first (compiling) one, ``STEPS`` steps of 2 ms from the peers section's
 test point, the initial states perturbed by N(0, 1e-3); both serial, on one core.
@@ -46,7 +46,9 @@ def main(argv=None) -> None:
     x0, u, p, _, env = test_point(m)
     X0 = x0 + np.random.default_rng(28).normal(0.0, 1e-3, (max(SIZES), 18))
     with tempfile.TemporaryDirectory() as cache:
-        lines = {"ours (generated CasADi C, `map` of `mapaccum`)": measure(peers.ours(m, Path(cache)), (x0, u, p, env), X0)}
+        lines = {"ours (generated CasADi C in vector lanes)": measure(peers.ours(m, Path(cache)), (x0, u, p, env), X0),
+                 "ours (generated CasADi C, `map` of `mapaccum`)": measure(peers.ours(m, Path(cache), lanes=False),
+                                                                        (x0, u, p, env), X0)}
     lines["numba (njit of the lambdified expressions)"] = measure(peers.numba_peer(), (x0, u, p, env), X0)
     fig = Figure(figsize=(6.4, 4.2))
     ax = fig.add_subplot()

@@ -28,6 +28,7 @@ import contextlib
 import difflib
 import json
 import sys
+import threading
 import time
 import warnings
 from dataclasses import dataclass
@@ -222,14 +223,27 @@ def _setup(ctx: _Context, seed: int, params: dict[str, float]) -> _Run:
     return _Run(plant, ctl, z0, cl.step_inputs(plant, ctl, ctx.k, errors), cl.constants(plant))
 
 
+_SCRATCH = threading.local()
+
+
+def _scratch(*shapes: tuple[int, ...]) -> list[np.ndarray]:
+    """Arrays of these shapes, the same ones on every call of this thread with the same shapes: a rollout's
+    states and rows (C1's 16 runs: 66 MB) would otherwise be new memory for every batch, and the first writes
+    into new pages cost more than the C of the runs (the authors' preset: 155 ms a run). Valid until the
+    thread's next call."""
+    if getattr(_SCRATCH, "shapes", None) != shapes:
+        _SCRATCH.shapes, _SCRATCH.arrays = shapes, [np.empty(s) for s in shapes]
+    return _SCRATCH.arrays
+
+
 def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """B runs at once, chunk after chunk: z (nz, B), W (nw, B, periods), q (nq, B) -> the states
-    and rows of every period, (nz, B, periods) and (nrow, B, periods)."""
+    and rows of every period, (nz, B, periods) and (nrow, B, periods) (``_scratch``)."""
     B, K, n = z.shape[1], chunk.size2_in(1), W.shape[2]
     f = FastFunction(chunk.map(B))
     z_in, w_in, q_in = f.inputs
     z_in[...], q_in[...] = z.reshape(z_in.shape), np.repeat(q, K, axis=1)
-    zs, rows = np.empty((chunk.size1_out(0), B, n)), np.empty((chunk.size1_out(1), B, n))
+    zs, rows = _scratch((chunk.size1_out(0), B, n), (chunk.size1_out(1), B, n))
     for c in range(0, n, K):
         w_in[...] = W[:, :, c:c + K].reshape(len(W), B * K)
         f.eval()
@@ -239,21 +253,22 @@ def _rollout(chunk: ca.Function, z: np.ndarray, W: np.ndarray, q: np.ndarray) ->
 
 
 def _lane_rollout(f: LaneFunction, z: np.ndarray, W: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``_rollout`` with f: the runs in groups of ``f.lanes``, the last one filled up with copies of its last run."""
+    """``_rollout`` with f: the runs in groups of ``f.lanes``, the last one filled up with copies of its last run.
+    The results are views of period-major arrays (``_scratch``), which the chunks fill in whole blocks."""
     (z_in, w_in, q_in), (z_out, rows_out, _) = f.inputs, f.outputs
     B, L, K, n = z.shape[1], f.lanes, w_in.shape[0], W.shape[2]
-    zs, rows = np.empty((z_out.shape[1], B, n)), np.empty((rows_out.shape[1], B, n))
+    zs, rows = _scratch((n, z_out.shape[1], B), (n, rows_out.shape[1], B))
+    Wt = W.transpose(2, 0, 1)
     for g in range(0, B, L):
         runs = np.minimum(np.arange(g, g + L), B - 1)
-        kept = slice(0, min(L, B - g))
+        kept = min(L, B - g)
         z_in[0], q_in[...] = z[:, runs], q[None, :, runs]
         for c in range(0, n, K):
-            w_in[...] = W[:, runs, c:c + K].transpose(2, 0, 1)
+            w_in[...] = Wt[c:c + K][:, :, runs]
             f.eval()
-            zs[:, g:g + L, c:c + K] = z_out[:, :, kept].transpose(1, 2, 0)
-            rows[:, g:g + L, c:c + K] = rows_out[:, :, kept].transpose(1, 2, 0)
+            zs[c:c + K, :, g:g + kept], rows[c:c + K, :, g:g + kept] = z_out[:, :, :kept], rows_out[:, :, :kept]
             z_in[0] = z_out[-1]
-    return zs, rows
+    return zs.transpose(1, 2, 0), rows.transpose(1, 2, 0)
 
 
 def _outcome(ctx: _Context, run: _Run, zs: np.ndarray, rows: np.ndarray, lanes: int) -> Outcome:
