@@ -58,6 +58,15 @@ def test_a_run_equals_simulate_compiled_for_its_seed(base):
         assert not all(np.array_equal(base.series[s][i], ref.table[s]) for s in mc.SERIES)     # other C indeed
 
 
+@pytest.mark.slow
+def test_waves_in_lanes_equal_one_after_the_other_to_rounding():
+    """C2 (a wave, the buoy's tilt, tether snaps): libmvec in lanes against libm, two runs of 20 s."""
+    lanes, single = (mc.run("C2", 2, seed=1, duration=20.0, lanes=on) for on in (True, False))
+    assert lanes.widths[0] > 1 and single.widths == [1, 1] and lanes.status == single.status == ["completed"] * 2
+    for s in mc.SERIES:
+        np.testing.assert_allclose(lanes.series[s], single.series[s], rtol=1e-10, atol=1e-10, err_msg=s)
+
+
 def test_without_a_cxx_compiler_the_runs_go_one_after_the_other_with_a_warning(base, monkeypatch, tmp_path):
     monkeypatch.setenv("CXX", str(tmp_path / "no-such-c++"))
     monkeypatch.setenv("TETHERED_UAV_CACHE", str(tmp_path / "cache"))
