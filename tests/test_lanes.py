@@ -1,11 +1,17 @@
 """A CasADi function's C in vector lanes (``model.lanes``) against CasADi's own evaluation, lane by lane."""
 from __future__ import annotations
 
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 import pytest
 
+from tethered_uav.model import lanes as lanes_module
 from tethered_uav.model.lanes import LanesUnavailable, compile_lanes
+
+CPU = next((ln for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")), "") \
+    if Path("/proc/cpuinfo").is_file() else ""
 
 
 def _function() -> ca.Function:
@@ -53,6 +59,23 @@ def test_every_lane_equals_casadis_evaluation_of_its_own_arguments(lanes):
         branches.add(bool(x0[0, lane] > p[0, 0, lane]))
         np.testing.assert_allclose(out[:, :, lane].T, ref, rtol=1e-13, atol=1e-14)
     assert branches == {True, False}
+
+
+@pytest.mark.parametrize("march,width", [("-march=x86-64", 2), ("-march=x86-64-v3", 4)])
+def test_narrower_cpus_get_their_lanes_and_the_same_values(march, width, monkeypatch, tmp_path):
+    """The 2-lane (SSE2) and 4-lane (AVX2) builds, which this machine's -march=native would not make."""
+    if lanes_module.platform.machine() != "x86_64" or (width == 4 and " avx2" not in CPU):
+        pytest.skip("an x86-64 CPU (with AVX2 for 4 lanes) runs these builds")
+    monkeypatch.setattr(lanes_module, "FLAGS", tuple(march if f == "-march=native" else f for f in lanes_module.FLAGS))
+    f = _function()
+    F = compile_lanes(f, tmp_path)
+    assert F.lanes == width
+    rng = np.random.default_rng(3)
+    x0, p = rng.normal(size=(3, width)), rng.normal(size=(2, 6, width))
+    x0[0, 0] += 3.0
+    out = _eval_lanes(F, x0, p)
+    for lane in range(width):
+        np.testing.assert_allclose(out[:, :, lane].T, np.asarray(f(x0[:, lane], p[:, :, lane])), rtol=1e-13, atol=1e-14)
 
 
 def test_a_lanes_values_do_not_depend_on_the_other_lanes(lanes):

@@ -44,11 +44,12 @@ from ..control.sensors import draw
 from ..io import compare
 from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
+from ..model.lanes import FLAGS as LANES_FLAGS
 from ..model.lanes import WIDEST, LaneFunction, compile_lanes
 from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
 from ..sim.columns import finite_rows
-from ..sim.plant import Plant
+from ..sim.plant import Plant, rollout_level
 from ..version import __version__
 from . import cluster, config, outcome, ranges
 from . import run as scenarios
@@ -190,10 +191,11 @@ def _context(data: str, source: str, duration: float | None) -> _Context:
 
 @lru_cache(maxsize=4)
 def _lane_function(data: str, source: str, duration: float | None) -> LaneFunction | None:
-    """The context's rollout in vector lanes (``compile_lanes``), or None with one ``LanesWarning``."""
+    """The context's rollout in vector lanes (``compile_lanes`` at its -O1, or ``$TETHERED_UAV_ROLLOUT_OPT``), or
+    None with one ``LanesWarning``."""
     ctx = _context(data, source, duration)
     try:
-        return compile_lanes(cl.rollout_function(ctx.step, ctx.chunk.size2_in(1)))
+        return compile_lanes(cl.rollout_function(ctx.step, ctx.chunk.size2_in(1)), opt=rollout_level(LANES_FLAGS[0]))
     except (OSError, RuntimeError) as err:
         reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         warnings.warn(f"montecarlo: the runs go one after the other, not in vector lanes ({reason})", LanesWarning,
