@@ -102,3 +102,14 @@ def test_a_sparse_argument_is_refused():
     x = ca.SX.sym("x", ca.Sparsity.diag(2))
     with pytest.raises(LanesUnavailable, match="sparse"):
         compile_lanes(ca.Function("s", [x], [ca.sin(x)]))
+
+
+def test_new_gives_buffers_of_its_own(lanes):
+    f, F = lanes
+    G = F.new()
+    assert G.lanes == F.lanes and all(a is not b and not np.shares_memory(a, b) for a, b in zip(G.inputs, F.inputs))
+    rng = np.random.default_rng(4)
+    x0, p = rng.normal(size=(3, F.lanes)), rng.normal(size=(2, 6, F.lanes))
+    expected = _eval_lanes(F, x0, p)
+    _eval_lanes(G, -x0, p)
+    assert np.array_equal(F.outputs[0], expected)

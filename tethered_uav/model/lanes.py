@@ -177,9 +177,11 @@ class LaneFunction:
     """f of ``compile_lanes`` on ``lanes`` argument sets at once, through preallocated buffers.
 
     ``inputs[i]`` / ``outputs[j]``: arrays of shape (columns, rows, lanes) of f's i-th input / j-th
-    output (dense), the lanes last: write the inputs, call ``eval()``, read the outputs."""
+    output (dense), the lanes last: write the inputs, call ``eval()``, read the outputs. An instance is
+    not thread-safe: ``new()`` gives one with its own buffers."""
 
     def __init__(self, f: casadi.Function, lib: Path) -> None:
+        self.function, self.path = f, lib
         try:
             self._lib = ctypes.CDLL(str(lib))
         except OSError as err:
@@ -197,6 +199,10 @@ class LaneFunction:
         self._arg = (ptr * sz_arg)(*(a.ctypes.data_as(ptr) for a in self.inputs))
         self._res = (ptr * sz_res)(*(r.ctypes.data_as(ptr) for r in self.outputs))
         self._f, self._wp, self.name = getattr(self._lib, name), self._w.ctypes.data_as(ptr), name
+
+    def new(self) -> LaneFunction:
+        """Another instance on the same library, with buffers of its own."""
+        return LaneFunction(self.function, self.path)
 
     def eval(self) -> None:
         """Evaluate on the current ``inputs`` into ``outputs``."""

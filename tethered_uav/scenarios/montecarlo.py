@@ -288,6 +288,7 @@ def run_batch(batch: Batch) -> list[Outcome]:
     """The runs of one batch (here, in a worker process or on a Dask worker)."""
     key = (batch.data, batch.source, batch.duration)
     ctx, f = _context(*key), _lane_function(*key) if batch.lanes else None
+    f = f and f.new()                        # buffers of this call's own: batches may run in threads (Dask)
     runs = [_setup(ctx, s, p) for s, p in zip(batch.seeds, batch.params)]
     inputs = (np.stack([getattr(r, k) for r in runs], 1) for k in ("z0", "w", "q"))
     zs, rows = _lane_rollout(f, *inputs) if f else _rollout(ctx.chunk, *inputs)
