@@ -113,3 +113,15 @@ def test_new_gives_buffers_of_its_own(lanes):
     expected = _eval_lanes(F, x0, p)
     _eval_lanes(G, -x0, p)
     assert np.array_equal(F.outputs[0], expected)
+
+
+def test_fmin_and_fmax_give_the_other_argument_for_a_nan():
+    a, b = ca.SX.sym("a"), ca.SX.sym("b")
+    f = ca.Function("minmax", [a, b], [ca.vertcat(ca.fmin(a, b), ca.fmax(a, b))])
+    F = compile_lanes(f)
+    pairs = [(1.0, 2.0), (2.0, 1.0), (np.nan, 1.0), (1.0, np.nan), (np.nan, np.nan), (-3.0, -3.0)]
+    x = np.array((pairs * F.lanes)[:F.lanes])
+    F.inputs[0][0, 0], F.inputs[1][0, 0] = x[:, 0], x[:, 1]
+    F.eval()
+    expected = np.array([[np.fmin(u, v), np.fmax(u, v)] for u, v in x])
+    assert np.array_equal(F.outputs[0][0].T, expected, equal_nan=True)

@@ -88,9 +88,15 @@ CASADI_LANEWISE1(sin) CASADI_LANEWISE1(cos) CASADI_LANEWISE1(exp) CASADI_LANEWIS
 CASADI_LANEWISE1(tan) CASADI_LANEWISE1(sqrt) CASADI_LANEWISE1(atan) CASADI_LANEWISE1(asin) CASADI_LANEWISE1(acos)
 CASADI_LANEWISE1(floor) CASADI_LANEWISE1(ceil) CASADI_LANEWISE1(sinh) CASADI_LANEWISE1(cosh) CASADI_LANEWISE1(erf)
 CASADI_LANEWISE1(expm1) CASADI_LANEWISE1(log1p)
-CASADI_LANEWISE2(fmod) CASADI_LANEWISE2(atan2) CASADI_LANEWISE2(pow) CASADI_LANEWISE2(fmin) CASADI_LANEWISE2(fmax)
+CASADI_LANEWISE2(fmod) CASADI_LANEWISE2(atan2) CASADI_LANEWISE2(pow)
+/* C's fmin and fmax: a NaN argument gives the other one */
+static inline V fmin(V a, V b) { casadi_vd r = a.v < b.v ? a.v : b.v; r = b.v != b.v ? a.v : r; return a.v != a.v ? b.v : r; }
+static inline V fmax(V a, V b) { casadi_vd r = a.v > b.v ? a.v : b.v; r = b.v != b.v ? a.v : r; return a.v != a.v ? b.v : r; }
 static inline V casadi_fmin(V a, V b) { return fmin(a, b); }
 static inline V casadi_fmax(V a, V b) { return fmax(a, b); }
+static inline void casadi_copy(const V* x, long long n, V* y) {
+  if (y) { if (x) __builtin_memmove(y, x, n * sizeof(V)); else for (long long i = 0; i < n; ++i) y[i] = 0.; }
+}
 static inline V casadi_fabs(V a) { return (casadi_vd) ((casadi_vi) a.v & ~(casadi_vi{} + (1LL << 63))); }
 static inline V casadi_sign(V x) { return x.v < 0 ? casadi_vd{} - 1 : x.v > 0 ? casadi_vd{} + 1 : x.v; }
 /* the lanes whose switch input is nonzero as an integer (casadi_to_int), one bit each */
@@ -101,7 +107,7 @@ static inline int casadi_lane_mask(const V* c) {
 }
 #define casadi_real casadi_lanes
 """
-REPLACED = ("fmax", "fmin", "fabs", "sign")        # CasADi's helpers that the prelude defines for lanes
+REPLACED = ("fmax", "fmin", "fabs", "sign", "copy")     # CasADi's helpers that the prelude defines for lanes
 SWITCH = re.compile(
     r"/\* (\w+):\(.*?\)->\((.*?)\) \*/\n"
     r"static int (casadi_f\d+)\(const casadi_real\*\* arg, casadi_real\*\* res, casadi_int\* iw, casadi_real\* w, "
@@ -144,7 +150,7 @@ def _switch(m: re.Match, sz_res: int) -> str:
 def _drop_helper(src: str, name: str) -> str:
     """src without CasADi's static helper casadi_NAME (its definition and its prefix macro)."""
     src = src.replace(f"#define casadi_{name} CASADI_PREFIX({name})\n", "")
-    head = re.search(rf"^static casadi_real casadi_{name}\(.*$", src, re.M)
+    head = re.search(rf"^static \w+ casadi_{name}\(.*$", src, re.M)
     if head is None:
         return src
     end = head.end() + 1 if head.group(0).rstrip().endswith("}") else src.index("\n}\n", head.end()) + 3
