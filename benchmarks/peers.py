@@ -201,13 +201,13 @@ def ours(m, cache_dir: Path | None, lanes: bool = True) -> Peer:
 
     def lane_batch(X0, u, p, env, n):
         F = get(n, -1)
-        (x_in, u_in, p_in, e_in), B, L = F.inputs, len(X0), F.lanes
-        u_in[0], p_in[0], e_in[0] = (np.repeat(np.asarray(v, float)[:, None], L, 1) for v in (u, p, env))
-        out = np.empty((B, 18))
-        for g in range(0, B, L):
-            x_in[0, :18], x_in[0, 18] = np.asarray(X0)[np.minimum(np.arange(g, g + L), B - 1)].T, 0.0
+        x_in, u_in, p_in, e_in = F.inputs
+        u_in[0], p_in[0], e_in[0] = (np.repeat(np.asarray(v, float)[:, None], F.lanes, 1) for v in (u, p, env))
+        out = np.empty((len(X0), 18))
+        for kept, runs in F.groups(len(X0)):
+            x_in[0, :18], x_in[0, 18] = np.asarray(X0)[runs].T, 0.0
             F.eval()
-            out[g:g + L] = F.outputs[0][0, :18, :min(L, B - g)].T
+            out[kept] = F.outputs[0][0, :18, :kept.stop - kept.start].T
         return out
 
     name = "ours (generated CasADi C)" if lanes else "ours (generated CasADi C, `map`)"

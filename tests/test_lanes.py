@@ -1,17 +1,12 @@
 """A CasADi function's C in vector lanes (``model.lanes``) against CasADi's own evaluation, lane by lane."""
 from __future__ import annotations
 
-from pathlib import Path
-
 import casadi as ca
 import numpy as np
 import pytest
 
 from tethered_uav.model import lanes as lanes_module
 from tethered_uav.model.lanes import LanesUnavailable, compile_lanes
-
-CPU = next((ln for ln in Path("/proc/cpuinfo").read_text().splitlines() if ln.startswith("flags")), "") \
-    if Path("/proc/cpuinfo").is_file() else ""
 
 
 def _function() -> ca.Function:
@@ -64,7 +59,7 @@ def test_every_lane_equals_casadis_evaluation_of_its_own_arguments(lanes):
 @pytest.mark.parametrize("march,width", [("-march=x86-64", 2), ("-march=x86-64-v3", 4)])
 def test_narrower_cpus_get_their_lanes_and_the_same_values(march, width, monkeypatch, tmp_path):
     """The 2-lane (SSE2) and 4-lane (AVX2) builds, which this machine's -march=native would not make."""
-    if lanes_module.platform.machine() != "x86_64" or (width == 4 and " avx2" not in CPU):
+    if lanes_module.platform.machine() != "x86_64" or (width == 4 and " avx2" not in lanes_module._cpu()):
         pytest.skip("an x86-64 CPU (with AVX2 for 4 lanes) runs these builds")
     monkeypatch.setattr(lanes_module, "FLAGS", tuple(march if f == "-march=native" else f for f in lanes_module.FLAGS))
     f = _function()

@@ -119,13 +119,14 @@ def compile_library(source: Path, name: str, cache_dir: Path, rebuild: bool = Fa
 def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache_dir: Path, rebuild: bool,
                     opt: str, toolchain: tuple[str, tuple[str, ...], tuple[str, ...]] = ("CC", CFLAGS, LDLIBS)) -> Path:
     """``compile_library`` keyed on ``content`` (what determines the C ``source()`` writes, called on a miss only);
-    ``toolchain``: the compiler's environment variable ("CC", or "CXX" for C++), its flags and libraries."""
+    ``toolchain``: the compiler's environment variable ("CC", or "CXX" for C++), its flags (the first, the
+    optimisation level, replaced by ``opt``) and libraries."""
     var, cflags, ldlibs = toolchain
     compiler = shlex.split(os.environ.get(var) or {"CC": "cc", "CXX": "c++"}[var])
     if shutil.which(compiler[0]) is None:
         raise OSError(f"{'C++' if var == 'CXX' else 'C'} compiler {compiler[0]!r} not found (set ${var})")
     key = hashlib.sha256(content)
-    flags = tuple(opt if f == "-O3" else f for f in cflags)
+    flags = (opt, *cflags[1:])
     for part in (*compiler, *flags, *ldlibs, casadi.__version__):
         key.update(b"\0" + part.encode())
     lib = cache_dir / f"{name}-{key.hexdigest()[:20]}.so"
@@ -268,22 +269,29 @@ def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
     return f
 
 
+def generate_c(f: casadi.Function, folder: Path) -> Path:
+    """``folder/NAME.c``: CasADi's C of f with the ``CODEGEN`` options."""
+    gen = casadi.CodeGenerator(f"{f.name()}.c", CODEGEN)
+    gen.add(f)
+    gen.generate(f"{folder}/")
+    return folder / f"{f.name()}.c"
+
+
+def function_key(f: casadi.Function) -> str:
+    """What fixes ``generate_c``'s C of f: its serialization and ``CODEGEN`` (CasADi's version is in every library's
+    key). A cache hit keyed on it skips the code generation (C1's closed loop: 14 ms instead of 33)."""
+    return f"{f.serialize()}\0{sorted(CODEGEN.items())}"
+
+
 def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str = "-O3") -> casadi.Function:
     """f as compiled C from the cache, keyed on f (code-generated and compiled on first use), or,
     with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
     -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
     with tempfile.TemporaryDirectory() as tmp:
-        def source() -> Path:
-            gen = casadi.CodeGenerator(f"{f.name()}.c", CODEGEN)
-            gen.add(f)
-            gen.generate(tmp + "/")
-            return Path(tmp) / f"{f.name()}.c"
-
-        # keyed on f's serialization, which fixes its C with CODEGEN (CasADi's version is in the key): a cache hit
-        # skips the code generation (C1's closed loop: 14 ms instead of 33)
-        cache, content = Path(cache_dir or default_cache_dir()), f"{f.serialize()}\0{sorted(CODEGEN.items())}".encode()
+        cache, content = Path(cache_dir or default_cache_dir()), function_key(f).encode()
         try:
-            return load_verified(lambda rebuild: _cached_library(content, source, f.name(), cache, rebuild, opt),
+            return load_verified(lambda rebuild: _cached_library(content, lambda: generate_c(f, Path(tmp)), f.name(),
+                                                                 cache, rebuild, opt),
                                  lambda lib: casadi.external(f.name(), str(lib)))
         except (OSError, RuntimeError) as err:
             warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)

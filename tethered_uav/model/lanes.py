@@ -21,15 +21,16 @@ import platform
 import re
 import sys
 import tempfile
+from collections.abc import Iterator
 from pathlib import Path
 
 import casadi
 import numpy as np
 
-from .compiled import CODEGEN, _cached_library, default_cache_dir, load_verified
+from .compiled import _cached_library, default_cache_dir, function_key, generate_c, load_verified
 
-# -O1: C1's closed loop compiles in 2 s and runs as fast as at -O3 (-O0 is 15x slower: nothing inlined)
-FLAGS = ("-O1", "-march=native", "-ffp-contract=off", "-std=gnu++17", "-fPIC", "-shared")
+LEVEL = "-O1"              # C1's closed loop compiles in 2 s and runs as fast as at -O3 (-O0: 15x slower, nothing inlined)
+FLAGS = (LEVEL, "-march=native", "-ffp-contract=off", "-std=gnu++17", "-fPIC", "-shared")
 WIDEST = 8                 # the most lanes of any CPU here (AVX-512's 8 doubles)
 VECTOR_MATH = platform.machine().lower() in ("x86_64", "amd64") and sys.platform.startswith("linux")
 
@@ -210,13 +211,19 @@ class LaneFunction:
         """Another instance on the same library, with buffers of its own."""
         return LaneFunction(self.function, self.path)
 
+    def groups(self, n: int) -> Iterator[tuple[slice, np.ndarray]]:
+        """The calls for n argument sets: per call, the slice of the sets it computes and the set of every lane
+        (the last call's spare lanes repeat its last set)."""
+        for g in range(0, n, self.lanes):
+            yield slice(g, min(g + self.lanes, n)), np.minimum(np.arange(g, g + self.lanes), n - 1)
+
     def eval(self) -> None:
         """Evaluate on the current ``inputs`` into ``outputs``."""
         if self._f(self._arg, self._res, None, self._wp, 0):
             raise RuntimeError(f"{self.name} (lanes) failed")
 
 
-def compile_lanes(f: casadi.Function, cache_dir: Path | None = None, opt: str = FLAGS[0]) -> LaneFunction:
+def compile_lanes(f: casadi.Function, cache_dir: Path | None = None, opt: str = LEVEL) -> LaneFunction:
     """f's C on lanes, compiled on first use (C++: ``$CXX`` or c++) into the cache. Raises ``OSError``
     (no compiler, cache unusable), ``RuntimeError`` (compile error) or ``LanesUnavailable``."""
     name = f.name()
@@ -225,15 +232,12 @@ def compile_lanes(f: casadi.Function, cache_dir: Path | None = None, opt: str = 
         raise LanesUnavailable(f"{name}: a sparse input or output")
     with tempfile.TemporaryDirectory() as tmp:
         def source() -> Path:
-            gen = casadi.CodeGenerator(f"{name}.c", CODEGEN)
-            gen.add(f)
-            gen.generate(tmp + "/")
             path = Path(tmp) / f"{name}.cc"
-            path.write_text(lane_source((Path(tmp) / f"{name}.c").read_text(), name))
+            path.write_text(lane_source(generate_c(f, Path(tmp)).read_text(), name))
             return path
 
-        content = "\0".join((f.serialize(), str(sorted(CODEGEN.items())), Path(__file__).read_text(), _cpu()))
-        flags = (*(opt if x == FLAGS[0] else x for x in FLAGS), *(("-DCASADI_VECTOR_MATH",) if VECTOR_MATH else ()))
+        content = "\0".join((function_key(f), Path(__file__).read_text(), _cpu()))
+        flags = (*FLAGS, *(("-DCASADI_VECTOR_MATH",) if VECTOR_MATH else ()))
         libs = ("-lmvec", "-lm") if VECTOR_MATH else ("-lm",)
         cache = Path(cache_dir or default_cache_dir())
         return load_verified(

@@ -44,7 +44,7 @@ from ..control.sensors import draw
 from ..io import compare
 from ..io.atomic import check_files, check_folder, save_figure, write_all
 from ..model.compiled import FastFunction
-from ..model.lanes import FLAGS as LANES_FLAGS
+from ..model.lanes import LEVEL as LANES_LEVEL
 from ..model.lanes import WIDEST, LaneFunction, compile_lanes
 from ..model.parameters import ParameterError, validate
 from ..sim import closed_loop as cl
@@ -195,7 +195,7 @@ def _lane_function(data: str, source: str, duration: float | None) -> LaneFuncti
     None with one ``LanesWarning``."""
     ctx = _context(data, source, duration)
     try:
-        return compile_lanes(cl.rollout_function(ctx.step, ctx.chunk.size2_in(1)), opt=rollout_level(LANES_FLAGS[0]))
+        return compile_lanes(cl.rollout_function(ctx.step, ctx.chunk.size2_in(1)), opt=rollout_level(LANES_LEVEL))
     except (OSError, RuntimeError) as err:
         reason = str(err).strip().splitlines()[0] if str(err).strip() else type(err).__name__
         warnings.warn(f"montecarlo: the runs go one after the other, not in vector lanes ({reason})", LanesWarning,
@@ -258,17 +258,16 @@ def _lane_rollout(f: LaneFunction, z: np.ndarray, W: np.ndarray, q: np.ndarray) 
     """``_rollout`` with f: the runs in groups of ``f.lanes``, the last one filled up with copies of its last run.
     The results are views of period-major arrays (``_scratch``), which the chunks fill in whole blocks."""
     (z_in, w_in, q_in), (z_out, rows_out, _) = f.inputs, f.outputs
-    B, L, K, n = z.shape[1], f.lanes, w_in.shape[0], W.shape[2]
+    B, K, n = z.shape[1], w_in.shape[0], W.shape[2]
     zs, rows = _scratch((n, z_out.shape[1], B), (n, rows_out.shape[1], B))
     Wt = W.transpose(2, 0, 1)
-    for g in range(0, B, L):
-        runs = np.minimum(np.arange(g, g + L), B - 1)
-        kept = min(L, B - g)
+    for kept, runs in f.groups(B):
         z_in[0], q_in[...] = z[:, runs], q[None, :, runs]
+        k = kept.stop - kept.start
         for c in range(0, n, K):
             w_in[...] = Wt[c:c + K][:, :, runs]
             f.eval()
-            zs[c:c + K, :, g:g + kept], rows[c:c + K, :, g:g + kept] = z_out[:, :, :kept], rows_out[:, :, :kept]
+            zs[c:c + K, :, kept], rows[c:c + K, :, kept] = z_out[:, :, :k], rows_out[:, :, :k]
             z_in[0] = z_out[-1]
     return zs.transpose(1, 2, 0), rows.transpose(1, 2, 0)
 
