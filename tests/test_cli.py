@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import csv
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -158,3 +160,33 @@ def test_set_and_config_reach_the_plant_and_the_results_file(tmp_path):
     assert meta["parameters"]["l"] == 8.0 and meta["parameters"]["m_b"] == 16.0 and meta["parameters"]["m_u"] == 5.5
     assert meta["system"] == "S1" and meta["seed"] == 5
     assert meta["scenario_file"]["schedule"]["u_b_setpoint"] == 4.0
+
+
+def _entry(tmp_path: Path, *argv: str, before: str = "") -> subprocess.CompletedProcess:
+    """The ``tethered-uav`` program (``cli.entry``) in a process of its own, after the Python ``before``."""
+    code = f"import sys\n{before}\nfrom tethered_uav.cli import entry\nentry()"
+    return subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, cwd=tmp_path,
+                          timeout=300)
+
+
+def test_the_program_ends_with_its_exit_code_and_all_it_wrote(tmp_path):
+    done = _entry(tmp_path, "run", "C1", "--out", "res", "--duration", "1")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("C1: completed;") and done.stdout.endswith(".json\n")   # flushed, to the last line
+    assert (tmp_path / "res" / "C1.csv").is_file() and (tmp_path / "res" / "C1.json").is_file()
+    listed = _entry(tmp_path, "list")                    # longer output into a pipe, all of it
+    assert listed.returncode == 0 and listed.stdout.count("\n") > 9 and "E7" in listed.stdout
+    bad = _entry(tmp_path, "run", "C9", "--out", "res")
+    assert bad.returncode == 2 and bad.stderr.startswith("tethered-uav") and "C9" in bad.stderr
+
+
+def test_the_program_leaves_nothing_undone_at_its_end(tmp_path):
+    """The quick end keeps what a usual one does: exit handlers run, and a thread still running is waited for."""
+    before = ("import atexit, threading, time, pathlib\n"
+              "atexit.register(lambda: pathlib.Path('handler').write_text('ran'))\n"
+              "threading.Thread(target=lambda: (time.sleep(0.5), pathlib.Path('thread').write_text('done'))).start()")
+    done = _entry(tmp_path, "list", before=before)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "thread").read_text() == "done" and (tmp_path / "handler").read_text() == "ran"
+    done = _entry(tmp_path / "..", "list", before=before.rsplit("\n", 1)[0].replace("'handler'", f"'{tmp_path}/h2'"))
+    assert done.returncode == 0 and (tmp_path / "h2").read_text() == "ran"     # the quick way (no thread) too

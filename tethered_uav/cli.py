@@ -12,6 +12,7 @@ exits 0 with one line ``tethered-uav: warning: NAME: ...`` each, also in its JSO
 from __future__ import annotations
 
 import argparse
+import atexit
 import functools
 import importlib.util
 import json
@@ -19,6 +20,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 import warnings
 from pathlib import Path
@@ -541,5 +543,22 @@ def _main(argv: list[str] | None) -> int:
         return 130
 
 
+def entry() -> None:
+    """The ``tethered-uav`` program: ``main``, then, once its output is flushed and its exit handlers have run, the
+    process ends without the interpreter's teardown (freeing every module and CasADi object: about 40 ms of a
+    warm ``run C1``), unless a thread or a child process it started is still there: then it exits the usual way."""
+    code = main()
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):       # a reader gone, or a stream closed: nothing more can reach it
+            pass
+    mp = sys.modules.get("multiprocessing")
+    if threading.active_count() > 1 or (mp is not None and mp.active_children()):
+        sys.exit(code)
+    atexit._run_exitfuncs()
+    os._exit(code)
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    entry()
