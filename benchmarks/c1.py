@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tethered_uav.model import compiled
 from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim import closed_loop as cl
 
@@ -91,6 +92,12 @@ def section(opt: Options) -> Section:
     t_bstep = repeat(lambda: cl.build_step(plant, ctl), opt.repeats)
     t_warm = repeat(lambda: cl.compile_rollout(step), opt.repeats)
     t_sim = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
+    memo = os.environ.get(compiled.MEMO)
+    os.environ[compiled.MEMO] = "off"              # what a run costs that does not find its memo (a new one)
+    try:
+        t_sim_off = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
+    finally:
+        os.environ.pop(compiled.MEMO) if memo is None else os.environ.update({compiled.MEMO: memo})
     run = scenarios.simulate_compiled("C1", seed=0)
     say(f"  simulate_compiled (warm cache): min {sec(min(t_sim))}, median {sec(stats(t_sim)[1])}; "
         f"status {run.status}, {len(run.switches)} mode switches")
@@ -150,7 +157,7 @@ def section(opt: Options) -> Section:
     say(f"  `tethered-uav run C1` process: min {sec(min(t_proc))}, median {sec(stats(t_proc)[1])} "
         f"({opt.process_repeats} runs after one warm-up)")
 
-    out = _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd)
+    out = _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, t_sim_off, run, stepped, base, info, t_proc, cmd)
     splits = [split(p, opt.repeats) for p in ("tuned", "authors")]
     for s in splits:
         say(f"  {s['preset']}: rollout median {sec(s['loop'][1])}; plant alone {sec(s['plant'][1])}, "
@@ -177,14 +184,17 @@ row (the aux outputs and the controller's row, written for every period) and the
     return out
 
 
-def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped, base, info, t_proc, cmd) -> Section:
+def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, t_sim_off, run, stepped, base, info, t_proc, cmd) -> Section:
     r_min, r_med = stats(t_roll)
     s_min, s_med = stats(t_sim)
     rows = [("compiled: `closed_loop.rollout` only (after compilation)",
              "the chunked calls of the compiled `mapaccum` (5000 periods, 50 000 plant steps) + unpacking",
              len(t_roll), r_min, r_med),
             ("compiled: whole `closed_loop.simulate_compiled` (warm cache)",
-             "setup + build_step + compile_rollout (codegen, hash, load) + rollout + table", len(t_sim), s_min, s_med),
+             "setup + the closed loop's library, found by the run's memo (`compiled.remembered`: no graph built) + "
+             "rollout + table", len(t_sim), s_min, s_med),
+            ("… the same, `TETHERED_UAV_MEMO=off`", "setup + build_step + compile_rollout (serialization, hash, load) "
+             "+ rollout + table: a run that is new", len(t_sim_off), *stats(t_sim_off)),
             ("… its part `scenarios.setup`", "Plant, DSVCS (Schedule.run, pre-drawn errors), x0", len(t_setup),
              *stats(t_setup)),
             ("… its part `closed_loop.build_step`", "the CasADi graph of one control period", len(t_bstep),
@@ -248,9 +258,10 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, run, stepped,
                         "what it can into sincos), which no compiler flag shortens"))
     floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
-                        "as issue 7's process row; limit: interpreter start and the imports of numpy, CasADi and the "
-                        "package, the closed loop's graph built (to find its library by its serialization's hash), the "
-                        "library loaded, the rollout itself and the results written"))
+                        "as issue 7's process row; the closed loop's library found by the run's memo (no graph built "
+                        "nor serialized) and the interpreter's teardown skipped (`cli.entry`); what is left: interpreter "
+                        "start, the imports of numpy, CasADi and the package, the plant and controller set up, the "
+                        "rollout itself and the results written"))
 
     agree = [f"- compiled run: {run.status}, {len(run.switches)} mode switches "
              f"({', '.join(f'{t:.2f} s {k}' for t, k in run.switches)})."]

@@ -7,6 +7,10 @@ from pathlib import Path
 
 import pytest
 
+# every run's remembered closed loop is built again and checked against the library its memo names
+# (tethered_uav.model.compiled.remembered): a memo that misses an input of the loop fails the suite
+os.environ.setdefault("TETHERED_UAV_MEMO", "check")
+
 
 @pytest.fixture(scope="session")
 def verify_checks():

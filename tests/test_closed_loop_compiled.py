@@ -2,6 +2,7 @@
 against the Python-stepped ``scenarios.simulate``: C1 with noise, sample by sample."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import warnings
 
@@ -9,7 +10,9 @@ import numpy as np
 import pytest
 
 from tethered_uav.errors import ConfigError
+from tethered_uav.model import compiled
 from tethered_uav.model.compiled import CompilerMissingWarning
+from tethered_uav.model.generated import generated_dir
 from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim import closed_loop as cl
 from tethered_uav.sim import plant as plant_module
@@ -105,3 +108,32 @@ def test_a_bad_level_for_the_closed_loop_is_one_clear_error(monkeypatch):
     monkeypatch.setenv(plant_module.ROLLOUT_OPT, "-O9")
     with pytest.raises(ConfigError, match=r"\$TETHERED_UAV_ROLLOUT_OPT = '-O9' is not one of -O0, -O1"):
         scenarios.simulate_compiled("C1", duration=1.0)
+
+
+def test_a_run_seen_before_loads_its_closed_loop_without_building_it(tmp_path, monkeypatch):
+    """simulate_compiled remembers its rollout's library under what built it (``run.memo``): the same run again
+    builds no closed loop and gives the same rows, bit for bit; a run of other arguments builds its own."""
+    monkeypatch.setenv(compiled.MEMO, "on")
+    first = scenarios.simulate_compiled("C1", seed=0, duration=1.0, cache_dir=tmp_path)
+    built = []
+    real = cl.build_step
+    monkeypatch.setattr(cl, "build_step", lambda *a: built.append(a) or real(*a))
+    again = scenarios.simulate_compiled("C1", seed=0, duration=1.0, cache_dir=tmp_path)
+    assert not built and all(np.array_equal(again.rows[k], first.rows[k]) for k in first.rows)
+    for other in ({"seed": 1}, {"params": {"m_u": 15.0}}):
+        scenarios.simulate_compiled("C1", **{"seed": 0, "duration": 1.0, **other}, cache_dir=tmp_path)
+    assert len(built) == 2
+
+
+def test_a_runs_memo_names_its_code_its_scenario_and_the_files_it_reads(tmp_path):
+    sc = scenarios.scenario("C1")
+    memo = scenarios.memo(sc, 0, None, 1.0, None)
+    assert memo == scenarios.memo(scenarios.scenario("C1"), 0, None, 1.0, None)          # stable
+    assert compiled.memo_stamp(scenarios.PACKAGE, generated_dir()) in memo and "'C1'" in memo
+    assert memo != scenarios.memo(sc, 0, None, 2.0, None) != scenarios.memo(scenarios.scenario("C2"), 0, None, 1.0, None)
+    log = tmp_path / "errors.csv"
+    log.write_text("t\n0\n")
+    named = dataclasses.replace(sc, settings={**sc.settings, "sensors": {**sc.settings["sensors"], "replay": str(log)}})
+    before = scenarios.memo(named, 0, None, 1.0, None)
+    os.utime(log, ns=(1, 10 ** 18))
+    assert str(log) in before and scenarios.memo(named, 0, None, 1.0, None) != before

@@ -3,6 +3,7 @@ from __future__ import annotations
 
 import json
 import multiprocessing
+import os
 import re
 import shutil
 import warnings
@@ -12,7 +13,9 @@ import casadi as ca
 import numpy as np
 import pytest
 
-from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, compile_function, load_group, verified
+from tethered_uav.errors import CacheError
+from tethered_uav.model import compiled
+from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, compile_function, load_group, remembered, verified
 from tethered_uav.model.generated import Model
 
 GROUP = "toy"
@@ -233,3 +236,71 @@ def test_a_compiled_functions_key_follows_the_function(cache_dir: Path, monkeypa
     assert libraries(cache_dir) == first and not generated and float(again(np.ones(2))[0]) == float(twice(np.ones(2))[0])
     assert float(compile_function(thrice, cache_dir)(np.ones(2))[0]) == pytest.approx(3 * np.sin(1.0), rel=1e-15)
     assert len(libraries(cache_dir)) == 2
+
+
+def _scaled(k: float, made: list | None = None):
+    """make() of remembered: the function k sin(x), counting its builds in made."""
+    def make() -> ca.Function:
+        if made is not None:
+            made.append(k)
+        x = ca.MX.sym("x", 2)
+        return ca.Function("scaled", [x], [k * ca.sin(x)])
+    return make
+
+
+TWO = pytest.approx(2 * np.sin(1.0), rel=1e-15)
+
+
+def _at_one(f: ca.Function) -> float:
+    return float(f(np.ones(2))[0])
+
+
+def test_a_remembered_function_loads_its_library_without_being_built(cache_dir: Path, monkeypatch) -> None:
+    """remembered: a memo seen before loads the library it names, without make; another memo, or none, or
+    $TETHERED_UAV_MEMO=off, builds; a memo file that is damaged, or names a library gone, only costs a build."""
+    monkeypatch.setenv(compiled.MEMO, "on")
+    made = []
+    assert _at_one(remembered("two", _scaled(2.0, made), cache_dir)) == TWO
+    [note] = (cache_dir / "memo").glob("*.json")
+    again = remembered("two", _scaled(5.0, made), cache_dir)          # a hit: make is not called
+    assert made == [2.0] and _at_one(again) == TWO
+    assert _at_one(remembered("three", _scaled(3.0, made), cache_dir)) == pytest.approx(3 * np.sin(1.0), rel=1e-15)
+    remembered(None, _scaled(2.0, made), cache_dir)
+    monkeypatch.setenv(compiled.MEMO, "off")
+    remembered("two", _scaled(2.0, made), cache_dir)
+    assert made == [2.0, 3.0, 2.0, 2.0]
+    monkeypatch.setenv(compiled.MEMO, "on")
+    for damage in (lambda: note.write_text("{not json"),
+                   lambda: [lib.unlink() for lib in libraries(cache_dir) if lib.name in note.read_text()]):
+        damage()
+        assert _at_one(remembered("two", _scaled(2.0, made), cache_dir)) == TWO
+    assert made == [2.0, 3.0, 2.0, 2.0, 2.0, 2.0]
+    assert _at_one(remembered("two", _scaled(5.0, made), cache_dir)) == TWO  # whole again
+
+
+def test_a_memo_that_names_another_library_fails_its_check(cache_dir: Path, monkeypatch) -> None:
+    """$TETHERED_UAV_MEMO=check builds on a hit too and fails, naming the memo, where the memo's library is not
+    the one its function compiles to (a memo that misses something the function depends on)."""
+    monkeypatch.setenv(compiled.MEMO, "check")
+    remembered("k", _scaled(2.0), cache_dir)
+    remembered("k", _scaled(2.0), cache_dir)                              # the same function: passes
+    with pytest.raises(CacheError, match=r"memo/.*\.json remembers scaled-.*\.so for scaled, but building it gives"):
+        remembered("k", _scaled(3.0), cache_dir)
+    monkeypatch.setenv(compiled.MEMO, "often")
+    with pytest.raises(CacheError, match=r"\$TETHERED_UAV_MEMO = 'often' is not one of on, off, check"):
+        remembered("k", _scaled(2.0), cache_dir)
+
+
+def test_the_memo_stamp_follows_every_file_but_the_bytecode(tmp_path: Path) -> None:
+    code = tmp_path / "pkg"
+    (code / "sub" / "__pycache__").mkdir(parents=True)
+    (code / "sub" / "a.py").write_text("A = 1\n")
+    stamps = [compiled.memo_stamp.__wrapped__(code)]
+    (code / "sub" / "__pycache__" / "a.pyc").write_bytes(b"\0")
+    assert compiled.memo_stamp.__wrapped__(code) == stamps[0]
+    for change in (lambda: (code / "sub" / "a.py").write_text("A = 22\n"),                 # size
+                   lambda: os.utime(code / "sub" / "a.py", ns=(1, 10 ** 18)),            # same size, other time
+                   lambda: (code / "b.npz").write_bytes(b"")):                           # a new file
+        change()
+        stamps.append(compiled.memo_stamp.__wrapped__(code))
+    assert len(set(stamps)) == 4

@@ -94,7 +94,7 @@ def test_the_runtime_names_every_plant_switch_of_the_derivation():
     assert all(k in load().manifest["params"] for k in parameters.SWITCHES)
 
 
-def test_a_folded_step_is_kept_in_the_cache_and_a_damaged_copy_is_rebuilt(tmp_path, monkeypatch):
+def test_a_folded_step_is_kept_in_the_cache_and_a_damaged_copy_or_other_code_builds_it_again(tmp_path, monkeypatch):
     import casadi as ca
 
     from tethered_uav.model.generated import Model
@@ -121,3 +121,7 @@ def test_a_folded_step_is_kept_in_the_cache_and_a_damaged_copy_is_rebuilt(tmp_pa
     again = Model().specialized("step_taut_paper", fixed)            # damaged: built again, file replaced
     assert code(again) == code(built)
     assert kept[0].read_text() == text
+    from tethered_uav.model import generated
+    monkeypatch.setattr(generated, "_code", lambda: "other code")          # the module that builds it, changed
+    Model().specialized("step_taut_paper", fixed)
+    assert len(list((tmp_path / "specialized").glob("step_taut_paper-*.casadi"))) == 2

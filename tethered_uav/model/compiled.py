@@ -7,17 +7,20 @@ Beside each library ``LIB.so.sha256`` holds its size and SHA-256: a library that
 (cut, damaged, or written by a process that was killed) is rebuilt before it is loaded, and one
 that fails to load is rebuilt once, then reported (``CacheError``). ``LIB.so.lock`` lets one process
 build a library while the others wait for it.
+``remembered`` loads a function's library by a key of what built it, without building it again.
 ``FastFunction`` evaluates one function through preallocated numpy buffers.
 """
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
 import shlex
 import shutil
 import subprocess
+import sys
 import tempfile
 import threading
 import warnings
@@ -42,6 +45,11 @@ LDLIBS = ("-lm",)
 # CasADi's helpers (casadi_sq, casadi_copy, ...) static, so that the compiler inlines them instead of
 # calling them through the PLT of the -fPIC library (C1's rollout: 2-5 % of its time in such calls)
 CODEGEN = {"static_aux": True}
+
+# "off": ``remembered`` builds the function every time; "check": it builds it on a hit too and fails unless the
+# library is the one remembered (the test suite's setting)
+MEMO = "TETHERED_UAV_MEMO"
+MEMO_MODES = ("on", "off", "check")
 
 _LOADED: dict[tuple[Path, str], dict[str, casadi.Function]] = {}
 _LOCK = threading.Lock()
@@ -255,18 +263,24 @@ def cached_function(key: str, name: str, make: Callable[[], casadi.Function],
     text = make().serialize()
     # the function as a later process loads it: the same serialization, hence the same key in compile_function
     f = casadi.Function.deserialize(text)
+    _keep(path, hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
+    return f
+
+
+def _keep(path: Path, text: str) -> None:
+    """text into the cache file path, whole or not at all (a temporary file renamed); a cache that cannot be
+    written is passed over."""
     tmp = None
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{name}-", suffix=".tmp", dir=path.parent)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.stem}-", suffix=".tmp", dir=path.parent)
         with os.fdopen(fd, "w") as fh:
-            fh.write(hashlib.sha256(text.encode()).hexdigest() + "\n" + text)
+            fh.write(text)
         os.chmod(tmp, 0o644)
         os.replace(tmp, path)
     except OSError:
         if tmp and os.path.exists(tmp):
             os.unlink(tmp)
-    return f
 
 
 def generate_c(f: casadi.Function, folder: Path) -> Path:
@@ -287,15 +301,82 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str
     """f as compiled C from the cache, keyed on f (code-generated and compiled on first use), or,
     with one ``CompilerMissingWarning``, f itself in the CasADi virtual machine. ``opt`` replaces
     -O3 (gcc -O1 compiles long straight-line code, as a Jacobian's, ten times faster and runs it as fast)."""
+    return _compile(f, cache_dir, opt)[0]
+
+
+def _compile(f: casadi.Function, cache_dir: Path | None, opt: str) -> tuple[casadi.Function, Path | None]:
+    """``compile_function`` and the library it loaded (None: f itself, no compiler)."""
+    loaded = []
+
+    def load(lib: Path) -> casadi.Function:
+        loaded.append(lib)
+        return casadi.external(f.name(), str(lib))
+
     with tempfile.TemporaryDirectory() as tmp:
         cache, content = Path(cache_dir or default_cache_dir()), function_key(f).encode()
         try:
             return load_verified(lambda rebuild: _cached_library(content, lambda: generate_c(f, Path(tmp)), f.name(),
-                                                                 cache, rebuild, opt),
-                                 lambda lib: casadi.external(f.name(), str(lib)))
+                                                                 cache, rebuild, opt), load), loaded[-1]
         except (OSError, RuntimeError) as err:
-            warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=2)
-            return f
+            warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=3)
+            return f, None
+
+
+def remembered(memo: str | None, make: Callable[[], casadi.Function], cache_dir: Path | None = None,
+               opt: str = "-O3") -> casadi.Function:
+    """``compile_function(make(), cache_dir, opt)``, the library it loads remembered under the text ``memo``
+    (``memo/HASH.json`` in the cache, HASH of memo, opt, the C compiler and CasADi's version): a later call with the
+    same memo loads that library without calling make (C1's closed loop: its build and the serialization that keys
+    its library, 40 ms of a warm ``run C1``). memo must name everything make's function depends on (``memo_stamp``
+    and the arguments that build it); None, or ``$TETHERED_UAV_MEMO=off``, builds it every time, and
+    ``$TETHERED_UAV_MEMO=check`` builds it on a hit too and raises ``CacheError`` unless its library is the one
+    remembered. A remembered library that is gone, damaged or does not load is built again."""
+    mode = os.environ.get(MEMO) or "on"
+    if mode not in MEMO_MODES:
+        raise CacheError(f"${MEMO} = {mode!r} is not one of {', '.join(MEMO_MODES)}")
+    if memo is None or mode == "off":
+        return compile_function(make(), cache_dir, opt)
+    cache = Path(cache_dir or default_cache_dir())
+    key = hashlib.sha256("\0".join([memo, opt, os.environ.get("CC") or "cc", casadi.__version__]).encode())
+    note = cache / "memo" / f"{key.hexdigest()[:20]}.json"
+    hit = _recalled(note)
+    if hit and mode == "on":
+        try:
+            return casadi.external(hit[0], str(hit[1]))
+        except RuntimeError:
+            pass
+    f, built = _compile(make(), cache_dir, opt)
+    if hit and mode == "check" and hit != (f.name(), built):
+        raise CacheError(f"{note} remembers {hit[1].name} for {f.name()}, but building it gives "
+                         f"{built.name if built else 'no library'}: its memo misses something the function depends on")
+    if built is not None:
+        _keep(note, json.dumps({"function": f.name(), "library": built.name}) + "\n")
+    return f
+
+
+def _recalled(note: Path) -> tuple[str, Path] | None:
+    """The function and the library (beside the memo folder) that the memo file note names, if it is whole."""
+    try:
+        recorded = json.loads(note.read_text())
+        name, library = recorded["function"], recorded["library"]
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
+    lib = note.parent.parent / str(library)
+    return (name, lib) if isinstance(name, str) and lib.parent == note.parent.parent and verified(lib) else None
+
+
+@functools.lru_cache(maxsize=None)
+def memo_stamp(*folders: Path) -> str:
+    """The name, size and modification time of every file under the folders (not ``__pycache__``), with the
+    versions of Python, NumPy and CasADi: what changes when the code or the model that builds a function does."""
+    parts = [sys.version, np.__version__, casadi.__version__]
+    for folder in folders:
+        for root, dirs, files in os.walk(folder):
+            dirs[:] = sorted(d for d in dirs if d != "__pycache__")
+            for name in sorted(files):
+                st = os.stat(os.path.join(root, name))
+                parts.append(f"{os.path.relpath(os.path.join(root, name), folder)} {st.st_size} {st.st_mtime_ns}")
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()
 
 
 class FastFunction:

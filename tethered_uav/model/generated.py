@@ -54,6 +54,12 @@ class _ByGroup(Mapping):
         return len(self._group)
 
 
+@lru_cache(maxsize=1)
+def _code() -> str:
+    """The hash of this module, which builds the specialized graphs: a cached graph of other code is built again."""
+    return digest(Path(__file__))
+
+
 class Model:
     """All generated function groups of one ``generated/`` folder, each compiled (``load_group``) when
     one of its functions is first used."""
@@ -99,7 +105,7 @@ class Model:
             raise KeyError(f"specialized: {sorted(unknown)} are neither parameters nor environment entries")
         if key not in self._specialized:
             source = _require(self.dir / f"{name}.casadi")
-            self._specialized[key] = cached_function(f"{digest(source)} {key!r}", name,
+            self._specialized[key] = cached_function(f"{digest(source)} {_code()} {key!r}", name,
                                                      lambda: self._specialize(name, fixed, outputs, bound))
         return self._specialized[key]
 

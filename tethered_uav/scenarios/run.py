@@ -10,6 +10,9 @@ The data computed before a validity stop are written too.
 from __future__ import annotations
 
 import dataclasses
+import os
+import sys
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Callable
 
@@ -22,6 +25,8 @@ from ..control.handover import NMPCController
 from ..control.nmpc import Settings as NMPCSettings
 from ..control.references import Schedule
 from ..io.results import RunResult
+from ..model.compiled import memo_stamp
+from ..model.generated import generated_dir
 from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
 from ..sim.lumped import STEPPED_REFUSAL, LumpedPlant
@@ -29,6 +34,8 @@ from ..sim.plant import Plant, Result
 from ..version import __version__
 from . import outcome, presets
 from .config import ConfigError, ScenarioConfig, arguments, load
+
+PACKAGE = Path(__file__).resolve().parents[1]       # the tethered_uav folder: its code and data
 
 # The scenarios ship as TOML files (scenario_files/, see config.py). Their yaw damping of the buoy
 # is fitted to the reference run: the skin-friction moment alone (MODEL.md) leaves a yaw mode of
@@ -94,7 +101,34 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
     """``simulate`` through the compiled closed loop (``closed_loop.simulate``)."""
     sc = name if isinstance(name, ScenarioConfig) else scenario(name)
     plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
-    return closed_loop.simulate(plant, ctl, x0, hover, T_end, cache_dir, progress)
+    return closed_loop.simulate(plant, ctl, x0, hover, T_end, cache_dir, progress,
+                                memo(sc, seed, noise, duration, params))
+
+
+def memo(sc: ScenarioConfig, *given) -> str | None:
+    """What fixes ``setup``'s plant and controller, hence the compiled closed loop of a run (the key under which
+    ``compiled.remembered`` finds its library): the package's files and generated model (``memo_stamp``), the
+    whole scenario, setup's other arguments and the size and time of the files they name. None where their text
+    is not exact."""
+    with np.printoptions(threshold=sys.maxsize, floatmode="unique"):
+        text = repr((sc, given))
+    if " at 0x" in text:                    # an object printed by its address: not the same in another process
+        return None
+    named = sorted({os.path.abspath(v) for v in _strings((sc.data, sc.settings)) if os.path.isfile(v)})
+    return "\n".join([memo_stamp(PACKAGE, generated_dir()), text,
+                      *(f"{path} {os.stat(path).st_size} {os.stat(path).st_mtime_ns}" for path in named)])
+
+
+def _strings(value) -> Iterator[str]:
+    """The strings in nested dicts, lists and tuples."""
+    if isinstance(value, str):
+        yield value
+    elif isinstance(value, dict):
+        for v in value.values():
+            yield from _strings(v)
+    elif isinstance(value, (list, tuple)):
+        for v in value:
+            yield from _strings(v)
 
 
 def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray], status: str,

@@ -33,7 +33,7 @@ import casadi as ca
 import numpy as np
 
 from ..control.base import CompiledController
-from ..model.compiled import FastFunction, compile_function
+from ..model.compiled import FastFunction, compile_function, remembered
 from ..model.layout import Layout
 from . import hybrid, lumped
 from .columns import columns
@@ -237,11 +237,14 @@ def switches(plant: Plant, ctl: CompiledController, w: np.ndarray, events: np.nd
 
 
 def simulate(plant: Plant, ctl: CompiledController, x0: np.ndarray, u_a0: np.ndarray, t_end: float,
-             cache_dir: Path | None = None, progress: Callable[[float], None] | None = None) -> Run:
-    """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop."""
+             cache_dir: Path | None = None, progress: Callable[[float], None] | None = None,
+             memo: str | None = None) -> Run:
+    """``Plant.run(x0, ctl, t_end, u_a0=u_a0)`` through the compiled closed loop; ``memo``: what built plant and
+    ctl, under which the rollout's library is remembered (``compiled.remembered``; None: built every time)."""
     if isinstance(plant, LumpedPlant):
         plant.check_start(x0)
-    chunk_ = compile_rollout(build_step(plant, ctl), cache_dir, chunk(ctl), plant.rollout_opt)
+    chunk_ = remembered(memo, lambda: rollout_function(build_step(plant, ctl), chunk(ctl)), cache_dir,
+                        plant.rollout_opt)
     w, zs, rows, events = rollout(chunk_, plant, ctl, x0, u_a0, t_end, progress)
     n, status, R, table = finish(plant, ctl, w, zs, rows)
     exc = hybrid.excursions(events[:, :n * hybrid.n_sub(ctl.dt, plant.dt)], plant.dt)
