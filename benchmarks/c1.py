@@ -3,10 +3,12 @@ the lambdify + solve_ivp baseline (``benchmarks.baseline``), all in one process 
 whole ``tethered-uav run C1`` process (subprocesses, warm cache)."""
 from __future__ import annotations
 
+import contextlib
 import os
 import shutil
 import sys
 import tempfile
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -73,6 +75,20 @@ def split_table(splits: list[dict]) -> str:
     return "\n".join(L)
 
 
+@contextlib.contextmanager
+def memo(mode: str) -> Iterator[None]:
+    """``$TETHERED_UAV_MEMO`` (``compiled.remembered``) set to mode for the block."""
+    before = os.environ.get(compiled.MEMO)
+    os.environ[compiled.MEMO] = mode
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ[compiled.MEMO]
+        else:
+            os.environ[compiled.MEMO] = before
+
+
 def section(opt: Options) -> Section:
     la = loadavg()
     say(f"\n== C1, 100 s at 500 Hz (load {fmt_load(la)})")
@@ -91,13 +107,10 @@ def section(opt: Options) -> Section:
     t_setup = repeat(lambda: scenarios.setup(sc, seed=0), opt.repeats)
     t_bstep = repeat(lambda: cl.build_step(plant, ctl), opt.repeats)
     t_warm = repeat(lambda: cl.compile_rollout(step), opt.repeats)
-    t_sim = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
-    memo = os.environ.get(compiled.MEMO)
-    os.environ[compiled.MEMO] = "off"              # what a run costs that does not find its memo (a new one)
-    try:
+    with memo("on"):                                # as the tethered-uav program runs
+        t_sim = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
+    with memo("off"):                               # what a run costs that does not find its memo (a new one)
         t_sim_off = repeat(lambda: scenarios.simulate_compiled("C1", seed=0), opt.repeats)
-    finally:
-        os.environ.pop(compiled.MEMO) if memo is None else os.environ.update({compiled.MEMO: memo})
     run = scenarios.simulate_compiled("C1", seed=0)
     say(f"  simulate_compiled (warm cache): min {sec(min(t_sim))}, median {sec(stats(t_sim)[1])}; "
         f"status {run.status}, {len(run.switches)} mode switches")

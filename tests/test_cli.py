@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -13,6 +14,7 @@ import pytest
 
 from tethered_uav import cli
 from tethered_uav.io import compare
+from tethered_uav.model import compiled
 from tethered_uav.sim.columns import COLUMNS
 
 REFERENCE = Path(__file__).resolve().parents[2] / "shared" / "reference" / "C1.csv"
@@ -162,11 +164,11 @@ def test_set_and_config_reach_the_plant_and_the_results_file(tmp_path):
     assert meta["scenario_file"]["schedule"]["u_b_setpoint"] == 4.0
 
 
-def _entry(tmp_path: Path, *argv: str, before: str = "") -> subprocess.CompletedProcess:
+def _entry(tmp_path: Path, *argv: str, before: str = "", env: dict | None = None) -> subprocess.CompletedProcess:
     """The ``tethered-uav`` program (``cli.entry``) in a process of its own, after the Python ``before``."""
     code = f"import sys\n{before}\nfrom tethered_uav.cli import entry\nentry()"
     return subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, cwd=tmp_path,
-                          timeout=300)
+                          timeout=300, env=env)
 
 
 def test_the_program_ends_with_its_exit_code_and_all_it_wrote(tmp_path):
@@ -190,3 +192,14 @@ def test_the_program_leaves_nothing_undone_at_its_end(tmp_path):
     assert (tmp_path / "thread").read_text() == "done" and (tmp_path / "handler").read_text() == "ran"
     done = _entry(tmp_path / "..", "list", before=before.rsplit("\n", 1)[0].replace("'handler'", f"'{tmp_path}/h2'"))
     assert done.returncode == 0 and (tmp_path / "h2").read_text() == "ran"     # the quick way (no thread) too
+
+
+def test_the_program_remembers_its_runs_closed_loop(tmp_path):
+    """``tethered-uav`` finds a run's closed loop by its memo (``compiled.remembered``) unless told otherwise."""
+    env = {k: v for k, v in os.environ.items() if k != compiled.MEMO}
+    for memo, kept in (("off", 0), (None, 1)):
+        cache = tmp_path / f"cache-{memo}"
+        argv = ("run", "C1", "--out", f"res-{memo}", "--duration", "0.1", "--quiet")
+        done = _entry(tmp_path, *argv, env={**env, "TETHERED_UAV_CACHE": str(cache), **({compiled.MEMO: memo} if memo else {})})
+        assert done.returncode == 0, done.stderr
+        assert len(list(cache.glob("memo/*.json"))) == kept, memo

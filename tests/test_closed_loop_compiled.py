@@ -123,6 +123,9 @@ def test_a_run_seen_before_loads_its_closed_loop_without_building_it(tmp_path, m
     for other in ({"seed": 1}, {"params": {"m_u": 15.0}}):
         scenarios.simulate_compiled("C1", **{"seed": 0, "duration": 1.0, **other}, cache_dir=tmp_path)
     assert len(built) == 2
+    monkeypatch.delenv(compiled.MEMO)                   # Python code's default: built every time
+    scenarios.simulate_compiled("C1", seed=0, duration=1.0, cache_dir=tmp_path)
+    assert len(built) == 3
 
 
 def test_a_runs_memo_names_its_code_its_scenario_and_the_files_it_reads(tmp_path):

@@ -32,6 +32,7 @@ from .errors import ResultsFileError, TetheredUAVError
 from .hydro import command as hydro_command
 from .io import compare
 from .io.results import RunResult, arrays_path, check_file, check_files, check_folder, check_name, result_paths, write_text
+from .model.compiled import MEMO
 from .model.parameters import SYSTEMS
 from .scenarios import cluster, config, montecarlo, presets, ranges, sweep, workers
 from .sim import hybrid
@@ -544,9 +545,12 @@ def _main(argv: list[str] | None) -> int:
 
 
 def entry() -> None:
-    """The ``tethered-uav`` program: ``main``, then, once its output is flushed and its exit handlers have run, the
-    process ends without the interpreter's teardown (freeing every module and CasADi object: about 40 ms of a
-    warm ``run C1``), unless a thread or a child process it started is still there: then it exits the usual way."""
+    """The ``tethered-uav`` program: ``main`` with a run's closed loop found by its memo where it was built before
+    (``compiled.remembered``; the program runs the package's files as they are, so what built the loop is known),
+    then, once its output is flushed and its exit handlers have run, the process ends without the interpreter's
+    teardown (freeing every module and CasADi object: about 40 ms of a warm ``run C1``), unless a thread or a child
+    process it started is still there: then it exits the usual way."""
+    os.environ.setdefault(MEMO, "on")
     code = main()
     for stream in (sys.stdout, sys.stderr):
         try:

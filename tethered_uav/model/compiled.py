@@ -46,8 +46,9 @@ LDLIBS = ("-lm",)
 # calling them through the PLT of the -fPIC library (C1's rollout: 2-5 % of its time in such calls)
 CODEGEN = {"static_aux": True}
 
-# "off": ``remembered`` builds the function every time; "check": it builds it on a hit too and fails unless the
-# library is the one remembered (the test suite's setting)
+# ``remembered``'s mode: "on" loads a remembered library (the ``tethered-uav`` program's default); "off" builds the
+# function every time (the default of Python code, which may change the package's objects at run time); "check"
+# builds it on a hit too and fails unless the library is the one remembered (the test suite's setting)
 MEMO = "TETHERED_UAV_MEMO"
 MEMO_MODES = ("on", "off", "check")
 
@@ -327,11 +328,11 @@ def remembered(memo: str | None, make: Callable[[], casadi.Function], cache_dir:
     """``compile_function(make(), cache_dir, opt)``, the library it loads remembered under the text ``memo``
     (``memo/HASH.json`` in the cache, HASH of memo, opt, the C compiler and CasADi's version): a later call with the
     same memo loads that library without calling make (C1's closed loop: its build and the serialization that keys
-    its library, 40 ms of a warm ``run C1``). memo must name everything make's function depends on (``memo_stamp``
-    and the arguments that build it); None, or ``$TETHERED_UAV_MEMO=off``, builds it every time, and
-    ``$TETHERED_UAV_MEMO=check`` builds it on a hit too and raises ``CacheError`` unless its library is the one
-    remembered. A remembered library that is gone, damaged or does not load is built again."""
-    mode = os.environ.get(MEMO) or "on"
+    its library, 40 ms of a warm ``run C1``), where ``$TETHERED_UAV_MEMO=on`` (``cli.entry`` sets it). memo must name
+    everything make's function depends on (``memo_stamp`` and the arguments that build it); None, or the variable
+    unset or ``off``, builds it every time, and ``check`` builds it on a hit too and raises ``CacheError`` unless its
+    library is the one remembered. A remembered library that is gone, damaged or does not load is built again."""
+    mode = os.environ.get(MEMO) or "off"
     if mode not in MEMO_MODES:
         raise CacheError(f"${MEMO} = {mode!r} is not one of {', '.join(MEMO_MODES)}")
     if memo is None or mode == "off":
