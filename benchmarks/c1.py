@@ -265,10 +265,12 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, t_sim_off, ru
                         f"subprocess wall time, median of {len(t_proc)} runs after a warm-up"))
     floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
                         f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
-                        "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per run), "
-                        "and the DSVCS every 20 ms, both the generated code as it is (see the split below); about half "
-                        "of each evaluation is its calls into libm (sincos, sin, cos, log, fmin, fmax: gcc already pairs "
-                        "what it can into sincos), which no compiler flag shortens"))
+                        "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per run: "
+                        f"{r_med / 200_000 * 1e9:.0f} ns each with its share of the rest, where 30 ms leaves 150 ns), and "
+                        "the DSVCS every 20 ms, both the generated code as it is (see the split below: the plant is "
+                        "most of it); about a third of each evaluation is its calls into libm (sincos, sin, cos, log, "
+                        "fmin, fmax: gcc already pairs what it can into sincos), which no compiler flag shortens; only "
+                        "fewer evaluations (another integrator than the paper's 500 Hz RK4) would reach the floor"))
     floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
                         "as issue 7's process row; the closed loop's library found by the run's memo (no graph built "
