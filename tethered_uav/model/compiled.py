@@ -26,6 +26,7 @@ import threading
 import warnings
 from collections.abc import Callable, Iterator
 from pathlib import Path
+from typing import TypeVar
 
 import casadi
 import numpy as np
@@ -52,6 +53,7 @@ CODEGEN = {"static_aux": True}
 MEMO = "TETHERED_UAV_MEMO"
 MEMO_MODES = ("on", "off", "check")
 
+T = TypeVar("T")
 _LOADED: dict[tuple[Path, str], dict[str, casadi.Function]] = {}
 _LOCK = threading.Lock()
 
@@ -131,7 +133,7 @@ def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache
     ``toolchain``: the compiler's environment variable ("CC", or "CXX" for C++), its flags (the first, the
     optimisation level, replaced by ``opt``) and libraries."""
     var, cflags, ldlibs = toolchain
-    compiler = shlex.split(os.environ.get(var) or {"CC": "cc", "CXX": "c++"}[var])
+    compiler = _compiler(var)
     if shutil.which(compiler[0]) is None:
         raise OSError(f"{'C++' if var == 'CXX' else 'C'} compiler {compiler[0]!r} not found (set ${var})")
     key = hashlib.sha256(content)
@@ -151,6 +153,11 @@ def _cached_library(content: bytes, source: Callable[[], Path], name: str, cache
             return lib
         _build([*compiler, *flags], source(), ldlibs, name, cache_dir, lib)
     return lib
+
+
+def _compiler(var: str) -> list[str]:
+    """The compiler command that ``$var`` names ("CC" or "CXX"; cc or c++ where unset)."""
+    return shlex.split(os.environ.get(var) or {"CC": "cc", "CXX": "c++"}[var])
 
 
 @contextlib.contextmanager
@@ -195,7 +202,7 @@ def _build(compile_: list[str], source: Path, ldlibs: tuple[str, ...], name: str
                 os.unlink(t)
 
 
-def load_verified(build: Callable[[bool], Path], load: Callable[[Path], dict]) -> dict:
+def load_verified(build: Callable[[bool], Path], load: Callable[[Path], T]) -> T:
     """load(build(False)); if that fails, load(build(True)) (rebuilt once); if that fails too,
     one CacheError line naming the library."""
     lib = build(False)
@@ -307,17 +314,12 @@ def compile_function(f: casadi.Function, cache_dir: Path | None = None, opt: str
 
 def _compile(f: casadi.Function, cache_dir: Path | None, opt: str) -> tuple[casadi.Function, Path | None]:
     """``compile_function`` and the library it loaded (None: f itself, no compiler)."""
-    loaded = []
-
-    def load(lib: Path) -> casadi.Function:
-        loaded.append(lib)
-        return casadi.external(f.name(), str(lib))
-
     with tempfile.TemporaryDirectory() as tmp:
         cache, content = Path(cache_dir or default_cache_dir()), function_key(f).encode()
         try:
             return load_verified(lambda rebuild: _cached_library(content, lambda: generate_c(f, Path(tmp)), f.name(),
-                                                                 cache, rebuild, opt), load), loaded[-1]
+                                                                 cache, rebuild, opt),
+                                 lambda lib: (casadi.external(f.name(), str(lib)), lib))
         except (OSError, RuntimeError) as err:
             warnings.warn(_fallback_message(f.name(), err), CompilerMissingWarning, stacklevel=3)
             return f, None
@@ -332,13 +334,11 @@ def remembered(memo: str | None, make: Callable[[], casadi.Function], cache_dir:
     everything make's function depends on (``memo_stamp`` and the arguments that build it); None, or the variable
     unset or ``off``, builds it every time, and ``check`` builds it on a hit too and raises ``CacheError`` unless its
     library is the one remembered. A remembered library that is gone, damaged or does not load is built again."""
-    mode = os.environ.get(MEMO) or "off"
-    if mode not in MEMO_MODES:
-        raise CacheError(f"${MEMO} = {mode!r} is not one of {', '.join(MEMO_MODES)}")
+    mode = memo_mode()
     if memo is None or mode == "off":
         return compile_function(make(), cache_dir, opt)
     cache = Path(cache_dir or default_cache_dir())
-    key = hashlib.sha256("\0".join([memo, opt, os.environ.get("CC") or "cc", casadi.__version__]).encode())
+    key = hashlib.sha256("\0".join([memo, opt, *_compiler("CC"), casadi.__version__]).encode())
     note = cache / "memo" / f"{key.hexdigest()[:20]}.json"
     hit = _recalled(note)
     if hit and mode == "on":
@@ -353,6 +353,14 @@ def remembered(memo: str | None, make: Callable[[], casadi.Function], cache_dir:
     if built is not None:
         _keep(note, json.dumps({"function": f.name(), "library": built.name}) + "\n")
     return f
+
+
+def memo_mode() -> str:
+    """``$TETHERED_UAV_MEMO`` (``MEMO_MODES``; "off" where unset), or ``CacheError`` naming it."""
+    mode = os.environ.get(MEMO) or "off"
+    if mode not in MEMO_MODES:
+        raise CacheError(f"${MEMO} = {mode!r} is not one of {', '.join(MEMO_MODES)}")
+    return mode
 
 
 def _recalled(note: Path) -> tuple[str, Path] | None:
@@ -375,9 +383,15 @@ def memo_stamp(*folders: Path) -> str:
         for root, dirs, files in os.walk(folder):
             dirs[:] = sorted(d for d in dirs if d != "__pycache__")
             for name in sorted(files):
-                st = os.stat(os.path.join(root, name))
-                parts.append(f"{os.path.relpath(os.path.join(root, name), folder)} {st.st_size} {st.st_mtime_ns}")
+                path = os.path.join(root, name)
+                parts.append(f"{os.path.relpath(path, folder)} {file_stamp(path)}")
     return hashlib.sha256("\n".join(parts).encode()).hexdigest()
+
+
+def file_stamp(path: str) -> str:
+    """``SIZE MTIME_NS`` of a file: what changes when it is written."""
+    st = os.stat(path)
+    return f"{st.st_size} {st.st_mtime_ns}"
 
 
 class FastFunction:

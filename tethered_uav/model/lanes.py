@@ -16,7 +16,6 @@ the CPU (the code is compiled for the CPU it runs on, ``-march=native``).
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import platform
 import re
 import sys
@@ -241,6 +240,6 @@ def compile_lanes(f: casadi.Function, cache_dir: Path | None = None, opt: str = 
         libs = ("-lmvec", "-lm") if VECTOR_MATH else ("-lm",)
         cache = Path(cache_dir or default_cache_dir())
         return load_verified(
-            lambda rebuild: _cached_library(hashlib.sha256(content.encode()).digest(), source, f"{name}-lanes", cache,
-                                            rebuild, opt, ("CXX", flags, libs)),
+            lambda rebuild: _cached_library(content.encode(), source, f"{name}-lanes", cache, rebuild, opt,
+                                            ("CXX", flags, libs)),
             lambda lib: LaneFunction(f, lib))

@@ -25,7 +25,7 @@ from ..control.handover import NMPCController
 from ..control.nmpc import Settings as NMPCSettings
 from ..control.references import Schedule
 from ..io.results import RunResult
-from ..model.compiled import memo_stamp
+from ..model.compiled import file_stamp, memo_mode, memo_stamp
 from ..model.generated import generated_dir
 from ..sim import closed_loop
 from ..sim.columns import finite_rows, table
@@ -102,7 +102,7 @@ def simulate_compiled(name: str | Path | ScenarioConfig, seed: int | None = None
     sc = name if isinstance(name, ScenarioConfig) else scenario(name)
     plant, ctl, x0, hover, T_end = setup(sc, seed, noise, duration, params)
     return closed_loop.simulate(plant, ctl, x0, hover, T_end, cache_dir, progress,
-                                memo(sc, seed, noise, duration, params))
+                                memo(sc, seed, noise, duration, params) if memo_mode() != "off" else None)
 
 
 def memo(sc: ScenarioConfig, *given) -> str | None:
@@ -115,8 +115,7 @@ def memo(sc: ScenarioConfig, *given) -> str | None:
     if " at 0x" in text:                    # an object printed by its address: not the same in another process
         return None
     named = sorted({os.path.abspath(v) for v in _strings((sc.data, sc.settings)) if os.path.isfile(v)})
-    return "\n".join([memo_stamp(PACKAGE, generated_dir()), text,
-                      *(f"{path} {os.stat(path).st_size} {os.stat(path).st_mtime_ns}" for path in named)])
+    return "\n".join([memo_stamp(PACKAGE, generated_dir()), text, *(f"{path} {file_stamp(path)}" for path in named)])
 
 
 def _strings(value) -> Iterator[str]:
