@@ -203,6 +203,7 @@ def test_the_program_remembers_its_runs_closed_loop(tmp_path):
         done = _entry(tmp_path, *argv, env={**env, "TETHERED_UAV_CACHE": str(cache), **({compiled.MEMO: memo} if memo else {})})
         assert done.returncode == 0, done.stderr
         assert len(list(cache.glob("memo/*.json"))) == kept, memo
+        assert json.loads((tmp_path / f"res-{memo}" / "C1.json").read_text())["memo"] == (memo or "on")
     bad = _entry(tmp_path, "run", "C1", "--out", "res-bad", "--duration", "0.1", env={**env, compiled.MEMO: "always"})
     assert bad.returncode == 2 and bad.stderr == ("tethered-uav: $TETHERED_UAV_MEMO = 'always' is not one of on, off, "
                                                   "check\n")

@@ -153,7 +153,7 @@ def result(sc: ScenarioConfig, plant: Plant, ctl, columns: dict[str, np.ndarray]
             "hydro": plant.hydro, "hydro_parameters": plant.hydro_params,
             "strict": plant.strict, "tether": sc.tether,
             "excursions": excursions, "duration": getattr(ctl, "t_end", sc.duration),
-            "engine": engine, **({"rollout_opt": plant.rollout_opt} if engine == "compiled" else {}),
+            "engine": engine, **({"rollout_opt": plant.rollout_opt, "memo": memo_mode()} if engine == "compiled" else {}),
             "preset": sc.preset, "settings": sc.settings,
             "switches": [[float(t), kind] for t, kind in switches], "parameters": plant.params,
             **_outcome(columns, sc, plant, ctl),
