@@ -5,10 +5,10 @@ from __future__ import annotations
 
 import contextlib
 import os
+import shlex
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +22,7 @@ from .baseline import Baseline, lambdified
 from .common import (
     Floor,
     Section,
+    environ,
     fmt_load,
     loadavg,
     repeat,
@@ -31,7 +32,7 @@ from .common import (
     stats,
     timed,
 )
-from .split import split
+from .split import INLINE_TRIG, bound, split
 
 FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
@@ -75,18 +76,21 @@ def split_table(splits: list[dict]) -> str:
     return "\n".join(L)
 
 
-@contextlib.contextmanager
-def memo(mode: str) -> Iterator[None]:
+def bound_table(bounds: list[dict]) -> str:
+    """The rollout built each way of ``benchmarks.split.BOUNDS``, against the first and the floor."""
+    L = ["| build | flags added to the loop's | rollout median, min | ÷ as built | ÷ the 30 ms floor | "
+         "largest state difference from as built |", "|---|---|---:|---:|---:|---:|"]
+    base = bounds[0]["rollout"][1]
+    for b in bounds:
+        (mn, md), flags = b["rollout"], shlex.join(b["flags"]).replace(str(INLINE_TRIG), INLINE_TRIG.name)
+        L.append(f"| {b['build']} | {f'`{flags}`' if flags else '—'} | {sec(md)}, {sec(mn)} | "
+                 f"{md / base:.2f} | {md / FLOOR_ROLLOUT_28:.2f} | {b['d']:.1e} |")
+    return "\n".join(L)
+
+
+def memo(mode: str) -> contextlib.AbstractContextManager[None]:
     """``$TETHERED_UAV_MEMO`` (``compiled.remembered``) set to mode for the block."""
-    before = os.environ.get(compiled.MEMO)
-    os.environ[compiled.MEMO] = mode
-    try:
-        yield
-    finally:
-        if before is None:
-            del os.environ[compiled.MEMO]
-        else:
-            os.environ[compiled.MEMO] = before
+    return environ(compiled.MEMO, mode)
 
 
 def section(opt: Options) -> Section:
@@ -175,6 +179,24 @@ def section(opt: Options) -> Section:
     for s in splits:
         say(f"  {s['preset']}: rollout median {sec(s['loop'][1])}; plant alone {sec(s['plant'][1])}, "
             f"controller alone {sec(s['ctl'][1])}")
+    bounds = bound(opt.repeats)
+    for b in bounds:
+        say(f"  rollout {b['build']}: median {sec(b['rollout'][1])}, state {b['d']:.1e} from as built")
+    r_min, r_med = stats(t_roll)
+    best = min(bounds, key=lambda b: b["rollout"][1])
+    out.floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
+                            f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
+                            "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per "
+                            f"run: {r_med / 200_000 * 1e9:.0f} ns each with its share of the rest, where 30 ms leaves "
+                            "150 ns), and the DSVCS every 20 ms (see the split below: the plant is most of it); built "
+                            "with sin and cos inline (no libm call) and the flags that trade exactness for speed, the "
+                            f"same rollout takes {best['rollout'][1] / bounds[0]['rollout'][1]:.2f} of its time as built "
+                            f"(the bound below, timed in turns: {sec(best['rollout'][1])} median, "
+                            f"{best['rollout'][1] / FLOOR_ROLLOUT_28:.2f}× the floor)"
+                            + ("" if best["rollout"][1] < FLOOR_ROLLOUT_28 else ", so no build of the generated code "
+                               "reaches the floor")
+                            + "; only fewer evaluations (another integrator than the paper's 500 Hz RK4) would reach "
+                            "it with the package's exact build"))
     a_min, a_med = splits[1]["loop"]
     out.floors.append(Floor("14", "C1 with `--preset authors` (500 Hz control) ≤ 0.4 s after compilation",
                             f"{sec(a_med)} median, {sec(a_min)} min", a_med <= FLOOR_AUTHORS,
@@ -193,6 +215,16 @@ loop's median beyond the halves' ({', '.join(f"{s['preset']} {sec(s['loop'][1] -
 row (the aux outputs and the controller's row, written for every period) and the state carried between periods.
 
 {split_table(splits)}
+
+### What a build could still buy: the rollout's bound
+
+The same C1 rollout (tuned preset, seed 0) compiled four ways, each into a fresh cache, and timed in
+turns ({opt.repeats} rounds of one rollout each, `benchmarks/split.py`'s `bound`): as the loop is built
+(`tethered_uav.model.compiled.CFLAGS`); with sin and cos inline (`benchmarks/inline_trig.h`: reduction by
+π/2 and Taylor series, no libm call); with the flags that trade exactness for speed; and with both.
+The package uses none of the three: they bound what a build of the same generated code could give.
+
+{bound_table(bounds)}
 """
     return out
 
@@ -263,14 +295,6 @@ def _report(D, la, chunk, t_roll, t_setup, t_bstep, t_warm, t_sim, t_sim_off, ru
     floors.append(Floor("7", "whole `tethered-uav run C1` process ≤ 2 s, warm cache",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS,
                         f"subprocess wall time, median of {len(t_proc)} runs after a warm-up"))
-    floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
-                        f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
-                        "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per run: "
-                        f"{r_med / 200_000 * 1e9:.0f} ns each with its share of the rest, where 30 ms leaves 150 ns), and "
-                        "the DSVCS every 20 ms, both the generated code as it is (see the split below: the plant is "
-                        "most of it); about a third of each evaluation is its calls into libm (sincos, sin, cos, log, "
-                        "fmin, fmax: gcc already pairs what it can into sincos), which no compiler flag shortens; only "
-                        "fewer evaluations (another integrator than the paper's 500 Hz RK4) would reach the floor"))
     floors.append(Floor("28", "warm `tethered-uav run C1` process ≤ 0.3 s",
                         f"{sec(p_med)} median, {sec(p_min)} min", p_med <= FLOOR_PROCESS_28,
                         "as issue 7's process row; the closed loop's library found by the run's memo (no graph built "

@@ -1,6 +1,7 @@
 """What every benchmark section shares: wall-time helpers, the machine's description, floors."""
 from __future__ import annotations
 
+import contextlib
 import os
 import platform
 import shlex
@@ -8,6 +9,7 @@ import statistics
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -180,3 +182,17 @@ def test_point(m):
     env = m.env_vector(Waves(A=(0.75,), T=(5.7,), psi_w=(0.0,), sigma=(0.0,)))
     t = 0.3
     return x, u, p, t, env
+
+
+@contextlib.contextmanager
+def environ(var: str, value: str) -> Iterator[None]:
+    """The environment variable var set to value for the block."""
+    before = os.environ.get(var)
+    os.environ[var] = value
+    try:
+        yield
+    finally:
+        if before is None:
+            del os.environ[var]
+        else:
+            os.environ[var] = before

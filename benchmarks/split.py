@@ -3,21 +3,30 @@
 its commands, the DSVCS its states), so that each computes what it computes inside the loop."""
 from __future__ import annotations
 
+import contextlib
+import shlex
+import tempfile
+from pathlib import Path
+
 import casadi as ca
 import numpy as np
 
+from tethered_uav.model import compiled
 from tethered_uav.model.compiled import FastFunction, compile_function
 from tethered_uav.scenarios import run as scenarios
 from tethered_uav.sim import closed_loop as cl
 from tethered_uav.sim import hybrid
 
-from .common import repeat, stats
+from .common import environ, repeat, stats
+
+INLINE_TRIG = Path(__file__).with_name("inline_trig.h")
+AGREE = 1e-6        # the largest difference of a half's outputs from the loop's (the controller inlined otherwise: 1e-9)
 
 
 def _plant_chunk(plant, n: int, K: int) -> FastFunction:
     """``hybrid.period`` (the plant's n substeps, as in the loop) rolled over K periods; the carried
     state [z, taut, wet, T, stop, t_stop], the command and k0 per period."""
-    per = hybrid.period(plant.model, plant.suffix, plant.dt, n, plant.immersion, plant.strict, plant.fixed)
+    per = plant.period_function(n)
     ins = [ca.MX.sym(per.name_in(i), per.sparsity_in(i)) for i in range(per.n_in())]
     outs = per(*ins)
     f = ca.Function("plant_only", [ca.vertcat(*ins[:6]), *ins[6:]], [ca.vertcat(*outs[:6])])
@@ -77,6 +86,45 @@ def split(preset: str, repeats: int) -> dict:
     nx = 2 * plant.n
     d_plant = float(np.max(np.abs(plant_only()[:nx] - zs[:nx, :N])))
     d_ctl = float(np.max(np.abs(ctl_only()[:4] - R["u"][:, :N])))
+    if d_plant > AGREE or d_ctl > AGREE:       # timing halves that compute something else would say nothing
+        raise RuntimeError(f"{preset}: the halves do not recompute the loop (largest differences: plant state "
+                           f"{d_plant:.1e}, command {d_ctl:.1e}, beyond {AGREE:g})")
     return {"preset": preset, "periods": N, "n_sub": n, "chunk": K, "loop": stats(t_loop),
             "plant": stats(repeat(plant_only, repeats)), "ctl": stats(repeat(ctl_only, repeats)),
             "d_plant": d_plant, "d_ctl": d_ctl}
+
+
+# what a build can still buy, on top of the loop's own (CFLAGS): no libm call for sin and cos (inline_trig.h), the
+# flags that trade exactness for speed, and both; the C compiler named by $CC, with these added
+BOUNDS = (("as built (CFLAGS)", ()),
+          ("sin, cos inline", ("-include", str(INLINE_TRIG))),
+          ("-march=native -ffast-math", ("-march=native", "-ffast-math")),
+          ("both", ("-march=native", "-ffast-math", "-include", str(INLINE_TRIG))))
+
+
+def _compiler_with(flags: tuple[str, ...]) -> contextlib.AbstractContextManager[None]:
+    """$CC with flags appended, for the block."""
+    return environ("CC", shlex.join([*compiled._compiler("CC"), *flags]))
+
+
+def bound(repeats: int) -> list[dict]:
+    """C1's rollout (tuned preset, seed 0) built as in BOUNDS, each in a fresh cache, timed in turns
+    (repeats rounds of one rollout each), with its largest state difference from the loop as built."""
+    plant, ctl, x0, hover, T_end = scenarios.setup(scenarios.scenario("C1"), seed=0)
+    step, K = cl.build_step(plant, ctl), cl.chunk(ctl)
+    chunks = []
+    for _, flags in BOUNDS:
+        with tempfile.TemporaryDirectory() as tmp, _compiler_with(flags):
+            chunks.append(cl.compile_rollout(step, Path(tmp), K))
+    runs = [cl.rollout(c, plant, ctl, x0, hover, T_end)[1] for c in chunks]
+    times = [[] for _ in chunks]
+    for _ in range(repeats):
+        for c, t in zip(chunks, times):
+            t.append(repeat(lambda: cl.rollout(c, plant, ctl, x0, hover, T_end), 1)[0])
+    nx = 2 * plant.n
+    out = [{"build": name, "flags": flags, "rollout": stats(t), "d": float(np.max(np.abs(z[:nx] - runs[0][:nx])))}
+           for (name, flags), t, z in zip(BOUNDS, times, runs)]
+    far = [b["build"] for b in out if b["d"] > AGREE]
+    if far:                                     # a build that runs another trajectory bounds nothing
+        raise RuntimeError(f"the rollout built with {', '.join(far)} leaves the run as built by more than {AGREE:g}")
+    return out

@@ -93,8 +93,7 @@ def build_step(plant: Plant, ctl: CompiledController) -> ca.Function:
         Z["y"] = y
     else:
         row = L.row.join(values)
-        period = hybrid.period(plant.model, plant.steps, plant.dt, n, plant.immersion, plant.strict, plant.fixed,
-                               plant.impact, plant.rad)
+        period = plant.period_function(n)
         zp, taut, wet, T, stop, t_stop, events = period(ca.vertcat(Z["x"], Z["u_a"], Z.get("xi", ca.MX(0, 1))),
                                                         Z["taut"], Z["wet"], Z["T"], Z["stop"], Z["t_stop"], u_c,
                                                         W["k0"], Q["p"], envs, Q["act"])

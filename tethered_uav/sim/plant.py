@@ -15,6 +15,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 
 from ..control.base import Controller, command
@@ -72,10 +73,8 @@ class Result:
 
 
 @lru_cache(maxsize=None)
-def _compiled_period(model: Model, suffix: str, dt: float, n: int, immersion: str, strict: bool,
-                     fixed: hybrid.Fixed, impact: str, rad: tuple[float, ...], opt: str) -> FastFunction:
-    return FastFunction(compile_function(hybrid.period(model, suffix, dt, n, immersion, strict, fixed, impact, rad),
-                                         opt=opt))
+def _compiled_period(args: tuple, opt: str) -> FastFunction:
+    return FastFunction(compile_function(hybrid.period(*args), opt=opt))
 
 
 @lru_cache(maxsize=None)
@@ -251,8 +250,14 @@ class Plant:
         immersion, strict and the inputs built in as constants, ``fixed``: switches, waves of amplitude 0) at gcc -O1
         (``rollout_level``): C1's in 0.9 s of CPU instead of 1.5 s at -O3 (E3's 1.5 s instead of 2.0 s), a call as
         fast (C1 26 / 24 us, E3 47 / 52 us at -O1 / -O3: a stepped run is bound by its Python)."""
-        return _compiled_period(self.model, self.steps, self.dt, n, self.immersion, self.strict, self.fixed,
-                                self.impact, self.rad, rollout_level("-O1"))
+        return _compiled_period(self._period_args(n), rollout_level("-O1"))
+
+    def period_function(self, n: int) -> ca.Function:
+        """``hybrid.period`` of n substeps for this plant, not compiled (what the closed loop builds in)."""
+        return hybrid.period(*self._period_args(n))
+
+    def _period_args(self, n: int) -> tuple:
+        return (self.model, self.steps, self.dt, n, self.immersion, self.strict, self.fixed, self.impact, self.rad)
 
     def run(self, x0: np.ndarray, controller: Controller, t_end: float, control_dt: float = 0.02,
             u_a0: np.ndarray | None = None, progress: Callable[[float], None] | None = None) -> Result:
