@@ -72,7 +72,8 @@ BAD_TOML = "BAD_TOML"
     (["sweep", "--jobs", "2", "--dask", "tcp://127.0.0.1:1"], "sweep --jobs: the number of local processes; with "
      "--dask the cluster's workers run the cases, so it would be ignored"),
     (["figures", "/nonexistent-folder"], "no runs"),
-    (["compare", "C1", "--reference", "/nonexistent.csv"], "No such file"),
+    (["compare", "C1", "--reference", "/nonexistent.csv"], "compare C1: no run of C1 in out (out/C1.csv not found); "
+     "`tethered-uav run C1 --out out` writes one"),
 ])
 def test_bad_input_gives_one_clear_line_and_exit_2(argv, message, capsys, tmp_path):
     bad = tmp_path / "bad.toml"

@@ -203,11 +203,14 @@ def test_compare_bad_places_and_files(tmp_path, c1_run, capsys):
         (["compare", "C1", *ref, "--run", c1_run, "--write", tmp_path], f"--write {tmp_path}: is a folder"),
         (["compare", "C1", *ref, "--run", UNWRITABLE], f"--run {UNWRITABLE}: cannot write"),
         (["compare", "C1", "--reference", tmp_path, "--run", c1_run], f"{tmp_path}: cannot read: Is a directory"),
+        (["compare", "C1", "--reference", tmp_path / "none.csv", "--run", c1_run], "none.csv: cannot read: No such file"),
         (["compare", "C1", "--reference", cut, "--run", c1_run], f"{cut}: data row"),
         (["compare", "C1", "--reference", missing, "--run", c1_run], f"{missing}: missing column(s)"),
         (["compare", "C1", "--reference", word, "--run", c1_run], f"{word}: data row 5, column z_b: 'abc' is not"),
         (["compare", "C1", "--reference", header, "--run", c1_run], f"{header}: no data rows"),
-        (["compare", "C2", *ref, "--run", c1_run], "C2.csv: cannot read: No such file"),
+        (["compare", "C2", *ref, "--run", c1_run], f"compare C2: no run of C2 in {c1_run} ({c1_run}/C2.csv not found); "
+                                                    f"`tethered-uav run C2 --out {c1_run}` writes one"),
+        (["compare", c1_run], f"{c1_run} is a folder: give the scenario's name first and the folder as --run {c1_run}"),
     ]
     for argv, fragment in cases:
         code, err, stdout = main(argv, capsys)
@@ -645,7 +648,7 @@ def test_a_results_json_of_another_scenario_is_noticed(tmp_path, c1_run, capsys)
         code, err, _ = main(argv, capsys)
         assert_one_line(code, err, 2, f"{folder / 'C2.json'}: records the run of scenario 'C1', not 'C2'")
     code, err, _ = main(["compare", "C1", "--run", folder], capsys)          # compare's scenario: not there
-    assert_one_line(code, err, 2, "C1.csv: cannot read: No such file")
+    assert_one_line(code, err, 2, f"compare C1: no run of C1 in {folder}")
     code, err, _ = main(["figures", folder, "--animate"], capsys)
     assert_one_line(code, err, 2, "records the run of scenario 'C1'")
 

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 
 from . import api
-from .errors import ResultsFileError, TetheredUAVError
+from .errors import OutputError, ResultsFileError, TetheredUAVError
 from .hydro import command as hydro_command
 from .io import compare
 from .io.results import RunResult, arrays_path, check_file, check_files, check_folder, check_name, result_paths, write_text
@@ -239,16 +239,31 @@ def _figures(args) -> int:
     return 0
 
 
-def _compare(args) -> int:
-    from .viz import figures
-    check_name(args.scenario, "compare SCENARIO")            # it names the files read and written
-    folders = [Path(f) for f in (args.run or ["out"])]
+def _compared_runs(scenario: str, folders: list[Path]) -> list[Path]:
+    """folders, once each holds a run of scenario; else ConfigError (a folder given for the scenario says so)."""
+    folder_hint = f"{scenario} is a folder: give the scenario's name first and the folder as --run {scenario}"
+    try:
+        check_name(scenario, "compare SCENARIO")            # it names the files read and written
+    except OutputError:
+        if Path(scenario).is_dir():
+            raise config.ConfigError(f"compare {scenario}: {folder_hint}") from None
+        raise
     for i, f in enumerate(folders):
         check_folder(f, "--run")
         twin = next((g for g in folders[:i] if g.name == f.name), None)
         if twin is not None:
             raise config.ConfigError(f"--run {f}: labelled {f.name!r} as --run {twin} is; one would replace the "
                                      "other (give folders of different names)")
+        if not (f / f"{scenario}.csv").exists():
+            hint = folder_hint if Path(scenario).is_dir() else f"`tethered-uav run {scenario} --out {f}` writes one"
+            raise config.ConfigError(f"compare {scenario}: no run of {scenario} in {f} ({f / scenario}.csv not "
+                                     f"found); {hint}")
+    return folders
+
+
+def _compare(args) -> int:
+    from .viz import figures
+    folders = _compared_runs(args.scenario, [Path(f) for f in (args.run or ["out"])])
     if args.append and not args.write:
         raise config.ConfigError("compare --append: appends to the --write file; give --write FILE")
     if args.write:
@@ -409,7 +424,7 @@ def parser() -> argparse.ArgumentParser:
     f.add_argument("--fps", type=config.option(ranges.FIGURES["fps"]), help="frames per second of animation (default 10)")
     f.add_argument("--quiet", action="store_true")
     c = sub.add_parser("compare", help="compare a run with the reference run")
-    c.add_argument("scenario")
+    c.add_argument("scenario", help="the scenario whose runs are compared (each --run folder's SCENARIO.csv and .json)")
     c.add_argument("--reference", help="the authors' CSV (z offset +10 m); without it, the runs side by side")
     c.add_argument("--run", action="append", help="folder of our run (default: out); repeat to put runs side by side")
     c.add_argument("--write", help="also write the table as markdown to this file")
