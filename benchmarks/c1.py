@@ -32,7 +32,7 @@ from .common import (
     stats,
     timed,
 )
-from .split import INLINE_TRIG, bound, split
+from .split import BOUNDS, INLINE_TRIG, bound, split
 
 FLOOR_ROLLOUT = 0.2      # s of wall time for C1 (100 s) after compilation
 FLOOR_PROCESS = 2.0      # s, the whole `tethered-uav run C1` process, warm cache
@@ -183,7 +183,7 @@ def section(opt: Options) -> Section:
     for b in bounds:
         say(f"  rollout {b['build']}: median {sec(b['rollout'][1])}, state {b['d']:.1e} from as built")
     r_min, r_med = stats(t_roll)
-    best = min(bounds, key=lambda b: b["rollout"][1])
+    best = next(b for b in bounds if b["build"] == BOUNDS[-1][0])     # sin, cos inline and the inexact flags
     out.floors.append(Floor("28", "C1 rollout (compiled closed loop, tuned preset) ≤ 30 ms",
                             f"{sec(r_med)} median, {sec(r_min)} min", r_med <= FLOOR_ROLLOUT_28,
                             "as issue 7's rollout row; limit: the plant's RK4, 4 `f_taut` per 2 ms step (200 000 per "
@@ -223,6 +223,8 @@ turns ({opt.repeats} rounds of one rollout each, `benchmarks/split.py`'s `bound`
 (`tethered_uav.model.compiled.CFLAGS`); with sin and cos inline (`benchmarks/inline_trig.h`: reduction by
 π/2 and Taylor series, no libm call); with the flags that trade exactness for speed; and with both.
 The package uses none of the three: they bound what a build of the same generated code could give.
+The library as built is also loaded from {len(bounds) - len(BOUNDS)} copies of its file (the same bytes): their times
+differ from its own by where the code lands in memory only, the spread to read the other rows against.
 
 {bound_table(bounds)}
 """

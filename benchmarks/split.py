@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import contextlib
 import shlex
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -100,6 +101,7 @@ BOUNDS = (("as built (CFLAGS)", ()),
           ("sin, cos inline", ("-include", str(INLINE_TRIG))),
           ("-march=native -ffast-math", ("-march=native", "-ffast-math")),
           ("both", ("-march=native", "-ffast-math", "-include", str(INLINE_TRIG))))
+COPIES = 3      # the library as built loaded again from copies of its file: where its code lands moves its time
 
 
 def _compiler_with(flags: tuple[str, ...]) -> contextlib.AbstractContextManager[None]:
@@ -108,14 +110,21 @@ def _compiler_with(flags: tuple[str, ...]) -> contextlib.AbstractContextManager[
 
 
 def bound(repeats: int) -> list[dict]:
-    """C1's rollout (tuned preset, seed 0) built as in BOUNDS, each in a fresh cache, timed in turns
-    (repeats rounds of one rollout each), with its largest state difference from the loop as built."""
+    """C1's rollout (tuned preset, seed 0) built as in BOUNDS, each in a fresh cache, and the one as built also
+    loaded from COPIES copies of its library file, timed in turns (repeats rounds of one rollout each), with
+    the largest state difference of each from the first."""
     plant, ctl, x0, hover, T_end = scenarios.setup(scenarios.scenario("C1"), seed=0)
     step, K = cl.build_step(plant, ctl), cl.chunk(ctl)
-    chunks = []
-    for _, flags in BOUNDS:
+    builds, chunks = [], []
+    for name, flags in BOUNDS:
         with tempfile.TemporaryDirectory() as tmp, _compiler_with(flags):
+            builds.append((name, flags))
             chunks.append(cl.compile_rollout(step, Path(tmp), K))
+            if not flags:                       # the same library again, from copies of its file
+                lib = next(Path(tmp).glob("cl_rollout-*.so"))
+                for k in range(1, COPIES + 1):
+                    builds.append((f"{name}, copy {k} of its library", flags))
+                    chunks.append(ca.external("cl_rollout", str(shutil.copy(lib, lib.with_name(f"copy{k}.so")))))
     runs = [cl.rollout(c, plant, ctl, x0, hover, T_end)[1] for c in chunks]
     times = [[] for _ in chunks]
     for _ in range(repeats):
@@ -123,7 +132,7 @@ def bound(repeats: int) -> list[dict]:
             t.append(repeat(lambda: cl.rollout(c, plant, ctl, x0, hover, T_end), 1)[0])
     nx = 2 * plant.n
     out = [{"build": name, "flags": flags, "rollout": stats(t), "d": float(np.max(np.abs(z[:nx] - runs[0][:nx])))}
-           for (name, flags), t, z in zip(BOUNDS, times, runs)]
+           for (name, flags), t, z in zip(builds, times, runs)]
     far = [b["build"] for b in out if b["d"] > AGREE]
     if far:                                     # a build that runs another trajectory bounds nothing
         raise RuntimeError(f"the rollout built with {', '.join(far)} leaves the run as built by more than {AGREE:g}")
