@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test test-quick lint verify generate check-generated clean bench scaling fidelity gallery docs ablation
+.PHONY: demo test test-quick lint verify generate check-generated warm clean bench scaling fidelity gallery docs ablation
 
 $(STAMP): pyproject.toml
 	$(PY) -m venv $(VENV)
@@ -27,6 +27,11 @@ generate: $(STAMP)
 FRESH := .cache/fresh-generated
 check-generated: $(STAMP)
 	$(BIN)/python -m derivation.generate --check generated --keep $(FRESH)
+
+## warm: compile the generated model's C groups into the cache ahead of their first use (CI runs it beside
+## check-generated, whose SymPy leaves the second core idle; otherwise the first tests to call a group compile it)
+warm: $(STAMP)
+	$(BIN)/python -c "from tethered_uav.model.generated import compile_all; compile_all()"
 
 ## test: the whole test suite on both cores (pytest-xdist; the tests that share the verify checks on one),
 ## reusing the regeneration of check-generated while the derivation is unchanged; the closed loops compiled

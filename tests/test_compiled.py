@@ -16,7 +16,7 @@ import pytest
 from tethered_uav.errors import CacheError
 from tethered_uav.model import compiled
 from tethered_uav.model.compiled import CompilerMissingWarning, FastFunction, compile_function, load_group, remembered, verified
-from tethered_uav.model.generated import Model
+from tethered_uav.model.generated import Model, compile_all
 
 GROUP = "toy"
 
@@ -138,6 +138,19 @@ def test_a_model_compiles_a_group_on_the_first_use_of_one_of_its_functions(gen_d
     assert_same(fn, toy_functions()[1], args)
     np.testing.assert_allclose(model.fast["jac_f_toy"](*args)[0], dense_outputs(fn, args)[0], rtol=1e-14)
     assert len(libraries(cache_dir)) == 1
+
+
+def test_compile_all_builds_every_group_of_every_manifest_ahead_of_its_use(gen_dir: Path, cache_dir: Path) -> None:
+    """``make warm``: the groups of both manifests compiled into the cache; a model's first use then builds none."""
+    for ext in ("c", "h"):
+        shutil.copy(gen_dir / f"{GROUP}.{ext}", gen_dir / f"other.{ext}")
+    (gen_dir / "other.json").write_text(json.dumps({"groups": {"other": ["f_toy"]}, "opt": {"other": "-O1"}}))
+    assert compile_all(gen_dir, ("manifest.json", "other.json")) == [GROUP, "other"]
+    built = libraries(cache_dir)
+    assert sorted(p.name.split("-")[0] for p in built) == sorted([GROUP, "other"])
+    for key in [k for k in compiled._LOADED if k[0] == gen_dir.resolve()]:     # as a new process: nothing loaded
+        del compiled._LOADED[key]
+    assert Model(gen_dir)["g_toy"].class_name() == "External" and libraries(cache_dir) == built
 
 
 def test_concurrent_first_loads(gen_dir: Path, tmp_path: Path) -> None:

@@ -34,6 +34,20 @@ def generated_dir() -> Path:
     return PACKAGED if (PACKAGED / "manifest.json").is_file() else SOURCE
 
 
+def compile_all(gen_dir: Path | None = None, manifests: Sequence[str] = ("manifest.json", "tether_lumped.json")
+                ) -> list[str]:
+    """Every group that ``manifests`` of ``gen_dir`` (default ``generated_dir()``) list, compiled into the cache
+    (``load_group``) ahead of its first use, in turn; returns their names (``make warm``: CI runs it beside the
+    regeneration, on the core that the regeneration leaves idle)."""
+    folder = Path(gen_dir or generated_dir())
+    done = []
+    for listing in manifests:
+        for group in json.loads(_require(folder / listing).read_text())["groups"]:
+            load_group(folder, group, manifest=listing)
+            done.append(group)
+    return done
+
+
 class _ByGroup(Mapping):
     """Function name -> ``make(group)[name]``, each group made on the first use of one of its names
     (a run compiles only the groups it calls)."""
