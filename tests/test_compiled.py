@@ -141,11 +141,13 @@ def test_a_model_compiles_a_group_on_the_first_use_of_one_of_its_functions(gen_d
 
 
 def test_compile_all_builds_every_group_of_every_manifest_ahead_of_its_use(gen_dir: Path, cache_dir: Path) -> None:
-    """``make warm``: the groups of both manifests compiled into the cache; a model's first use then builds none."""
+    """``make warm``: the groups of both manifests (the JSON files that list groups) compiled into the cache; a
+    model's first use then builds none."""
     for ext in ("c", "h"):
         shutil.copy(gen_dir / f"{GROUP}.{ext}", gen_dir / f"other.{ext}")
     (gen_dir / "other.json").write_text(json.dumps({"groups": {"other": ["f_toy"]}, "opt": {"other": "-O1"}}))
-    assert compile_all(gen_dir, ("manifest.json", "other.json")) == [GROUP, "other"]
+    (gen_dir / "notes.json").write_text(json.dumps({"what": "no groups"}))
+    assert compile_all(gen_dir) == [GROUP, "other"]
     built = libraries(cache_dir)
     assert sorted(p.name.split("-")[0] for p in built) == sorted([GROUP, "other"])
     for key in [k for k in compiled._LOADED if k[0] == gen_dir.resolve()]:     # as a new process: nothing loaded

@@ -34,16 +34,16 @@ def generated_dir() -> Path:
     return PACKAGED if (PACKAGED / "manifest.json").is_file() else SOURCE
 
 
-def compile_all(gen_dir: Path | None = None, manifests: Sequence[str] = ("manifest.json", "tether_lumped.json")
-                ) -> list[str]:
-    """Every group that ``manifests`` of ``gen_dir`` (default ``generated_dir()``) list, compiled into the cache
-    (``load_group``) ahead of its first use, in turn; returns their names (``make warm``: CI runs it beside the
-    regeneration, on the core that the regeneration leaves idle)."""
+def compile_all(gen_dir: Path | None = None) -> list[str]:
+    """Every group that a manifest of ``gen_dir`` (default ``generated_dir()``; a manifest: a JSON file with
+    ``groups``, as ``manifest.json`` and ``tether_lumped.json``) lists, compiled into the cache (``load_group``) ahead
+    of its first use, in turn; returns their names (``make warm``: CI runs it beside the regeneration, on the core
+    that the regeneration leaves idle)."""
     folder = Path(gen_dir or generated_dir())
     done = []
-    for listing in manifests:
-        for group in json.loads(_require(folder / listing).read_text())["groups"]:
-            load_group(folder, group, manifest=listing)
+    for listing in sorted(folder.glob("*.json")):
+        for group in json.loads(listing.read_text()).get("groups", {}):
+            load_group(folder, group, manifest=listing.name)
             done.append(group)
     return done
 
